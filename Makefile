@@ -1,0 +1,124 @@
+# w3dc — one Makefile, build variants in build/$(config).
+#
+#   make                    build build/bin/w3dc and build/bin/w3dc-server (release)
+#   make config=debug|release|sanitize|fuzz
+#   make test               every test suite; ends with "N passed, N failed, N skipped"
+#   make deps               install what is missing (Debian packages, npm test driver)
+#   make run                build, prepare demo content, serve http://localhost:8080
+#   make content            build the demo packages into content/
+#   make bench              benchmarks, as ratios to the baselines each issue names
+#   make fuzz               libFuzzer targets (clang), FUZZ_SECONDS each
+#
+# BUILD may be overridden so that several builds can run side by side.
+
+config ?= release
+BUILD  ?= build/$(config)
+BIN    := $(BUILD)/bin
+
+CC ?= cc
+ifeq ($(config),fuzz)
+CC := clang
+endif
+
+PKGS := libuv libmicrohttpd libcjson zlib osmesa assimp
+PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
+
+WARN     := -Wall -Wextra -Wshadow -Wstrict-prototypes -Wvla
+CFLAGS_release  := -O2 -g
+CFLAGS_debug    := -O0 -g3
+CFLAGS_sanitize := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+CFLAGS_fuzz     := -O1 -g -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+LDFLAGS_sanitize := -fsanitize=address,undefined
+LDFLAGS_fuzz     := -fsanitize=address,undefined
+
+ifeq ($(werror),1)
+WARN += -Werror
+endif
+
+CPPFLAGS += -Idecoders -Irender -Iserver -Itools -I/usr/include/stb -D_GNU_SOURCE
+CFLAGS   += -std=c11 $(WARN) $(CFLAGS_$(config)) $(PKG_CFLAGS) -MMD -MP
+LDFLAGS  += $(LDFLAGS_$(config))
+LDLIBS   += $(PKG_LIBS) -lm -lpthread
+
+# Each folder is a static library; main.c files are the thin mains.
+DECODER_SRC := $(wildcard decoders/*.c)
+RENDER_SRC  := $(wildcard render/*.c)
+SERVER_SRC  := $(filter-out server/main.c,$(wildcard server/*.c))
+TOOLS_SRC   := $(filter-out tools/main.c,$(wildcard tools/*.c))
+UNIT_SRC    := $(wildcard tests/unit/*.c)
+FUZZ_SRC    := $(wildcard tests/fuzz/fuzz_*.c)
+
+obj = $(patsubst %.c,$(BUILD)/obj/%.o,$(1))
+
+LIB_DECODERS := $(BUILD)/lib/libw3dc.a
+LIB_RENDER   := $(BUILD)/lib/libw3dc_render.a
+LIB_SERVER   := $(BUILD)/lib/libw3dc_server.a
+LIB_TOOLS    := $(BUILD)/lib/libw3dc_tools.a
+# Link order: users before what they use.
+ALL_LIBS := $(LIB_TOOLS) $(LIB_SERVER) $(LIB_RENDER) $(LIB_DECODERS)
+
+W3DC        := $(BIN)/w3dc
+W3DC_SERVER := $(BIN)/w3dc-server
+UNIT_TESTS  := $(BIN)/unit-tests
+PROGRAMS    := $(W3DC) $(UNIT_TESTS) $(if $(wildcard server/main.c),$(W3DC_SERVER))
+
+.PHONY: all deps test test-quick run content bench fuzz clean
+all: $(PROGRAMS)
+	@mkdir -p build && ln -sfn $(config)/bin build/bin
+
+$(BUILD)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -c $< -o $@
+
+$(BUILD)/lib/lib%.a:
+	@mkdir -p $(dir $@)
+	rm -f $@
+	$(if $^,ar rcs $@ $^,ar rcs $@)
+
+$(LIB_DECODERS): $(call obj,$(DECODER_SRC))
+$(LIB_RENDER):   $(call obj,$(RENDER_SRC))
+$(LIB_SERVER):   $(call obj,$(SERVER_SRC))
+$(LIB_TOOLS):    $(call obj,$(TOOLS_SRC))
+
+$(W3DC): $(call obj,tools/main.c) $(ALL_LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+
+$(W3DC_SERVER): $(call obj,server/main.c) $(ALL_LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+
+$(UNIT_TESTS): $(call obj,$(UNIT_SRC)) $(ALL_LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+
+# libFuzzer targets: build/fuzz/bin/fuzz_<name>.
+$(BUILD)/bin/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(ALL_LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) -fsanitize=fuzzer $(LDFLAGS) $^ $(LDLIBS) -o $@
+
+FUZZ_SECONDS ?= 60
+fuzz:
+	$(MAKE) config=fuzz $(patsubst tests/fuzz/%.c,build/fuzz/bin/%,$(FUZZ_SRC))
+	tests/fuzz/run.sh build/fuzz/bin $(FUZZ_SECONDS)
+
+deps:
+	@tools/deps.sh
+
+test: all
+	@W3DC_BIN=$(abspath $(BIN)) W3DC_CONFIG=$(config) tests/run.sh $(SUITES)
+
+content: all
+	@W3DC_BIN=$(abspath $(BIN)) tools/content.sh content
+
+run: deps all content
+	$(W3DC_SERVER) --config config/w3dc.json --content content --listen 127.0.0.1:8080
+
+bench: all
+	@W3DC_BIN=$(abspath $(BIN)) bench/run.sh
+
+clean:
+	rm -rf build
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

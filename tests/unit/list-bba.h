@@ -1,0 +1,1 @@
+/* Unit tests of the bba module: X(name) for each TEST(name). */

@@ -1,0 +1,1 @@
+/* Unit tests of the pack module: X(name) for each TEST(name). */

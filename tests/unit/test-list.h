@@ -1,0 +1,10 @@
+/* Every unit test, one list per module (X-macro: X(name) for TEST(name)). */
+#include "list-package.h"
+#include "list-anm.h"
+#include "list-sc3dmc.h"
+#include "list-bba.h"
+#include "list-pose.h"
+#include "list-vbuf.h"
+#include "list-server.h"
+#include "list-render.h"
+#include "list-pack.h"
