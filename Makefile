@@ -61,7 +61,9 @@ ALL_LIBS := $(LIB_TOOLS) $(LIB_SERVER) $(LIB_RENDER) $(LIB_DECODERS)
 W3DC        := $(BIN)/w3dc
 W3DC_SERVER := $(BIN)/w3dc-server
 UNIT_TESTS  := $(BIN)/unit-tests
-PROGRAMS    := $(W3DC) $(UNIT_TESTS) $(if $(wildcard server/main.c),$(W3DC_SERVER))
+FUZZ_NAMES  := $(patsubst tests/fuzz/fuzz_%.c,%,$(FUZZ_SRC))
+REPLAYS     := $(patsubst %,$(BIN)/replay_%,$(FUZZ_NAMES))
+PROGRAMS    := $(W3DC) $(UNIT_TESTS) $(REPLAYS) $(if $(wildcard server/main.c),$(W3DC_SERVER))
 
 .PHONY: all deps test test-quick run content bench fuzz clean
 all: $(PROGRAMS)
@@ -93,6 +95,11 @@ $(UNIT_TESTS): $(call obj,$(UNIT_SRC)) $(ALL_LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
+# Corpus replay (make test): each fuzz target with a plain main.
+$(BIN)/replay_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(call obj,tests/fuzz/replay.c) $(ALL_LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+
 # libFuzzer targets: build/fuzz/bin/fuzz_<name>.
 $(BUILD)/bin/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(ALL_LIBS)
 	@mkdir -p $(dir $@)
@@ -100,7 +107,7 @@ $(BUILD)/bin/fuzz_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(ALL_LIBS)
 
 FUZZ_SECONDS ?= 60
 fuzz:
-	$(MAKE) config=fuzz $(patsubst tests/fuzz/%.c,build/fuzz/bin/%,$(FUZZ_SRC))
+	$(MAKE) config=fuzz $(patsubst %,build/fuzz/bin/fuzz_%,$(FUZZ_NAMES))
 	tests/fuzz/run.sh build/fuzz/bin $(FUZZ_SECONDS)
 
 deps:
