@@ -7,8 +7,16 @@
 #define W3DC_COMMANDS(COMMAND)                                                \
     COMMAND(version, "print the version of w3dc and of its stream formats")
 
+/* The stream dumps of `w3dc decode FILE`, chosen by the file's extension:
+ * DECODER(name, ".ext") for each, implemented as
+ * `int w3dc_decode_<name>(int argc, char **argv)` with argv[1] the file. */
+#define W3DC_DECODERS(DECODER)
+
 #define COMMAND(name, summary) int w3dc_cmd_##name(int argc, char **argv);
 W3DC_COMMANDS(COMMAND)
 #undef COMMAND
+#define DECODER(name, ext) int w3dc_decode_##name(int argc, char **argv);
+W3DC_DECODERS(DECODER)
+#undef DECODER
 
 #endif
