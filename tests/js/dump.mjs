@@ -1,0 +1,119 @@
+// Text dumps of decoded streams, in the format of the reference decoder
+// dump (../shared/vectors/sc3dmc/README.md, `decoded.txt`) and of
+// `w3dc decode FILE.s3d`, so that JS output compares with both as text.
+
+// C printf("%.9g") for a float32 value (exact decimal digits, ties to even,
+// %g's choice between fixed and exponent notation, trailing zeros removed).
+export function g9(x) {
+  if (Number.isNaN(x)) return 'nan';
+  if (x === Infinity) return 'inf';
+  if (x === -Infinity) return '-inf';
+  if (x === 0) return Object.is(x, -0) ? '-0' : '0';
+  const neg = x < 0, a = Math.abs(x);
+  // toExponential rounds ties away from zero; C rounds them to even.
+  let [mant, exp] = a.toExponential(8).split('e');
+  let digits = mant.replace('.', '');
+  let e = Number(exp);
+  if (isTie(a)) {
+    const down = BigInt(a.toExponential(9).replace('.', '').split('e')[0]) / 10n;
+    if (down % 2n === 0n) {
+      digits = down.toString();
+      e = Number(a.toExponential(9).split('e')[1]);
+    }
+  }
+  let s;
+  if (e < -4 || e >= 9) {
+    let m = digits[0] + '.' + digits.slice(1);
+    m = m.replace(/\.?0+$/, '');
+    s = `${m}e${e < 0 ? '-' : '+'}${String(Math.abs(e)).padStart(2, '0')}`;
+  } else if (e >= 0) {
+    s = digits.slice(0, e + 1) + '.' + digits.slice(e + 1);
+    s = s.replace(/\.?0+$/, '');
+    if (s === '') s = '0';
+  } else {
+    s = '0.' + '0'.repeat(-e - 1) + digits;
+    s = s.replace(/0+$/, '');
+  }
+  return neg ? '-' + s : s;
+}
+
+// True when a is exactly halfway between two 9-digit decimals: its exact
+// value has 10 significant digits, the last one 5.
+function isTie(a) {
+  const ten = a.toExponential(9);
+  const [m, exp] = ten.split('e');
+  if (!m.endsWith('5')) return false;
+  // Exact comparison: a = T / 2^s with T an integer.
+  let t = a, s = 0;
+  while (!Number.isInteger(t)) { t *= 2; s++; }
+  const n = BigInt(m.replace('.', ''));
+  const k = Number(exp) - 9;          // a =? n · 10^k
+  const T = BigInt(t);
+  if (k >= 0) return T === n * 10n ** BigInt(k) * 2n ** BigInt(s);
+  return T * 10n ** BigInt(-k) === n * 2n ** BigInt(s);
+}
+
+const PRED_NAMES = { 0: 'none', 1: 'differential', 5: 'parallelogram', 6: 'surf_normals' };
+const predName = (p) => `${p} ${PRED_NAMES[p] ?? 'unknown'}`;
+const floats = (arr) => Array.from(arr, g9).join(' ');
+
+function rows(L, data, n, dim, fmt) {
+  for (let i = 0, o = 0; i < n; i++) {
+    let line = String(i);
+    for (let d = 0; d < dim; d++, o++) line += ' ' + fmt(data[o]);
+    L.push(line);
+  }
+}
+
+/** The decoded.txt text of a decoded SC3DMC mesh, without its '#' line. */
+export function sc3dmcDump(mesh, fileSize) {
+  const L = [];
+  L.push(`file_size ${fileSize}`);
+  L.push(`stream_type ${mesh.streamType === 1 ? 'ascii' : 'binary'}`);
+  L.push(`stream_size ${mesh.streamSize}`);
+  L.push(`encode_mode ${mesh.encodeMode}`);
+  L.push(`crease_angle ${g9(mesh.creaseAngle)}`);
+  L.push(`ncoord ${mesh.ncoord}`, `nnormal ${mesh.nnormal}`, `nfloatattr ${mesh.nfloat}`,
+    `nintattr ${mesh.nint}`, `ntriangles ${mesh.ntriangles}`);
+  L.push(`triangle_order_coded ${mesh.triangleOrderCoded ? 1 : 0}`);
+  L.push(`coord_min ${floats(mesh.coordMin)}`, `coord_max ${floats(mesh.coordMax)}`);
+  L.push(`coord_qbits ${mesh.coordQbits}`, `coord_pred ${predName(mesh.coordPred)}`);
+  if (mesh.nnormal > 0) {
+    L.push(`normal_min ${floats(mesh.normalMin)}`, `normal_max ${floats(mesh.normalMax)}`);
+    L.push(`normal_qbits ${mesh.normalQbits}`, `normal_pred ${predName(mesh.normalPred)}`);
+  }
+  mesh.floats.forEach((fa, a) => {
+    L.push(`floatattr ${a} n ${fa.data.length / fa.dim} dim ${fa.dim} type ${fa.type} qbits ${fa.qbits} pred ${predName(fa.pred)}`);
+    L.push(`floatattr ${a} min ${floats(fa.min)}`, `floatattr ${a} max ${floats(fa.max)}`);
+  });
+  mesh.ints.forEach((ia, a) => {
+    L.push(`intattr ${a} n ${ia.data.length / ia.dim} dim ${ia.dim} type ${ia.type} pred ${predName(ia.pred)}`);
+  });
+  let sb = `section_bytes connectivity ${mesh.connectivityBytes} coord ${mesh.coordBytes} normal ${mesh.normalBytes}`;
+  mesh.floats.forEach((fa, a) => { sb += ` float${a} ${fa.sectionBytes}`; });
+  mesh.ints.forEach((ia, a) => { sb += ` int${a} ${ia.sectionBytes}`; });
+  L.push(sb);
+  L.push(`positions ${mesh.ncoord}`);
+  rows(L, mesh.coords, mesh.ncoord, 3, g9);
+  L.push(`normals ${mesh.nnormal}`);
+  if (mesh.normals) rows(L, mesh.normals, mesh.nnormal, 3, g9);
+  mesh.floats.forEach((fa, a) => {
+    const n = fa.data.length / fa.dim;
+    L.push(`floatattr_data ${a} ${n} ${fa.dim}`);
+    rows(L, fa.data, n, fa.dim, g9);
+  });
+  mesh.ints.forEach((ia, a) => {
+    const n = ia.data.length / ia.dim;
+    L.push(`intattr_data ${a} ${n} ${ia.dim}`);
+    rows(L, ia.data, n, ia.dim, String);
+  });
+  L.push(`triangles ${mesh.ntriangles}`);
+  rows(L, mesh.triangles, mesh.ntriangles, 3, String);
+  L.push('end');
+  return L.join('\n') + '\n';
+}
+
+/** A dump text without its comment lines, for comparison. */
+export function stripComments(text) {
+  return text.split('\n').filter((l) => !l.startsWith('#')).join('\n');
+}

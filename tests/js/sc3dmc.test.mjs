@@ -1,0 +1,170 @@
+// SC3DMC JS decoder: the reference vectors bit for bit, the C decoder
+// (differential), and hostile inputs.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { existsSync, readdirSync, readFileSync } from 'node:fs';
+import { join } from 'node:path';
+import { decode, probe, Sc3dmcError } from '../../www/js/decoders/sc3dmc.js';
+import { sc3dmcDump, stripComments } from './dump.mjs';
+import { shared, NO_SHARED, sharedPath, readBytes, w3dc, runW3dc, w3dcDecodes, throwsCode } from './common.mjs';
+
+// Every case folder with a stream and the reference decoder's dump.
+function vectors() {
+  if (!shared) return [];
+  const out = [];
+  for (const set of ['sc3dmc', 'sc3dmc-real']) {
+    const dir = sharedPath('vectors', set);
+    if (!existsSync(dir)) continue;
+    for (const c of readdirSync(dir).sort()) {
+      const s3d = join(dir, c, `${c}.s3d`), ref = join(dir, c, 'decoded.txt');
+      if (existsSync(s3d) && existsSync(ref)) out.push({ name: `${set}/${c}`, s3d, ref });
+    }
+    // h5: the reference decoder's dump of our model encoder's stream.
+    const h5 = join(dir, 'h5_valence300');
+    if (existsSync(join(h5, 'decoded_validfan_pymodel.txt')))
+      out.push({ name: `${set}/h5_valence300_validfan`, s3d: join(h5, 'h5_valence300_validfan_pymodel.s3d'), ref: join(h5, 'decoded_validfan_pymodel.txt') });
+  }
+  return out;
+}
+
+// First differing line of two dumps, or null.
+function firstDiff(a, b) {
+  const x = stripComments(a).split('\n'), y = stripComments(b).split('\n');
+  for (let i = 0; i < Math.max(x.length, y.length); i++)
+    if (x[i] !== y[i]) return `line ${i + 1}: js "${x[i]}" vs "${y[i]}"`;
+  return null;
+}
+
+const cases = vectors();
+
+test('sc3dmc vectors reproduce decoded.txt', { skip: shared ? false : NO_SHARED }, async (t) => {
+  assert.ok(cases.length >= 50, `only ${cases.length} vectors found`);
+  for (const c of cases) {
+    await t.test(c.name, () => {
+      const bytes = readBytes(c.s3d);
+      const diff = firstDiff(sc3dmcDump(decode(bytes), bytes.length), readFileSync(c.ref, 'utf8'));
+      assert.equal(diff, null);
+    });
+  }
+});
+
+const cDecodes = w3dcDecodes('.s3d');
+test('sc3dmc JS decode equals C w3dc decode', { skip: !shared ? NO_SHARED : !cDecodes ? 'w3dc decode .s3d not in $W3DC_BIN' : false }, async (t) => {
+  const streams = [];
+  for (const set of ['sc3dmc', 'sc3dmc-real']) {
+    const dir = sharedPath('vectors', set);
+    for (const c of readdirSync(dir).sort())
+      for (const f of existsSync(join(dir, c)) && !c.includes('.') ? readdirSync(join(dir, c)) : [])
+        if (f.endsWith('.s3d')) streams.push({ name: `${set}/${c}/${f}`, path: join(dir, c, f) });
+  }
+  for (const s of streams) {
+    await t.test(s.name, () => {
+      const bytes = readBytes(s.path);
+      const c = runW3dc(['decode', s.path]);
+      let js;
+      try {
+        js = sc3dmcDump(decode(bytes), bytes.length);
+      } catch (e) {
+        assert.notEqual(c.status, 0, `JS fails (${e.code}) where C decodes`);
+        return;
+      }
+      assert.equal(c.status, 0, `C fails where JS decodes: ${c.stderr}`);
+      assert.equal(firstDiff(js, c.stdout), null);
+    });
+  }
+});
+
+test('sc3dmc probe reads the header', { skip: shared ? false : NO_SHARED }, () => {
+  const bytes = readBytes(sharedPath('vectors', 'sc3dmc', 'c1_sphere_nuv', 'c1_sphere_nuv.s3d'));
+  const info = probe(bytes);
+  assert.equal(info.ncoord, 561);
+  assert.equal(info.nnormal, 561);
+  assert.equal(info.ntriangles, 960);
+  assert.deepEqual(info.floats, [{ dim: 2, type: 4, qbits: 10 }]);
+  assert.equal(info.outputBytes, (561 * (3 + 3 + 2) + 960 * 3) * 4);
+});
+
+// Streams the sweeps cut: binary, ASCII, normals, attributes, triangle order.
+const SWEEP = ['a1_tetra', 'a3_cube_ascii', 'c1_sphere_nuv', 'c2_sphere_nuv_ascii', 'd4_submesh_ibid', 'd5_submesh_ibid_ascii', 'f2_skin9_native', 'h2_components_isolated'];
+
+test('sc3dmc: every prefix of a stream fails cleanly', { skip: shared ? false : NO_SHARED }, async (t) => {
+  for (const c of SWEEP) {
+    await t.test(`prefixes of ${c}`, () => {
+      const bytes = readBytes(sharedPath('vectors', 'sc3dmc', c, `${c}.s3d`));
+      decode(bytes);
+      for (let n = 0; n < bytes.length; n++) {
+        const err = throwsCode(assert, () => decode(bytes.slice(0, n)), `prefix ${n}`);
+        assert.ok(err instanceof Sc3dmcError, `prefix ${n}: ${err}`);
+        // The size field in the header says how much is missing.
+        if (n >= 9) assert.equal(err.code, 'TRUNCATED', `prefix ${n}: ${err.message}`);
+      }
+    });
+  }
+});
+
+test('sc3dmc: a trailing byte is refused', { skip: shared ? false : NO_SHARED }, () => {
+  const bytes = readBytes(sharedPath('vectors', 'sc3dmc', 'a1_tetra', 'a1_tetra.s3d'));
+  const longer = new Uint8Array(bytes.length + 1);
+  longer.set(bytes);
+  assert.equal(throwsCode(assert, () => decode(longer), 'one more byte').code, 'BAD_STREAM_SIZE');
+});
+
+// Single-bit flips: each must either throw an Sc3dmcError or decode to a
+// mesh whose every index is in range (arithmetic-coded payload bits can
+// legitimately decode to other values).
+test('sc3dmc: single-bit flips never crash or return a broken mesh', { skip: shared ? false : NO_SHARED }, async (t) => {
+  for (const c of ['a2_cube', 'a3_cube_ascii', 'd4_submesh_ibid', 'h3_nonmanifold', 'h2_components_isolated']) {
+    await t.test(`bit flips of ${c}`, () => {
+      const bytes = readBytes(sharedPath('vectors', 'sc3dmc', c, `${c}.s3d`));
+      const good = decode(bytes);
+      let failures = 0, decodes = 0;
+      for (let i = 0; i < bytes.length * 8; i++) {
+        const bad = bytes.slice();
+        bad[i >> 3] ^= 1 << (i & 7);
+        let mesh;
+        try {
+          mesh = decode(bad);
+        } catch (e) {
+          assert.ok(e instanceof Sc3dmcError, `bit ${i}: ${e && e.stack}`);
+          assert.equal(typeof e.code, 'string');
+          failures++;
+          continue;
+        }
+        decodes++;
+        assert.equal(mesh.triangles.length, 3 * mesh.ntriangles);
+        assert.equal(mesh.coords.length, 3 * mesh.ncoord);
+        for (const v of mesh.triangles) assert.ok(v < mesh.ncoord, `bit ${i}: index ${v}`);
+      }
+      assert.ok(failures > 0 && failures + decodes === bytes.length * 8);
+      assert.ok(good.ncoord > 0);
+    });
+  }
+});
+
+test('sc3dmc: hostile headers', () => {
+  const bad = (bytes, code, what) => assert.equal(throwsCode(assert, () => decode(bytes), what).code, code, what);
+  bad(new Uint8Array(0), 'TRUNCATED', 'empty');
+  bad(new Uint8Array([1, 2, 3, 4, 5, 6, 7, 8]), 'BAD_START_CODE', 'garbage');
+  // A header declaring 2^32-1 vertices in 64 bytes stops before allocating.
+  const h = new Uint8Array(64);
+  const dv = new DataView(h.buffer);
+  dv.setUint32(0, 0x1f1, true);
+  dv.setUint32(4, 64, true);
+  h[8] = 2;
+  dv.setUint32(14, 0xffffffff, true);
+  bad(h, 'OVER_LIMIT', 'huge ncoord');
+  dv.setUint32(14, 100, true);
+  h[8] = 1;
+  bad(h, 'BAD_ENCODE_MODE', 'encode mode 1');
+  h[8] = 2;
+  dv.setUint32(18, 7, true);
+  bad(h, 'BAD_HEADER', 'nnormal != ncoord');
+  assert.throws(() => decode([1, 2, 3]), TypeError);
+});
+
+test('sc3dmc: limits are honoured', { skip: shared ? false : NO_SHARED }, () => {
+  const bytes = readBytes(sharedPath('vectors', 'sc3dmc', 'b1_bunny', 'b1_bunny.s3d'));
+  const limits = { maxVertices: 1000, maxTriangles: 1 << 20, maxAttributes: 8, maxBytes: 1 << 30 };
+  assert.equal(throwsCode(assert, () => probe(bytes, limits), 'vertices').code, 'OVER_LIMIT');
+  assert.equal(throwsCode(assert, () => decode(bytes, { ...limits, maxVertices: 1 << 20, maxBytes: 1000 }), 'bytes').code, 'OVER_LIMIT');
+});

@@ -1,0 +1,1001 @@
+// SC3DMC (Open3DGC, `.s3d`) mesh decoder: probe, decode, and the Web3DCoding
+// Table 1 reading of the per-vertex attributes.  Mirrors decoders/sc3dmc.h
+// (w3dc_sc3dmc_probe, _decode, _layout_find, _vertex_layout) function for
+// function; C snake_case fields are camelCase here (coord_min -> coordMin).
+//
+// The bitstream is the one of ../shared/spec/SC3DMC.md: binary (arithmetic
+// coded) and ASCII stream types, TFAN connectivity, prediction modes none /
+// differential / parallelogram / surface normals, float and integer
+// attributes, triangle order coding.  Floats are bit-identical with the C
+// decoder: every float32 operation of the spec is rounded with Math.fround
+// (SC3DMC.md §1), integers stay exact (|values| < 2^53, BigInt only for the
+// normal predictor's cross products of very finely quantised positions).
+//
+// Safe on untrusted input: every read is bounds-checked, declared counts are
+// checked against the stream and the caller's limits before allocation, the
+// work is bounded by the counts, and every failure throws an Sc3dmcError
+// whose `code` is the C result name ('TRUNCATED', 'BAD_CONNECTIVITY', ...).
+// No DOM and no node API: runs in a page, a module Worker and node.
+
+const RESULTS = {
+  OK: 'ok',
+  BAD_START_CODE: 'not an SC3DMC stream (bad start code)',
+  TRUNCATED: 'stream truncated',
+  BAD_STREAM_SIZE: 'header stream size differs from the data size',
+  TRAILING_BYTES: 'bytes after the last section',
+  BAD_ENCODE_MODE: 'encode mode is not TFAN (2)',
+  BAD_HEADER: 'inconsistent header (counts, dimension or flags)',
+  BAD_QBITS: 'quantisation bits out of range (1..30)',
+  OVER_LIMIT: "a count exceeds the caller's limit",
+  BAD_SECTION_SIZE: 'a section size field is inconsistent',
+  BAD_CONNECTIVITY: 'connectivity symbols do not build a valid mesh',
+  INDEX_OUT_OF_RANGE: 'a vertex or triangle index is out of range',
+  BAD_PREDICTION: 'unsupported prediction mode',
+  BAD_BINARIZATION: 'unsupported binarization',
+  BAD_VALUE: 'a coded value is out of range',
+  NO_MEMORY: 'out of memory',
+  NO_LAYOUT: 'the attributes match no Table 1 layout',
+  TOO_MANY_WEIGHTS: 'more than 4 bone weights per vertex',
+  SHARED_VERTEX: 'a vertex is shared between sub-meshes',
+  BONE_OUT_OF_RANGE: 'a bone index is out of range',
+  SUBMESH_OUT_OF_RANGE: 'a sub-mesh index is out of range',
+  BAD_WEIGHTS: 'a vertex has negative or all-zero weights',
+};
+
+/** The message of a result code ("unknown result" for others). */
+export function strerror(code) {
+  return RESULTS[code] ?? 'unknown result';
+}
+
+/** A decode failure: `code` (C result name), `offset` (byte offset in the
+ * stream, or -1), `item` (vertex or triangle number, or -1). */
+export class Sc3dmcError extends Error {
+  constructor(code, detail, offset = -1, item = -1) {
+    super(detail ? `${strerror(code)}: ${detail}` : strerror(code));
+    this.name = 'Sc3dmcError';
+    this.code = code;
+    this.offset = offset;
+    this.item = item;
+  }
+}
+
+function fail(code, detail, offset, item) {
+  throw new Sc3dmcError(code, detail, offset, item);
+}
+
+/** Caps on what a decode may create (W3DC_SC3DMC_LIMITS_DEFAULT). */
+export const LIMITS_DEFAULT = Object.freeze({
+  maxVertices: 16 << 20,
+  maxTriangles: 32 << 20,
+  maxAttributes: 64,
+  maxBytes: 2 * 1024 * 1024 * 1024,
+});
+
+export const BINARY = 0;
+export const ASCII = 1;
+export const PRED_NONE = 0;
+export const PRED_DIFFERENTIAL = 1;
+export const PRED_PARALLELOGRAM = 5;
+export const PRED_SURF_NORMALS = 6;
+export const FLOAT_UNKNOWN = 0, FLOAT_POSITION = 1, FLOAT_NORMAL = 2, FLOAT_COLOR = 3,
+  FLOAT_TEXCOORD = 4, FLOAT_WEIGHT = 5;
+export const INT_UNKNOWN = 0, INT_INDEX = 1, INT_JOINT_ID = 2, INT_INDEX_BUFFER_ID = 3;
+
+const START_CODE = 0x1f1;          // SC3DMC.md §4
+const TFAN = 2;
+const MAX_ATTRIBUTES = 256;        // of each kind, §4
+const MAX_DIM = 31;                // §4
+const MAX_QBITS = 30;              // §8.2
+const MINV_BIAS = 2147483647;      // connectivity minv bias, §6.1
+const BIN_AC_EGC = 4, BIN_ASCII = 5;  // array binarization field, §8.1
+const NEIGH = 2;                   // prediction candidates kept, §8.3
+const Q_LIMIT = 2147483647;        // decoded quantised values fit int32
+
+// ---------------------------------------------------------------------------
+// Primitive reader (§2).  One class for both stream types; `ascii` picks the
+// 5-byte 7-bit U32 and allows the var-ints.
+
+const f32scratch = new Float32Array(1);
+const u32scratch = new Uint32Array(f32scratch.buffer);
+
+class Reader {
+  constructor(bytes, pos, end, ascii) {
+    this.b = bytes;
+    this.pos = pos;
+    this.end = end;
+    this.ascii = ascii;
+  }
+
+  need(n, what) {
+    if (this.end - this.pos < n) fail('TRUNCATED', what, this.pos);
+  }
+
+  u8(what) {
+    this.need(1, what);
+    return this.b[this.pos++];
+  }
+
+  u32(what) {
+    const b = this.b;
+    let p = this.pos;
+    if (this.ascii) {
+      this.need(5, what);
+      // Only the low 32 of the 35 bits count (§2).
+      const v = (b[p] & 0x7f) | ((b[p + 1] & 0x7f) << 7) | ((b[p + 2] & 0x7f) << 14) |
+        ((b[p + 3] & 0x7f) << 21) | ((b[p + 4] & 0x0f) << 28);
+      this.pos = p + 5;
+      return v >>> 0;
+    }
+    this.need(4, what);
+    this.pos = p + 4;
+    return (b[p] | (b[p + 1] << 8) | (b[p + 2] << 16) | (b[p + 3] << 24)) >>> 0;
+  }
+
+  f32(what) {
+    u32scratch[0] = this.u32(what);
+    return f32scratch[0];
+  }
+
+  // ASCII var-uint (§2): 127 then 6-bit groups with a continuation bit.
+  uv(what) {
+    let v = this.u8(what);
+    if (v === 127) {
+      let scale = 1, x;
+      do {
+        x = this.u8(what);
+        v += (x >> 1) * scale;
+        scale *= 64;
+        if (scale > 2 ** 36) fail('BAD_VALUE', `${what}: var-int too long`, this.pos);
+      } while (x & 1);
+    }
+    return v;
+  }
+
+  sv(what) {
+    return unzz(this.uv(what));
+  }
+}
+
+function unzz(u) {
+  return u % 2 === 1 ? -(u + 1) / 2 : u / 2;
+}
+
+// ---------------------------------------------------------------------------
+// Arithmetic decoder (FastAC, §5.1).  All state is uint32; products stay
+// below 2^32, so plain Numbers are exact.
+
+const MIN_LEN = 2 ** 24;
+const BM_SHIFT = 13, BM_MAX = 1 << BM_SHIFT;
+const DM_SHIFT = 15, DM_MAX = 1 << DM_SHIFT;
+const EG_MAX_BITS = 32;            // longer Exp-Golomb prefixes only come from corrupt data
+
+class BitModel {
+  constructor() {
+    this.c0 = 1;
+    this.n = 2;
+    this.p0 = 1 << (BM_SHIFT - 1);
+    this.cycle = 4;
+    this.left = 4;
+  }
+
+  update() {
+    this.n += this.cycle;
+    if (this.n > BM_MAX) {
+      this.n = (this.n + 1) >>> 1;
+      this.c0 = (this.c0 + 1) >>> 1;
+      if (this.c0 === this.n) this.n++;
+    }
+    this.p0 = (this.c0 * Math.floor(0x80000000 / this.n)) >>> (31 - BM_SHIFT);
+    this.cycle = Math.min((5 * this.cycle) >>> 2, 64);
+    this.left = this.cycle;
+  }
+}
+
+class DataModel {
+  constructor(n) {
+    this.n = n;
+    this.count = new Uint32Array(n).fill(1);
+    this.dist = new Uint32Array(n);
+    this.total = 0;
+    this.cycle = n;
+    this.update();
+    this.cycle = this.left = (n + 6) >>> 1;
+  }
+
+  update() {
+    const n = this.n, count = this.count, dist = this.dist;
+    this.total += this.cycle;
+    if (this.total > DM_MAX) {
+      let t = 0;
+      for (let k = 0; k < n; k++) t += (count[k] = (count[k] + 1) >>> 1);
+      this.total = t;
+    }
+    const scale = Math.floor(0x80000000 / this.total);
+    let sum = 0;
+    for (let k = 0; k < n; k++) {
+      dist[k] = (scale * sum) >>> (31 - DM_SHIFT);
+      sum += count[k];
+    }
+    this.cycle = Math.min((5 * this.cycle) >>> 2, (n + 6) << 3);
+    this.left = this.cycle;
+  }
+}
+
+class ArithDecoder {
+  // Code bytes are b[start, end); bytes past the end read as 0 (§5.1).
+  constructor(b, start, end) {
+    this.b = b;
+    this.pos = start;
+    this.end = end;
+    this.length = 0xffffffff;
+    this.value = 0;
+    for (let i = 0; i < 4; i++) this.value = this.value * 256 + this.byte();
+  }
+
+  byte() {
+    return this.pos < this.end ? this.b[this.pos++] : 0;
+  }
+
+  renorm() {
+    do {
+      this.value = ((this.value << 8) | this.byte()) >>> 0;
+      this.length = (this.length << 8) >>> 0;
+    } while (this.length < MIN_LEN);
+  }
+
+  bitStatic() {
+    const x = (1 << (BM_SHIFT - 1)) * (this.length >>> BM_SHIFT);
+    let bit = 0;
+    if (this.value >= x) {
+      bit = 1;
+      this.value -= x;
+      this.length -= x;
+    } else {
+      this.length = x;
+    }
+    if (this.length < MIN_LEN) this.renorm();
+    return bit;
+  }
+
+  bit(m) {
+    const x = m.p0 * (this.length >>> BM_SHIFT);
+    let bit = 0;
+    if (this.value >= x) {
+      bit = 1;
+      this.value -= x;
+      this.length -= x;
+    } else {
+      this.length = x;
+      m.c0++;
+    }
+    if (this.length < MIN_LEN) this.renorm();
+    if (--m.left === 0) m.update();
+    return bit;
+  }
+
+  symbol(m) {
+    const dist = m.dist, L = this.length >>> DM_SHIFT, value = this.value;
+    // Largest s with dist[s]·L <= value (dist[0] = 0).
+    let lo = 0, hi = m.n;
+    while (hi - lo > 1) {
+      const mid = (lo + hi) >>> 1;
+      if (dist[mid] * L > value) hi = mid;
+      else lo = mid;
+    }
+    const x = dist[lo] * L;
+    const y = lo === m.n - 1 ? this.length : dist[lo + 1] * L;
+    this.value = value - x;
+    this.length = y - x;
+    if (this.length < MIN_LEN) this.renorm();
+    m.count[lo]++;
+    if (--m.left === 0) m.update();
+    return lo;
+  }
+
+  // Exp-Golomb of order k (§5.2): unary prefix with the adaptive model,
+  // suffix with the static one.
+  expGolomb(k, b1, offset) {
+    let v = 0;
+    while (this.bit(b1)) {
+      v += 2 ** k;
+      if (++k > EG_MAX_BITS) fail('BAD_VALUE', 'Exp-Golomb prefix too long', offset);
+    }
+    let r = 0;
+    while (k-- > 0) r = r * 2 + this.bitStatic();
+    return v + r;
+  }
+}
+
+// ---------------------------------------------------------------------------
+// Header (§4)
+
+function streamReader(bytes) {
+  if (!(bytes instanceof Uint8Array)) throw new TypeError('sc3dmc: bytes must be a Uint8Array');
+  const bin = new Reader(bytes, 0, bytes.length, false);
+  if (bytes.length >= 4 && bin.u32('start code') === START_CODE) return bin;
+  const asc = new Reader(bytes, 0, bytes.length, true);
+  if (bytes.length >= 5 && asc.u32('start code') === START_CODE) return asc;
+  if (bytes.length < 5 && isStartPrefix(bytes)) fail('TRUNCATED', 'start code', 0);
+  fail('BAD_START_CODE', '', 0);
+}
+
+// A stream cut inside its start code is truncated, not foreign.
+function isStartPrefix(bytes) {
+  const b = [0xf1, 0x01, 0x00, 0x00], a = [0x71, 0x03, 0x00, 0x00, 0x00];
+  const pre = (ref) => bytes.every((x, i) => x === ref[i]);
+  return pre(b) || pre(a);
+}
+
+function readMinMax(r, dim, what) {
+  const min = new Float32Array(dim), max = new Float32Array(dim);
+  for (let d = 0; d < dim; d++) {
+    min[d] = r.f32(what);
+    max[d] = r.f32(what);
+  }
+  return { min, max };
+}
+
+function checkQbits(q, what, offset) {
+  if (q < 1 || q > MAX_QBITS) fail('BAD_QBITS', `${what} ${q}`, offset);
+}
+
+function readHeader(bytes, limits) {
+  const r = streamReader(bytes);
+  const h = { streamType: r.ascii ? ASCII : BINARY };
+  h.streamSize = r.u32('stream size');
+  if (h.streamSize > bytes.length) fail('TRUNCATED', `stream size ${h.streamSize}, have ${bytes.length} bytes`, 4);
+  if (h.streamSize < bytes.length) fail('BAD_STREAM_SIZE', `stream size ${h.streamSize}, data ${bytes.length}`, 4);
+  h.encodeMode = r.u8('encode mode');
+  if (h.encodeMode !== TFAN) fail('BAD_ENCODE_MODE', `${h.encodeMode}`, r.pos - 1);
+  h.creaseAngle = r.f32('crease angle');
+  h.flags = r.u8('flags');
+  const at = r.pos;
+  h.ncoord = r.u32('ncoord');
+  h.nnormal = r.u32('nnormal');
+  h.nfloat = r.u32('nFloatAttr');
+  h.nint = r.u32('nIntAttr');
+  if (h.ncoord === 0) fail('BAD_HEADER', 'no vertices', at);
+  if (h.nnormal !== 0 && h.nnormal !== h.ncoord) fail('BAD_HEADER', `nnormal ${h.nnormal} != ncoord ${h.ncoord}`, at + 4);
+  if (h.nfloat > MAX_ATTRIBUTES || h.nint > MAX_ATTRIBUTES) fail('BAD_HEADER', 'more than 256 attributes', at + 8);
+  if (h.ncoord > limits.maxVertices) fail('OVER_LIMIT', `${h.ncoord} vertices`, at);
+  if (h.nfloat + h.nint > limits.maxAttributes) fail('OVER_LIMIT', `${h.nfloat + h.nint} attributes`, at + 8);
+  h.ntriangles = r.u32('ntriangles');
+  if (h.ntriangles > limits.maxTriangles) fail('OVER_LIMIT', `${h.ntriangles} triangles`, r.pos - 4);
+  // A vertex or a triangle costs at least one bit of the stream.
+  if (h.ncoord > 8 * bytes.length || h.ntriangles > 8 * bytes.length)
+    fail('BAD_HEADER', 'more vertices or triangles than the stream can hold', at);
+  ({ min: h.coordMin, max: h.coordMax } = readMinMax(r, 3, 'coord min/max'));
+  h.coordQbits = r.u8('coord qbits');
+  checkQbits(h.coordQbits, 'coord qbits', r.pos - 1);
+  h.normalMin = null;
+  h.normalMax = null;
+  h.normalQbits = 0;
+  if (h.nnormal > 0) {
+    r.u32('normal index count');
+    ({ min: h.normalMin, max: h.normalMax } = readMinMax(r, 3, 'normal min/max'));
+    r.u8('normal per-vertex');
+    h.normalQbits = r.u8('normal qbits');
+    checkQbits(h.normalQbits, 'normal qbits', r.pos - 1);
+  }
+  h.floats = [];
+  for (let a = 0; a < h.nfloat; a++) {
+    const fa = { n: r.u32('float attribute count'), dim: 0, type: 0, qbits: 0, min: null, max: null };
+    if (fa.n > 0) {
+      if (fa.n !== h.ncoord) fail('BAD_HEADER', `float attribute ${a}: ${fa.n} elements, ${h.ncoord} vertices`, r.pos - 4);
+      r.u32('float attribute index count');
+      fa.dim = r.u8('float attribute dim');
+      if (fa.dim < 1 || fa.dim > MAX_DIM) fail('BAD_HEADER', `float attribute ${a}: dim ${fa.dim}`, r.pos - 1);
+      ({ min: fa.min, max: fa.max } = readMinMax(r, fa.dim, 'float attribute min/max'));
+      r.u8('float attribute per-vertex');
+      fa.type = r.u8('float attribute type');
+      fa.qbits = r.u8('float attribute qbits');
+      checkQbits(fa.qbits, `float attribute ${a} qbits`, r.pos - 1);
+    }
+    h.floats.push(fa);
+  }
+  h.ints = [];
+  for (let a = 0; a < h.nint; a++) {
+    const ia = { n: r.u32('int attribute count'), dim: 0, type: 0 };
+    if (ia.n > 0) {
+      if (ia.n !== h.ncoord) fail('BAD_HEADER', `int attribute ${a}: ${ia.n} elements, ${h.ncoord} vertices`, r.pos - 4);
+      r.u32('int attribute index count');
+      ia.dim = r.u8('int attribute dim');
+      if (ia.dim < 1 || ia.dim > MAX_DIM) fail('BAD_HEADER', `int attribute ${a}: dim ${ia.dim}`, r.pos - 1);
+      r.u8('int attribute per-vertex');
+      ia.type = r.u8('int attribute type');
+    }
+    h.ints.push(ia);
+  }
+  h.connectivityOffset = r.pos;
+  const mask = r.u8('connectivity mask');
+  if (mask & ~3) fail('BAD_CONNECTIVITY', `connectivity mask 0x${mask.toString(16)}`, r.pos - 1);
+  if (mask & 1) fail('BAD_CONNECTIVITY', 'vertex order coding is not supported', r.pos - 1);
+  h.triangleOrderCoded = (mask & 2) !== 0;
+  return { h, r };
+}
+
+function outputBytes(h) {
+  let n = 3 * h.ncoord * 4 + 3 * h.nnormal * 4 + 3 * h.ntriangles * 4;
+  for (const fa of h.floats) n += fa.n * fa.dim * 4;
+  for (const ia of h.ints) n += ia.n * ia.dim * 4;
+  return n;
+}
+
+function checkBytes(h, limits) {
+  const bytes = outputBytes(h);
+  // Scratch: fan-order triangles, adjacency (3 per triangle, 2 per vertex)
+  // and the quantised values of the widest array.
+  let widest = 3;
+  for (const fa of h.floats) widest = Math.max(widest, fa.dim);
+  for (const ia of h.ints) widest = Math.max(widest, ia.dim);
+  const scratch = 4 * (3 * h.ntriangles * 3 + 6 * h.ncoord + widest * h.ncoord);
+  if (bytes + scratch > limits.maxBytes) fail('OVER_LIMIT', `${bytes + scratch} bytes`, 0);
+  return { bytes, scratch };
+}
+
+/** Reads the header only (and the connectivity mask).  Returns the header
+ * fields and the memory a decode needs ({outputBytes, scratchBytes}).
+ * Throws Sc3dmcError. */
+export function probe(bytes, limits = LIMITS_DEFAULT) {
+  const { h } = readHeader(bytes, limits);
+  const { bytes: out, scratch } = checkBytes(h, limits);
+  return {
+    streamType: h.streamType, streamSize: h.streamSize, ncoord: h.ncoord, nnormal: h.nnormal,
+    ntriangles: h.ntriangles, nfloat: h.nfloat, nint: h.nint,
+    triangleOrderCoded: h.triangleOrderCoded, coordQbits: h.coordQbits, normalQbits: h.normalQbits,
+    floats: h.floats.map(({ dim, type, qbits }) => ({ dim, type, qbits })),
+    ints: h.ints.map(({ dim, type }) => ({ dim, type })),
+    outputBytes: out, scratchBytes: scratch,
+  };
+}
+
+// ---------------------------------------------------------------------------
+// Connectivity symbol blocks (§6.1)
+
+const ESC = 'esc', PLAIN = 'plain', BITS = 'bits';
+
+// Reads one block into an Int32Array of at most maxCount entries.
+// kind ESC: escape coded (binary: biased minv; ASCII: UV, or SV if signed);
+// PLAIN: configs; BITS: operations.
+function readBlock(r, what, kind, M, maxCount, signed) {
+  const start = r.pos;
+  const size = r.u32(`${what} size`);
+  const count = r.u32(`${what} count`);
+  if (size > r.end - start) fail('TRUNCATED', `${what}: block of ${size} bytes`, start);
+  const end = start + size;
+  if (count > maxCount) fail('BAD_CONNECTIVITY', `${what}: ${count} entries, at most ${maxCount}`, start);
+  const out = new Int32Array(count);
+  if (r.ascii) {
+    const br = new Reader(r.b, r.pos, end, true);
+    if (kind === BITS) {
+      for (let i = 0; i < count; i += 7) {
+        const s = br.u8(what);
+        for (let h = 0; h < 7 && i + h < count; h++) out[i + h] = (s >> h) & 1;
+      }
+    } else {
+      for (let i = 0; i < count; i++) out[i] = checkInt(signed ? br.sv(what) : br.uv(what), what, br.pos);
+    }
+    if (br.pos !== end) fail('BAD_SECTION_SIZE', `${what}: ${end - br.pos} unread bytes`, start);
+    r.pos = end;
+    return out;
+  }
+  if (count === 0) {
+    if (size !== 8) fail('BAD_SECTION_SIZE', `${what}: empty block of ${size} bytes`, start);
+    return out;
+  }
+  let minv = 0;
+  if (kind !== BITS) {
+    minv = r.u32(`${what} minv`);
+    if (kind === ESC) minv -= MINV_BIAS;
+  }
+  if (end < r.pos) fail('BAD_SECTION_SIZE', `${what}: block of ${size} bytes`, start);
+  const ac = new ArithDecoder(r.b, r.pos, end);
+  if (kind === BITS) {
+    const m = new BitModel();
+    for (let i = 0; i < count; i++) out[i] = ac.bit(m);
+  } else if (kind === PLAIN) {
+    const m = new DataModel(11);
+    for (let i = 0; i < count; i++) out[i] = checkInt(ac.symbol(m) + minv, what, start);
+  } else {
+    const m = new DataModel(M + 2), b1 = new BitModel();
+    for (let i = 0; i < count; i++) {
+      let x = ac.symbol(m);
+      if (x === M) x += ac.expGolomb(0, b1, start);
+      out[i] = checkInt(x + minv, what, start);
+    }
+  }
+  r.pos = end;
+  return out;
+}
+
+function checkInt(v, what, offset) {
+  if (v > Q_LIMIT || v < -Q_LIMIT - 1) fail('BAD_VALUE', `${what}: ${v}`, offset);
+  return v;
+}
+
+// ---------------------------------------------------------------------------
+// Connectivity reconstruction (§6.2)
+
+function decodeConnectivity(r, h) {
+  const nv = h.ncoord, nt = h.ntriangles;
+  const start = r.pos - 1;           // the mask byte was read with the header
+  h.maxV2T = r.u32('maxV2T');
+  const maxFans = nt, maxFanVerts = 2 * nt;  // every fan has >= 1 triangle
+  const numFans = readBlock(r, 'numTFANs', ESC, 4, nv, false);
+  const degrees = readBlock(r, 'degrees', ESC, 16, maxFans, false);
+  const configs = readBlock(r, 'configs', PLAIN, 10, maxFans, false);
+  const ops = readBlock(r, 'operations', BITS, 0, maxFanVerts, false);
+  const indices = readBlock(r, 'indices', ESC, 8, maxFanVerts, true);
+  const order = h.triangleOrderCoded ? readBlock(r, 'triangle order', ESC, 16, nt, false) : null;
+  h.connectivityBytes = r.pos - start;
+
+  const tris = new Uint32Array(3 * nt);
+  // Incident triangles of each vertex so far, as linked corner lists in
+  // creation order (corner c = 3·triangle + k).
+  const head = new Int32Array(nv).fill(-1), tail = new Int32Array(nv), nextCorner = new Int32Array(3 * nt);
+  const mark = new Int32Array(nv);
+  const visited = new Int32Array(nv), val = new Int32Array(nv);
+  let next = 0, ntri = 0;
+  let iFan = 0, iDeg = 0, iCfg = 0, iOp = 0, iIdx = 0;
+  const bad = (msg, item = -1) => fail('BAD_CONNECTIVITY', msg, start, item);
+
+  for (let f = 0; f < nv; f++) {
+    if (f === next) next++;
+    // Local state: conquered triangles and the visited list.
+    let conquered = 0, nvis = 0;
+    for (let c = head[f]; c >= 0; c = nextCorner[c]) {
+      conquered++;
+      const t3 = c - (c % 3);
+      for (let k = 0; k < 3; k++) {
+        const w = tris[t3 + k];
+        if (w > f && mark[w]++ === 0) visited[nvis++] = w;
+      }
+    }
+    const vis = visited.subarray(0, nvis);
+    vis.sort();
+    for (let i = 0; i < nvis; i++) {
+      val[i] = mark[vis[i]];
+      mark[vis[i]] = 0;
+    }
+    if (nvis > 2) {
+      // Valence-1 entries bubble towards the front.
+      for (let x = 1; x < nvis; x++) {
+        if (val[x] !== 1) continue;
+        for (let y = x; y > 0 && val[y] < val[y - 1]; y--) {
+          const tv = val[y]; val[y] = val[y - 1]; val[y - 1] = tv;
+          const tw = visited[y]; visited[y] = visited[y - 1]; visited[y - 1] = tw;
+        }
+      }
+    }
+    if (iFan >= numFans.length) bad('numTFANs exhausted', f);
+    const nf = numFans[iFan++];
+    if (nf < 0) bad(`negative fan count ${nf}`, f);
+    for (let fan = 0; fan < nf; fan++) {
+      if (iDeg >= degrees.length || iCfg >= configs.length) bad('degrees or configs exhausted', f);
+      const degree = degrees[iDeg++] + 2 - conquered;
+      const cfg = configs[iCfg++];
+      if (degree < 2) bad(`fan degree ${degree}`, f);
+      if (cfg < 0 || cfg > 9) bad(`fan config ${cfg}`, f);
+      if (ntri + degree - 1 > nt) bad(`more than ${nt} triangles`, f);
+      // Fan vertex k, resolved left to right (§6.2 table).
+      let prev = -1;
+      for (let k = 0; k < degree; k++) {
+        let w;
+        const first = k === 0, last = k === degree - 1;
+        let kind;  // 0 new, 1 coded, 2 V[0], 3 V[1]
+        switch (cfg) {
+          case 0: kind = first ? 2 : last ? 3 : 0; break;
+          case 1: kind = first ? 2 : last ? 3 : 1; break;
+          case 2: kind = last ? 2 : 0; break;
+          case 3: kind = last ? 3 : 0; break;
+          case 4: kind = first ? 2 : 0; break;
+          case 5: kind = first ? 3 : 0; break;
+          case 6: kind = 0; break;
+          case 7: kind = first ? 3 : last ? 2 : 0; break;
+          case 8: kind = first ? 3 : last ? 2 : 1; break;
+          default: kind = 1; break;
+        }
+        if (kind === 1) {
+          if (iOp >= ops.length) bad('operations exhausted', f);
+          if (ops[iOp++] === 1) {
+            if (iIdx >= indices.length) bad('indices exhausted', f);
+            const i = indices[iIdx++];
+            if (i < 0) {
+              if (-i - 1 >= nvis) fail('INDEX_OUT_OF_RANGE', `visited position ${-i - 1} of ${nvis}`, start, f);
+              w = visited[-i - 1];
+            } else {
+              w = f + i;
+              if (w >= next) fail('INDEX_OUT_OF_RANGE', `vertex ${w} not yet decoded`, start, f);
+            }
+          } else {
+            kind = 0;
+          }
+        } else if (kind >= 2) {
+          const pos = kind - 2;
+          if (pos >= nvis) fail('INDEX_OUT_OF_RANGE', `visited position ${pos} of ${nvis}`, start, f);
+          w = visited[pos];
+        }
+        if (kind === 0) {
+          if (next >= nv) bad(`more than ${nv} vertices`, f);
+          w = next++;
+          visited[nvis++] = w;
+        }
+        if (k > 0) {
+          const t3 = 3 * ntri++;
+          tris[t3] = f; tris[t3 + 1] = prev; tris[t3 + 2] = w;
+          for (let j = 0; j < 3; j++) {
+            const v = tris[t3 + j], c = t3 + j;
+            nextCorner[c] = -1;
+            if (head[v] < 0) head[v] = c;
+            else nextCorner[tail[v]] = c;
+            tail[v] = c;
+          }
+        }
+        prev = w;
+      }
+    }
+  }
+  if (ntri !== nt) bad(`${ntri} triangles decoded, header says ${nt}`);
+  if (next !== nv) bad(`${next} vertices decoded, header says ${nv}`);
+  if (iFan !== numFans.length || iDeg !== degrees.length || iCfg !== configs.length ||
+      iOp !== ops.length || iIdx !== indices.length) bad('unused connectivity symbols');
+  return { tris, order };
+}
+
+// Vertex -> incident triangles (creation order, a triangle listed once per
+// corner) as compressed rows.
+function adjacency(tris, nv) {
+  const start = new Uint32Array(nv + 1);
+  for (let c = 0; c < tris.length; c++) start[tris[c] + 1]++;
+  let maxAdj = 0;
+  for (let v = 0; v < nv; v++) {
+    maxAdj = Math.max(maxAdj, start[v + 1]);
+    start[v + 1] += start[v];
+  }
+  const fill = start.slice(0, nv);
+  const list = new Uint32Array(tris.length);
+  for (let c = 0; c < tris.length; c++) list[fill[tris[c]]++] = (c / 3) | 0;
+  return { start, list, maxAdj };
+}
+
+// Triangle order (§6.2, last paragraph): fan order -> output order.
+function reorderTriangles(tris, order, offset) {
+  const nt = order.length, out = new Uint32Array(tris.length), filled = new Uint8Array(nt);
+  let prev = 0;
+  for (let i = 0; i < nt; i++) {
+    const t = unzz(order[i] >>> 0) + prev;
+    if (t < 0 || t >= nt || filled[t]) fail('INDEX_OUT_OF_RANGE', `triangle order position ${t}`, offset, i);
+    filled[t] = 1;
+    out[3 * t] = tris[3 * i]; out[3 * t + 1] = tris[3 * i + 1]; out[3 * t + 2] = tris[3 * i + 2];
+    prev = t + 1;
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------
+// Attribute arrays (§8)
+
+// Keeps the NEIGH smallest distinct keys (c, b, a), sorted, in cand (3 ints
+// each); returns the new count.
+function insertCandidate(cand, n, k0, k1, k2) {
+  for (let j = 0; j < n; j++) {
+    const o = 3 * j, c0 = cand[o], c1 = cand[o + 1], c2 = cand[o + 2];
+    if (c0 === k0 && c1 === k1 && c2 === k2) return n;
+    if (k0 < c0 || (k0 === c0 && (k1 < c1 || (k1 === c1 && k2 < c2)))) {
+      if (j === 0) { cand[3] = c0; cand[4] = c1; cand[5] = c2; }   // NEIGH = 2
+      cand[o] = k0; cand[o + 1] = k1; cand[o + 2] = k2;
+      return n < NEIGH ? n + 1 : n;
+    }
+  }
+  if (n === NEIGH) return n;
+  cand[3 * n] = k0; cand[3 * n + 1] = k1; cand[3 * n + 2] = k2;
+  return n + 1;
+}
+
+// Prediction candidates of vertex v (§8.3).  A key with c < 0 is the
+// parallelogram a + b - (-c - 1), any other the neighbour c.  Because only
+// the smallest keys are kept, the visiting order does not matter.
+function candidates(v, mode, parallelogram, tris, adj, cand) {
+  let n = 0;
+  if (mode === PRED_NONE) return 0;
+  const { start, list } = adj;
+  for (let i = start[v], e = start[v + 1]; i < e; i++) {
+    const t3 = 3 * list[i];
+    const t0 = tris[t3], t1 = tris[t3 + 1], t2 = tris[t3 + 2];
+    if (parallelogram) {
+      let a, b;
+      if (t0 === v) { a = t1; b = t2; } else if (t1 === v) { a = t0; b = t2; } else { a = t0; b = t1; }
+      if (a < v && b < v) {
+        for (let j = start[a], je = start[a + 1]; j < je; j++) {
+          const u3 = 3 * list[j];
+          let c = -1, hasB = false;
+          for (let k = 0; k < 3; k++) {
+            const x = tris[u3 + k];
+            if (x === b) hasB = true;
+            if (x < v && x !== a && x !== b) c = x;
+          }
+          if (c !== -1 && hasB) n = insertCandidate(cand, n, -c - 1, Math.max(a, b), Math.min(a, b));
+        }
+      }
+    }
+    if (t0 < v) n = insertCandidate(cand, n, t0, -1, -1);
+    if (t1 < v) n = insertCandidate(cand, n, t1, -1, -1);
+    if (t2 < v) n = insertCandidate(cand, n, t2, -1, -1);
+  }
+  return n;
+}
+
+// Reads the quantised values of one array into q (n × D, Int32Array; D = 2
+// for mode-6 normals, which also return their cube-face offsets).  Returns
+// {mode, faces, bytes}.
+function decodeArray(r, h, what, n, D, isInt, normals, tris, adj, q) {
+  const start = r.pos;
+  const size = r.u32(`${what} size`);
+  const mask = r.u8(`${what} mask`);
+  if (size > r.end - start) fail('TRUNCATED', `${what}: array of ${size} bytes`, start);
+  if (size < r.pos - start) fail('BAD_SECTION_SIZE', `${what}: array of ${size} bytes`, start);
+  const end = start + size;
+  const mode = mask & 7, binar = (mask >> 4) & 7;
+  if (mask & 0x88) fail('BAD_BINARIZATION', `${what}: mask 0x${mask.toString(16)}`, start + (r.ascii ? 5 : 4));
+  if (binar !== (r.ascii ? BIN_ASCII : BIN_AC_EGC)) fail('BAD_BINARIZATION', `${what}: binarization ${binar}`, start);
+  const surf = !isInt && mode === PRED_SURF_NORMALS;
+  if (surf && !normals) fail('BAD_PREDICTION', `${what}: surface normal prediction`, start);
+  if (!isInt && mode !== PRED_NONE && mode !== PRED_DIFFERENTIAL && mode !== PRED_PARALLELOGRAM && !surf)
+    fail('BAD_PREDICTION', `${what}: mode ${mode}`, start);
+  const parallelogram = !isInt && mode === PRED_PARALLELOGRAM;
+  if (surf) D = 2;                    // two in-face coordinates (§9)
+  // Integer arrays: every mode but 0 uses neighbour candidates (§8.4).
+  const cmode = isInt && mode !== PRED_NONE ? PRED_DIFFERENTIAL : mode;
+
+  let faces = null;
+  let ac = null, b1 = null, mvals = null, mpred = null, M = 0, expK = 0, pr = null, ar = null;
+  if (r.ascii) {
+    ar = new Reader(r.b, r.pos, end, true);
+    if (surf) {
+      faces = new Int8Array(n);
+      for (let v = 0; v < n; v++) faces[v] = ar.sv(`${what} faces`);   // stored through a C char
+    }
+    pr = new Reader(r.b, end, r.end, true);
+    const psize = pr.u32(`${what} predictor size`);
+    if (psize < 5 || psize > r.end - end) fail('BAD_SECTION_SIZE', `${what}: predictor block of ${psize} bytes`, end);
+    pr.end = end + psize;
+  } else {
+    ac = new ArithDecoder(r.b, r.pos, end);
+    b1 = new BitModel();
+    expK = ac.expGolomb(0, b1, start);
+    M = ac.expGolomb(0, b1, start);
+    if (expK > EG_MAX_BITS || M > 2046) fail('BAD_VALUE', `${what}: exp_k ${expK}, M ${M}`, start);
+    mvals = new DataModel(M + 2);
+    mpred = new DataModel(NEIGH + 1);
+    if (surf) {
+      const dm = new DataModel(12);
+      faces = new Int8Array(n);
+      for (let v = 0; v < n; v++) faces[v] = unzz(ac.symbol(dm));
+    }
+  }
+  const residual = ac
+    ? () => { let x = ac.symbol(mvals); if (x === M) x += ac.expGolomb(expK, b1, start); return x; }
+    : () => ar.uv(what);
+
+  const cand = new Int32Array(3 * NEIGH);
+  for (let v = 0; v < n; v++) {
+    const o = v * D;
+    const nc = candidates(v, cmode, parallelogram, tris, adj, cand);
+    if (nc >= 2) {
+      const p = ac ? ac.symbol(mpred) : pr.u8(`${what} predictor`);
+      if (p >= NEIGH) fail('BAD_VALUE', `${what}: predictor ${p}`, start, v);
+      const k0 = cand[3 * p];
+      for (let i = 0; i < D; i++) {
+        const pred = k0 < 0
+          ? q[cand[3 * p + 1] * D + i] + q[cand[3 * p + 2] * D + i] - q[(-k0 - 1) * D + i]
+          : q[k0 * D + i];
+        q[o + i] = checkQ(unzz(residual()) + pred, what, start, v);
+      }
+    } else if (v > 0 && cmode !== PRED_NONE) {
+      for (let i = 0; i < D; i++) q[o + i] = checkQ(unzz(residual()) + q[o - D + i], what, start, v);
+    } else {
+      for (let i = 0; i < D; i++) q[o + i] = checkQ(residual(), what, start, v);
+    }
+  }
+  if (ar) {
+    if (ar.pos !== end) fail('BAD_SECTION_SIZE', `${what}: ${end - ar.pos} unread bytes`, start);
+    if (pr.pos !== pr.end) fail('BAD_SECTION_SIZE', `${what}: ${pr.end - pr.pos} unread predictor bytes`, end);
+    r.pos = pr.end;
+  } else {
+    r.pos = end;
+  }
+  return { mode, faces, bytes: r.pos - start };
+}
+
+function checkQ(x, what, offset, v) {
+  if (x > Q_LIMIT || x < -Q_LIMIT - 1) fail('BAD_VALUE', `${what}: quantised value ${x}`, offset, v);
+  return x;
+}
+
+// Dequantisation in float (§8.2): x = float(Q)·idelta + min.
+function dequantize(q, n, D, min, max, qbits, out) {
+  const fr = Math.fround;
+  const scale = new Float32Array(D);
+  for (let d = 0; d < D; d++) {
+    const range = fr(max[d] - min[d]);
+    scale[d] = range > 0 ? fr(range / fr(2 ** qbits - 1)) : 1;
+  }
+  for (let v = 0, o = 0; v < n; v++) {
+    for (let d = 0; d < D; d++, o++) out[o] = fr(fr(q[o]) * scale[d]) + min[d];
+  }
+}
+
+// Surface-normal prediction (§9).
+function decodeNormals(q, faces, qbits, coordQ, tris, adj, out) {
+  const fr = Math.fround;
+  const n = faces.length, { start, list } = adj;
+  const scale = fr(4 / fr(2 ** (qbits + 1) - 1));  // min -2, max 2 on qbits + 1 bits
+  // Cross products are exact in Numbers while their sums stay below 2^53.
+  let qmin = 0, qmax = 0;
+  for (let i = 0; i < coordQ.length; i++) {
+    if (coordQ[i] < qmin) qmin = coordQ[i];
+    if (coordQ[i] > qmax) qmax = coordQ[i];
+  }
+  const span = qmax - qmin;
+  const exact = 2 * span * span * adj.maxAdj <= Number.MAX_SAFE_INTEGER;
+  const n0 = [0, 0, 0];
+  for (let v = 0; v < n; v++) {
+    if (exact) crossSum(v, coordQ, tris, start, list, n0);
+    else crossSumBig(v, coordQ, tris, start, list, n0);
+    const [nx, ny, nz] = n0;
+    let norm0 = fr(Math.sqrt(toDouble(nx) * toDouble(nx) + toDouble(ny) * toDouble(ny) + toDouble(nz) * toDouble(nz)));
+    if (norm0 === 0) norm0 = 1;
+    // Cube face of the predictor (§9), on the exact integers.
+    const ax = abs(nx), ay = abs(ny), az = abs(nz);
+    let na0, nb0, face0;
+    if (az >= ax && az >= ay) { face0 = nz >= 0 ? 0 : 1; na0 = nx; nb0 = ny; }
+    else if (ay >= ax && ay >= az) { face0 = ny >= 0 ? 2 : 3; na0 = nz; nb0 = nx; }
+    else { face0 = nx >= 0 ? 4 : 5; na0 = ny; nb0 = nz; }
+    if (face0 & 1) { na0 = -na0; nb0 = -nb0; }
+    let pa = fr(toFloat(na0) / norm0), pb = fr(toFloat(nb0) / norm0);
+    const face1 = (face0 + faces[v]) << 24 >> 24;   // 8-bit signed, as the reference
+    if (face1 < 0 || face1 > 5) fail('BAD_VALUE', `normal cube face ${face1}`, -1, v);
+    if (face1 >> 1 !== face0 >> 1) pa = pb = 0;
+    const a = fr(fr(fr(fr(q[2 * v]) * scale) - 2) + pa);
+    const b = fr(fr(fr(fr(q[2 * v + 1]) * scale) - 2) + pb);
+    cubeToSphere(a, b, face1, out, 3 * v);
+  }
+}
+
+const abs = (x) => (x < 0 ? -x : x);
+const toDouble = (x) => Number(x);
+
+// int -> float32 rounded once (a BigInt is first cut to 26 significant bits
+// plus a sticky bit, so the double is exact and fround rounds correctly).
+function toFloat(x) {
+  if (typeof x === 'number') return Math.fround(x);
+  const neg = x < 0n, m = neg ? -x : x;
+  const len = m.toString(2).length;
+  if (len <= 53) return Math.fround(Number(x));
+  const sh = BigInt(len - 26);
+  let top = m >> sh;
+  if ((top << sh) !== m) top |= 1n;
+  const r = Math.fround(Number(top) * 2 ** (len - 26));
+  return neg ? -r : r;
+}
+
+function crossSum(v, Q, tris, start, list, n0) {
+  let nx = 0, ny = 0, nz = 0;
+  for (let i = start[v], e = start[v + 1]; i < e; i++) {
+    const t3 = 3 * list[i];
+    const a = 3 * tris[t3], b = 3 * tris[t3 + 1], c = 3 * tris[t3 + 2];
+    const e1x = Q[b] - Q[a], e1y = Q[b + 1] - Q[a + 1], e1z = Q[b + 2] - Q[a + 2];
+    const e2x = Q[c] - Q[a], e2y = Q[c + 1] - Q[a + 1], e2z = Q[c + 2] - Q[a + 2];
+    nx += e1y * e2z - e1z * e2y;
+    ny += e1z * e2x - e1x * e2z;
+    nz += e1x * e2y - e1y * e2x;
+  }
+  n0[0] = nx; n0[1] = ny; n0[2] = nz;
+}
+
+function crossSumBig(v, Q, tris, start, list, n0) {
+  let nx = 0n, ny = 0n, nz = 0n;
+  for (let i = start[v], e = start[v + 1]; i < e; i++) {
+    const t3 = 3 * list[i];
+    const a = 3 * tris[t3], b = 3 * tris[t3 + 1], c = 3 * tris[t3 + 2];
+    const e1x = BigInt(Q[b] - Q[a]), e1y = BigInt(Q[b + 1] - Q[a + 1]), e1z = BigInt(Q[b + 2] - Q[a + 2]);
+    const e2x = BigInt(Q[c] - Q[a]), e2y = BigInt(Q[c + 1] - Q[a + 1]), e2z = BigInt(Q[c + 2] - Q[a + 2]);
+    nx += e1y * e2z - e1z * e2y;
+    ny += e1z * e2x - e1x * e2z;
+    nz += e1x * e2y - e1y * e2x;
+  }
+  n0[0] = nx; n0[1] = ny; n0[2] = nz;
+}
+
+// s(p, q) of §9: squares rounded to float, the rest in double.
+function third(p, q) {
+  const t = 1 - Math.fround(p * p) - Math.fround(q * q);
+  return Math.fround(Math.sqrt(t > 0 ? t : 0));
+}
+
+function cubeToSphere(a, b, face, out, o) {
+  switch (face) {
+    case 0: out[o] = a; out[o + 1] = b; out[o + 2] = third(a, b); break;
+    case 1: out[o] = -a; out[o + 1] = -b; out[o + 2] = -third(-a, -b); break;
+    case 2: out[o + 2] = a; out[o] = b; out[o + 1] = third(b, a); break;
+    case 3: out[o + 2] = -a; out[o] = -b; out[o + 1] = -third(-b, -a); break;
+    case 4: out[o + 1] = a; out[o + 2] = b; out[o] = third(a, b); break;
+    default: out[o + 1] = -a; out[o + 2] = -b; out[o] = -third(-a, -b); break;
+  }
+}
+
+/**
+ * Decodes a whole stream.  Returns the mesh, every per-vertex array in
+ * decoded order (SC3DMC.md §10):
+ *   { ncoord, nnormal, ntriangles, nfloat, nint,
+ *     coords: Float32Array(3·ncoord), normals: Float32Array(3·nnormal) | null,
+ *     triangles: Uint32Array(3·ntriangles),
+ *     floats: [{ dim, type, qbits, pred, min, max, sectionBytes, data: Float32Array }],
+ *     ints:   [{ dim, type, pred, sectionBytes, data: Int32Array }],
+ *     streamType, streamSize, encodeMode, creaseAngle, flags, triangleOrderCoded,
+ *     coordMin, coordMax, coordQbits, coordPred, normalMin, normalMax,
+ *     normalQbits, normalPred, connectivityBytes, coordBytes, normalBytes }
+ * Throws Sc3dmcError.
+ */
+export function decode(bytes, limits = LIMITS_DEFAULT) {
+  const { h, r } = readHeader(bytes, limits);
+  checkBytes(h, limits);
+  const nv = h.ncoord;
+  const { tris, order } = decodeConnectivity(r, h);
+  const adj = adjacency(tris, nv);
+
+  const coordQ = new Int32Array(3 * nv);
+  const cr = decodeArray(r, h, 'coordinates', nv, 3, false, false, tris, adj, coordQ);
+  const coords = new Float32Array(3 * nv);
+  dequantize(coordQ, nv, 3, h.coordMin, h.coordMax, h.coordQbits, coords);
+
+  let normals = null, nr = { mode: 0, bytes: 0 };
+  if (h.nnormal > 0) {
+    normals = new Float32Array(3 * nv);
+    const nq = new Int32Array(3 * nv);   // mode 6 uses 2 per vertex
+    nr = decodeArray(r, h, 'normals', nv, 3, false, true, tris, adj, nq);
+    if (nr.faces) decodeNormals(nq, nr.faces, h.normalQbits, coordQ, tris, adj, normals);
+    else dequantize(nq, nv, 3, h.normalMin, h.normalMax, h.normalQbits, normals);
+  }
+
+  const floats = [];
+  for (let a = 0; a < h.nfloat; a++) {
+    const fa = h.floats[a];
+    const out = { dim: fa.dim, type: fa.type, qbits: fa.qbits, pred: 0, min: fa.min, max: fa.max, sectionBytes: 0, data: null };
+    if (fa.n > 0) {
+      const q = new Int32Array(nv * fa.dim);
+      const res = decodeArray(r, h, `float attribute ${a}`, nv, fa.dim, false, false, tris, adj, q);
+      out.pred = res.mode;
+      out.sectionBytes = res.bytes;
+      out.data = new Float32Array(nv * fa.dim);
+      dequantize(q, nv, fa.dim, fa.min, fa.max, fa.qbits, out.data);
+    } else {
+      out.data = new Float32Array(0);
+    }
+    floats.push(out);
+  }
+  const ints = [];
+  for (let a = 0; a < h.nint; a++) {
+    const ia = h.ints[a];
+    const out = { dim: ia.dim, type: ia.type, pred: 0, sectionBytes: 0, data: new Int32Array(ia.n * ia.dim) };
+    if (ia.n > 0) {
+      const res = decodeArray(r, h, `int attribute ${a}`, nv, ia.dim, true, false, tris, adj, out.data);
+      out.pred = res.mode;
+      out.sectionBytes = res.bytes;
+    }
+    ints.push(out);
+  }
+  if (r.pos !== bytes.length) fail('TRAILING_BYTES', `${bytes.length - r.pos} bytes`, r.pos);
+
+  return {
+    ncoord: nv, nnormal: h.nnormal, ntriangles: h.ntriangles, nfloat: h.nfloat, nint: h.nint,
+    coords, normals,
+    triangles: order ? reorderTriangles(tris, order, h.connectivityOffset) : tris,
+    floats, ints,
+    streamType: h.streamType, streamSize: h.streamSize, encodeMode: h.encodeMode,
+    creaseAngle: h.creaseAngle, flags: h.flags, triangleOrderCoded: h.triangleOrderCoded,
+    coordMin: h.coordMin, coordMax: h.coordMax, coordQbits: h.coordQbits, coordPred: cr.mode,
+    normalMin: h.normalMin, normalMax: h.normalMax, normalQbits: h.normalQbits, normalPred: nr.mode,
+    connectivityBytes: h.connectivityBytes, coordBytes: cr.bytes, normalBytes: nr.bytes,
+  };
+}
