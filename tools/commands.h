@@ -5,12 +5,14 @@
 #define W3DC_COMMANDS_H
 
 #define W3DC_COMMANDS(COMMAND)                                                \
-    COMMAND(version, "print the version of w3dc and of its stream formats")
+    COMMAND(version, "print the version of w3dc and of its stream formats")  \
+    COMMAND(decode, "dump an .s3d, .anm or .bba stream as text")
 
 /* The stream dumps of `w3dc decode FILE`, chosen by the file's extension:
  * DECODER(name, ".ext") for each, implemented as
  * `int w3dc_decode_<name>(int argc, char **argv)` with argv[1] the file. */
-#define W3DC_DECODERS(DECODER)
+#define W3DC_DECODERS(DECODER)                                                \
+    DECODER(s3d, ".s3d")
 
 #define COMMAND(name, summary) int w3dc_cmd_##name(int argc, char **argv);
 W3DC_COMMANDS(COMMAND)

@@ -1,0 +1,375 @@
+/* The FastAC arithmetic coder of SC3DMC (A. Said), its adaptive models,
+ * Exp-Golomb and escape coding: SC3DMC.md §5.  All state is 32-bit
+ * unsigned; the constants below are the ones of §5.1. */
+#include <assert.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sc3dmc_internal.h"
+
+#define AC_MIN_LEN 0x01000000u  /* 2^24 */
+#define AC_MAX_LEN 0xFFFFFFFFu
+#define BM_SHIFT 13u
+#define BM_MAX (1u << BM_SHIFT)
+#define DM_SHIFT 15u
+#define DM_MAX (1u << DM_SHIFT)
+
+/* ---- models ------------------------------------------------------------- */
+
+void w3dc__bit_model_init(struct w3dc__bit_model *m)
+{
+    m->c0 = 1;
+    m->n = 2;
+    m->p0 = BM_MAX / 2;
+    m->cycle = m->left = 4;
+}
+
+static void bit_model_update(struct w3dc__bit_model *m)
+{
+    m->n += m->cycle;
+    if (m->n > BM_MAX) {
+        m->n = (m->n + 1) >> 1;
+        m->c0 = (m->c0 + 1) >> 1;
+        if (m->c0 == m->n)
+            m->n++;
+    }
+    m->p0 = (m->c0 * (0x80000000u / m->n)) >> (31 - BM_SHIFT);
+    m->cycle = (5 * m->cycle) >> 2;
+    if (m->cycle > 64)
+        m->cycle = 64;
+    m->left = m->cycle;
+}
+
+static void data_model_update(struct w3dc__data_model *m)
+{
+    uint32_t scale, sum = 0, max_cycle = (m->nsym + 6) << 3;
+    m->total += m->cycle;
+    if (m->total > DM_MAX) {
+        m->total = 0;
+        for (uint32_t k = 0; k < m->nsym; k++)
+            m->total += (m->count[k] = (m->count[k] + 1) >> 1);
+    }
+    scale = 0x80000000u / m->total;
+    if (m->table_size == 0) {
+        for (uint32_t k = 0; k < m->nsym; k++) {
+            m->dist[k] = (scale * sum) >> (31 - DM_SHIFT);
+            sum += m->count[k];
+        }
+    } else {
+        /* table[t] = largest symbol s with dist[s] <= t << table_shift */
+        uint32_t t = 0;
+        m->table[0] = 0;
+        for (uint32_t k = 0; k < m->nsym; k++) {
+            uint32_t w;
+            m->dist[k] = (scale * sum) >> (31 - DM_SHIFT);
+            sum += m->count[k];
+            w = m->dist[k] >> m->table_shift;
+            while (t < w)
+                m->table[++t] = k - 1;
+        }
+        while (t <= m->table_size)
+            m->table[++t] = m->nsym - 1;
+    }
+    m->cycle = (5 * m->cycle) >> 2;
+    if (m->cycle > max_cycle)
+        m->cycle = max_cycle;
+    m->left = m->cycle;
+}
+
+void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym)
+{
+    assert(nsym >= 2 && nsym <= W3DC__DM_MAX_SYMBOLS);
+    m->nsym = nsym;
+    m->table_size = 0;
+    m->table_shift = 0;
+    if (nsym > 16) {
+        /* The lookup accelerates decoding only; it does not change the
+         * symbols (any exact search finds the same one, §5.1). */
+        uint32_t bits = 3;
+        while (nsym > (1u << (bits + 2)))
+            bits++;
+        m->table_size = 1u << bits;
+        m->table_shift = DM_SHIFT - bits;
+    }
+    for (uint32_t k = 0; k < nsym; k++)
+        m->count[k] = 1;
+    m->total = 0;
+    m->cycle = nsym;
+    data_model_update(m);
+    m->cycle = m->left = (nsym + 6) >> 1;
+}
+
+static inline void data_model_count(struct w3dc__data_model *m, uint32_t s)
+{
+    m->count[s]++;
+    if (--m->left == 0)
+        data_model_update(m);
+}
+
+/* ---- decoder ------------------------------------------------------------ */
+
+static inline uint32_t next_byte(struct w3dc__ac_dec *d)
+{
+    return d->p < d->end ? *d->p++ : 0;
+}
+
+static inline void dec_renorm(struct w3dc__ac_dec *d)
+{
+    do {
+        d->value = (d->value << 8) | next_byte(d);
+        d->length <<= 8;
+    } while (d->length < AC_MIN_LEN);
+}
+
+void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end)
+{
+    d->p = p;
+    d->end = end;
+    d->length = AC_MAX_LEN;
+    d->value = next_byte(d) << 24;
+    d->value |= next_byte(d) << 16;
+    d->value |= next_byte(d) << 8;
+    d->value |= next_byte(d);
+}
+
+unsigned w3dc__ac_dec_bit_static(struct w3dc__ac_dec *d)
+{
+    uint32_t x = (BM_MAX / 2) * (d->length >> BM_SHIFT);
+    unsigned bit = d->value >= x;
+    if (bit) {
+        d->value -= x;
+        d->length -= x;
+    } else {
+        d->length = x;
+    }
+    if (d->length < AC_MIN_LEN)
+        dec_renorm(d);
+    return bit;
+}
+
+unsigned w3dc__ac_dec_bit(struct w3dc__ac_dec *d, struct w3dc__bit_model *m)
+{
+    uint32_t x = m->p0 * (d->length >> BM_SHIFT);
+    unsigned bit = d->value >= x;
+    if (bit) {
+        d->value -= x;
+        d->length -= x;
+    } else {
+        d->length = x;
+        m->c0++;
+    }
+    if (d->length < AC_MIN_LEN)
+        dec_renorm(d);
+    if (--m->left == 0)
+        bit_model_update(m);
+    return bit;
+}
+
+uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__data_model *m)
+{
+    uint32_t s, hi, x, y, L = d->length >> DM_SHIFT;
+    uint32_t dv = d->value / L;
+    if (dv >= DM_MAX) {
+        /* Only in a corrupt stream (value >= length): every dist is below
+         * 2^15, so the last symbol is the exact answer. */
+        s = m->nsym - 1;
+    } else {
+        if (m->table_size) {
+            uint32_t t = dv >> m->table_shift;
+            s = m->table[t];
+            hi = m->table[t + 1] + 1;
+        } else {
+            s = 0;
+            hi = m->nsym;
+        }
+        while (hi - s > 1) {  /* largest s with dist[s] <= dv */
+            uint32_t mid = (s + hi) >> 1;
+            if (m->dist[mid] > dv)
+                hi = mid;
+            else
+                s = mid;
+        }
+    }
+    x = m->dist[s] * L;
+    y = s == m->nsym - 1 ? d->length : m->dist[s + 1] * L;
+    d->value -= x;
+    d->length = y - x;
+    if (d->length < AC_MIN_LEN)
+        dec_renorm(d);
+    data_model_count(m, s);
+    return s;
+}
+
+int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
+                               struct w3dc__bit_model *b1)
+{
+    uint64_t v = 0, r = 0;
+    while (w3dc__ac_dec_bit(d, b1)) {
+        v += (uint64_t)1 << k;
+        if (++k > 32)
+            return -1;
+    }
+    while (k > 0)
+        r |= (uint64_t)w3dc__ac_dec_bit_static(d) << --k;
+    v += r;
+    return v > UINT32_MAX ? -1 : (int64_t)v;
+}
+
+int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__data_model *m,
+                             uint32_t M, uint32_t k, struct w3dc__bit_model *b1)
+{
+    int64_t u = w3dc__ac_dec_symbol(d, m), e;
+    if (u != (int64_t)M)
+        return u;
+    e = w3dc__ac_dec_expgolomb(d, k, b1);
+    return e < 0 ? -1 : u + e;
+}
+
+/* ---- encoder ------------------------------------------------------------ */
+
+int w3dc__buf_reserve(struct w3dc__buf *b, size_t extra)
+{
+    size_t cap;
+    uint8_t *p;
+    if (b->failed)
+        return -1;
+    if (b->cap - b->size >= extra)
+        return 0;
+    cap = b->cap ? b->cap : 4096;
+    while (cap - b->size < extra) {
+        if (cap > SIZE_MAX / 2)
+            goto fail;
+        cap *= 2;
+    }
+    p = realloc(b->data, cap);
+    if (!p)
+        goto fail;
+    b->data = p;
+    b->cap = cap;
+    return 0;
+fail:
+    b->failed = 1;
+    return -1;
+}
+
+void w3dc__buf_byte(struct w3dc__buf *b, uint8_t byte)
+{
+    if (w3dc__buf_reserve(b, 1) == 0)
+        b->data[b->size++] = byte;
+}
+
+void w3dc__ac_enc_init(struct w3dc__ac_enc *e, struct w3dc__buf *out)
+{
+    e->out = out;
+    e->start = out->size;
+    e->base = 0;
+    e->length = AC_MAX_LEN;
+}
+
+/* base + x overflowed: add one to the bytes already written. */
+static void enc_carry(struct w3dc__ac_enc *e)
+{
+    size_t i = e->out->size;
+    if (e->out->failed)
+        return;
+    /* The code value stays below 1, so the carry stops inside this block. */
+    while (i > e->start && e->out->data[i - 1] == 0xFF)
+        e->out->data[--i] = 0;
+    assert(i > e->start);
+    e->out->data[i - 1]++;
+}
+
+static inline void enc_add(struct w3dc__ac_enc *e, uint32_t x)
+{
+    uint32_t prev = e->base;
+    e->base += x;
+    if (e->base < prev)
+        enc_carry(e);
+}
+
+static inline void enc_renorm(struct w3dc__ac_enc *e)
+{
+    do {
+        w3dc__buf_byte(e->out, (uint8_t)(e->base >> 24));
+        e->base <<= 8;
+        e->length <<= 8;
+    } while (e->length < AC_MIN_LEN);
+}
+
+static void enc_bit_p0(struct w3dc__ac_enc *e, unsigned bit, uint32_t p0)
+{
+    uint32_t x = p0 * (e->length >> BM_SHIFT);
+    if (bit) {
+        enc_add(e, x);
+        e->length -= x;
+    } else {
+        e->length = x;
+    }
+    if (e->length < AC_MIN_LEN)
+        enc_renorm(e);
+}
+
+void w3dc__ac_enc_bit_static(struct w3dc__ac_enc *e, unsigned bit)
+{
+    enc_bit_p0(e, bit, BM_MAX / 2);
+}
+
+void w3dc__ac_enc_bit(struct w3dc__ac_enc *e, unsigned bit, struct w3dc__bit_model *m)
+{
+    enc_bit_p0(e, bit, m->p0);
+    if (!bit)
+        m->c0++;
+    if (--m->left == 0)
+        bit_model_update(m);
+}
+
+void w3dc__ac_enc_symbol(struct w3dc__ac_enc *e, uint32_t s, struct w3dc__data_model *m)
+{
+    uint32_t L = e->length >> DM_SHIFT, x = m->dist[s] * L;
+    assert(s < m->nsym);
+    enc_add(e, x);
+    if (s == m->nsym - 1)
+        e->length -= x;
+    else
+        e->length = m->dist[s + 1] * L - x;
+    if (e->length < AC_MIN_LEN)
+        enc_renorm(e);
+    data_model_count(m, s);
+}
+
+void w3dc__ac_enc_expgolomb(struct w3dc__ac_enc *e, uint32_t v, uint32_t k,
+                            struct w3dc__bit_model *b1)
+{
+    uint64_t u = v;
+    while (u >= ((uint64_t)1 << k)) {
+        w3dc__ac_enc_bit(e, 1, b1);
+        u -= (uint64_t)1 << k;
+        k++;
+    }
+    w3dc__ac_enc_bit(e, 0, b1);
+    while (k > 0)
+        w3dc__ac_enc_bit_static(e, (unsigned)(u >> --k) & 1);
+}
+
+void w3dc__ac_enc_escaped(struct w3dc__ac_enc *e, uint32_t u, struct w3dc__data_model *m,
+                          uint32_t M, struct w3dc__bit_model *b1)
+{
+    if (u < M) {
+        w3dc__ac_enc_symbol(e, u, m);
+    } else {
+        w3dc__ac_enc_symbol(e, M, m);
+        w3dc__ac_enc_expgolomb(e, u - M, 0, b1);
+    }
+}
+
+void w3dc__ac_enc_finish(struct w3dc__ac_enc *e)
+{
+    if (e->length > 2 * AC_MIN_LEN) {
+        enc_add(e, AC_MIN_LEN);
+        e->length = AC_MIN_LEN >> 1;
+    } else {
+        enc_add(e, AC_MIN_LEN >> 1);
+        e->length = AC_MIN_LEN >> 9;
+    }
+    enc_renorm(e);
+}

@@ -1,0 +1,415 @@
+/* SC3DMC connectivity decoder: the TFAN symbol blocks (SC3DMC.md §6.1) and
+ * the reconstruction of vertices and triangles (§6.2).  Every symbol block
+ * is read lazily by its own reader, so no symbol is buffered; every count,
+ * index and list position is checked before use. */
+#include <stdlib.h>
+#include <string.h>
+
+#include "sc3dmc_internal.h"
+
+/* Escape limits M of the blocks, SC3DMC.md §6.1. */
+#define M_NUMFANS 4u
+#define M_DEGREES 16u
+#define M_INDICES 8u
+#define M_ORDER 16u
+#define CONFIG_SYMBOLS 11u
+
+enum sym_kind { SYM_ESCAPE, SYM_PLAIN, SYM_BIT };
+
+struct syms {
+    const char *name;
+    enum sym_kind kind;
+    int ascii;
+    uint32_t count, used;
+    int64_t minv;
+    uint32_t M;
+    int is_signed;                   /* ASCII: SV entries (indices) */
+    size_t offset;                   /* of the block, for error reports */
+    struct w3dc__in in;              /* ASCII: the entries */
+    uint32_t bits, nbits;            /* ASCII operations: current byte */
+    struct w3dc__ac_dec ac;
+    struct w3dc__bit_model bm;       /* B1 of escapes, or the operations */
+    struct w3dc__data_model *dm;
+};
+
+static int block_error(struct w3dc_sc3dmc_error *err, int code, const struct syms *s,
+                       const char *what)
+{
+    return w3dc__fail(err, code, s->offset, 0, "connectivity %s block: %s", s->name, what);
+}
+
+/* Opens a block at in->p and moves in->p past it. */
+static int syms_open(struct syms *s, struct w3dc__in *in, const uint8_t *base,
+                     struct w3dc_sc3dmc_error *err)
+{
+    const uint8_t *start = in->p;
+    uint32_t size, stored;
+    size_t head = in->ascii ? 10 : 8;
+    s->offset = (size_t)(start - base);
+    s->used = 0;
+    s->ascii = in->ascii;
+    if (w3dc__in_u32(in, &size) != 0 || w3dc__in_u32(in, &s->count) != 0)
+        return block_error(err, W3DC_SC3DMC_TRUNCATED, s, "header");
+    if (size < head || size > (size_t)(in->end - start))
+        return block_error(err, size < head ? W3DC_SC3DMC_BAD_SECTION_SIZE
+                                            : W3DC_SC3DMC_TRUNCATED, s, "size");
+    if (s->ascii) {
+        s->in.p = in->p;
+        s->in.end = start + size;
+        s->in.ascii = 1;
+        s->nbits = 0;
+        s->minv = 0;
+        in->p = start + size;
+        return 0;
+    }
+    if (s->count == 0) {
+        if (size != head)
+            return block_error(err, W3DC_SC3DMC_BAD_SECTION_SIZE, s, "empty block size");
+        return 0;
+    }
+    s->minv = 0;
+    if (s->kind != SYM_BIT) {
+        if (w3dc__in_u32(in, &stored) != 0 || size < head + 4)
+            return block_error(err, W3DC_SC3DMC_BAD_SECTION_SIZE, s, "no minimum");
+        s->minv = s->kind == SYM_ESCAPE ? (int64_t)stored - W3DC__MAXLONG : stored;
+    }
+    w3dc__ac_dec_init(&s->ac, in->p, start + size);
+    w3dc__bit_model_init(&s->bm);
+    if (s->kind != SYM_BIT)
+        w3dc__data_model_init(s->dm, s->kind == SYM_ESCAPE ? s->M + 2 : CONFIG_SYMBOLS);
+    in->p = start + size;
+    return 0;
+}
+
+/* The next entry of a block. */
+static int syms_next(struct syms *s, int64_t *value, struct w3dc_sc3dmc_error *err)
+{
+    int64_t u;
+    if (s->used == s->count)
+        return block_error(err, W3DC_SC3DMC_BAD_CONNECTIVITY, s, "more entries used than coded");
+    s->used++;
+    if (s->ascii) {
+        uint32_t x;
+        if (s->kind == SYM_BIT) {
+            if (s->nbits == 0) {
+                if (w3dc__in_u8(&s->in, &s->bits) != 0)
+                    return block_error(err, W3DC_SC3DMC_TRUNCATED, s, "entries");
+                s->nbits = 7;
+            }
+            *value = s->bits & 1;
+            s->bits >>= 1;
+            s->nbits--;
+            return 0;
+        }
+        if (w3dc__in_uv(&s->in, &x) != 0)
+            return block_error(err, W3DC_SC3DMC_TRUNCATED, s, "entries");
+        *value = s->is_signed ? w3dc__unzz(x) : (int64_t)x;
+        return 0;
+    }
+    switch (s->kind) {
+    case SYM_BIT:
+        *value = w3dc__ac_dec_bit(&s->ac, &s->bm);
+        return 0;
+    case SYM_PLAIN:
+        *value = (int64_t)w3dc__ac_dec_symbol(&s->ac, s->dm) + s->minv;
+        return 0;
+    case SYM_ESCAPE:
+        u = w3dc__ac_dec_escaped(&s->ac, s->dm, s->M, 0, &s->bm);
+        if (u < 0)
+            return block_error(err, W3DC_SC3DMC_BAD_VALUE, s, "escape value too large");
+        *value = u + s->minv;
+        return 0;
+    }
+    return 0;
+}
+
+/* All entries used, and an ASCII block's bytes exactly. */
+static int syms_close(struct syms *s, struct w3dc_sc3dmc_error *err)
+{
+    if (s->used != s->count)
+        return block_error(err, W3DC_SC3DMC_BAD_CONNECTIVITY, s, "entries left unused");
+    if (s->ascii && s->in.p != s->in.end)
+        return block_error(err, W3DC_SC3DMC_BAD_SECTION_SIZE, s, "size differs from entries");
+    return 0;
+}
+
+static void syms_setup(struct syms *s, const char *name, enum sym_kind kind, uint32_t M,
+                       struct w3dc__data_model *dm)
+{
+    memset(s, 0, sizeof *s);
+    s->name = name;
+    s->kind = kind;
+    s->M = M;
+    s->dm = dm;
+}
+
+/* Reconstruction state of §6.2. */
+struct rec {
+    struct w3dc__conn *c;
+    struct syms *ops, *ind;
+    uint32_t focus, next, ntri;
+    uint32_t *vis, nvis;   /* the visited list */
+    struct w3dc_sc3dmc_error *err;
+    size_t offset;
+};
+
+static int rec_error(struct rec *r, int code, const char *what)
+{
+    return w3dc__fail(r->err, code, r->offset, r->focus, "connectivity, focus vertex %u: %s",
+                      (unsigned)r->focus, what);
+}
+
+static int new_vertex(struct rec *r, uint32_t *w)
+{
+    if (r->next == r->c->ncoord)
+        return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more vertices than ncoord");
+    if (r->nvis == r->c->visited_cap)
+        return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "visited list over maxV2T");
+    *w = r->next++;
+    r->vis[r->nvis++] = *w;
+    return 0;
+}
+
+static int coded_vertex(struct rec *r, uint32_t *w)
+{
+    int64_t op, i;
+    int rc = syms_next(r->ops, &op, r->err);
+    if (rc || op == 0)
+        return rc ? rc : new_vertex(r, w);
+    if ((rc = syms_next(r->ind, &i, r->err)) != 0)
+        return rc;
+    if (i < 0) {
+        if (-i - 1 >= (int64_t)r->nvis)
+            return rec_error(r, W3DC_SC3DMC_INDEX_OUT_OF_RANGE, "visited-list index");
+        *w = r->vis[-i - 1];
+        return 0;
+    }
+    if (i >= (int64_t)r->next - r->focus)
+        return rec_error(r, W3DC_SC3DMC_INDEX_OUT_OF_RANGE, "vertex index");
+    *w = r->focus + (uint32_t)i;
+    return 0;
+}
+
+static int visited_vertex(struct rec *r, uint32_t k, uint32_t *w)
+{
+    if (k >= r->nvis)
+        return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan needs a visited vertex");
+    *w = r->vis[k];
+    return 0;
+}
+
+static void v2t_add(struct w3dc__v2t *v2t, uint32_t v, uint32_t corner)
+{
+    v2t->next[corner] = v2t->head[v];
+    v2t->head[v] = corner;
+}
+
+/* The fan's k-th vertex is w: emits triangle (focus, prev, w) from k = 1. */
+static int fan_vertex(struct rec *r, uint32_t k, uint32_t *prev, uint32_t w)
+{
+    uint32_t t, *tri;
+    if (k > 0) {
+        if (r->ntri == r->c->ntri)
+            return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than ntriangles");
+        if (w == *prev || w == r->focus || *prev == r->focus)
+            return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "triangle repeats a vertex");
+        t = r->ntri++;
+        tri = r->c->tris + 3 * (size_t)t;
+        tri[0] = r->focus;
+        tri[1] = *prev;
+        tri[2] = w;
+        for (uint32_t j = 0; j < 3; j++)
+            v2t_add(&r->c->v2t, tri[j], 3 * t + j);
+    }
+    *prev = w;
+    return 0;
+}
+
+/* Fan vertex lists of the 10 configurations (§6.2 table): the first and
+ * last vertex ('0'/'1' = V[0]/V[1], '-' none) around the middle run of
+ * new ('n') or coded ('c') vertices, whose length is degree minus ends. */
+static const char fan_shapes[10][4] = {
+    "0n1", "0c1", "-n0", "-n1", "0n-", "1n-", "-n-", "1n0", "1c0", "-c-",
+};
+
+static int decode_fan(struct rec *r, uint32_t degree, uint32_t config)
+{
+    const char *shape = fan_shapes[config];
+    uint32_t ends = (shape[0] != '-') + (shape[2] != '-'), k = 0, prev = 0, w = 0;
+    int rc;
+    if (degree < ends)
+        return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan degree too small");
+    if (shape[0] != '-') {
+        if ((rc = visited_vertex(r, (uint32_t)(shape[0] - '0'), &w)) != 0 ||
+            (rc = fan_vertex(r, k++, &prev, w)) != 0)
+            return rc;
+    }
+    for (uint32_t j = 0; j < degree - ends; j++) {
+        rc = shape[1] == 'n' ? new_vertex(r, &w) : coded_vertex(r, &w);
+        if (rc || (rc = fan_vertex(r, k++, &prev, w)) != 0)
+            return rc;
+    }
+    if (shape[2] != '-') {
+        if ((rc = visited_vertex(r, (uint32_t)(shape[2] - '0'), &w)) != 0 ||
+            (rc = fan_vertex(r, k++, &prev, w)) != 0)
+            return rc;
+    }
+    return 0;
+}
+
+static int cmp_u32(const void *a, const void *b)
+{
+    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
+    return (x > y) - (x < y);
+}
+
+uint32_t w3dc__visited_list(uint32_t *vis, uint32_t *tmp, uint32_t n)
+{
+    uint32_t m = 0, ones = 0, others = 0;
+    if (n <= 32) {
+        for (uint32_t i = 1; i < n; i++) {
+            uint32_t w = vis[i], j = i;
+            for (; j > 0 && vis[j - 1] > w; j--)
+                vis[j] = vis[j - 1];
+            vis[j] = w;
+        }
+    } else {
+        qsort(vis, n, sizeof *vis, cmp_u32);
+    }
+    for (uint32_t i = 0; i < n; i++) {  /* unique entries, tmp = valence */
+        if (m > 0 && vis[m - 1] == vis[i]) {
+            tmp[m - 1]++;
+        } else {
+            vis[m] = vis[i];
+            tmp[m++] = 1;
+        }
+    }
+    if (m <= 2)
+        return m;
+    /* Bubbling each valence-1 entry forward past larger valences (§6.2)
+     * is a stable partition: valence-1 entries first. */
+    for (uint32_t i = 0; i < m; i++) {
+        uint32_t w = vis[i];
+        if (tmp[i] == 1)
+            vis[ones++] = w;
+        else
+            tmp[others++] = w;
+    }
+    memcpy(vis + ones, tmp, others * sizeof *vis);
+    return m;
+}
+
+/* Visited list and conquered count of the focus (§6.2 step 2). */
+static int build_visited(struct rec *r, uint32_t *tmp, uint32_t *conquered)
+{
+    const struct w3dc__v2t *v2t = &r->c->v2t;
+    uint32_t n = 0, f = r->focus;
+    *conquered = 0;
+    for (uint32_t c = v2t->head[f]; c != W3DC__NONE; c = v2t->next[c]) {
+        const uint32_t *t = r->c->tris + (c - c % 3);
+        if (++*conquered > r->c->maxv2t)
+            return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
+        for (int i = 0; i < 3; i++)
+            if (t[i] > f)
+                r->vis[n++] = t[i];  /* n <= 2 maxV2T <= visited_cap */
+    }
+    r->nvis = w3dc__visited_list(r->vis, tmp, n);
+    return 0;
+}
+
+int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
+                      struct w3dc_sc3dmc_error *err)
+{
+    struct syms numfans, degrees, configs, ops, ind;
+    struct rec r = {c, &ops, &ind, 0, 0, 0, c->visited, 0, err, (size_t)(in->p - base)};
+    uint32_t *valence = c->visited + c->visited_cap;
+    int rc;
+
+    syms_setup(&numfans, "numTFANs", SYM_ESCAPE, M_NUMFANS, &c->models[0]);
+    syms_setup(&degrees, "degrees", SYM_ESCAPE, M_DEGREES, &c->models[1]);
+    syms_setup(&configs, "configs", SYM_PLAIN, 0, &c->models[2]);
+    syms_setup(&ops, "operations", SYM_BIT, 0, NULL);
+    syms_setup(&ind, "indices", SYM_ESCAPE, M_INDICES, &c->models[3]);
+    ind.is_signed = 1;
+    if ((rc = syms_open(&numfans, in, base, err)) || (rc = syms_open(&degrees, in, base, err)) ||
+        (rc = syms_open(&configs, in, base, err)) || (rc = syms_open(&ops, in, base, err)) ||
+        (rc = syms_open(&ind, in, base, err)))
+        return rc;
+    c->order_block = in->p;
+    if (c->order_coded) {
+        /* Applied after the attribute arrays (w3dc__conn_order); skip it. */
+        struct syms order;
+        syms_setup(&order, "triangle order", SYM_ESCAPE, M_ORDER, &c->models[4]);
+        if ((rc = syms_open(&order, in, base, err)) != 0)
+            return rc;
+    }
+    for (uint32_t v = 0; v < c->ncoord; v++)
+        c->v2t.head[v] = W3DC__NONE;
+
+    for (r.focus = 0; r.focus < c->ncoord; r.focus++) {
+        uint32_t conquered, before = r.ntri;
+        int64_t nf;
+        if (r.focus == r.next)
+            r.next++;
+        if ((rc = build_visited(&r, valence, &conquered)) != 0 ||
+            (rc = syms_next(&numfans, &nf, err)) != 0)
+            return rc;
+        if (nf < 0 || nf > (int64_t)c->ntri)
+            return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan count");
+        for (int64_t k = 0; k < nf; k++) {
+            int64_t deg, config;
+            if ((rc = syms_next(&degrees, &deg, err)) != 0 ||
+                (rc = syms_next(&configs, &config, err)) != 0)
+                return rc;
+            deg += 2 - (int64_t)conquered;
+            if (config < 0 || config > 9)
+                return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan configuration");
+            if (deg < 2 || deg > (int64_t)c->ntri + 1)
+                return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan degree");
+            if ((rc = decode_fan(&r, (uint32_t)deg, (uint32_t)config)) != 0)
+                return rc;
+            if (conquered + (r.ntri - before) > c->maxv2t)
+                return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
+        }
+    }
+    if (r.ntri != c->ntri || r.next != c->ncoord)
+        return w3dc__fail(err, W3DC_SC3DMC_BAD_CONNECTIVITY, r.offset, 0,
+                          "connectivity builds %u vertices and %u triangles, header says %u and %u",
+                          (unsigned)r.next, (unsigned)r.ntri, (unsigned)c->ncoord,
+                          (unsigned)c->ntri);
+    if ((rc = syms_close(&numfans, err)) || (rc = syms_close(&degrees, err)) ||
+        (rc = syms_close(&configs, err)) || (rc = syms_close(&ops, err)) ||
+        (rc = syms_close(&ind, err)))
+        return rc;
+    return 0;
+}
+
+int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *end,
+                     uint32_t *tmp, struct w3dc_sc3dmc_error *err)
+{
+    struct syms order;
+    struct w3dc__in in = {c->order_block, end, c->ascii};
+    uint32_t *tris = c->tris;
+    int64_t prev = 0;
+    int rc;
+    syms_setup(&order, "triangle order", SYM_ESCAPE, M_ORDER, &c->models[4]);
+    if ((rc = syms_open(&order, &in, base, err)) != 0)
+        return rc;
+    memcpy(tmp, tris, 3 * (size_t)c->ntri * sizeof *tris);
+    for (uint32_t t = 0; t < c->ntri; t++)
+        tris[3 * (size_t)t] = W3DC__NONE;  /* marks the free positions */
+    for (uint32_t i = 0; i < c->ntri; i++) {
+        int64_t u, t;
+        if ((rc = syms_next(&order, &u, err)) != 0)
+            return rc;
+        if (u < 0)
+            return block_error(err, W3DC_SC3DMC_BAD_VALUE, &order, "negative entry");
+        t = w3dc__unzz((uint64_t)u) + prev;
+        if (t < 0 || t >= (int64_t)c->ntri || tris[3 * (size_t)t] != W3DC__NONE)
+            return block_error(err, W3DC_SC3DMC_INDEX_OUT_OF_RANGE, &order,
+                               "not a permutation of the triangles");
+        memcpy(tris + 3 * (size_t)t, tmp + 3 * (size_t)i, 3 * sizeof *tris);
+        prev = t + 1;
+    }
+    return syms_close(&order, err);
+}

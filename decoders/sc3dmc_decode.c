@@ -1,0 +1,669 @@
+/* SC3DMC decoder: header and probe (SC3DMC.md §4), the attribute arrays
+ * (§8, §9), and the decode driver that puts the sections together (§3).
+ *
+ * Memory: the output arrays are one block of info.output_bytes.  While an
+ * array is decoded, its quantized integers live in its own output array
+ * (floats are dequantized in place afterwards: positions last, because the
+ * surface-normal predictor needs them); scratch holds only the vertex to
+ * triangle lists, the visited list and the coder models. */
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sc3dmc_internal.h"
+
+#define NMODELS 5
+#define ALIGN 16
+
+static const struct w3dc_sc3dmc_limits default_limits = W3DC_SC3DMC_LIMITS_DEFAULT;
+
+static void *lib_alloc(void *user, size_t size)
+{
+    (void)user;
+    return malloc(size);
+}
+
+static void lib_release(void *user, void *ptr)
+{
+    (void)user;
+    free(ptr);
+}
+
+static const struct w3dc_sc3dmc_allocator lib_allocator = {lib_alloc, lib_release, NULL};
+
+/* total += align(bytes); 0, or -1 on overflow. */
+static int add_size(size_t *total, uint64_t bytes)
+{
+    uint64_t aligned = (bytes + ALIGN - 1) / ALIGN * ALIGN;
+    if (bytes > SIZE_MAX - ALIGN || aligned > SIZE_MAX - *total)
+        return -1;
+    *total += (size_t)aligned;
+    return 0;
+}
+
+/* ---- header ------------------------------------------------------------- */
+
+struct header_reader {
+    struct w3dc__in in;
+    const uint8_t *base;
+    struct w3dc_sc3dmc_error *err;
+    int rc;        /* first failure */
+};
+
+static size_t hr_offset(const struct header_reader *h)
+{
+    return (size_t)(h->in.p - h->base);
+}
+
+static uint32_t hr_u32(struct header_reader *h, const char *field)
+{
+    uint32_t v = 0;
+    if (!h->rc && w3dc__in_u32(&h->in, &v) != 0)
+        h->rc = w3dc__fail(h->err, W3DC_SC3DMC_TRUNCATED, hr_offset(h), 0, "header %s", field);
+    return v;
+}
+
+static uint32_t hr_u8(struct header_reader *h, const char *field)
+{
+    uint32_t v = 0;
+    if (!h->rc && w3dc__in_u8(&h->in, &v) != 0)
+        h->rc = w3dc__fail(h->err, W3DC_SC3DMC_TRUNCATED, hr_offset(h), 0, "header %s", field);
+    return v;
+}
+
+static float hr_f32(struct header_reader *h, const char *field)
+{
+    float v = 0;
+    if (!h->rc && w3dc__in_f32(&h->in, &v) != 0)
+        h->rc = w3dc__fail(h->err, W3DC_SC3DMC_TRUNCATED, hr_offset(h), 0, "header %s", field);
+    return v;
+}
+
+/* Fails with BAD_HEADER unless cond. */
+static void hr_check(struct header_reader *h, int cond, int code, const char *what,
+                     uint32_t value)
+{
+    if (!h->rc && !cond)
+        h->rc = w3dc__fail(h->err, code, hr_offset(h), 0, "%s (%u)", what, (unsigned)value);
+}
+
+static void hr_minmax(struct header_reader *h, uint32_t dim, float *min, float *max)
+{
+    for (uint32_t d = 0; d < dim; d++) {
+        float lo = hr_f32(h, "min"), hi = hr_f32(h, "max");
+        if (min) {
+            min[d] = lo;
+            max[d] = hi;
+        }
+    }
+}
+
+static void hr_qbits(struct header_reader *h, uint32_t q)
+{
+    hr_check(h, q >= 1 && q <= 30, W3DC_SC3DMC_BAD_QBITS, "quantisation bits", q);
+}
+
+/* Parses the header and the connectivity mask and maxV2T; with m, also
+ * fills the header fields and attribute descriptions of m. */
+static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3dmc_limits *lim,
+                        struct w3dc_sc3dmc_info *info, struct w3dc_sc3dmc_mesh *m,
+                        uint32_t *maxv2t, size_t *conn_offset, struct w3dc_sc3dmc_error *err)
+{
+    struct header_reader h = {{data, data + size, 0}, data, err, 0};
+    uint32_t start, flags, mask, v;
+    float crease;
+    memset(info, 0, sizeof *info);
+    if (size >= 4 && w3dc__in_u32(&h.in, &start) == 0 && start == W3DC__START_CODE) {
+        info->stream_type = W3DC_SC3DMC_BINARY;
+    } else {
+        h.in.p = data;
+        h.in.ascii = 1;
+        if (w3dc__in_u32(&h.in, &start) != 0 || start != W3DC__START_CODE)
+            return w3dc__fail(err, W3DC_SC3DMC_BAD_START_CODE, 0, 0, "expected 0x1F1");
+        info->stream_type = W3DC_SC3DMC_ASCII;
+    }
+    info->stream_size = hr_u32(&h, "stream size");
+    if (!h.rc && info->stream_size > size)
+        return w3dc__fail(err, W3DC_SC3DMC_TRUNCATED, size, 0,
+                          "header says %u bytes, %zu present", (unsigned)info->stream_size, size);
+    if (!h.rc && info->stream_size < size)
+        return w3dc__fail(err, W3DC_SC3DMC_TRAILING_BYTES, info->stream_size, 0,
+                          "header says %u bytes, %zu present", (unsigned)info->stream_size, size);
+    v = hr_u8(&h, "encode mode");
+    hr_check(&h, v == W3DC__TFAN, W3DC_SC3DMC_BAD_ENCODE_MODE, "encode mode", v);
+    crease = hr_f32(&h, "crease angle");
+    flags = hr_u8(&h, "flags");
+    hr_check(&h, (flags & 0xF0) == 0, W3DC_SC3DMC_BAD_HEADER, "reserved flag bits", flags);
+    info->ncoord = hr_u32(&h, "ncoord");
+    info->nnormal = hr_u32(&h, "nnormal");
+    info->nfloat = hr_u32(&h, "nfloatattr");
+    info->nint = hr_u32(&h, "nintattr");
+    hr_check(&h, info->ncoord > 0, W3DC_SC3DMC_BAD_HEADER, "no vertices", 0);
+    hr_check(&h, info->ncoord <= lim->max_vertices, W3DC_SC3DMC_OVER_LIMIT, "ncoord",
+             info->ncoord);
+    /* Each vertex costs >= 3 symbols of a 258-symbol model, >= 0.0113
+     * bits each (binary), or >= 3 bytes (ASCII): a bound before any
+     * allocation that real streams are far from. */
+    hr_check(&h, info->ncoord <= (uint64_t)size * (info->stream_type == W3DC_SC3DMC_ASCII ? 1 : 256),
+             W3DC_SC3DMC_BAD_HEADER, "ncoord too large for the stream size", info->ncoord);
+    hr_check(&h, info->nnormal == 0 || info->nnormal == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
+             "nnormal must be 0 or ncoord", info->nnormal);
+    hr_check(&h, info->nfloat <= W3DC_SC3DMC_MAX_ATTRIBUTES &&
+                     info->nint <= W3DC_SC3DMC_MAX_ATTRIBUTES,
+             W3DC_SC3DMC_BAD_HEADER, "attribute count", info->nfloat + info->nint);
+    hr_check(&h, (uint64_t)info->nfloat + info->nint <= lim->max_attributes,
+             W3DC_SC3DMC_OVER_LIMIT, "attribute count", info->nfloat + info->nint);
+    info->ntriangles = hr_u32(&h, "ntriangles");
+    hr_check(&h, info->ntriangles <= lim->max_triangles, W3DC_SC3DMC_OVER_LIMIT, "ntriangles",
+             info->ntriangles);
+    if (m) {
+        m->stream_type = info->stream_type;
+        m->stream_size = info->stream_size;
+        m->encode_mode = W3DC__TFAN;
+        m->crease_angle = crease;
+        m->flags = flags;
+        m->ncoord = info->ncoord;
+        m->nnormal = info->nnormal;
+        m->ntriangles = info->ntriangles;
+        m->nfloat = info->nfloat;
+        m->nint = info->nint;
+    }
+    for (int d = 0; d < 3; d++) {
+        float lo = hr_f32(&h, "coord min"), hi = hr_f32(&h, "coord max");
+        if (m) {
+            m->coord_min[d] = lo;
+            m->coord_max[d] = hi;
+        }
+    }
+    info->coord_qbits = hr_u8(&h, "coord qbits");
+    hr_qbits(&h, info->coord_qbits);
+    if (info->nnormal) {
+        hr_check(&h, hr_u32(&h, "normal index count") == 0, W3DC_SC3DMC_BAD_HEADER,
+                 "normal index count", 0);
+        hr_minmax(&h, 3, m ? m->normal_min : NULL, m ? m->normal_max : NULL);
+        hr_check(&h, hr_u8(&h, "normal per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
+                 "normals not per vertex", 0);
+        info->normal_qbits = hr_u8(&h, "normal qbits");
+        hr_qbits(&h, info->normal_qbits);
+    }
+    for (uint32_t a = 0; a < info->nfloat && !h.rc; a++) {
+        struct w3dc_sc3dmc_float_attr *fa = m ? &m->floats[a] : NULL;
+        uint32_t dim;
+        v = hr_u32(&h, "float attribute count");
+        hr_check(&h, v == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
+                 "float attribute count differs from ncoord", v);
+        hr_check(&h, hr_u32(&h, "float attribute index count") == 0, W3DC_SC3DMC_BAD_HEADER,
+                 "float attribute index count", 0);
+        dim = hr_u8(&h, "float attribute dim");
+        hr_check(&h, dim >= 1 && dim <= W3DC_SC3DMC_MAX_DIM, W3DC_SC3DMC_BAD_HEADER,
+                 "float attribute dim", dim);
+        if (h.rc)
+            break;
+        hr_minmax(&h, dim, fa ? fa->min : NULL, fa ? fa->max : NULL);
+        hr_check(&h, hr_u8(&h, "float attribute per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
+                 "float attribute not per vertex", a);
+        info->floats[a].dim = (uint8_t)dim;
+        info->floats[a].type = (uint8_t)hr_u8(&h, "float attribute type");
+        info->floats[a].qbits = (uint8_t)hr_u8(&h, "float attribute qbits");
+        hr_qbits(&h, info->floats[a].qbits);
+        if (fa) {
+            fa->dim = dim;
+            fa->type = info->floats[a].type;
+            fa->qbits = info->floats[a].qbits;
+            fa->qmode = W3DC_SC3DMC_QMODE_DEFAULT;
+        }
+    }
+    for (uint32_t a = 0; a < info->nint && !h.rc; a++) {
+        uint32_t dim;
+        v = hr_u32(&h, "int attribute count");
+        hr_check(&h, v == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
+                 "int attribute count differs from ncoord", v);
+        hr_check(&h, hr_u32(&h, "int attribute index count") == 0, W3DC_SC3DMC_BAD_HEADER,
+                 "int attribute index count", 0);
+        dim = hr_u8(&h, "int attribute dim");
+        hr_check(&h, dim >= 1 && dim <= W3DC_SC3DMC_MAX_DIM, W3DC_SC3DMC_BAD_HEADER,
+                 "int attribute dim", dim);
+        hr_check(&h, hr_u8(&h, "int attribute per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
+                 "int attribute not per vertex", a);
+        info->ints[a].dim = (uint8_t)dim;
+        info->ints[a].type = (uint8_t)hr_u8(&h, "int attribute type");
+        if (m) {
+            m->ints[a].dim = dim;
+            m->ints[a].type = info->ints[a].type;
+        }
+    }
+    *conn_offset = hr_offset(&h);
+    mask = hr_u8(&h, "connectivity mask");
+    hr_check(&h, (mask & ~2u) == 0, W3DC_SC3DMC_BAD_HEADER,
+             "connectivity mask (vertex order coding is not supported)", mask);
+    info->triangle_order_coded = (mask & 2) != 0;
+    *maxv2t = hr_u32(&h, "maxV2T");
+    hr_check(&h, *maxv2t <= info->ntriangles && (info->ntriangles == 0 || *maxv2t > 0),
+             W3DC_SC3DMC_BAD_HEADER, "maxV2T", *maxv2t);
+    hr_check(&h, 3 * (uint64_t)info->ntriangles <= (uint64_t)info->ncoord * *maxv2t,
+             W3DC_SC3DMC_BAD_HEADER, "more triangles than ncoord x maxV2T allows",
+             info->ntriangles);
+    if (h.rc)
+        return h.rc;
+    if (m)
+        m->triangle_order_coded = info->triangle_order_coded;
+    return 0;
+}
+
+/* Output and scratch sizes of a decode. */
+static int decode_sizes(struct w3dc_sc3dmc_info *info, uint32_t maxv2t)
+{
+    size_t out = 0, scratch = 0;
+    uint64_t n = info->ncoord;
+    int bad = add_size(&out, (uint64_t)info->nfloat * sizeof(struct w3dc_sc3dmc_float_attr)) |
+              add_size(&out, (uint64_t)info->nint * sizeof(struct w3dc_sc3dmc_int_attr)) |
+              add_size(&out, 12 * n) | add_size(&out, 12 * (uint64_t)info->nnormal) |
+              add_size(&out, 12 * (uint64_t)info->ntriangles);
+    for (uint32_t a = 0; a < info->nfloat; a++)
+        bad |= add_size(&out, 4 * n * info->floats[a].dim);
+    for (uint32_t a = 0; a < info->nint; a++)
+        bad |= add_size(&out, 4 * n * info->ints[a].dim);
+    bad |= add_size(&scratch, NMODELS * sizeof(struct w3dc__data_model)) |
+           add_size(&scratch, 4 * n) | add_size(&scratch, 12 * (uint64_t)info->ntriangles) |
+           add_size(&scratch, 2 * 4 * (2 * (uint64_t)maxv2t + 2));
+    info->output_bytes = out;
+    info->scratch_bytes = scratch;
+    return bad;
+}
+
+int w3dc_sc3dmc_probe(const void *data, size_t size, const struct w3dc_sc3dmc_limits *limits,
+                      struct w3dc_sc3dmc_info *info, struct w3dc_sc3dmc_error *err)
+{
+    uint32_t maxv2t;
+    size_t conn;
+    int rc;
+    if (!limits)
+        limits = &default_limits;
+    if ((rc = parse_header(data, size, limits, info, NULL, &maxv2t, &conn, err)) != 0)
+        return rc;
+    if (decode_sizes(info, maxv2t) != 0 || info->output_bytes > limits->max_bytes ||
+        info->scratch_bytes > limits->max_bytes - info->output_bytes)
+        return w3dc__fail(err, W3DC_SC3DMC_OVER_LIMIT, 0, 0,
+                          "decode needs %zu + %zu bytes", info->output_bytes,
+                          info->scratch_bytes);
+    return 0;
+}
+
+/* ---- attribute arrays (§8) ---------------------------------------------- */
+
+struct array {
+    const char *name;
+    uint32_t n, dim;     /* dim = coded components (2 for mode-6 normals) */
+    size_t stride;       /* int32 elements between vertices in q */
+    int32_t *q;
+    int is_int, is_normal;
+    uint32_t pred;       /* out: the mode byte */
+    uint32_t bytes;      /* out: section size */
+};
+
+struct decoder {
+    const uint8_t *base, *end;
+    struct w3dc__conn conn;
+    struct w3dc_sc3dmc_error *err;
+};
+
+static int array_error(struct decoder *d, int code, size_t offset, uint32_t v,
+                       const struct array *a, const char *what)
+{
+    return w3dc__fail(d->err, code, offset, v, "%s array: %s", a->name, what);
+}
+
+/* Value sources of one array: binary (one code string) or ASCII (the
+ * residual block and the predictor-choice block). */
+struct values {
+    int ascii;
+    struct w3dc__ac_dec ac;
+    struct w3dc__bit_model b1;
+    struct w3dc__data_model *vals, *pred;
+    uint32_t M, exp_k;
+    struct w3dc__in in, choices;
+};
+
+static inline int next_raw(struct values *s, uint64_t *u)
+{
+    if (s->ascii) {
+        uint32_t x;
+        if (w3dc__in_uv(&s->in, &x) != 0)
+            return -1;
+        *u = x;
+        return 0;
+    } else {
+        int64_t x = w3dc__ac_dec_escaped(&s->ac, s->vals, s->M, s->exp_k, &s->b1);
+        if (x < 0)
+            return -1;
+        *u = (uint64_t)x;
+        return 0;
+    }
+}
+
+static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
+{
+    const uint8_t *start = in->p, *block_end;
+    size_t off = (size_t)(start - d->base);
+    uint32_t size, mask, mode, binar, cmode;
+    struct values s;
+    struct w3dc__cand cand[2];
+    int64_t pred[W3DC_SC3DMC_MAX_DIM];
+    const struct w3dc__v2t *v2t = &d->conn.v2t;
+    const uint32_t *tris = d->conn.tris;
+
+    memset(&s, 0, sizeof s);
+    s.ascii = in->ascii;
+    if (w3dc__in_u32(in, &size) != 0 || w3dc__in_u8(in, &mask) != 0)
+        return array_error(d, W3DC_SC3DMC_TRUNCATED, off, 0, a, "header");
+    if (size > (size_t)(in->end - start))
+        return array_error(d, W3DC_SC3DMC_TRUNCATED, off, 0, a, "size past the stream end");
+    if (size < (size_t)(in->p - start))
+        return array_error(d, W3DC_SC3DMC_BAD_SECTION_SIZE, off, 0, a, "size");
+    block_end = start + size;
+    mode = mask & 7;
+    binar = (mask >> 4) & 7;
+    a->pred = mode;
+    if (a->is_normal && mode == W3DC_SC3DMC_PRED_SURF_NORMALS)
+        a->dim = 2;  /* cube-face coordinates (§9) */
+    if ((mask & 0x88) || binar != (s.ascii ? W3DC__BIN_ASCII : W3DC__BIN_AC))
+        return array_error(d, W3DC_SC3DMC_BAD_BINARIZATION, off, 0, a, "mask");
+    if (!a->is_int && mode != W3DC_SC3DMC_PRED_NONE && mode != W3DC_SC3DMC_PRED_DIFFERENTIAL &&
+        mode != W3DC_SC3DMC_PRED_PARALLELOGRAM &&
+        !(a->is_normal && mode == W3DC_SC3DMC_PRED_SURF_NORMALS))
+        return array_error(d, W3DC_SC3DMC_BAD_PREDICTION, off, 0, a, "prediction mode");
+    /* Integer arrays: every mode but 0 predicts from neighbours (§8.4). */
+    cmode = mode == W3DC_SC3DMC_PRED_PARALLELOGRAM && !a->is_int ? mode
+            : mode ? W3DC_SC3DMC_PRED_DIFFERENTIAL : W3DC_SC3DMC_PRED_NONE;
+
+    if (s.ascii) {
+        uint32_t psize;
+        s.in.p = in->p;
+        s.in.end = block_end;
+        s.in.ascii = 1;
+        in->p = block_end;
+        if (w3dc__in_u32(in, &psize) != 0)
+            return array_error(d, W3DC_SC3DMC_TRUNCATED, (size_t)(block_end - d->base), 0, a,
+                               "predictor block");
+        if (psize < 5 || psize > (size_t)(in->end - block_end))
+            return array_error(d, psize < 5 ? W3DC_SC3DMC_BAD_SECTION_SIZE
+                                            : W3DC_SC3DMC_TRUNCATED,
+                               (size_t)(block_end - d->base), 0, a, "predictor block size");
+        s.choices.p = in->p;
+        s.choices.end = block_end + psize;
+        in->p = s.choices.end;
+    } else {
+        int64_t k, M;
+        w3dc__ac_dec_init(&s.ac, in->p, block_end);
+        in->p = block_end;
+        w3dc__bit_model_init(&s.b1);
+        k = w3dc__ac_dec_expgolomb(&s.ac, 0, &s.b1);
+        M = w3dc__ac_dec_expgolomb(&s.ac, 0, &s.b1);
+        if (k < 0 || k > 31 || M < 0 || M > W3DC__DM_MAX_SYMBOLS - 2)
+            return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, 0, a, "escape parameters");
+        s.exp_k = (uint32_t)k;
+        s.M = (uint32_t)M;
+        s.vals = &d->conn.models[0];
+        s.pred = &d->conn.models[1];
+        w3dc__data_model_init(s.vals, s.M + 2);
+        w3dc__data_model_init(s.pred, 3);
+    }
+    if (mode == W3DC_SC3DMC_PRED_SURF_NORMALS) {
+        /* Cube-face symbols, stored in the third slot of each normal. */
+        struct w3dc__data_model *faces = &d->conn.models[2];
+        if (!s.ascii)
+            w3dc__data_model_init(faces, 12);
+        for (uint32_t v = 0; v < a->n; v++) {
+            uint32_t u;
+            if (s.ascii) {
+                if (w3dc__in_uv(&s.in, &u) != 0)
+                    return array_error(d, W3DC_SC3DMC_TRUNCATED, off, v, a, "face symbols");
+            } else {
+                u = w3dc__ac_dec_symbol(&s.ac, faces);
+            }
+            if (u > 11)
+                return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a, "face symbol");
+            a->q[v * a->stride + 2] = (int32_t)w3dc__unzz(u);
+        }
+    }
+
+    for (uint32_t v = 0; v < a->n; v++) {
+        int32_t *q = a->q + v * a->stride;
+        unsigned nc = w3dc__candidates(v, cmode, tris, v2t, cand);
+        int raw = 0;
+        if (nc >= 2) {
+            uint32_t p;
+            if (s.ascii) {
+                if (w3dc__in_u8(&s.choices, &p) != 0)
+                    return array_error(d, W3DC_SC3DMC_TRUNCATED, off, v, a,
+                                       "predictor choices");
+            } else {
+                p = w3dc__ac_dec_symbol(&s.ac, s.pred);
+            }
+            if (p > 1)
+                return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a, "predictor choice");
+            w3dc__predict(&cand[p], a->q, a->stride, a->dim, pred);
+        } else if (v > 0 && cmode != W3DC_SC3DMC_PRED_NONE) {
+            for (uint32_t i = 0; i < a->dim; i++)
+                pred[i] = q[(ptrdiff_t)i - (ptrdiff_t)a->stride];
+        } else {
+            raw = 1;
+        }
+        for (uint32_t i = 0; i < a->dim; i++) {
+            uint64_t u;
+            int64_t x;
+            if (next_raw(&s, &u) != 0)
+                return array_error(d, s.ascii ? W3DC_SC3DMC_TRUNCATED : W3DC_SC3DMC_BAD_VALUE,
+                                   off, v, a, "value");
+            x = raw ? (int64_t)u : pred[i] + w3dc__unzz(u);
+            if (x < INT32_MIN || x > INT32_MAX)
+                return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a,
+                                   "value outside 32 bits");
+            q[i] = (int32_t)x;
+        }
+    }
+    if (s.ascii && (s.in.p != s.in.end || s.choices.p != s.choices.end))
+        return array_error(d, W3DC_SC3DMC_BAD_SECTION_SIZE, off, 0, a,
+                           "size differs from the values");
+    a->bytes = (uint32_t)(in->p - start);
+    return 0;
+}
+
+/* In place: quantized int32 -> float (§8.2). */
+static void dequantize(void *buf, uint32_t n, uint32_t dim, const float *min, const float *max,
+                       uint32_t qbits)
+{
+    float idelta[W3DC_SC3DMC_MAX_DIM];
+    int32_t *q = buf;
+    float *out = buf;
+    for (uint32_t d = 0; d < dim; d++)
+        idelta[d] = w3dc__idelta(min[d], max[d], qbits);
+    for (size_t i = 0, k = 0; i < n; i++) {
+        for (uint32_t d = 0; d < dim; d++, k++) {
+            float x = (float)q[k] * idelta[d] + min[d];
+            out[k] = x;
+        }
+    }
+}
+
+/* Mode-6 normals (§9): q holds (Q0, Q1, face symbol) per vertex. */
+static int surface_normals(struct decoder *d, float *normals, const int32_t *qcoord,
+                           uint32_t n, uint32_t qbits)
+{
+    float idelta = w3dc__idelta(-2.0f, 2.0f, qbits + 1);
+    int32_t *q = (int32_t *)normals;
+    for (uint32_t v = 0; v < n; v++) {
+        int64_t sum[3];
+        float pa, pb, a, b;
+        int face0, face1;
+        int32_t q0 = q[3 * (size_t)v], q1 = q[3 * (size_t)v + 1];
+        w3dc__normal_sum(v, d->conn.tris, &d->conn.v2t, qcoord, sum);
+        w3dc__normal_predictor(sum, &pa, &pb, &face0);
+        face1 = face0 + q[3 * (size_t)v + 2];
+        if (face1 < 0 || face1 > 5)
+            return w3dc__fail(d->err, W3DC_SC3DMC_BAD_VALUE, 0, v,
+                              "normal array: cube face of vertex %u", (unsigned)v);
+        if ((face1 >> 1) != (face0 >> 1))
+            pa = pb = 0.0f;
+        a = ((float)q0 * idelta + -2.0f) + pa;
+        b = ((float)q1 * idelta + -2.0f) + pb;
+        w3dc__cube_to_sphere(a, b, face1, normals + 3 * (size_t)v);
+    }
+    return 0;
+}
+
+/* ---- driver ------------------------------------------------------------- */
+
+static uint8_t *carve(uint8_t **p, uint64_t bytes)
+{
+    uint8_t *r = *p;
+    *p += (bytes + ALIGN - 1) / ALIGN * ALIGN;
+    return r;
+}
+
+int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_limits *limits,
+                       const struct w3dc_sc3dmc_allocator *allocator,
+                       struct w3dc_sc3dmc_mesh *mesh, struct w3dc_sc3dmc_error *err)
+{
+    struct w3dc_sc3dmc_info info;
+    struct decoder d;
+    struct w3dc__in in;
+    uint8_t *block = NULL, *scratch = NULL, *p;
+    uint32_t maxv2t;
+    size_t conn_off, n;
+    int rc;
+    struct array arr;
+
+    memset(mesh, 0, sizeof *mesh);
+    if (!allocator || !allocator->alloc)
+        allocator = &lib_allocator;
+    if (!limits)
+        limits = &default_limits;
+    if ((rc = w3dc_sc3dmc_probe(data, size, limits, &info, err)) != 0)
+        return rc;
+    n = info.ncoord;
+    block = allocator->alloc(allocator->user, info.output_bytes);
+    scratch = allocator->alloc(allocator->user, info.scratch_bytes);
+    if (!block || !scratch) {
+        rc = w3dc__fail(err, W3DC_SC3DMC_NO_MEMORY, 0, 0, "%zu + %zu bytes",
+                        info.output_bytes, info.scratch_bytes);
+        goto fail;
+    }
+    p = block;
+    mesh->floats = (struct w3dc_sc3dmc_float_attr *)(void *)carve(
+        &p, (uint64_t)info.nfloat * sizeof *mesh->floats);
+    mesh->ints = (struct w3dc_sc3dmc_int_attr *)(void *)carve(
+        &p, (uint64_t)info.nint * sizeof *mesh->ints);
+    memset(mesh->floats, 0, info.nfloat * sizeof *mesh->floats);
+    memset(mesh->ints, 0, info.nint * sizeof *mesh->ints);
+    mesh->coords = (float *)(void *)carve(&p, 12 * (uint64_t)n);
+    mesh->normals = info.nnormal ? (float *)(void *)carve(&p, 12 * (uint64_t)n) : NULL;
+    mesh->triangles = (uint32_t *)(void *)carve(&p, 12 * (uint64_t)info.ntriangles);
+    if ((rc = parse_header(data, size, limits, &info, mesh, &maxv2t, &conn_off, err)) != 0)
+        goto fail;
+    for (uint32_t a = 0; a < info.nfloat; a++)
+        mesh->floats[a].data = (float *)(void *)carve(&p, 4 * (uint64_t)n * mesh->floats[a].dim);
+    for (uint32_t a = 0; a < info.nint; a++)
+        mesh->ints[a].data = (int32_t *)(void *)carve(&p, 4 * (uint64_t)n * mesh->ints[a].dim);
+    mesh->coord_qbits = info.coord_qbits;
+    mesh->normal_qbits = info.normal_qbits;
+
+    memset(&d, 0, sizeof d);
+    d.base = data;
+    d.end = d.base + size;
+    d.err = err;
+    p = scratch;
+    d.conn.models = (struct w3dc__data_model *)(void *)carve(
+        &p, NMODELS * sizeof(struct w3dc__data_model));
+    d.conn.v2t.head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)n);
+    d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 12 * (uint64_t)info.ntriangles);
+    d.conn.visited_cap = 2 * maxv2t + 2;
+    d.conn.visited = (uint32_t *)(void *)carve(&p, 2 * 4 * (uint64_t)d.conn.visited_cap);
+    d.conn.ncoord = info.ncoord;
+    d.conn.ntri = info.ntriangles;
+    d.conn.maxv2t = maxv2t;
+    d.conn.ascii = info.stream_type == W3DC_SC3DMC_ASCII;
+    d.conn.order_coded = info.triangle_order_coded;
+    d.conn.tris = mesh->triangles;
+
+    in.p = d.base + conn_off + (d.conn.ascii ? 6 : 5);  /* after mask and maxV2T */
+    in.end = d.end;
+    in.ascii = d.conn.ascii;
+    if ((rc = w3dc__conn_decode(&d.conn, &in, d.base, err)) != 0)
+        goto fail;
+    mesh->connectivity_bytes = (uint32_t)(in.p - (d.base + conn_off));
+
+    arr = (struct array){"coord", info.ncoord, 3, 3, (int32_t *)(void *)mesh->coords, 0, 0, 0, 0};
+    if ((rc = decode_array(&d, &in, &arr)) != 0)
+        goto fail;
+    mesh->coord_pred = arr.pred;
+    mesh->coord_bytes = arr.bytes;
+    if (info.nnormal) {
+        arr = (struct array){"normal", info.nnormal, 3, 3, (int32_t *)(void *)mesh->normals,
+                             0, 1, 0, 0};
+        if ((rc = decode_array(&d, &in, &arr)) != 0)
+            goto fail;
+        mesh->normal_pred = arr.pred;
+        mesh->normal_bytes = arr.bytes;
+        if (arr.pred == W3DC_SC3DMC_PRED_SURF_NORMALS)
+            rc = surface_normals(&d, mesh->normals, (const int32_t *)(void *)mesh->coords,
+                                 info.nnormal, info.normal_qbits);
+        else
+            dequantize(mesh->normals, info.nnormal, 3, mesh->normal_min, mesh->normal_max,
+                       info.normal_qbits);
+        if (rc)
+            goto fail;
+    }
+    dequantize(mesh->coords, info.ncoord, 3, mesh->coord_min, mesh->coord_max, info.coord_qbits);
+    for (uint32_t a = 0; a < info.nfloat; a++) {
+        struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
+        char name[32];
+        snprintf(name, sizeof name, "float attribute %u", (unsigned)a);
+        arr = (struct array){name, info.ncoord, fa->dim, fa->dim, (int32_t *)(void *)fa->data,
+                             0, 0, 0, 0};
+        if ((rc = decode_array(&d, &in, &arr)) != 0)
+            goto fail;
+        fa->pred = arr.pred;
+        fa->section_bytes = arr.bytes;
+        dequantize(fa->data, info.ncoord, fa->dim, fa->min, fa->max, fa->qbits);
+    }
+    for (uint32_t a = 0; a < info.nint; a++) {
+        struct w3dc_sc3dmc_int_attr *ia = &mesh->ints[a];
+        char name[32];
+        snprintf(name, sizeof name, "int attribute %u", (unsigned)a);
+        arr = (struct array){name, info.ncoord, ia->dim, ia->dim, ia->data, 1, 0, 0, 0};
+        if ((rc = decode_array(&d, &in, &arr)) != 0)
+            goto fail;
+        ia->pred = arr.pred;
+        ia->section_bytes = arr.bytes;
+    }
+    if (in.p != d.end) {
+        rc = w3dc__fail(err, W3DC_SC3DMC_TRAILING_BYTES, (size_t)(in.p - d.base), 0,
+                        "%zu bytes after the last array", (size_t)(d.end - in.p));
+        goto fail;
+    }
+    if (info.triangle_order_coded &&
+        (rc = w3dc__conn_order(&d.conn, d.base, d.end, d.conn.v2t.next, err)) != 0)
+        goto fail;
+    allocator->release(allocator->user, scratch);
+    mesh->block = block;
+    mesh->allocator = *allocator;
+    return 0;
+fail:
+    if (block)
+        allocator->release(allocator->user, block);
+    if (scratch)
+        allocator->release(allocator->user, scratch);
+    memset(mesh, 0, sizeof *mesh);
+    return rc;
+}
+
+void w3dc_sc3dmc_mesh_free(struct w3dc_sc3dmc_mesh *mesh)
+{
+    if (!mesh)
+        return;
+    if (mesh->block)
+        mesh->allocator.release(mesh->allocator.user, mesh->block);
+    memset(mesh, 0, sizeof *mesh);
+}

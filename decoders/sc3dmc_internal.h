@@ -1,0 +1,179 @@
+/* Internals of the SC3DMC codec shared by its files (not a public API):
+ * the FastAC arithmetic coder and its models (sc3dmc_ac.c), stream
+ * primitives (sc3dmc_io.c), the prediction candidates shared by the array
+ * decoder and encoder (sc3dmc_pred.c), the normal cube mapping. */
+#ifndef W3DC_SC3DMC_INTERNAL_H
+#define W3DC_SC3DMC_INTERNAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "sc3dmc.h"
+
+#define W3DC__START_CODE 0x1F1u   /* SC3DMC.md §4 */
+#define W3DC__TFAN 2u             /* encode mode, §4 */
+#define W3DC__BIN_AC 4u           /* array binarization, §8.1 */
+#define W3DC__BIN_ASCII 5u
+#define W3DC__MAXLONG 2147483647  /* connectivity minv bias, §6.1 */
+#define W3DC__ARRAY_M 256u        /* attribute escape limit, §8.1 */
+#define W3DC__NONE UINT32_MAX
+
+/* ---- arithmetic coder (SC3DMC.md §5) ------------------------------------ */
+
+#define W3DC__DM_MAX_SYMBOLS 2048u   /* FastAC limit, §5.1 */
+#define W3DC__DM_TABLE_MAX 514u      /* 2^9 + 2 lookup entries for 2048 symbols */
+
+struct w3dc__bit_model {
+    uint32_t c0, n, p0, cycle, left;
+};
+
+struct w3dc__data_model {
+    uint32_t nsym, total, cycle, left;
+    uint32_t table_shift, table_size;  /* lookup table; table_size 0 = none */
+    uint32_t dist[W3DC__DM_MAX_SYMBOLS];
+    uint32_t count[W3DC__DM_MAX_SYMBOLS];
+    uint32_t table[W3DC__DM_TABLE_MAX];
+};
+
+void w3dc__bit_model_init(struct w3dc__bit_model *m);
+void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym);
+
+/* Decoder over [p, end); bytes past end read as 0 (SC3DMC.md §5.1). */
+struct w3dc__ac_dec {
+    const uint8_t *p, *end;
+    uint32_t value, length;
+};
+
+void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end);
+unsigned w3dc__ac_dec_bit_static(struct w3dc__ac_dec *d);
+unsigned w3dc__ac_dec_bit(struct w3dc__ac_dec *d, struct w3dc__bit_model *m);
+uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__data_model *m);
+/* Exp-Golomb of order k (§5.2); -1 when the value would exceed 2^32 - 1. */
+int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
+                               struct w3dc__bit_model *b1);
+/* Escape coding (§5.3): symbol < M, or M followed by Exp-Golomb. */
+int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__data_model *m,
+                             uint32_t M, uint32_t k, struct w3dc__bit_model *b1);
+
+/* Growable byte buffer of the encoder; `failed` sticks after an allocation
+ * failure so that writers need not check every call. */
+struct w3dc__buf {
+    uint8_t *data;
+    size_t size, cap;
+    int failed;
+};
+
+int w3dc__buf_reserve(struct w3dc__buf *b, size_t extra);
+void w3dc__buf_byte(struct w3dc__buf *b, uint8_t byte);
+
+struct w3dc__ac_enc {
+    struct w3dc__buf *out;
+    size_t start;        /* first byte of this code string in out */
+    uint32_t base, length;
+};
+
+void w3dc__ac_enc_init(struct w3dc__ac_enc *e, struct w3dc__buf *out);
+void w3dc__ac_enc_bit_static(struct w3dc__ac_enc *e, unsigned bit);
+void w3dc__ac_enc_bit(struct w3dc__ac_enc *e, unsigned bit, struct w3dc__bit_model *m);
+void w3dc__ac_enc_symbol(struct w3dc__ac_enc *e, uint32_t s, struct w3dc__data_model *m);
+void w3dc__ac_enc_expgolomb(struct w3dc__ac_enc *e, uint32_t v, uint32_t k,
+                            struct w3dc__bit_model *b1);
+void w3dc__ac_enc_escaped(struct w3dc__ac_enc *e, uint32_t u, struct w3dc__data_model *m,
+                          uint32_t M, struct w3dc__bit_model *b1);
+void w3dc__ac_enc_finish(struct w3dc__ac_enc *e);
+
+/* ---- stream primitives (SC3DMC.md §2) ----------------------------------- */
+
+struct w3dc__in {
+    const uint8_t *p, *end;
+    int ascii;
+};
+
+/* Each returns 0, or -1 when the data ends first. */
+int w3dc__in_u8(struct w3dc__in *in, uint32_t *v);
+int w3dc__in_u32(struct w3dc__in *in, uint32_t *v);
+int w3dc__in_f32(struct w3dc__in *in, float *v);
+/* ASCII var-uint; also -1 when the value exceeds 2^32 - 1. */
+int w3dc__in_uv(struct w3dc__in *in, uint32_t *v);
+
+void w3dc__out_u8(struct w3dc__buf *b, int ascii, uint32_t v);
+void w3dc__out_u32(struct w3dc__buf *b, int ascii, uint32_t v);
+void w3dc__out_u32_at(struct w3dc__buf *b, int ascii, size_t pos, uint32_t v);
+void w3dc__out_f32(struct w3dc__buf *b, int ascii, float v);
+void w3dc__out_uv(struct w3dc__buf *b, uint32_t v);
+
+static inline uint32_t w3dc__zz(int64_t v)
+{
+    return v >= 0 ? (uint32_t)(2 * v) : (uint32_t)(-2 * v - 1);
+}
+
+static inline int64_t w3dc__unzz(uint64_t u)
+{
+    return (u & 1) ? -(int64_t)((u + 1) >> 1) : (int64_t)(u >> 1);
+}
+
+/* ---- connectivity (SC3DMC.md §6) ---------------------------------------- */
+
+/* Vertex -> incident triangles as linked corner lists: head[v] is a corner
+ * 3t+k (or W3DC__NONE), next[corner] the following one. */
+struct w3dc__v2t {
+    uint32_t *head, *next;
+};
+
+struct w3dc__conn {
+    uint32_t ncoord, ntri, maxv2t;
+    int ascii, order_coded;
+    uint32_t *tris;             /* 3 ntri, fan order */
+    struct w3dc__v2t v2t;       /* head: ncoord, next: 3 ntri */
+    uint32_t *visited;          /* 2 visited_cap entries (list + scratch) */
+    uint32_t visited_cap;       /* >= 2 maxv2t */
+    struct w3dc__data_model *models;  /* 5 */
+    const uint8_t *order_block; /* set by w3dc__conn_decode */
+};
+
+/* Decodes the connectivity blocks after the mask and maxV2T fields; in->p
+ * ends after the section. */
+int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
+                      struct w3dc_sc3dmc_error *err);
+/* Applies the triangle-order block (after the arrays); tmp: 3 ntri. */
+int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *end,
+                     uint32_t *tmp, struct w3dc_sc3dmc_error *err);
+/* Visited list from its n raw entries (vertices > focus of the conquered
+ * triangles, repeated): ascending, unique, valence-1 entries first when
+ * more than 2 (§6.2 step 2).  tmp: n entries.  Returns the length. */
+uint32_t w3dc__visited_list(uint32_t *vis, uint32_t *tmp, uint32_t n);
+
+/* ---- prediction (SC3DMC.md §8.3) ---------------------------------------- */
+
+/* A candidate key (c, b, a), compared lexicographically: parallelograms
+ * (-c-1, max(a,b), min(a,b)), neighbours (w, -1, -1). */
+struct w3dc__cand {
+    int64_t k0, k1, k2;
+};
+
+/* The (up to) 2 smallest candidate keys of vertex v; returns their count. */
+unsigned w3dc__candidates(uint32_t v, unsigned mode, const uint32_t *tris,
+                          const struct w3dc__v2t *v2t, struct w3dc__cand out[2]);
+/* Prediction of candidate c for vertex components q (stride: ints apart). */
+void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,
+                   unsigned dim, int64_t *pred);
+
+/* ---- normals (SC3DMC.md §9) --------------------------------------------- */
+
+/* Sum of the cross products of the triangles around v (quantized coords). */
+void w3dc__normal_sum(uint32_t v, const uint32_t *tris, const struct w3dc__v2t *v2t,
+                      const int32_t *qcoord, int64_t n[3]);
+/* Geometric predictor: (pa, pb) and cube face of the sum n. */
+void w3dc__normal_predictor(const int64_t n[3], float *pa, float *pb, int *face);
+/* Cube mapping of a float vector. */
+void w3dc__sphere_to_cube(float x, float y, float z, float *a, float *b, int *face);
+void w3dc__cube_to_sphere(float a, float b, int face, float out[3]);
+
+/* Dequantisation step (SC3DMC.md §8.2): range / (2^q - 1), 1 if range <= 0. */
+float w3dc__idelta(float min, float max, unsigned qbits);
+
+/* Sets err (if any) and returns code. */
+int w3dc__fail(struct w3dc_sc3dmc_error *err, int code, size_t offset, uint32_t item,
+               const char *fmt, ...) __attribute__((format(printf, 5, 6)));
+
+#endif

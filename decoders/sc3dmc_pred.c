@@ -1,0 +1,209 @@
+/* What the SC3DMC array decoder and encoder share: the prediction
+ * candidates of SC3DMC.md §8.3, the surface-normal predictor and cube
+ * mapping of §9, and dequantisation (§8.2).  Float expressions follow the
+ * spec's rounding rules: every operation in binary32 unless a double is
+ * named. */
+#include <math.h>
+
+#include "sc3dmc_internal.h"
+
+static int key_less(const struct w3dc__cand *x, const struct w3dc__cand *y)
+{
+    if (x->k0 != y->k0)
+        return x->k0 < y->k0;
+    if (x->k1 != y->k1)
+        return x->k1 < y->k1;
+    return x->k2 < y->k2;
+}
+
+static int key_equal(const struct w3dc__cand *x, const struct w3dc__cand *y)
+{
+    return x->k0 == y->k0 && x->k1 == y->k1 && x->k2 == y->k2;
+}
+
+/* Keeps the 2 smallest distinct keys, sorted. */
+static void insert(struct w3dc__cand list[2], unsigned *n, struct w3dc__cand key)
+{
+    if (*n > 0 && key_equal(&list[0], &key))
+        return;
+    if (*n > 1 && key_equal(&list[1], &key))
+        return;
+    if (*n == 0 || key_less(&key, &list[0])) {
+        list[1] = list[0];
+        list[0] = key;
+        if (*n < 2)
+            (*n)++;
+    } else if (*n == 1 || key_less(&key, &list[1])) {
+        list[1] = key;
+        *n = 2;
+    }
+}
+
+unsigned w3dc__candidates(uint32_t v, unsigned mode, const uint32_t *tris,
+                          const struct w3dc__v2t *v2t, struct w3dc__cand out[2])
+{
+    unsigned n = 0;
+    if (mode == W3DC_SC3DMC_PRED_NONE)
+        return 0;
+    for (uint32_t c = v2t->head[v]; c != W3DC__NONE; c = v2t->next[c]) {
+        const uint32_t *t = tris + (c - c % 3);
+        if (mode == W3DC_SC3DMC_PRED_PARALLELOGRAM) {
+            uint32_t a, b;
+            switch (c % 3) {
+            case 0: a = t[1]; b = t[2]; break;
+            case 1: a = t[0]; b = t[2]; break;
+            default: a = t[0]; b = t[1]; break;
+            }
+            if (a < v && b < v) {
+                for (uint32_t c2 = v2t->head[a]; c2 != W3DC__NONE; c2 = v2t->next[c2]) {
+                    const uint32_t *u = tris + (c2 - c2 % 3);
+                    int64_t opp = -1;
+                    int has_b = 0;
+                    for (int i = 0; i < 3; i++) {
+                        if (u[i] == b)
+                            has_b = 1;
+                        if (u[i] < v && u[i] != a && u[i] != b)
+                            opp = u[i];
+                    }
+                    if (opp >= 0 && has_b) {
+                        struct w3dc__cand key = {-opp - 1, a > b ? a : b, a < b ? a : b};
+                        insert(out, &n, key);
+                    }
+                }
+            }
+        }
+        for (int i = 0; i < 3; i++) {
+            if (t[i] < v) {
+                struct w3dc__cand key = {t[i], -1, -1};
+                insert(out, &n, key);
+            }
+        }
+    }
+    return n;
+}
+
+void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,
+                   unsigned dim, int64_t *pred)
+{
+    if (c->k0 >= 0) {
+        const int32_t *w = q + (size_t)c->k0 * stride;
+        for (unsigned i = 0; i < dim; i++)
+            pred[i] = w[i];
+    } else {
+        const int32_t *pa = q + (size_t)c->k2 * stride;
+        const int32_t *pb = q + (size_t)c->k1 * stride;
+        const int32_t *pc = q + (size_t)(-c->k0 - 1) * stride;
+        for (unsigned i = 0; i < dim; i++)
+            pred[i] = (int64_t)pa[i] + pb[i] - pc[i];
+    }
+}
+
+void w3dc__normal_sum(uint32_t v, const uint32_t *tris, const struct w3dc__v2t *v2t,
+                      const int32_t *qcoord, int64_t n[3])
+{
+    /* Unsigned so that absurd coordinates wrap instead of overflowing; the
+     * reference's 64-bit longs wrap the same way. */
+    uint64_t s[3] = {0, 0, 0};
+    for (uint32_t c = v2t->head[v]; c != W3DC__NONE; c = v2t->next[c]) {
+        const uint32_t *t = tris + (c - c % 3);
+        const int32_t *p1 = qcoord + 3 * (size_t)t[0];
+        const int32_t *p2 = qcoord + 3 * (size_t)t[1];
+        const int32_t *p3 = qcoord + 3 * (size_t)t[2];
+        int64_t e1[3], e2[3];
+        for (int i = 0; i < 3; i++) {
+            e1[i] = (int64_t)p2[i] - p1[i];
+            e2[i] = (int64_t)p3[i] - p1[i];
+        }
+        s[0] += (uint64_t)e1[1] * (uint64_t)e2[2] - (uint64_t)e1[2] * (uint64_t)e2[1];
+        s[1] += (uint64_t)e1[2] * (uint64_t)e2[0] - (uint64_t)e1[0] * (uint64_t)e2[2];
+        s[2] += (uint64_t)e1[0] * (uint64_t)e2[1] - (uint64_t)e1[1] * (uint64_t)e2[0];
+    }
+    for (int i = 0; i < 3; i++)
+        n[i] = (int64_t)s[i];
+}
+
+static uint64_t uabs(int64_t x)
+{
+    return x < 0 ? 0 - (uint64_t)x : (uint64_t)x;
+}
+
+void w3dc__normal_predictor(const int64_t n[3], float *pa, float *pb, int *face)
+{
+    double sq = (double)n[0] * (double)n[0] + (double)n[1] * (double)n[1] +
+                (double)n[2] * (double)n[2];
+    float norm = (float)sqrt(sq);
+    uint64_t ax = uabs(n[0]), ay = uabs(n[1]), az = uabs(n[2]);
+    int64_t a, b;
+    int neg;
+    if (norm == 0.0f)
+        norm = 1.0f;
+    if (az >= ax && az >= ay) {
+        neg = n[2] < 0;
+        a = n[0];
+        b = n[1];
+        *face = neg;
+    } else if (ay >= ax && ay >= az) {
+        neg = n[1] < 0;
+        a = n[2];
+        b = n[0];
+        *face = 2 + neg;
+    } else {
+        neg = n[0] < 0;
+        a = n[1];
+        b = n[2];
+        *face = 4 + neg;
+    }
+    /* float(-x) = -float(x): negate after the conversion (no overflow). */
+    *pa = (neg ? -(float)a : (float)a) / norm;
+    *pb = (neg ? -(float)b : (float)b) / norm;
+}
+
+void w3dc__sphere_to_cube(float x, float y, float z, float *a, float *b, int *face)
+{
+    float ax = fabsf(x), ay = fabsf(y), az = fabsf(z);
+    if (az >= ax && az >= ay) {
+        *face = z >= 0 ? 0 : 1;
+        *a = z >= 0 ? x : -x;
+        *b = z >= 0 ? y : -y;
+    } else if (ay >= ax && ay >= az) {
+        *face = y >= 0 ? 2 : 3;
+        *a = y >= 0 ? z : -z;
+        *b = y >= 0 ? x : -x;
+    } else {
+        *face = x >= 0 ? 4 : 5;
+        *a = x >= 0 ? y : -y;
+        *b = x >= 0 ? z : -z;
+    }
+}
+
+/* sqrt(max(0, 1 - p^2 - q^2)): squares in float, the rest in double. */
+static float third(float p, float q)
+{
+    float pp = p * p, qq = q * q;
+    double t = 1.0 - (double)pp - (double)qq;
+    return (float)sqrt(t > 0.0 ? t : 0.0);
+}
+
+void w3dc__cube_to_sphere(float a, float b, int face, float out[3])
+{
+    float s = (face & 1) ? -1.0f : 1.0f;
+    float p = s * a, q = s * b;  /* exact negation */
+    switch (face >> 1) {
+    case 0:
+        out[0] = p; out[1] = q; out[2] = s * third(p, q);
+        break;
+    case 1:
+        out[2] = p; out[0] = q; out[1] = s * third(q, p);
+        break;
+    default:
+        out[1] = p; out[2] = q; out[0] = s * third(p, q);
+        break;
+    }
+}
+
+float w3dc__idelta(float min, float max, unsigned qbits)
+{
+    float r = max - min;
+    /* The divisor in double: exact also above 24 bits (§8.2). */
+    return r > 0 ? (float)((double)r / (double)((1u << qbits) - 1)) : 1.0f;
+}
