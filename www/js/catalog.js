@@ -1,0 +1,90 @@
+// The catalog page: one card per object of /api/objects, with its poster
+// (or, when the poster route fails, a monogram) and its sizes.
+
+import { fetchJSON, formatBytes } from './fetch.js';
+
+const el = (tag, cls, text) => {
+    const e = document.createElement(tag);
+    if (cls) e.className = cls;
+    if (text !== undefined) e.textContent = text;
+    return e;
+};
+
+const count = n => Number(n || 0).toLocaleString('en-US');
+
+function monogram(name) {
+    const words = String(name).replace(/[_-]+/g, ' ').trim().split(/\s+|(?=[A-Z][a-z])/).filter(Boolean);
+    return (words.length > 1 ? words[0][0] + words[1][0] : String(name).slice(0, 2)).toUpperCase();
+}
+
+function card(o) {
+    const li = el('li');
+    const a = el('a', 'card');
+    a.href = '/?object=' + encodeURIComponent(o.id);
+    const thumb = el('div', 'thumb');
+    const fallback = () => {
+        thumb.textContent = '';
+        thumb.append(el('span', 'initials', monogram(o.name || o.id)));
+        if (clips) thumb.append(tag);
+    };
+    const clips = (o.clips || []).length;
+    const tag = el('span', 'anim-tag', clips === 1 ? 'animated' : `${clips} clips`);
+    if (o.poster) {
+        const img = el('img');
+        img.alt = '';
+        img.loading = 'lazy';
+        img.decoding = 'async';
+        img.width = 256;
+        img.height = 256;
+        img.addEventListener('error', fallback, { once: true });
+        img.src = o.poster + (o.poster.includes('?') ? '&' : '?') + 'w=256&h=256';
+        thumb.append(img);
+        if (clips) thumb.append(tag);
+    } else {
+        fallback();
+    }
+    const body = el('div', 'card-body');
+    body.append(el('h2', 'card-name', o.name || o.id));
+    const facts = el('ul', 'facts');
+    const fact = (value, unit) => {
+        const f = el('li');
+        f.append(el('b', '', value), ' ' + unit);
+        facts.append(f);
+    };
+    fact(count(o.triangles), 'tris');
+    if (o.bones) fact(count(o.bones), 'bones');
+    if (clips) fact(count(clips), clips === 1 ? 'clip' : 'clips');
+    fact(formatBytes(o.raw_bytes), 'coded');
+    body.append(facts);
+    a.title = `${o.name || o.id}: ${count(o.vertices)} vertices, ${count(o.triangles)} triangles` +
+              (clips ? `, clips ${o.clips.join(', ')}` : '') +
+              `; ${formatBytes(o.raw_bytes)} coded, ${formatBytes(o.decoded_bytes)} decoded`;
+    a.append(thumb, body);
+    li.append(a);
+    return li;
+}
+
+// Renders the catalog into the page.  Returns the object list (the test
+// hook reports its length); shows failures through onError.
+export async function showCatalog(onError) {
+    const list = document.getElementById('cards');
+    const summary = document.getElementById('catalog-summary');
+    let data;
+    try {
+        data = await fetchJSON('/api/objects', 'catalog');
+    } catch (e) {
+        summary.textContent = 'The catalog could not be loaded.';
+        onError(e);
+        return [];
+    }
+    const objects = Array.isArray(data.objects) ? data.objects : [];
+    list.replaceChildren(...objects.map(card));
+    if (!objects.length) {
+        summary.textContent = 'No objects yet: pack a model with `w3dc pack` into the content folder.';
+    } else {
+        const tris = objects.reduce((s, o) => s + (o.triangles || 0), 0);
+        const bytes = objects.reduce((s, o) => s + (o.raw_bytes || 0), 0);
+        summary.textContent = `${objects.length} object${objects.length > 1 ? 's' : ''} · ${count(tris)} triangles · ${formatBytes(bytes)} of coded streams`;
+    }
+    return objects;
+}

@@ -1,0 +1,108 @@
+// Fetching with byte counting: every body is read as a stream into a buffer
+// of the size the manifest promises, so the progress bar moves by exact
+// bytes and a body of another size is caught.
+
+export class LoadError extends Error {
+    // what: the step that failed ("mesh of shape 0"); hint: what to do.
+    constructor(what, message, hint = '', status = 0) {
+        super(`${what}: ${message}`);
+        this.what = what;
+        this.detail = message;
+        this.hint = hint;
+        this.status = status;
+    }
+}
+
+// The message of a JSON error body (docs/HTTP.md "Errors"), else the status.
+async function errorMessage(res) {
+    try {
+        const body = await res.json();
+        if (body && body.error && body.error.message) return `HTTP ${res.status}: ${body.error.message}`;
+    } catch { /* not JSON: fall through */ }
+    return `HTTP ${res.status} ${res.statusText}`.trim();
+}
+
+function hintFor(status) {
+    if (status === 404) return 'The object may have been removed or renamed; go back to the catalog and pick it again.';
+    if (status >= 500) return 'The server failed; retry in a moment, or try the other decode path.';
+    return 'Check the connection and retry.';
+}
+
+export async function fetchJSON(url, what) {
+    let res;
+    try {
+        res = await fetch(url, { headers: { Accept: 'application/json' } });
+    } catch (e) {
+        throw new LoadError(what, `network error (${e.message})`, 'Is the server running? Check the connection and retry.');
+    }
+    if (!res.ok) throw new LoadError(what, await errorMessage(res), hintFor(res.status), res.status);
+    try {
+        return await res.json();
+    } catch (e) {
+        throw new LoadError(what, `the answer is not JSON (${e.message})`, 'The server or a proxy answered oddly; retry.');
+    }
+}
+
+// Fetches url into an ArrayBuffer.  expected: the manifest's byte size (0 or
+// undefined: unknown, then Content-Length or growth).  onBytes(n) is called
+// with every chunk's length.  Returns { buffer, response }.
+export async function fetchBytes(url, expected, onBytes, what) {
+    let res;
+    try {
+        res = await fetch(url);
+    } catch (e) {
+        throw new LoadError(what, `network error (${e.message})`, 'Check the connection and retry.');
+    }
+    if (!res.ok) throw new LoadError(what, await errorMessage(res), hintFor(res.status), res.status);
+    const declared = Number(res.headers.get('Content-Length')) || 0;
+    let buf = new Uint8Array(expected || declared || 65536), length = 0;
+    const reader = res.body.getReader();
+    for (;;) {
+        let chunk;
+        try {
+            chunk = await reader.read();
+        } catch (e) {
+            throw new LoadError(what, `the download broke off after ${length} bytes (${e.message})`, 'Retry.');
+        }
+        if (chunk.done) break;
+        const c = chunk.value;
+        if (length + c.length > buf.length) {
+            if (expected) throw new LoadError(what, `more than the ${expected} bytes the manifest announced`,
+                                              'The content changed while loading; reload the page.');
+            const grown = new Uint8Array(Math.max(buf.length * 2, length + c.length));
+            grown.set(buf.subarray(0, length));
+            buf = grown;
+        }
+        buf.set(c, length);
+        length += c.length;
+        onBytes(c.length);
+    }
+    if (expected && length !== expected)
+        throw new LoadError(what, `got ${length} bytes where the manifest announced ${expected}`,
+                            'The content changed while loading; reload the page.');
+    const buffer = length === buf.length ? buf.buffer : buf.buffer.slice(0, length);
+    return { buffer, response: res };
+}
+
+// The server's decode time from a Server-Timing header ("decode;dur=12.3"),
+// or null when it sent none (a cache hit or a proxy that strips it).
+export function serverTiming(response, name = 'decode') {
+    const h = response.headers.get('Server-Timing');
+    if (!h) return null;
+    for (const part of h.split(',')) {
+        const [metric, ...params] = part.trim().split(';');
+        if (metric.trim() !== name) continue;
+        for (const p of params) {
+            const m = /^\s*dur=([0-9.]+)/.exec(p);
+            if (m) return Number(m[1]);
+        }
+    }
+    return null;
+}
+
+export function formatBytes(n) {
+    if (!Number.isFinite(n)) return '–';
+    if (n < 1024) return `${n} B`;
+    if (n < 1024 * 1024) return `${(n / 1024).toFixed(1)} KB`;
+    return `${(n / 1024 / 1024).toFixed(2)} MB`;
+}

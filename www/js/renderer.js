@@ -1,0 +1,364 @@
+// WebGL2 (WebGL1 fallback) renderer of a prepared scene (scene.js): a
+// gradient background, a ground with a contact shadow, then one draw per
+// sub-mesh, opaque first and transparent after, GPU-skinned with a bone
+// palette in uniforms or, past what uniforms safely hold, in a float
+// texture.
+
+import * as S from './shaders.js';
+import { multiply, normalMatrix } from './mat4.js';
+
+// Vertex uniform vectors the model shader needs besides the palette
+// (matrices and a few scalars), with a margin for driver overhead.
+const RESERVED_UNIFORM_VECTORS = 24;
+const MAX_PALETTE_UNIFORMS = 64;
+
+// Creates a context on canvas: WebGL2 unless webgl=1 is asked, then WebGL1.
+// Returns null when neither exists (the caller shows the poster).
+export function createContext(canvas, want = 2) {
+    const attrs = { antialias: true, alpha: false, depth: true, premultipliedAlpha: false,
+                    preserveDrawingBuffer: true, powerPreference: 'high-performance' };
+    if (want >= 2) {
+        const gl = canvas.getContext('webgl2', attrs);
+        if (gl) return { gl, version: 2 };
+    }
+    if (want >= 1) {
+        const gl = canvas.getContext('webgl', attrs) || canvas.getContext('experimental-webgl', attrs);
+        if (gl) return { gl, version: 1 };
+    }
+    return null;
+}
+
+function compile(gl, type, source) {
+    const sh = gl.createShader(type);
+    gl.shaderSource(sh, source);
+    gl.compileShader(sh);
+    if (!gl.getShaderParameter(sh, gl.COMPILE_STATUS) && !gl.isContextLost())
+        throw new Error('shader compile failed: ' + gl.getShaderInfoLog(sh));
+    return sh;
+}
+
+function program(gl, vs, fs, attribs) {
+    const p = gl.createProgram();
+    gl.attachShader(p, compile(gl, gl.VERTEX_SHADER, vs));
+    gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, fs));
+    attribs.forEach((name, i) => gl.bindAttribLocation(p, i, name));
+    gl.linkProgram(p);
+    if (!gl.getProgramParameter(p, gl.LINK_STATUS) && !gl.isContextLost())
+        throw new Error('shader link failed: ' + gl.getProgramInfoLog(p));
+    const uniforms = {};
+    const n = gl.getProgramParameter(p, gl.ACTIVE_UNIFORMS);
+    for (let i = 0; i < n; i++) {
+        const info = gl.getActiveUniform(p, i);
+        const name = info.name.replace(/\[0\]$/, '');
+        uniforms[name] = gl.getUniformLocation(p, info.name);
+    }
+    return { p, u: uniforms };
+}
+
+const MODEL_ATTRIBS = ['aPosition', 'aNormal', 'aUV', 'aJoints', 'aWeights'];
+
+export class Renderer {
+    constructor(gl, version, options = {}) {
+        this.gl = gl;
+        this.version = version;
+        const ext = name => gl.getExtension(name);
+        this.uint32 = version === 2 || !!ext('OES_element_index_uint');
+        this.derivatives = version === 2 || !!ext('OES_standard_derivatives');
+        const floatTex = version === 2 || !!ext('OES_texture_float');
+        this.aniso = ext('EXT_texture_filter_anisotropic');
+        this.vertexTextures = gl.getParameter(gl.MAX_VERTEX_TEXTURE_IMAGE_UNITS) > 0;
+        this.canPaletteTexture = floatTex && this.vertexTextures;
+        const vectors = gl.getParameter(gl.MAX_VERTEX_UNIFORM_VECTORS);
+        this.paletteUniforms = Math.max(0, Math.min(MAX_PALETTE_UNIFORMS,
+            Math.floor((vectors - RESERVED_UNIFORM_VECTORS) / 4)));
+        this.forcePalette = options.palette || 'auto';  // 'auto' | 'texture' | 'uniform'
+        this.programs = new Map();
+        const d = this.derivatives && version === 1 ? { HAS_DERIVATIVES: true } : {};
+        this.background = program(gl, S.prelude(version === 2, 'vertex', {}) + S.backgroundVertex,
+                                  S.prelude(version === 2, 'fragment', {}) + S.backgroundFragment, ['aCorner']);
+        this.ground = program(gl, S.prelude(version === 2, 'vertex', {}) + S.groundVertex,
+                              S.prelude(version === 2, 'fragment', d) + S.groundFragment, ['aCorner']);
+        this.triangle = this.buffer(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 3, -1, -1, 3]));
+        this.quad = this.buffer(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, -1, 1, 1, 1]));
+        this.white = this.texture1x1([255, 255, 255, 255]);
+        this.viewProj = new Float32Array(16);
+        this.normal3 = new Float32Array(9);
+    }
+
+    buffer(target, data) {
+        const gl = this.gl;
+        const b = gl.createBuffer();
+        gl.bindBuffer(target, b);
+        gl.bufferData(target, data, gl.STATIC_DRAW);
+        return b;
+    }
+
+    texture1x1(rgba) {
+        const gl = this.gl;
+        const t = gl.createTexture();
+        gl.bindTexture(gl.TEXTURE_2D, t);
+        gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA, 1, 1, 0, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(rgba));
+        return t;
+    }
+
+    // How a skin of boneCount bones is drawn: 'uniform', 'texture', or
+    // 'cpu' (no vertex texture fetch and too many bones for uniforms).
+    paletteMode(boneCount) {
+        const fitsUniforms = boneCount <= this.paletteUniforms;
+        if (this.forcePalette === 'texture' && this.canPaletteTexture) return 'texture';
+        if (this.forcePalette === 'uniform' && fitsUniforms) return 'uniform';
+        if (fitsUniforms) return 'uniform';
+        return this.canPaletteTexture ? 'texture' : 'cpu';
+    }
+
+    modelProgram(mode) {
+        let p = this.programs.get(mode);
+        if (p) return p;
+        const defs = {};
+        if (mode === 'uniform') Object.assign(defs, { SKIN: true, PALETTE_UNIFORMS: this.paletteUniforms });
+        if (mode === 'texture') Object.assign(defs, { SKIN: true, PALETTE_TEXTURE: true });
+        const two = this.version === 2;
+        p = program(this.gl, S.prelude(two, 'vertex', defs) + S.modelVertex,
+                    S.prelude(two, 'fragment', {}) + S.modelFragment, MODEL_ATTRIBS);
+        this.programs.set(mode, p);
+        return p;
+    }
+
+    // Uploads an image (ImageBitmap or canvas) with mipmaps.  WebGL1 cannot
+    // mipmap or repeat a non-power-of-two texture: resample it first.
+    uploadTexture(image) {
+        const gl = this.gl;
+        let src = image;
+        const pot = n => (n & (n - 1)) === 0;
+        if (this.version === 1 && !(pot(image.width) && pot(image.height))) {
+            const up = n => Math.min(2048, 2 ** Math.round(Math.log2(n)));
+            const c = document.createElement('canvas');
+            c.width = up(image.width);
+            c.height = up(image.height);
+            c.getContext('2d').drawImage(image, 0, 0, c.width, c.height);
+            src = c;
+        }
+        const t = gl.createTexture();
+        gl.bindTexture(gl.TEXTURE_2D, t);
+        gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
+        gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA, gl.RGBA, gl.UNSIGNED_BYTE, src);
+        gl.generateMipmap(gl.TEXTURE_2D);
+        gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+        gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+        gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.REPEAT);
+        gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.REPEAT);
+        if (this.aniso) gl.texParameterf(gl.TEXTURE_2D, this.aniso.TEXTURE_MAX_ANISOTROPY_EXT, 4);
+        return t;
+    }
+
+    // GPU resources of one shape: vertex buffers, index buffer, textures,
+    // and the palette texture when the skin needs one.
+    addShape(shape) {
+        const gl = this.gl, m = shape.mesh;
+        if (m.indices instanceof Uint32Array && !this.uint32)
+            throw new Error('this WebGL has no 32-bit indices (OES_element_index_uint) for a mesh of ' +
+                            m.vertexCount + ' vertices');
+        const g = {
+            position: this.buffer(gl.ARRAY_BUFFER, m.positions),
+            normal: this.buffer(gl.ARRAY_BUFFER, m.normals),
+            uv: m.uvs ? this.buffer(gl.ARRAY_BUFFER, m.uvs) : null,
+            joints: null, weights: null, palette: null,
+            index: this.buffer(gl.ELEMENT_ARRAY_BUFFER, m.indices),
+            indexType: m.indices instanceof Uint32Array ? gl.UNSIGNED_INT : gl.UNSIGNED_SHORT,
+            indexSize: m.indices.BYTES_PER_ELEMENT,
+            textures: shape.materials.map(mat => mat.image ? this.uploadTexture(mat.image) : null),
+            mode: shape.skin ? this.paletteMode(shape.skin.boneCount) : 'static',
+            dynamic: null,
+        };
+        if (g.mode === 'uniform' || g.mode === 'texture') {
+            g.joints = this.buffer(gl.ARRAY_BUFFER, m.joints);
+            g.jointsType = m.joints instanceof Uint8Array ? gl.UNSIGNED_BYTE : gl.UNSIGNED_SHORT;
+            g.weights = this.buffer(gl.ARRAY_BUFFER, m.weights);
+        }
+        if (g.mode === 'texture') {
+            g.palette = gl.createTexture();
+            gl.bindTexture(gl.TEXTURE_2D, g.palette);
+            for (const [k, v] of [[gl.TEXTURE_MIN_FILTER, gl.NEAREST], [gl.TEXTURE_MAG_FILTER, gl.NEAREST],
+                                  [gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE], [gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE]])
+                gl.texParameteri(gl.TEXTURE_2D, k, v);
+            const n = shape.skin.boneCount;
+            gl.texImage2D(gl.TEXTURE_2D, 0, this.version === 2 ? gl.RGBA32F : gl.RGBA, 4, n, 0,
+                          gl.RGBA, gl.FLOAT, null);
+        }
+        if (g.mode === 'cpu') {
+            // Skinned on the CPU each frame (skin.js) into these buffers.
+            g.dynamic = { positions: new Float32Array(m.positions.length), normals: new Float32Array(m.normals.length) };
+            gl.bindBuffer(gl.ARRAY_BUFFER, g.position);
+            gl.bufferData(gl.ARRAY_BUFFER, m.positions, gl.DYNAMIC_DRAW);
+            gl.bindBuffer(gl.ARRAY_BUFFER, g.normal);
+            gl.bufferData(gl.ARRAY_BUFFER, m.normals, gl.DYNAMIC_DRAW);
+        }
+        shape.gpu = g;
+        return g;
+    }
+
+    resize(canvas) {
+        const dpr = Math.min(window.devicePixelRatio || 1, 2);
+        const w = Math.max(1, Math.round(canvas.clientWidth * dpr));
+        const h = Math.max(1, Math.round(canvas.clientHeight * dpr));
+        if (canvas.width !== w || canvas.height !== h) {
+            canvas.width = w;
+            canvas.height = h;
+        }
+        this.gl.viewport(0, 0, w, h);
+        return w / h;
+    }
+
+    drawBackground(aspect) {
+        const gl = this.gl, b = this.background;
+        gl.disable(gl.DEPTH_TEST);
+        gl.disable(gl.BLEND);
+        gl.useProgram(b.p);
+        gl.uniform1f(b.u.uAspect, aspect);
+        this.bindAttrib(0, this.triangle, 2, gl.FLOAT);
+        this.disableAttribs(1);
+        gl.drawArrays(gl.TRIANGLES, 0, 3);
+    }
+
+    drawGround(scene) {
+        const gl = this.gl, g = this.ground, b = scene.bounds;
+        gl.enable(gl.BLEND);
+        gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
+        gl.useProgram(g.p);
+        const size = [b.max[0] - b.min[0], b.max[2] - b.min[2]];
+        const extent = Math.max(size[0], size[1], b.max[1] - b.min[1]) * 2.5;
+        gl.uniformMatrix4fv(g.u.uViewProj, false, this.viewProj);
+        gl.uniform3f(g.u.uCenter, (b.min[0] + b.max[0]) / 2, b.min[1], (b.min[2] + b.max[2]) / 2);
+        gl.uniform1f(g.u.uExtent, extent);
+        gl.uniform2f(g.u.uShadow, size[0] / 2, size[1] / 2);
+        gl.uniform1f(g.u.uCell, 10 ** Math.round(Math.log10(extent / 8)));
+        this.bindAttrib(0, this.quad, 2, gl.FLOAT);
+        this.disableAttribs(1);
+        gl.drawArrays(gl.TRIANGLE_STRIP, 0, 4);
+    }
+
+    bindAttrib(index, buffer, size, type) {
+        const gl = this.gl;
+        gl.bindBuffer(gl.ARRAY_BUFFER, buffer);
+        gl.enableVertexAttribArray(index);
+        gl.vertexAttribPointer(index, size, type, false, 0, 0);
+    }
+
+    disableAttribs(from) {
+        for (let i = from; i < MODEL_ATTRIBS.length; i++) this.gl.disableVertexAttribArray(i);
+    }
+
+    // Draws one frame.  palettes: per shape, the bone matrices K (skin.js)
+    // or null for a static shape; cpuSkin(shape, positions, normals) fills
+    // the buffers of a shape skinned on the CPU.
+    draw(canvas, camera, scene, palettes, cpuSkin) {
+        const gl = this.gl;
+        const aspect = this.resize(canvas);
+        camera.update(aspect);
+        multiply(this.viewProj, camera.proj, camera.view);
+        gl.clearColor(0, 0, 0, 1);
+        gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+        this.drawBackground(aspect);
+        this.drawGround(scene);
+
+        // Key and fill lights follow the camera: from its upper right and
+        // its left, expressed in world space from the view matrix's rows.
+        const v = camera.view;
+        const toWorld = (x, y, z) => {
+            const w = [v[0] * x + v[1] * y + v[2] * z, v[4] * x + v[5] * y + v[6] * z, v[8] * x + v[9] * y + v[10] * z];
+            const l = Math.hypot(...w);
+            return w.map(c => c / l);
+        };
+        const key = toWorld(0.55, 0.75, 0.45), fill = toWorld(-0.7, 0.1, 0.5);
+
+        gl.enable(gl.DEPTH_TEST);
+        gl.depthFunc(gl.LEQUAL);
+        const draws = [];
+        scene.shapes.forEach((shape, si) => {
+            for (const sub of shape.mesh.submeshes) {
+                const mat = shape.materials[sub.material] || shape.materials[0];
+                draws.push({ shape, si, sub, mat, transparent: mat.transparency > 0 });
+            }
+        });
+        draws.sort((a, b) => a.transparent - b.transparent);
+        let bound = null;
+        for (const d of draws) {
+            if (bound !== d.shape) {
+                this.bindShape(d.shape, palettes[d.si], cpuSkin, camera, key, fill);
+                bound = d.shape;
+            }
+            this.drawSubmesh(d);
+        }
+        gl.depthMask(true);
+        gl.disable(gl.BLEND);
+    }
+
+    bindShape(shape, palette, cpuSkin, camera, key, fill) {
+        const gl = this.gl, g = shape.gpu;
+        const prog = this.modelProgram(g.mode === 'cpu' ? 'static' : g.mode);
+        gl.useProgram(prog.p);
+        const u = prog.u;
+        gl.uniformMatrix4fv(u.uModel, false, shape.transform);
+        gl.uniformMatrix4fv(u.uViewProj, false, this.viewProj);
+        gl.uniformMatrix3fv(u.uNormalMatrix, false, normalMatrix(this.normal3, shape.transform));
+        gl.uniform3fv(u.uEye, camera.eye);
+        gl.uniform3fv(u.uKeyDir, key);
+        gl.uniform3fv(u.uFillDir, fill);
+        gl.uniform1i(u.uTexture, 0);
+        if (g.mode === 'cpu' && palette) {
+            cpuSkin(shape, g.dynamic.positions, g.dynamic.normals);
+            gl.bindBuffer(gl.ARRAY_BUFFER, g.position);
+            gl.bufferSubData(gl.ARRAY_BUFFER, 0, g.dynamic.positions);
+            gl.bindBuffer(gl.ARRAY_BUFFER, g.normal);
+            gl.bufferSubData(gl.ARRAY_BUFFER, 0, g.dynamic.normals);
+        }
+        this.bindAttrib(0, g.position, 3, gl.FLOAT);
+        this.bindAttrib(1, g.normal, 3, gl.FLOAT);
+        if (g.uv) {
+            this.bindAttrib(2, g.uv, 2, gl.FLOAT);
+        } else {
+            gl.disableVertexAttribArray(2);
+            gl.vertexAttrib2f(2, 0, 0);
+        }
+        if (g.mode === 'uniform' || g.mode === 'texture') {
+            this.bindAttrib(3, g.joints, 4, g.jointsType);
+            this.bindAttrib(4, g.weights, 4, gl.FLOAT);
+            if (g.mode === 'uniform') {
+                gl.uniformMatrix4fv(u.uBones, false, palette);
+            } else {
+                gl.activeTexture(gl.TEXTURE1);
+                gl.bindTexture(gl.TEXTURE_2D, g.palette);
+                gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, 4, shape.skin.boneCount, gl.RGBA, gl.FLOAT, palette);
+                gl.uniform1i(u.uPalette, 1);
+                gl.uniform1f(u.uBoneCount, shape.skin.boneCount);
+                gl.activeTexture(gl.TEXTURE0);
+            }
+        } else {
+            this.disableAttribs(3);
+        }
+        gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, g.index);
+    }
+
+    drawSubmesh({ shape, sub, mat }) {
+        const gl = this.gl, g = shape.gpu;
+        const prog = this.modelProgram(g.mode === 'cpu' ? 'static' : g.mode), u = prog.u;
+        gl.uniform3fv(u.uDiffuse, mat.diffuse);
+        gl.uniform3fv(u.uEmissive, mat.emissive);
+        gl.uniform3fv(u.uSpecular, mat.specular);
+        gl.uniform1f(u.uAmbient, mat.ambient);
+        gl.uniform1f(u.uShininess, mat.shininess);
+        gl.uniform1f(u.uAlpha, 1 - mat.transparency);
+        const tex = g.textures[sub.material] || null;
+        gl.uniform1f(u.uHasTexture, tex ? 1 : 0);
+        gl.bindTexture(gl.TEXTURE_2D, tex || this.white);
+        if (mat.transparency > 0) {
+            gl.enable(gl.BLEND);
+            gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
+            gl.depthMask(false);
+        } else {
+            gl.disable(gl.BLEND);
+            gl.depthMask(true);
+        }
+        gl.drawElements(gl.TRIANGLES, sub.count, g.indexType, sub.first * g.indexSize);
+    }
+}

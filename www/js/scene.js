@@ -1,0 +1,102 @@
+// From decoded resources to what the renderer draws: shapes with their
+// transform, mesh, materials (the seed's defaults filled in), skin and
+// clips, and the world bounds that frame the camera.
+//
+// A decoded mesh (decode.js, either path) is { vertexCount, positions,
+// normals | null, uvs | null, joints | null, weights | null, indices,
+// submeshes: [{ material, first, count }] }.
+
+import { transformPoint } from './mat4.js';
+import { Skin, skinVertices } from './skin.js';
+
+// Seed §3.4 / VRML97 Material defaults.
+const MATERIAL_DEFAULTS = { diffuse: [0.8, 0.8, 0.8], emissive: [0, 0, 0], specular: [0, 0, 0],
+                            ambient: 0.2, shininess: 0.2, transparency: 0 };
+
+const clamp01 = x => Math.min(1, Math.max(0, x));
+
+export function material(m, image) {
+    const pick = (k, n) => {
+        const v = m && m[k];
+        if (n === 1) return Number.isFinite(v) ? clamp01(v) : MATERIAL_DEFAULTS[k];
+        return Array.isArray(v) && v.length === 3 && v.every(Number.isFinite) ? v.map(clamp01) : MATERIAL_DEFAULTS[k];
+    };
+    return { diffuse: pick('diffuse', 3), emissive: pick('emissive', 3), specular: pick('specular', 3),
+             ambient: pick('ambient', 1), shininess: pick('shininess', 1), transparency: pick('transparency', 1),
+             image: image || null };
+}
+
+// Area-weighted vertex normals for a mesh that carries none.
+function computeNormals(positions, indices, vertexCount) {
+    const n = new Float32Array(3 * vertexCount);
+    for (let t = 0; t < indices.length; t += 3) {
+        const a = 3 * indices[t], b = 3 * indices[t + 1], c = 3 * indices[t + 2];
+        const ux = positions[b] - positions[a], uy = positions[b + 1] - positions[a + 1], uz = positions[b + 2] - positions[a + 2];
+        const vx = positions[c] - positions[a], vy = positions[c + 1] - positions[a + 1], vz = positions[c + 2] - positions[a + 2];
+        const nx = uy * vz - uz * vy, ny = uz * vx - ux * vz, nz = ux * vy - uy * vx;
+        for (const i of [a, b, c]) { n[i] += nx; n[i + 1] += ny; n[i + 2] += nz; }
+    }
+    for (let i = 0; i < n.length; i += 3) {
+        const l = Math.hypot(n[i], n[i + 1], n[i + 2]) || 1;
+        n[i] /= l; n[i + 1] /= l; n[i + 2] /= l;
+    }
+    return n;
+}
+
+// A joint index the skeleton does not have gets weight 0 (BBA.md §6.5);
+// returns how many weights were dropped.
+function dropUnknownJoints(mesh, boneCount) {
+    let dropped = 0;
+    const J = mesh.joints, W = mesh.weights;
+    for (let i = 0; i < J.length; i++) {
+        if (J[i] >= boneCount && W[i] !== 0) {
+            if (!dropped) mesh.weights = W.slice();  // the decoded array may be shared
+            mesh.weights[i] = 0;
+            J[i] = 0;
+            dropped++;
+        }
+    }
+    return dropped;
+}
+
+// decoded: per manifest shape, { mesh, skeleton | null, clips: [...] }.
+// images: per shape, per material, an ImageBitmap or null.
+export function buildScene(manifest, decoded, images) {
+    const warnings = [];
+    const shapes = manifest.shapes.map((s, i) => {
+        const d = decoded[i], mesh = d.mesh;
+        if (!mesh.normals) mesh.normals = computeNormals(mesh.positions, mesh.indices, mesh.vertexCount);
+        const transform = new Float32Array(Array.isArray(s.transform) && s.transform.length === 16
+            ? s.transform : [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+        const materials = (s.materials && s.materials.length ? s.materials : [{}])
+            .map((m, k) => material(m, images[i] && images[i][k]));
+        let skin = null;
+        if (mesh.joints && mesh.weights && d.skeleton) {
+            const dropped = dropUnknownJoints(mesh, d.skeleton.boneCount);
+            if (dropped) warnings.push(`shape ${i}: ${dropped} weights name bones the skeleton lacks; ignored`);
+            skin = new Skin(d.skeleton);
+        }
+        return { index: i, transform, mesh, materials, skin, clips: skin ? d.clips : [] };
+    });
+    // Bounds of what is shown at t = 0: a skinned shape's bind pose may be
+    // far from its animation (a T-pose, or a skin bound in another space),
+    // so it is measured posed at frame 0 of its first clip.
+    const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity], p = [0, 0, 0];
+    for (const s of shapes) {
+        const P = s.skin ? skinVertices(s.mesh, s.skin.poseFrame(s.clips[0] || null, 0),
+                                        new Float32Array(s.mesh.positions.length)) : s.mesh.positions;
+        for (let v = 0; v < P.length; v += 3) {
+            transformPoint(p, s.transform, P[v], P[v + 1], P[v + 2]);
+            for (let k = 0; k < 3; k++) {
+                if (p[k] < min[k]) min[k] = p[k];
+                if (p[k] > max[k]) max[k] = p[k];
+            }
+        }
+    }
+    if (!Number.isFinite(min[0])) {
+        min.fill(-1);
+        max.fill(1);
+    }
+    const clipNames = [...new Set(shapes.flatMap(s => s.clips.map(c => c.name)))];
+    return { shapes, bounds: { min, max }, clipNames, warnings };
+}

@@ -1,0 +1,381 @@
+// The object page: capabilities → manifest → byte-counted downloads →
+// decode (client Worker or server) → GPU upload → animated, orbitable view.
+// Everything a test needs to observe is published on window.__w3dc.
+
+import { startWorker, profileQuery, deviceHints } from './caps.js';
+import { fetchJSON, fetchBytes, serverTiming, formatBytes, LoadError } from './fetch.js';
+import { createContext, Renderer } from './renderer.js';
+import { OrbitCamera } from './camera.js';
+import { buildScene } from './scene.js';
+import { frameAt, clipDuration, skinVertices } from './skin.js';
+import { Stats } from './stats.js';
+import { decodeShape } from './decode.js';
+
+const $ = id => document.getElementById(id);
+const RAW_FORMATS = { mesh: 'sc3dmc', skeleton: 'anm', clip: 'bba' };
+const DECODED_FORMATS = { mesh: 'w3dv', skeleton: 'w3ds', clip: 'w3da' };
+
+// The test hook (tests/browser): state plus a few controls.
+const hook = window.__w3dc = {
+    ready: false, path: null, frame: 0, time: 0, clip: null, stats: null, error: null, caps: null,
+};
+
+export async function showObject(id, params) {
+    const view = new Viewer(id, params);
+    hook.viewer = view;
+    // The CPU mirror of the skinned positions drawn (flat x,y,z array).
+    hook.skinnedPositions = i => view.skinnedPositions(i);
+    // Pauses and draws the pose at t seconds; returns the frame shown.
+    hook.seek = t => {
+        view.setPlaying(false);
+        view.time = t;
+        view.renderFrame();
+        return { frame: hook.frame, time: hook.time };
+    };
+    hook.play = () => view.setPlaying(true);
+    hook.setClip = name => { view.clipName = name; view.time = 0; view.dirty = true; };
+    try {
+        await view.start();
+    } catch (e) {
+        view.fail(e);
+    }
+}
+
+class Viewer {
+    constructor(id, params) {
+        this.id = id;
+        this.force = ['client', 'server'].includes(params.get('decode')) ? params.get('decode') : null;
+        this.noJsDecoders = params.get('nojsdecoders') === '1';
+        this.wantWebGL = params.has('webgl') ? Number(params.get('webgl')) : 2;
+        this.palette = params.get('palette') || 'auto';
+        this.canvas = $('canvas');
+        this.stats = new Stats($('stats-list'));
+        hook.stats = this.stats.values;
+        this.playing = true;
+        this.speed = 1;
+        this.time = 0;
+        this.clipName = null;
+        this.palettes = [];
+    }
+
+    step(text) {
+        $('loading-step').textContent = text;
+    }
+
+    progress(done, total) {
+        const pct = total ? Math.min(100, (100 * done) / total) : 0;
+        $('meter-fill').style.width = pct.toFixed(1) + '%';
+        $('topline-fill').style.width = pct.toFixed(1) + '%';
+        $('loading-pct').textContent = Math.floor(pct) + '%';
+        $('loading-detail').textContent = `${formatBytes(done)} of ${formatBytes(total)}`;
+        this.stats.set('fetched', total ? `${formatBytes(done)} · ${Math.floor(100 * done / total)}%` : formatBytes(done));
+        this.stats.values.bytesFetched = done;
+        this.stats.values.bytesTotal = total;
+    }
+
+    async start() {
+        $('loading').hidden = false;
+        this.step('Checking this browser');
+        const context = this.wantWebGL > 0 ? createContext(this.canvas, this.wantWebGL) : null;
+        const probe = await startWorker(this.noJsDecoders);
+        this.worker = probe.worker;
+        const caps = { decoders: probe.decoders, webgl: context ? context.version : 0, force: this.force,
+                       ...deviceHints() };
+        hook.caps = { ...caps, failures: probe.failures };
+        this.stats.set('webgl', context ? `WebGL${context.version}` : 'none');
+        this.stats.set('decoders', caps.decoders.length ? caps.decoders.join(', ') : 'none');
+
+        this.step('Asking the server what to fetch');
+        const manifest = await fetchJSON(`/api/objects/${encodeURIComponent(this.id)}/manifest?${profileQuery(caps)}`,
+                                         'manifest');
+        this.manifest = manifest;
+        $('title').textContent = manifest.name || this.id;
+        document.title = `${manifest.name || this.id} · w3dc`;
+        if (!context || manifest.decode === 'poster') {
+            this.showPoster(manifest, context ? manifest.reason : 'this browser has no WebGL');
+            return;
+        }
+        const path = this.force || manifest.decode;
+        if (path !== 'client' && path !== 'server')
+            throw new LoadError('manifest', `unknown decode choice "${manifest.decode}"`, 'Update the viewer or the server.');
+        const shapes = manifest.shapes.map(s => representation(s, path));
+        this.path = path;
+        hook.path = path;
+        this.stats.set('path', path === 'client' ? 'client decode' : 'server decode');
+        this.stats.set('reason', this.force ? `forced by ?decode=${this.force}` : manifest.reason || '–');
+        const badge = $('path-badge');
+        badge.hidden = false;
+        badge.textContent = path === 'client' ? 'decoded here' : 'decoded on server';
+        badge.classList.toggle('server', path === 'server');
+
+        // Downloads, all at once; the bar counts body bytes against the
+        // manifest's sizes.
+        const resources = [];
+        shapes.forEach((s, i) => {
+            resources.push({ shape: i, kind: 'mesh', ...s.mesh });
+            if (s.skeleton) resources.push({ shape: i, kind: 'skeleton', ...s.skeleton });
+            s.clips.forEach((c, k) => resources.push({ shape: i, kind: 'clip', index: k, ...c }));
+            s.materials.forEach((m, k) => {
+                if (m && m.texture && m.texture.url) resources.push({ shape: i, kind: 'texture', index: k, ...m.texture });
+            });
+        });
+        const total = resources.reduce((n, r) => n + (r.bytes || 0), 0);
+        let done = 0;
+        this.progress(0, total);
+        this.step(`Downloading ${resources.length} file${resources.length > 1 ? 's' : ''}`);
+        const t0 = performance.now();
+        await Promise.all(resources.map(async r => {
+            const what = r.kind === 'texture' ? `texture ${r.index} of shape ${r.shape}` :
+                         r.kind === 'clip' ? `clip "${r.name}" of shape ${r.shape}` : `${r.kind} of shape ${r.shape}`;
+            const got = await fetchBytes(r.url, r.bytes, n => { done += n; this.progress(done, total); }, what);
+            r.buffer = got.buffer;
+            r.serverMs = serverTiming(got.response);
+            r.what = what;
+        }));
+        this.stats.set('download', `${(performance.now() - t0).toFixed(0)} ms`);
+        $('topline-fill').classList.add('done');
+
+        this.step(path === 'client' ? (this.worker ? 'Decoding in a Worker' : 'Decoding') : 'Reading decoded buffers');
+        const td = performance.now();
+        const images = shapes.map(() => []);
+        const imageJobs = resources.filter(r => r.kind === 'texture').map(async r => {
+            try {
+                images[r.shape][r.index] = await createImageBitmap(new Blob([r.buffer]),
+                    { colorSpaceConversion: 'none', premultiplyAlpha: 'none' });
+            } catch (e) {
+                throw new LoadError(r.what, `the image does not decode (${e.message})`, 'The texture file is damaged; re-pack the model.');
+            }
+        });
+        const decoded = await Promise.all(shapes.map((s, i) => this.decode(i, resources.filter(r => r.shape === i && r.kind !== 'texture'))));
+        await Promise.all(imageJobs);
+        const clientMs = decoded.reduce((n, d) => n + d.ms, 0);
+        const serverMs = resources.reduce((n, r) => n + (r.serverMs || 0), 0);
+        const where = path === 'client' ? (this.worker ? 'client Worker' : 'client main thread') : 'server';
+        this.stats.values.decodeWhere = where;
+        this.stats.values.decodeMs = path === 'client' ? clientMs : serverMs;
+        this.stats.set('decode', path === 'client' ? `${clientMs.toFixed(1)} ms · ${where}` :
+            (resources.some(r => r.serverMs !== null) ? `${serverMs.toFixed(1)} ms · server` : 'server (cached)'));
+        this.stats.set('prepare', `${(performance.now() - td).toFixed(0)} ms`);
+
+        this.step('Uploading to the GPU');
+        this.scene = buildScene(manifest, decoded, images);
+        for (const w of this.scene.warnings) console.warn('w3dc:', w);
+        this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
+        for (const s of this.scene.shapes) this.renderer.addShape(s);
+        const tris = this.scene.shapes.reduce((n, s) => n + s.mesh.indices.length / 3, 0);
+        const verts = this.scene.shapes.reduce((n, s) => n + s.mesh.vertexCount, 0);
+        const skinned = this.scene.shapes.find(s => s.skin);
+        this.stats.set('triangles', tris.toLocaleString('en-US'));
+        this.stats.set('vertices', verts.toLocaleString('en-US'));
+        this.stats.set('draws', String(this.scene.shapes.reduce((n, s) => n + s.mesh.submeshes.length, 0)));
+        this.stats.set('skinning', skinned ? `${
+            { uniform: 'GPU uniforms', texture: 'GPU texture', cpu: 'CPU' }[skinned.gpu.mode]} · ${skinned.skin.boneCount} bones` : 'none (static)');
+        this.stats.values.paletteMode = skinned ? skinned.gpu.mode : 'static';
+
+        this.camera = new OrbitCamera(this.canvas, () => { this.dirty = true; });
+        this.camera.frame(this.scene.bounds.min, this.scene.bounds.max);
+        this.setupControls();
+        this.canvas.addEventListener('webglcontextlost', e => {
+            e.preventDefault();
+            this.fail(new LoadError('rendering', 'the WebGL context was lost', 'Reload the page; close other GPU-heavy tabs.'));
+        });
+        window.addEventListener('resize', () => { this.dirty = true; });
+
+        this.renderFrame();
+        this.stats.firstFrame(performance.now());
+        $('loading').hidden = true;
+        hook.ready = true;
+        setTimeout(() => $('hint').classList.add('faded'), 4000);
+        this.last = performance.now();
+        requestAnimationFrame(t => this.tick(t));
+    }
+
+    // Decodes one shape's streams: in the Worker when there is one (either
+    // path: the server path only wraps the containers), else here.
+    async decode(shapeIndex, parts) {
+        const job = {
+            mesh: parts.find(p => p.kind === 'mesh'),
+            skeleton: parts.find(p => p.kind === 'skeleton') || null,
+            clips: parts.filter(p => p.kind === 'clip').sort((a, b) => a.index - b.index),
+        };
+        const strip = p => p && { format: p.format, name: p.name, buffer: p.buffer, what: p.what };
+        const message = { mesh: strip(job.mesh), skeleton: strip(job.skeleton), clips: job.clips.map(strip) };
+        if (!this.worker) {
+            const t = performance.now();
+            const result = await decodeShape(message);
+            return { ...result, ms: performance.now() - t };
+        }
+        const id = shapeIndex + 1;
+        const transfer = [job.mesh.buffer, ...(job.skeleton ? [job.skeleton.buffer] : []), ...job.clips.map(c => c.buffer)];
+        return new Promise((resolve, reject) => {
+            const onMessage = e => {
+                if (!e.data || e.data.op !== 'decoded' || e.data.id !== id) return;
+                this.worker.removeEventListener('message', onMessage);
+                if (e.data.error) reject(new LoadError(e.data.error.what, e.data.error.message,
+                    this.path === 'client' ? 'Try the server decode path.' : 'Re-pack the model or report the file.'));
+                else resolve({ ...e.data.result, ms: e.data.ms });
+            };
+            this.worker.addEventListener('message', onMessage);
+            this.worker.postMessage({ op: 'decode', id, job: message }, transfer);
+        });
+    }
+
+    showPoster(manifest, reason) {
+        const img = $('poster');
+        const url = manifest && manifest.poster && manifest.poster.url ||
+                    `/objects/${encodeURIComponent(this.id)}/poster.png`;
+        this.canvas.hidden = true;
+        $('loading').hidden = true;
+        $('controls').hidden = true;
+        $('reset-view').hidden = true;
+        $('hint').hidden = true;
+        img.alt = `Poster of ${manifest && manifest.name || this.id}`;
+        img.hidden = false;
+        img.addEventListener('load', () => { hook.ready = true; }, { once: true });
+        img.addEventListener('error', () => this.fail(new LoadError('poster', `no poster at ${url}`,
+            'This browser cannot render 3D and the server has no poster for this object.')), { once: true });
+        img.src = url;
+        hook.path = 'poster';
+        this.stats.set('path', 'poster');
+        this.stats.set('reason', reason || '–');
+        const badge = $('path-badge');
+        badge.hidden = false;
+        badge.textContent = 'poster';
+        badge.classList.add('poster');
+    }
+
+    clipOf(shape) {
+        return shape.clips.find(c => c.name === this.clipName) || null;
+    }
+
+    duration() {
+        const durations = this.scene.shapes.map(s => this.clipOf(s)).filter(Boolean).map(clipDuration);
+        return durations.length ? Math.max(...durations) : 0;
+    }
+
+    setupControls() {
+        const names = this.scene.clipNames;
+        if (!names.length) return;
+        this.clipName = names[0];
+        const select = $('clip');
+        select.replaceChildren(...names.map(n => new Option(n, n)));
+        select.addEventListener('change', () => { this.clipName = select.value; this.time = 0; this.dirty = true; });
+        $('speed').addEventListener('change', e => { this.speed = Number(e.target.value) || 1; });
+        $('play').addEventListener('click', () => this.setPlaying(!this.playing));
+        const scrub = $('scrub');
+        scrub.addEventListener('input', () => {
+            this.setPlaying(false);
+            this.time = (scrub.value / 1000) * this.duration();
+            this.dirty = true;
+        });
+        this.canvas.addEventListener('keydown', e => {
+            if (e.key === ' ') { this.setPlaying(!this.playing); e.preventDefault(); }
+        });
+        $('controls').hidden = false;
+    }
+
+    setPlaying(on) {
+        this.playing = on;
+        $('play-icon').setAttribute('href', on ? '#i-pause' : '#i-play');
+        $('play').setAttribute('aria-label', on ? 'Pause' : 'Play');
+    }
+
+    // Poses every skinned shape at this.time and draws.
+    renderFrame() {
+        const shapes = this.scene.shapes;
+        let frame = 0;
+        this.palettes = shapes.map(s => {
+            if (!s.skin) return null;
+            const clip = this.clipOf(s);
+            const j = clip ? frameAt(clip, this.time) : 0;
+            if (clip) frame = j;
+            return s.skin.poseFrame(clip, j);
+        });
+        this.renderer.draw(this.canvas, this.camera, this.scene, this.palettes,
+                           (shape, positions, normals) => skinVertices(shape.mesh, this.palettes[shape.index], positions, normals));
+        hook.frame = frame;
+        hook.time = this.time;
+        hook.clip = this.clipName;
+        this.dirty = false;
+    }
+
+    tick(now) {
+        const dt = Math.min(0.25, Math.max(0, (now - this.last) / 1000));
+        this.last = now;
+        const d = this.duration();
+        if (this.playing && d > 0) {
+            this.time = (this.time + dt * this.speed) % d;
+            this.dirty = true;
+        }
+        if (d > 0) {
+            $('scrub').value = String(Math.round((this.time / d) * 1000));
+            $('clock').textContent = `${this.time.toFixed(2)} s`;
+        }
+        // Static scenes draw only when the camera moves; the fps counter
+        // then reads the frames actually drawn.
+        if (this.dirty) {
+            this.renderFrame();
+            this.stats.frame(now);
+        }
+        requestAnimationFrame(t => this.tick(t));
+    }
+
+    // The CPU mirror of what the vertex shader draws for shape i: skinned
+    // positions (mesh space, before the shape transform), from the palette of
+    // the last frame drawn.
+    skinnedPositions(i = this.scene.shapes.findIndex(s => s.skin)) {
+        const s = this.scene.shapes[Math.max(0, i)];
+        if (!s.skin) return Array.from(s.mesh.positions);
+        return Array.from(skinVertices(s.mesh, this.palettes[s.index], new Float32Array(s.mesh.positions.length)));
+    }
+
+    fail(e) {
+        console.error('w3dc:', e);
+        $('loading').hidden = true;
+        const panel = $('error-panel');
+        const what = e instanceof LoadError ? e.what : 'viewer';
+        $('error-title').textContent = `Could not load ${what}`;
+        $('error-message').textContent = e instanceof LoadError ? e.detail : String(e && e.message || e);
+        $('error-hint').textContent = e instanceof LoadError && e.hint ? e.hint : 'Reload the page; if it persists, try the other decode path.';
+        const actions = [];
+        const link = (text, href, primary) => {
+            const a = document.createElement('a');
+            a.textContent = text;
+            a.href = href;
+            if (primary) a.className = 'primary';
+            actions.push(a);
+        };
+        const here = new URLSearchParams(location.search);
+        link('Retry', location.pathname + location.search, true);
+        for (const other of ['client', 'server']) {
+            if (this.path === other || here.get('decode') === other) continue;
+            here.set('decode', other);
+            link(`Decode on the ${other}`, '/?' + here.toString());
+        }
+        link('Back to the catalog', '/');
+        $('error-actions').replaceChildren(...actions);
+        panel.hidden = false;
+        hook.error = { what, message: e && e.message || String(e) };
+    }
+}
+
+// The representation of a manifest shape for `path`: as the manifest says,
+// or, when ?decode= forced the other path than the server chose, the same
+// resources through the other representation (docs/HTTP.md: decoded
+// representations are the raw URL with ?repr=decoded).  Sizes of a remapped
+// resource are unknown (0) and the bar then counts Content-Length.
+function representation(shape, path) {
+    const want = path === 'server' ? DECODED_FORMATS : RAW_FORMATS;
+    const map = (r, kind) => {
+        if (!r) return null;
+        if (r.format === want[kind]) return r;
+        const base = r.url.replace(/[?&]repr=decoded$/, '');
+        return { ...r, format: want[kind], bytes: 0, url: path === 'server' ? base + '?repr=decoded' : base };
+    };
+    return {
+        mesh: map(shape.mesh, 'mesh'),
+        skeleton: map(shape.skeleton, 'skeleton'),
+        clips: (shape.clips || []).map(c => map(c, 'clip')),
+        materials: shape.materials || [],
+    };
+}
