@@ -1,1 +1,10 @@
 /* Unit tests of the package module: X(name) for each TEST(name). */
+X(package_figure2_validates)
+X(package_write_layout)
+X(package_round_trip)
+X(package_malformed)
+X(package_all_problems)
+X(package_url_refusals)
+X(package_resolve)
+X(package_limits)
+X(package_validate_built)
