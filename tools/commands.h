@@ -6,6 +6,7 @@
 
 #define W3DC_COMMANDS(COMMAND)                                                \
     COMMAND(version, "print the version of w3dc and of its stream formats")  \
+    COMMAND(pack, "convert a model (glTF, FBX, OBJ, ...) into a package")    \
     COMMAND(decode, "dump an .s3d, .anm or .bba stream as text")
 
 /* The stream dumps of `w3dc decode FILE`, chosen by the file's extension:

@@ -1,0 +1,1042 @@
+/* w3dc pack, step 1: an assimp scene -> struct w3dc_pack_scene (pack.h).
+ *
+ * The seed's content limits (web3dcoding-seed.txt, "Content Preparation")
+ * decide the shape of the result:
+ *  - one skeleton and one bone-animated shape: every skinned mesh is merged
+ *    into it, and every rigid mesh below a moving skeleton node too, weighted
+ *    1 to that node ("merging that mesh with the animated one, and weighting
+ *    it accordingly");
+ *  - the other meshes become static shapes, one per node, placed by the
+ *    node's transform; nodes with the same meshes share one stream;
+ *  - a shape's meshes are grouped into one sub-mesh per material; sub-meshes
+ *    never share vertices (assimp keeps each mesh's vertices apart);
+ *  - at most 4 weights per vertex: the 4 largest, renormalised;
+ *  - what the package cannot carry (morph targets, cameras, lights, points
+ *    and lines, node animation outside the skeleton) is counted and left out.
+ *
+ * The skeleton is the smallest subtree holding every joint: from the lowest
+ * common ancestor of the joints (raised to the highest animated ancestor, so
+ * no motion is lost) down to each joint.  The static transform above it is
+ * folded into the root bone.  The initial pose is the bind pose: a joint's
+ * global initial matrix is the inverse of its offset (inverse bind) matrix,
+ * so the mesh keeps its source coordinates and K = G(t) * offset exactly as
+ * assimp defines skinning.  Other skeleton nodes take their rest transform. */
+#include "pack.h"
+
+#include <assimp/cimport.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_NODES (1u << 20)
+#define MAX_CLIP_SECONDS 3600.0
+#define FALLBACK_FPS 30   /* a clip with no key rate (a single pose) */
+/* Weight sums off by more than half a 12-bit step (SC3DMC.md §11, the
+ * literal layout's weights) are counted as renormalised. */
+#define WEIGHT_SUM_TOLERANCE (0.5 / 4095.0)
+
+struct node {
+    const struct aiNode *ai;
+    int parent;
+    struct aiMatrix4x4 global;   /* rest pose, scene space */
+    struct aiMatrix4x4 initial;  /* skeleton nodes: global initial pose */
+    int joint;                   /* an offset matrix was found */
+    int animated;                /* a channel of any clip moves it */
+    int bone;                    /* index in scene->bones, -1 */
+    int depth;
+};
+
+struct importer {
+    const struct w3dc_pack_options *opt;
+    struct w3dc_pack_log *log;
+    const struct aiScene *ai;
+    struct w3dc_pack_scene *scene;
+    char *dir;                    /* the model's folder, for textures */
+    struct node *nodes;
+    uint32_t nnodes;
+    int root;                     /* skeleton root node, -1 */
+    int *mesh_merged;             /* per aiMesh: merged into the animated shape */
+    int *material_texture;        /* per aiMaterial: texture index, -2 unread */
+    uint32_t *shape_node;         /* per static shape: its node */
+};
+
+void *w3dc_pack_calloc(size_t n, size_t size)
+{
+    if (n == 0 || size == 0)
+        return calloc(1, 1);
+    if (n > SIZE_MAX / size)
+        return NULL;
+    return calloc(n, size);
+}
+
+char *w3dc_pack_strdup(const char *s)
+{
+    size_t n = strlen(s) + 1;
+    char *d = malloc(n);
+    if (d)
+        memcpy(d, s, n);
+    return d;
+}
+
+static struct aiMatrix4x4 mat_mul(const struct aiMatrix4x4 *a, const struct aiMatrix4x4 *b)
+{
+    struct aiMatrix4x4 r = *a;
+    aiMultiplyMatrix4(&r, b);  /* r = r * b */
+    return r;
+}
+
+static struct aiMatrix4x4 mat_inverse(const struct aiMatrix4x4 *a)
+{
+    struct aiMatrix4x4 r = *a;
+    aiMatrix4Inverse(&r);
+    return r;
+}
+
+static struct w3dc_pack_trs trs_from_matrix(const struct aiMatrix4x4 *m)
+{
+    struct aiVector3D s, t;
+    struct aiQuaternion q;
+    struct w3dc_pack_trs r;
+    aiDecomposeMatrix(m, &s, &q, &t);
+    aiQuaternionNormalize(&q);
+    r = (struct w3dc_pack_trs){{t.x, t.y, t.z}, {q.x, q.y, q.z, q.w}, {s.x, s.y, s.z}};
+    return r;
+}
+
+static struct aiMatrix4x4 matrix_from_trs(const struct w3dc_pack_trs *x)
+{
+    struct aiMatrix4x4 m;
+    struct aiVector3D s = {x->s[0], x->s[1], x->s[2]}, t = {x->t[0], x->t[1], x->t[2]};
+    struct aiQuaternion q = {x->r[3], x->r[0], x->r[1], x->r[2]};
+    aiMatrix4FromScalingQuaternionPosition(&m, &s, &q, &t);
+    return m;
+}
+
+/* assimp matrices are row-major; the package's are column-major. */
+static void matrix_store(const struct aiMatrix4x4 *m, float out[16])
+{
+    const float *a = &m->a1;
+    for (int r = 0; r < 4; r++)
+        for (int c = 0; c < 4; c++)
+            out[4 * c + r] = a[4 * r + c];
+}
+
+static int node_find(const struct importer *im, const struct aiString *name)
+{
+    for (uint32_t i = 0; i < im->nnodes; i++)
+        if (strcmp(im->nodes[i].ai->mName.data, name->data) == 0)
+            return (int)i;
+    return -1;
+}
+
+/* The node table in breadth-first order (parents before children), without
+ * recursion: a hostile file may nest deeply. */
+static int collect_nodes(struct importer *im)
+{
+    uint32_t n = 1;
+    if (!im->ai->mRootNode) {
+        w3dc_pack_error(im->log, "%s: the scene has no nodes", im->opt->input);
+        return -1;
+    }
+    size_t cap = 1024;
+    im->nodes = w3dc_pack_calloc(cap, sizeof *im->nodes);
+    if (!im->nodes)
+        goto no_memory;
+    im->nodes[0] = (struct node){.ai = im->ai->mRootNode, .parent = -1,
+                                 .global = im->ai->mRootNode->mTransformation, .bone = -1};
+    for (uint32_t i = 0; i < n; i++) {
+        const struct aiNode *p = im->nodes[i].ai;
+        for (unsigned c = 0; c < p->mNumChildren; c++) {
+            if (n == MAX_NODES) {
+                w3dc_pack_error(im->log, "%s: more than %u nodes", im->opt->input, MAX_NODES);
+                return -1;
+            }
+            if (n == cap) {
+                struct node *grown = realloc(im->nodes, 2 * cap * sizeof *grown);
+                if (!grown)
+                    goto no_memory;
+                im->nodes = grown;
+                cap *= 2;
+            }
+            const struct aiNode *ch = p->mChildren[c];
+            im->nodes[n] = (struct node){.ai = ch, .parent = (int)i,
+                                         .global = mat_mul(&im->nodes[i].global, &ch->mTransformation),
+                                         .bone = -1, .depth = im->nodes[i].depth + 1};
+            n++;
+        }
+    }
+    im->nnodes = n;
+    return 0;
+no_memory:
+    w3dc_pack_error(im->log, "out of memory");
+    return -1;
+}
+
+/* After aiProcess_SortByPType a mesh holds one primitive type (FBX meshes
+ * also carry the NGON encoding flag). */
+static int mesh_usable(const struct aiMesh *m)
+{
+    unsigned other = aiPrimitiveType_POINT | aiPrimitiveType_LINE | aiPrimitiveType_POLYGON;
+    return (m->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) && !(m->mPrimitiveTypes & other) &&
+           m->mNumFaces > 0 && m->mNumVertices > 0;
+}
+
+/* Marks joints and animated nodes, finds the skeleton root, orders the
+ * skeleton's nodes as bones (parents first) and computes the initial pose. */
+static int build_skeleton(struct importer *im)
+{
+    const struct aiScene *ai = im->ai;
+    int root = -1;
+    for (unsigned i = 0; i < ai->mNumMeshes; i++) {
+        const struct aiMesh *m = ai->mMeshes[i];
+        if (!mesh_usable(m) || m->mNumBones == 0)
+            continue;
+        for (unsigned b = 0; b < m->mNumBones; b++) {
+            int n = node_find(im, &m->mBones[b]->mName);
+            if (n < 0) {
+                w3dc_pack_error(im->log, "%s: bone '%s' of mesh '%s' names no node",
+                                im->opt->input, m->mBones[b]->mName.data, m->mName.data);
+                return -1;
+            }
+            if (!im->nodes[n].joint) {
+                im->nodes[n].joint = 1;
+                im->nodes[n].initial = mat_inverse(&m->mBones[b]->mOffsetMatrix);
+            }
+            /* Lowest common ancestor, by walking the deeper one up. */
+            int a = n, r = root < 0 ? n : root;
+            while (a != r) {
+                if (im->nodes[a].depth >= im->nodes[r].depth)
+                    a = im->nodes[a].parent;
+                else
+                    r = im->nodes[r].parent;
+            }
+            root = a;
+        }
+    }
+    for (unsigned k = 0; k < ai->mNumAnimations; k++)
+        for (unsigned c = 0; c < ai->mAnimations[k]->mNumChannels; c++) {
+            int n = node_find(im, &ai->mAnimations[k]->mChannels[c]->mNodeName);
+            if (n >= 0)
+                im->nodes[n].animated = 1;
+        }
+    im->root = -1;
+    if (root < 0)
+        return 0;
+    for (int a = im->nodes[root].parent; a >= 0; a = im->nodes[a].parent)
+        if (im->nodes[a].animated)
+            root = a;
+    im->root = root;
+
+    /* Mark the paths from the root down to every joint (bone = 0 for "in
+     * the skeleton", numbered below in table order, i.e. parents first). */
+    for (uint32_t i = 0; i < im->nnodes; i++)
+        if (im->nodes[i].joint)
+            for (int a = (int)i; a >= 0 && im->nodes[a].bone < 0; a = im->nodes[a].parent) {
+                im->nodes[a].bone = 0;
+                if (a == root)
+                    break;
+            }
+    uint32_t nbones = 0;
+    for (uint32_t i = 0; i < im->nnodes; i++)
+        if (im->nodes[i].bone >= 0)
+            nbones++;
+    if (nbones > W3DC_PACK_MAX_BONES) {
+        w3dc_pack_error(im->log, "%s: %u bones, more than the %u an ANM skeleton holds",
+                        im->opt->input, nbones, W3DC_PACK_MAX_BONES);
+        return -1;
+    }
+    struct w3dc_pack_scene *sc = im->scene;
+    sc->bones = w3dc_pack_calloc(nbones, sizeof *sc->bones);
+    if (!sc->bones) {
+        w3dc_pack_error(im->log, "out of memory");
+        return -1;
+    }
+    for (uint32_t i = 0; i < im->nnodes; i++) {
+        struct node *nd = &im->nodes[i];
+        if (nd->bone < 0)
+            continue;
+        struct w3dc_pack_bone *b = &sc->bones[sc->nbones];
+        nd->bone = (int)sc->nbones++;
+        b->name = w3dc_pack_strdup(nd->ai->mName.data);
+        if (!b->name) {
+            w3dc_pack_error(im->log, "out of memory");
+            return -1;
+        }
+        if ((int)i == root) {
+            b->parent = -1;
+            if (!nd->joint)
+                nd->initial = nd->global;
+            b->initial = trs_from_matrix(&nd->initial);
+        } else {
+            const struct node *p = &im->nodes[nd->parent];
+            b->parent = p->bone;
+            if (!nd->joint)
+                nd->initial = mat_mul(&p->initial, &nd->ai->mTransformation);
+            struct aiMatrix4x4 inv = mat_inverse(&p->initial);
+            struct aiMatrix4x4 local = mat_mul(&inv, &nd->initial);
+            b->initial = trs_from_matrix(&local);
+        }
+    }
+    return 0;
+}
+
+/* The skeleton node a rigid mesh on node n moves with, or -1 when n is not
+ * below a moving part of the skeleton. */
+static int rigid_parent(const struct importer *im, int n)
+{
+    int a = n;
+    while (a >= 0 && im->nodes[a].bone < 0)
+        a = im->nodes[a].parent;
+    if (a < 0)
+        return -1;
+    if (a == im->root && !im->nodes[a].joint && !im->nodes[a].animated)
+        return -1;
+    return a;
+}
+
+/* ---- materials ---- */
+
+static float clamp01(float v)
+{
+    return v < 0 ? 0 : v > 1 ? 1 : v;
+}
+
+static int material_texture(struct importer *im, unsigned index)
+{
+    const struct aiMaterial *mat = im->ai->mMaterials[index];
+    struct aiString path, other;
+    enum aiTextureType type = aiTextureType_DIFFUSE;
+    if (im->material_texture[index] != -2)
+        return im->material_texture[index];
+    im->material_texture[index] = -1;
+    if (aiGetMaterialTextureCount(mat, type) == 0)
+        type = aiTextureType_BASE_COLOR;
+    if (aiGetMaterialTextureCount(mat, type) == 0)
+        return -1;
+    if (aiGetMaterialTexture(mat, type, 0, &path, NULL, NULL, NULL, NULL, NULL, NULL) != aiReturn_SUCCESS)
+        return -1;
+    /* One layer of texture per mesh (seed): count the others. */
+    for (int t = aiTextureType_NONE + 1; t <= AI_TEXTURE_TYPE_MAX; t++)
+        for (unsigned k = 0; k < aiGetMaterialTextureCount(mat, (enum aiTextureType)t); k++)
+            if (aiGetMaterialTexture(mat, (enum aiTextureType)t, k, &other, NULL, NULL, NULL, NULL,
+                                     NULL, NULL) == aiReturn_SUCCESS &&
+                strcmp(other.data, path.data) != 0)
+                im->scene->stats.extra_texture_layers++;
+
+    struct w3dc_pack_embedded emb = {0};
+    const struct aiTexture *tex = NULL;
+    if (path.data[0] == '*') {
+        char *end;
+        unsigned long k = strtoul(path.data + 1, &end, 10);
+        if (*end == 0 && k < im->ai->mNumTextures)
+            tex = im->ai->mTextures[k];
+    } else {
+        const char *base = strrchr(path.data, '/');
+        base = base ? base + 1 : path.data;
+        for (unsigned k = 0; !tex && k < im->ai->mNumTextures; k++) {
+            const char *f = im->ai->mTextures[k]->mFilename.data;
+            const char *fb = strrchr(f, '/');
+            if (f[0] && strcmp(fb ? fb + 1 : f, base) == 0)
+                tex = im->ai->mTextures[k];
+        }
+    }
+    if (tex) {
+        emb.data = (const unsigned char *)tex->pcData;
+        emb.size = tex->mHeight == 0 ? tex->mWidth : 0;
+        emb.width = tex->mHeight == 0 ? 0 : (int)tex->mWidth;
+        emb.height = (int)tex->mHeight;
+        emb.hint = tex->mFilename.data[0] ? tex->mFilename.data : tex->achFormatHint;
+    }
+    im->material_texture[index] =
+        w3dc_pack_texture_add(im->scene, im->dir, path.data, tex ? &emb : NULL, im->log);
+    return im->material_texture[index] < 0 ? -3 : im->material_texture[index];
+}
+
+static int material_read(struct importer *im, unsigned index, struct w3dc_pack_material *out)
+{
+    const struct aiMaterial *mat = im->ai->mMaterials[index];
+    struct aiColor4D c;
+    float f;
+    *out = (struct w3dc_pack_material){{0.8f, 0.8f, 0.8f}, {0}, {0}, 0.2f, 0.2f, 0, -1};
+    if (aiGetMaterialColor(mat, AI_MATKEY_COLOR_DIFFUSE, &c) == aiReturn_SUCCESS)
+        out->diffuse[0] = clamp01(c.r), out->diffuse[1] = clamp01(c.g), out->diffuse[2] = clamp01(c.b);
+    if (aiGetMaterialColor(mat, AI_MATKEY_COLOR_EMISSIVE, &c) == aiReturn_SUCCESS)
+        out->emissive[0] = clamp01(c.r), out->emissive[1] = clamp01(c.g), out->emissive[2] = clamp01(c.b);
+    if (aiGetMaterialColor(mat, AI_MATKEY_COLOR_SPECULAR, &c) == aiReturn_SUCCESS)
+        out->specular[0] = clamp01(c.r), out->specular[1] = clamp01(c.g), out->specular[2] = clamp01(c.b);
+    /* VRML97 §6.27: ambientIntensity is a scalar, the ambient colour's mean;
+     * shininess is the Phong exponent / 128. */
+    if (aiGetMaterialColor(mat, AI_MATKEY_COLOR_AMBIENT, &c) == aiReturn_SUCCESS)
+        out->ambient = clamp01((c.r + c.g + c.b) / 3);
+    if (aiGetMaterialFloatArray(mat, AI_MATKEY_SHININESS, &f, NULL) == aiReturn_SUCCESS)
+        out->shininess = clamp01(f / 128);
+    if (aiGetMaterialFloatArray(mat, AI_MATKEY_OPACITY, &f, NULL) == aiReturn_SUCCESS)
+        out->transparency = clamp01(1 - f);
+    out->texture = material_texture(im, index);
+    return out->texture == -3 ? -1 : 0;
+}
+
+/* ---- shapes ---- */
+
+/* A mesh placed into a shape: the matrix taking its vertices into the
+ * shape's space, and the bone it is rigidly weighted to (-1: skinned by its
+ * own bones, or static). */
+struct part {
+    const struct aiMesh *mesh;
+    struct aiMatrix4x4 to_shape;
+    int identity;
+    int rigid_bone;
+};
+
+struct influence {
+    uint32_t bone;
+    float weight;
+};
+
+static int influence_cmp(const void *pa, const void *pb)
+{
+    const struct influence *a = pa, *b = pb;
+    if (a->weight != b->weight)
+        return a->weight < b->weight ? 1 : -1;
+    return a->bone < b->bone ? -1 : a->bone > b->bone;
+}
+
+/* The 4 largest weights of each vertex of a skinned mesh, renormalised. */
+static int skin_weights(struct importer *im, const struct aiMesh *m, uint16_t *joints, float *weights)
+{
+    struct w3dc_pack_stats *st = &im->scene->stats;
+    uint32_t nv = m->mNumVertices;
+    uint32_t *count = w3dc_pack_calloc((size_t)nv + 1, sizeof *count);
+    size_t total = 0;
+    struct influence *inf = NULL;
+    int rc = -1;
+    if (!count)
+        goto no_memory;
+    for (unsigned b = 0; b < m->mNumBones; b++)
+        for (unsigned k = 0; k < m->mBones[b]->mNumWeights; k++) {
+            const struct aiVertexWeight *w = &m->mBones[b]->mWeights[k];
+            if (w->mVertexId >= nv) {
+                w3dc_pack_error(im->log, "%s: mesh '%s': bone weight for vertex %u of %u",
+                                im->opt->input, m->mName.data, w->mVertexId, nv);
+                goto out;
+            }
+            if (w->mWeight > 0) {
+                count[w->mVertexId + 1]++;
+                total++;
+            }
+        }
+    for (uint32_t v = 0; v < nv; v++)
+        count[v + 1] += count[v];
+    inf = w3dc_pack_calloc(total, sizeof *inf);
+    uint32_t *fill = w3dc_pack_calloc(nv, sizeof *fill);
+    if (!inf || !fill) {
+        free(fill);
+        goto no_memory;
+    }
+    for (unsigned b = 0; b < m->mNumBones; b++) {
+        int n = node_find(im, &m->mBones[b]->mName);
+        for (unsigned k = 0; k < m->mBones[b]->mNumWeights; k++) {
+            const struct aiVertexWeight *w = &m->mBones[b]->mWeights[k];
+            if (w->mWeight > 0)
+                inf[count[w->mVertexId] + fill[w->mVertexId]++] =
+                    (struct influence){(uint32_t)im->nodes[n].bone, w->mWeight};
+        }
+    }
+    free(fill);
+    for (uint32_t v = 0; v < nv; v++) {
+        struct influence *vi = inf + count[v];
+        uint32_t n = count[v + 1] - count[v], kept = 0;
+        double sum = 0, all = 0;
+        qsort(vi, n, sizeof *vi, influence_cmp);
+        /* The same bone twice (some FBX files): add the weights up. */
+        for (uint32_t i = 0; i < n; i++) {
+            all += vi[i].weight;
+            uint32_t j = 0;
+            while (j < kept && vi[j].bone != vi[i].bone)
+                j++;
+            if (j < kept)
+                vi[j].weight += vi[i].weight;
+            else
+                vi[kept++] = vi[i];
+        }
+        if (kept > W3DC_PACK_MAX_WEIGHTS) {
+            qsort(vi, kept, sizeof *vi, influence_cmp);
+            st->weights_cut++;
+            kept = W3DC_PACK_MAX_WEIGHTS;
+        } else if (n > 0 && fabs(all - 1) > WEIGHT_SUM_TOLERANCE) {
+            st->weights_renormalised++;
+        }
+        for (uint32_t i = 0; i < kept; i++)
+            sum += vi[i].weight;
+        for (uint32_t i = 0; i < W3DC_PACK_MAX_WEIGHTS; i++) {
+            joints[4 * v + i] = i < kept ? (uint16_t)vi[i].bone : 0;
+            weights[4 * v + i] = i < kept ? (float)(vi[i].weight / sum) : 0;
+        }
+        if (kept == 0) {
+            /* No influence: follow the skeleton root, as the mesh would
+             * if it were not skinned. */
+            st->unweighted++;
+            weights[4 * v] = 1;
+        }
+    }
+    rc = 0;
+    goto out;
+no_memory:
+    w3dc_pack_error(im->log, "out of memory");
+out:
+    free(inf);
+    free(count);
+    return rc;
+}
+
+static void transform_normal(const struct aiMatrix3x3 *nm, struct aiVector3D *n)
+{
+    aiTransformVecByMatrix3(n, nm);
+    float l = sqrtf(n->x * n->x + n->y * n->y + n->z * n->z);
+    if (l > 0)
+        n->x /= l, n->y /= l, n->z /= l;
+}
+
+/* Builds a shape from its parts: vertices concatenated (so sub-meshes never
+ * share one), one sub-mesh per distinct material in order of appearance. */
+static int shape_build(struct importer *im, struct w3dc_pack_shape *sh, const struct part *parts,
+                       uint32_t nparts, int skinned)
+{
+    uint64_t nv = 0, nt = 0;
+    unsigned *mat_of = NULL;
+    int has_uv = 0, rc = -1;
+    for (uint32_t p = 0; p < nparts; p++) {
+        nv += parts[p].mesh->mNumVertices;
+        nt += parts[p].mesh->mNumFaces;
+        has_uv |= parts[p].mesh->mTextureCoords[0] != NULL;
+    }
+    if (nv > UINT32_MAX / 4 || nt > UINT32_MAX / 4) {
+        w3dc_pack_error(im->log, "%s: shape '%s' is too large (%llu vertices, %llu triangles)",
+                        im->opt->input, sh->name, (unsigned long long)nv, (unsigned long long)nt);
+        return -1;
+    }
+    sh->instance = -1;
+    sh->positions = w3dc_pack_calloc(nv, 3 * sizeof(float));
+    sh->normals = w3dc_pack_calloc(nv, 3 * sizeof(float));
+    sh->texcoords = has_uv ? w3dc_pack_calloc(nv, 2 * sizeof(float)) : NULL;
+    sh->submesh = w3dc_pack_calloc(nv, sizeof(uint32_t));
+    sh->triangles = w3dc_pack_calloc(nt, 3 * sizeof(uint32_t));
+    sh->materials = w3dc_pack_calloc(nparts, sizeof *sh->materials);
+    mat_of = w3dc_pack_calloc(nparts, sizeof *mat_of);
+    if (skinned) {
+        sh->joints = w3dc_pack_calloc(nv, 4 * sizeof(uint16_t));
+        sh->weights = w3dc_pack_calloc(nv, 4 * sizeof(float));
+    }
+    if (!sh->positions || !sh->normals || (has_uv && !sh->texcoords) || !sh->submesh ||
+        !sh->triangles || !sh->materials || !mat_of || (skinned && (!sh->joints || !sh->weights))) {
+        w3dc_pack_error(im->log, "out of memory");
+        goto out;
+    }
+    uint32_t v0 = 0, t0 = 0;
+    for (uint32_t p = 0; p < nparts; p++) {
+        const struct aiMesh *m = parts[p].mesh;
+        uint32_t s = 0;
+        while (s < sh->nsubmeshes && mat_of[s] != m->mMaterialIndex)
+            s++;
+        if (s == sh->nsubmeshes) {
+            mat_of[s] = m->mMaterialIndex;
+            sh->nsubmeshes++;
+            if (m->mMaterialIndex >= im->ai->mNumMaterials) {
+                sh->materials[s] = (struct w3dc_pack_material){
+                    {0.8f, 0.8f, 0.8f}, {0}, {0}, 0.2f, 0.2f, 0, -1};
+            } else if (material_read(im, m->mMaterialIndex, &sh->materials[s]) < 0) {
+                goto out;
+            }
+        }
+        if (sh->materials[s].texture >= 0 && !m->mTextureCoords[0])
+            im->scene->stats.untextured_uvs++;
+        struct aiMatrix4x4 inv = mat_inverse(&parts[p].to_shape);
+        struct aiMatrix3x3 nm;
+        aiMatrix3FromMatrix4(&nm, &inv);
+        aiTransposeMatrix3(&nm);
+        for (uint32_t v = 0; v < m->mNumVertices; v++) {
+            struct aiVector3D pos = m->mVertices[v];
+            struct aiVector3D n = m->mNormals ? m->mNormals[v] : (struct aiVector3D){0, 0, 1};
+            if (!parts[p].identity) {
+                aiTransformVecByMatrix4(&pos, &parts[p].to_shape);
+                transform_normal(&nm, &n);
+            }
+            memcpy(sh->positions + 3 * (size_t)(v0 + v), &pos, 3 * sizeof(float));
+            memcpy(sh->normals + 3 * (size_t)(v0 + v), &n, 3 * sizeof(float));
+            if (has_uv && m->mTextureCoords[0]) {
+                sh->texcoords[2 * (size_t)(v0 + v)] = m->mTextureCoords[0][v].x;
+                sh->texcoords[2 * (size_t)(v0 + v) + 1] = m->mTextureCoords[0][v].y;
+            }
+            sh->submesh[v0 + v] = s;
+            if (skinned && parts[p].rigid_bone >= 0) {
+                sh->joints[4 * (size_t)(v0 + v)] = (uint16_t)parts[p].rigid_bone;
+                sh->weights[4 * (size_t)(v0 + v)] = 1;
+            }
+        }
+        if (skinned && parts[p].rigid_bone < 0 &&
+            skin_weights(im, m, sh->joints + 4 * (size_t)v0, sh->weights + 4 * (size_t)v0) < 0)
+            goto out;
+        for (uint32_t f = 0; f < m->mNumFaces; f++) {
+            const struct aiFace *face = &m->mFaces[f];
+            if (face->mNumIndices != 3)
+                continue;
+            for (int k = 0; k < 3; k++) {
+                if (face->mIndices[k] >= m->mNumVertices) {
+                    w3dc_pack_error(im->log, "%s: mesh '%s': face %u indexes vertex %u of %u",
+                                    im->opt->input, m->mName.data, f, face->mIndices[k],
+                                    m->mNumVertices);
+                    goto out;
+                }
+                sh->triangles[3 * (size_t)t0 + k] = v0 + face->mIndices[k];
+            }
+            t0++;
+        }
+        v0 += m->mNumVertices;
+    }
+    sh->nvertices = v0;
+    sh->ntriangles = t0;
+    rc = 0;
+out:
+    free(mat_of);
+    return rc;
+}
+
+static struct w3dc_pack_shape *shape_add(struct importer *im, const char *name)
+{
+    struct w3dc_pack_scene *sc = im->scene;
+    struct w3dc_pack_shape *sh = &sc->shapes[sc->nshapes];
+    memset(sh, 0, sizeof *sh);
+    sh->instance = -1;
+    sh->name = w3dc_pack_strdup(name[0] ? name : "shape");
+    if (!sh->name) {
+        w3dc_pack_error(im->log, "out of memory");
+        return NULL;
+    }
+    sc->nshapes++;
+    return sh;
+}
+
+/* The animated shape: skinned meshes in the coordinates of the first skin's
+ * bind space, rigid meshes below skeleton nodes carried into it. */
+static int build_animated(struct importer *im, struct part *parts)
+{
+    const struct aiScene *ai = im->ai;
+    uint32_t np = 0;
+    const char *name = NULL;
+    for (uint32_t i = 0; i < im->nnodes; i++) {
+        const struct node *nd = &im->nodes[i];
+        for (unsigned k = 0; k < nd->ai->mNumMeshes; k++) {
+            unsigned mi = nd->ai->mMeshes[k];
+            const struct aiMesh *m = mi < ai->mNumMeshes ? ai->mMeshes[mi] : NULL;
+            if (!m || !mesh_usable(m))
+                continue;
+            struct part *pt = &parts[np];
+            *pt = (struct part){.mesh = m, .identity = 1, .rigid_bone = -1};
+            aiIdentityMatrix4(&pt->to_shape);
+            if (m->mNumBones > 0) {
+                /* A skin whose offset of its first bone differs from the
+                 * initial pose: carry its vertices into the shared space
+                 * (initial * offset = that mesh's space -> bind space). */
+                int n = node_find(im, &m->mBones[0]->mName);
+                pt->to_shape = mat_mul(&im->nodes[n].initial, &m->mBones[0]->mOffsetMatrix);
+                pt->identity = aiMatrix4IsIdentity(&pt->to_shape);
+                im->scene->stats.skinned_meshes++;
+            } else {
+                int a = rigid_parent(im, (int)i);
+                if (a < 0)
+                    continue;
+                /* initial(a) * rest(a)^-1 * rest(node): the mesh where it
+                 * sits in the initial pose. */
+                struct aiMatrix4x4 inv = mat_inverse(&im->nodes[a].global);
+                struct aiMatrix4x4 chain = mat_mul(&inv, &nd->global);
+                pt->to_shape = mat_mul(&im->nodes[a].initial, &chain);
+                pt->identity = 0;
+                pt->rigid_bone = im->nodes[a].bone;
+                im->scene->stats.rigid_merged++;
+            }
+            im->mesh_merged[mi] = 1;
+            if (!name)
+                name = m->mName.data[0] ? m->mName.data : nd->ai->mName.data;
+            np++;
+        }
+    }
+    if (np == 0)
+        return 0;
+    struct w3dc_pack_shape *sh = shape_add(im, name ? name : "animated");
+    if (!sh)
+        return -1;
+    memset(sh->transform, 0, sizeof sh->transform);
+    for (int d = 0; d < 4; d++)
+        sh->transform[5 * d] = 1;
+    im->scene->animated = (int)(sh - im->scene->shapes);
+    return shape_build(im, sh, parts, np, 1);
+}
+
+static int same_meshes(const struct aiNode *a, const struct aiNode *b)
+{
+    return a->mNumMeshes == b->mNumMeshes &&
+           memcmp(a->mMeshes, b->mMeshes, a->mNumMeshes * sizeof *a->mMeshes) == 0;
+}
+
+static int build_static(struct importer *im, struct part *parts)
+{
+    const struct aiScene *ai = im->ai;
+    for (uint32_t i = 0; i < im->nnodes; i++) {
+        const struct node *nd = &im->nodes[i];
+        uint32_t np = 0;
+        for (unsigned k = 0; k < nd->ai->mNumMeshes; k++) {
+            unsigned mi = nd->ai->mMeshes[k];
+            if (mi >= ai->mNumMeshes || im->mesh_merged[mi] || !mesh_usable(ai->mMeshes[mi]))
+                continue;
+            if (ai->mMeshes[mi]->mNumBones > 0)
+                continue;
+            parts[np] = (struct part){.mesh = ai->mMeshes[mi], .identity = 1, .rigid_bone = -1};
+            aiIdentityMatrix4(&parts[np].to_shape);
+            np++;
+        }
+        if (np == 0)
+            continue;
+        im->scene->stats.static_meshes += np;
+        struct w3dc_pack_shape *sh = shape_add(im, nd->ai->mName.data);
+        if (!sh)
+            return -1;
+        matrix_store(&nd->global, sh->transform);
+        uint32_t self = im->scene->nshapes - 1;
+        im->shape_node[self] = i;
+        /* Another node with the same meshes: place its stream again. */
+        for (uint32_t s = 0; s < self; s++)
+            if ((int)s != im->scene->animated && im->scene->shapes[s].instance < 0 &&
+                same_meshes(im->nodes[im->shape_node[s]].ai, nd->ai)) {
+                sh->instance = (int)s;
+                break;
+            }
+        if (sh->instance < 0 && shape_build(im, sh, parts, np, 0) < 0)
+            return -1;
+    }
+    return 0;
+}
+
+/* ---- clips ---- */
+
+static void lerp3(const struct aiVectorKey *k, unsigned n, double tick, float out[3])
+{
+    unsigned lo = 0, hi = n - 1;
+    if (tick <= k[0].mTime || n == 1) {
+        out[0] = k[0].mValue.x, out[1] = k[0].mValue.y, out[2] = k[0].mValue.z;
+        return;
+    }
+    if (tick >= k[n - 1].mTime) {
+        out[0] = k[n - 1].mValue.x, out[1] = k[n - 1].mValue.y, out[2] = k[n - 1].mValue.z;
+        return;
+    }
+    while (hi - lo > 1) {
+        unsigned mid = (lo + hi) / 2;
+        if (k[mid].mTime <= tick)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    double span = k[hi].mTime - k[lo].mTime;
+    float a = span > 0 ? (float)((tick - k[lo].mTime) / span) : 0;
+    out[0] = k[lo].mValue.x + a * (k[hi].mValue.x - k[lo].mValue.x);
+    out[1] = k[lo].mValue.y + a * (k[hi].mValue.y - k[lo].mValue.y);
+    out[2] = k[lo].mValue.z + a * (k[hi].mValue.z - k[lo].mValue.z);
+}
+
+static void slerp(const struct aiQuatKey *k, unsigned n, double tick, float out[4])
+{
+    unsigned lo = 0, hi = n - 1;
+    struct aiQuaternion q;
+    if (tick <= k[0].mTime || n == 1) {
+        q = k[0].mValue;
+    } else if (tick >= k[n - 1].mTime) {
+        q = k[n - 1].mValue;
+    } else {
+        while (hi - lo > 1) {
+            unsigned mid = (lo + hi) / 2;
+            if (k[mid].mTime <= tick)
+                lo = mid;
+            else
+                hi = mid;
+        }
+        double span = k[hi].mTime - k[lo].mTime;
+        float a = span > 0 ? (float)((tick - k[lo].mTime) / span) : 0;
+        aiQuaternionInterpolate(&q, &k[lo].mValue, &k[hi].mValue, a);
+    }
+    aiQuaternionNormalize(&q);
+    out[0] = q.x, out[1] = q.y, out[2] = q.z, out[3] = q.w;
+}
+
+/* The key rate of a clip, in keys per second: the inverse of the shortest
+ * interval between two keys of any track (0 when no track has two keys). */
+static double rate_between(double t0, double t1, double tps)
+{
+    return t1 > t0 ? tps / (t1 - t0) : 0;
+}
+
+static double key_rate(const struct aiAnimation *a, double tps)
+{
+    double best = 0;
+    for (unsigned c = 0; c < a->mNumChannels; c++) {
+        const struct aiNodeAnim *ch = a->mChannels[c];
+        for (unsigned k = 1; k < ch->mNumPositionKeys; k++)
+            best = fmax(best, rate_between(ch->mPositionKeys[k - 1].mTime,
+                                           ch->mPositionKeys[k].mTime, tps));
+        for (unsigned k = 1; k < ch->mNumRotationKeys; k++)
+            best = fmax(best, rate_between(ch->mRotationKeys[k - 1].mTime,
+                                           ch->mRotationKeys[k].mTime, tps));
+        for (unsigned k = 1; k < ch->mNumScalingKeys; k++)
+            best = fmax(best, rate_between(ch->mScalingKeys[k - 1].mTime,
+                                           ch->mScalingKeys[k].mTime, tps));
+    }
+    return best;
+}
+
+static int sample_clip(struct importer *im, const struct aiAnimation *a, struct w3dc_pack_clip *clip)
+{
+    struct w3dc_pack_scene *sc = im->scene;
+    /* assimp: 0 ticks per second means "not given", its own default is 25. */
+    double tps = a->mTicksPerSecond > 0 ? a->mTicksPerSecond : 25.0;
+    double duration = a->mDuration > 0 ? a->mDuration / tps : 0;
+    const struct aiNodeAnim **chan = NULL;
+    if (!(duration <= MAX_CLIP_SECONDS)) {
+        w3dc_pack_error(im->log, "%s: clip '%s' lasts %g s, more than %g s", im->opt->input,
+                        a->mName.data, duration, MAX_CLIP_SECONDS);
+        return -1;
+    }
+    if (im->opt->fps) {
+        clip->fps = im->opt->fps;
+    } else {
+        double rate = key_rate(a, tps);
+        clip->fps = rate <= 0 ? FALLBACK_FPS
+                    : rate >= W3DC_PACK_MAX_FPS ? W3DC_PACK_MAX_FPS
+                    : (uint32_t)fmax(1, floor(rate + 0.5));
+    }
+    clip->duration = duration;
+    /* Frames at j / fps up to the one that reaches the end (sampled at the
+     * end itself), so the last key is never cut off. */
+    clip->nframes = (uint32_t)ceil(duration * clip->fps - 1e-6) + 1;
+    clip->frames = w3dc_pack_calloc((size_t)clip->nframes * sc->nbones, sizeof *clip->frames);
+    chan = w3dc_pack_calloc(sc->nbones, sizeof *chan);
+    if (!clip->frames || !chan) {
+        free(chan);
+        w3dc_pack_error(im->log, "out of memory");
+        return -1;
+    }
+    for (unsigned c = 0; c < a->mNumChannels; c++) {
+        int n = node_find(im, &a->mChannels[c]->mNodeName);
+        if (n >= 0 && im->nodes[n].bone >= 0)
+            chan[im->nodes[n].bone] = a->mChannels[c];
+        else
+            sc->stats.outside_channels++;
+    }
+    /* The static transform above the root bone is folded into it. */
+    struct aiMatrix4x4 above;
+    int rp = im->nodes[im->root].parent;
+    if (rp >= 0)
+        above = im->nodes[rp].global;
+    else
+        aiIdentityMatrix4(&above);
+    for (uint32_t f = 0; f < clip->nframes; f++) {
+        double tick = fmin(f / (double)clip->fps, duration) * tps;
+        for (uint32_t i = 0, b = 0; i < im->nnodes; i++) {
+            const struct node *nd = &im->nodes[i];
+            if (nd->bone < 0)
+                continue;
+            struct w3dc_pack_trs x = trs_from_matrix(&nd->ai->mTransformation);
+            const struct aiNodeAnim *ch = chan[b];
+            if (ch && ch->mNumPositionKeys)
+                lerp3(ch->mPositionKeys, ch->mNumPositionKeys, tick, x.t);
+            if (ch && ch->mNumRotationKeys)
+                slerp(ch->mRotationKeys, ch->mNumRotationKeys, tick, x.r);
+            if (ch && ch->mNumScalingKeys)
+                lerp3(ch->mScalingKeys, ch->mNumScalingKeys, tick, x.s);
+            if (b == 0 && rp >= 0) {
+                struct aiMatrix4x4 local = matrix_from_trs(&x);
+                local = mat_mul(&above, &local);
+                x = trs_from_matrix(&local);
+            }
+            clip->frames[(size_t)f * sc->nbones + b] = x;
+            b++;
+        }
+    }
+    free(chan);
+    return 0;
+}
+
+static int build_clips(struct importer *im)
+{
+    const struct aiScene *ai = im->ai;
+    struct w3dc_pack_scene *sc = im->scene;
+    sc->stats.source_clips = ai->mNumAnimations;
+    for (unsigned k = 0; k < ai->mNumAnimations; k++) {
+        sc->stats.mesh_channels += ai->mAnimations[k]->mNumMeshChannels;
+        sc->stats.morph_channels += ai->mAnimations[k]->mNumMorphMeshChannels;
+    }
+    if (sc->nbones == 0 || ai->mNumAnimations == 0) {
+        for (unsigned k = 0; k < ai->mNumAnimations; k++)
+            sc->stats.outside_channels += ai->mAnimations[k]->mNumChannels;
+        if (im->opt->clip)
+            w3dc_pack_error(im->log, "%s: no clip named '%s' (the model has no skeletal animation)",
+                            im->opt->input, im->opt->clip);
+        return im->opt->clip ? -1 : 0;
+    }
+    sc->clips = w3dc_pack_calloc(ai->mNumAnimations, sizeof *sc->clips);
+    if (!sc->clips) {
+        w3dc_pack_error(im->log, "out of memory");
+        return -1;
+    }
+    for (unsigned k = 0; k < ai->mNumAnimations; k++) {
+        const struct aiAnimation *a = ai->mAnimations[k];
+        char fallback[32];
+        const char *name = a->mName.data;
+        if (!name[0]) {
+            snprintf(fallback, sizeof fallback, "clip%u", k);
+            name = fallback;
+        }
+        if (im->opt->clip && strcmp(im->opt->clip, name) != 0)
+            continue;
+        struct w3dc_pack_clip *clip = &sc->clips[sc->nclips++];
+        clip->name = w3dc_pack_strdup(name);
+        if (!clip->name) {
+            w3dc_pack_error(im->log, "out of memory");
+            return -1;
+        }
+        if (sample_clip(im, a, clip) < 0)
+            return -1;
+        if (!im->opt->all_clips && !im->opt->clip)
+            break;
+    }
+    if (im->opt->clip && sc->nclips == 0) {
+        w3dc_pack_error(im->log, "%s: no clip named '%s'", im->opt->input, im->opt->clip);
+        return -1;
+    }
+    return 0;
+}
+
+/* ---- the whole import ---- */
+
+static void count_unsupported(struct importer *im)
+{
+    const struct aiScene *ai = im->ai;
+    struct w3dc_pack_stats *st = &im->scene->stats;
+    st->source_meshes = ai->mNumMeshes;
+    st->cameras = ai->mNumCameras;
+    st->lights = ai->mNumLights;
+    for (unsigned i = 0; i < ai->mNumMeshes; i++) {
+        if (ai->mMeshes[i]->mNumAnimMeshes)
+            st->morph_meshes++;
+        if (!mesh_usable(ai->mMeshes[i]))
+            st->non_triangle_meshes++;
+    }
+}
+
+static char *model_dir(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    size_t n = slash ? (size_t)(slash - path) : 1;
+    char *d = malloc(n + 1);
+    if (!d)
+        return NULL;
+    memcpy(d, slash ? path : ".", n);
+    d[n] = 0;
+    return d;
+}
+
+int w3dc_pack_import(const struct w3dc_pack_options *opt, struct w3dc_pack_scene *scene,
+                     struct w3dc_pack_log *log)
+{
+    struct importer im = {opt, log, NULL, scene, NULL, NULL, 0, -1, NULL, NULL, NULL};
+    struct part *parts = NULL;
+    int rc = -1;
+    memset(scene, 0, sizeof *scene);
+    scene->animated = -1;
+    /* Triangles only, indexed, with normals; texture coordinates with v = 0
+     * on the first image row (assimp's own convention is the opposite).
+     * Bone weights are limited here, not by assimp, so that they are counted. */
+    im.ai = aiImportFile(opt->input, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                         aiProcess_SortByPType | aiProcess_GenSmoothNormals |
+                                         aiProcess_FlipUVs | aiProcess_ValidateDataStructure);
+    if (!im.ai) {
+        const char *why = aiGetErrorString();
+        w3dc_pack_error(log, "%s: assimp: %s", opt->input, why && why[0] ? why : "cannot import");
+        return -1;
+    }
+    if ((im.ai->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || im.ai->mNumMeshes == 0) {
+        w3dc_pack_error(log, "%s: no mesh in the file", opt->input);
+        goto out;
+    }
+    im.dir = model_dir(opt->input);
+    im.mesh_merged = w3dc_pack_calloc(im.ai->mNumMeshes, sizeof *im.mesh_merged);
+    im.material_texture = w3dc_pack_calloc(im.ai->mNumMaterials, sizeof *im.material_texture);
+    parts = w3dc_pack_calloc(im.ai->mNumMeshes, sizeof *parts);
+    if (!im.dir || !im.mesh_merged || !im.material_texture || !parts) {
+        w3dc_pack_error(log, "out of memory");
+        goto out;
+    }
+    for (unsigned i = 0; i < im.ai->mNumMaterials; i++)
+        im.material_texture[i] = -2;
+    count_unsupported(&im);
+    if (collect_nodes(&im) < 0 || build_skeleton(&im) < 0)
+        goto out;
+    /* Shapes: at most the animated one plus one per node. */
+    scene->shapes = w3dc_pack_calloc((size_t)im.nnodes + 1, sizeof *scene->shapes);
+    im.shape_node = w3dc_pack_calloc((size_t)im.nnodes + 1, sizeof *im.shape_node);
+    if (!scene->shapes || !im.shape_node) {
+        w3dc_pack_error(log, "out of memory");
+        goto out;
+    }
+    if (build_animated(&im, parts) < 0 || build_static(&im, parts) < 0 || build_clips(&im) < 0)
+        goto out;
+    if (scene->nshapes == 0) {
+        w3dc_pack_error(log, "%s: no triangle mesh in the file", opt->input);
+        goto out;
+    }
+    rc = 0;
+out:
+    free(parts);
+    free(im.shape_node);
+    free(im.material_texture);
+    free(im.mesh_merged);
+    free(im.nodes);
+    free(im.dir);
+    aiReleaseImport(im.ai);
+    return rc;
+}
+
+void w3dc_pack_scene_free(struct w3dc_pack_scene *scene)
+{
+    for (uint32_t i = 0; i < scene->nshapes; i++) {
+        struct w3dc_pack_shape *s = &scene->shapes[i];
+        free(s->name);
+        free(s->positions);
+        free(s->normals);
+        free(s->texcoords);
+        free(s->submesh);
+        free(s->joints);
+        free(s->weights);
+        free(s->triangles);
+        free(s->materials);
+        free(s->file);
+    }
+    for (uint32_t i = 0; i < scene->nbones; i++)
+        free(scene->bones[i].name);
+    for (uint32_t i = 0; i < scene->nclips; i++) {
+        free(scene->clips[i].name);
+        free(scene->clips[i].file);
+        free(scene->clips[i].frames);
+    }
+    for (uint32_t i = 0; i < scene->ntextures; i++) {
+        free(scene->textures[i].name);
+        free(scene->textures[i].source);
+        free(scene->textures[i].data);
+    }
+    free(scene->shapes);
+    free(scene->bones);
+    free(scene->clips);
+    free(scene->textures);
+    free(scene->name);
+    memset(scene, 0, sizeof *scene);
+}
