@@ -143,6 +143,22 @@ int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *e
  * more than 2 (§6.2 step 2).  tmp: n entries.  Returns the length. */
 uint32_t w3dc__visited_list(uint32_t *vis, uint32_t *tmp, uint32_t n);
 
+/* TFAN encoder (SC3DMC.md §7) over triangles without repeated vertices. */
+struct w3dc__tfan {
+    uint32_t nv, nt, maxv2t, vcount;
+    uint32_t *vmap, *inv;       /* original <-> decoded vertex */
+    uint32_t *tmap, *tinv;      /* original <-> fan-order triangle */
+    int32_t *numfans;           /* nv entries */
+    int32_t *degrees, *configs; /* nfans entries */
+    int32_t *ops, *ind;
+    uint32_t nfans, nops, nind;
+    uint32_t large_fans;        /* fans of > 256 vertices besides the focus */
+};
+
+/* 0, or -1 when out of memory. */
+int w3dc__tfan_encode(struct w3dc__tfan *t, const uint32_t *tris, uint32_t nv, uint32_t nt);
+void w3dc__tfan_free(struct w3dc__tfan *t);
+
 /* ---- prediction (SC3DMC.md §8.3) ---------------------------------------- */
 
 /* A candidate key (c, b, a), compared lexicographically: parallelograms

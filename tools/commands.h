@@ -7,7 +7,9 @@
 #define W3DC_COMMANDS(COMMAND)                                                \
     COMMAND(version, "print the version of w3dc and of its stream formats")  \
     COMMAND(pack, "convert a model (glTF, FBX, OBJ, ...) into a package")    \
-    COMMAND(decode, "dump an .s3d, .anm or .bba stream as text")
+    COMMAND(decode, "dump an .s3d, .anm or .bba stream as text")             \
+    COMMAND(encode, "encode a mesh (SC3DMC-RAW text) as an .s3d stream")     \
+    COMMAND(render, "render a poster of a package (PNG, OSMesa)")
 
 /* The stream dumps of `w3dc decode FILE`, chosen by the file's extension:
  * DECODER(name, ".ext") for each, implemented as
