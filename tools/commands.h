@@ -7,6 +7,7 @@
 #define W3DC_COMMANDS(COMMAND)                                                \
     COMMAND(version, "print the version of w3dc and of its stream formats")  \
     COMMAND(pack, "convert a model (glTF, FBX, OBJ, ...) into a package")    \
+    COMMAND(check, "validate a package and every file it names")             \
     COMMAND(decode, "dump an .s3d, .anm or .bba stream as text")             \
     COMMAND(encode, "encode a mesh (SC3DMC-RAW text) as an .s3d stream")     \
     COMMAND(render, "render a poster of a package (PNG, OSMesa)")
@@ -15,7 +16,8 @@
  * DECODER(name, ".ext") for each, implemented as
  * `int w3dc_decode_<name>(int argc, char **argv)` with argv[1] the file. */
 #define W3DC_DECODERS(DECODER)                                                \
-    DECODER(s3d, ".s3d")
+    DECODER(s3d, ".s3d")                                                      \
+    DECODER(anm, ".anm")
 
 #define COMMAND(name, summary) int w3dc_cmd_##name(int argc, char **argv);
 W3DC_COMMANDS(COMMAND)
