@@ -1,1 +1,12 @@
 /* Unit tests of the pose module: X(name) for each TEST(name). */
+X(pose_strerror)
+X(pose_interpolate_hand_values)
+X(pose_keyframe_interpolation)
+X(pose_time_and_loop)
+X(pose_initial_pose_and_intra)
+X(pose_streamed_clip)
+X(pose_clip_errors)
+X(pose_matrices_hand_values)
+X(pose_global_coordinates)
+X(pose_skinning_hand_values)
+X(pose_cesium_man_end_to_end)
