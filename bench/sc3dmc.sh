@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# SC3DMC codec against Draco (Debian libdraco-dev, through its library) on the
+# Stanford bunny (69k triangles) and dragon (871k) at 12 and 14 position bits:
+# median encode and decode time, decoded triangles per second, bytes and bits
+# per vertex, peak decode memory; ratios at the end of each line.
+# Targets (issue 3): decode throughput >= 1.5x Draco's; decode memory <= output
+# arrays (positions + triangles) + 25%.
+set -u
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(dirname "$here")
+: "${W3DC_BIN:=$root/build/bin}"
+: "${W3DC_SHARED:=$root/../shared}"
+lib=$W3DC_BIN/../lib/libw3dc.a
+out=$root/build/bench
+mkdir -p "$out"
+
+if [ ! -d "$W3DC_SHARED/content/static" ]; then
+    echo "sc3dmc bench: skipped, ../shared is absent (set W3DC_SHARED)"
+    exit 0
+fi
+if [ ! -f "$lib" ]; then
+    echo "sc3dmc bench: $lib missing (run make first)"
+    exit 1
+fi
+cc -std=c11 -O2 -Wall -Wextra -D_GNU_SOURCE -I"$root/decoders" "$here/sc3dmc_bench.c" "$lib" -lz -lm -o "$out/sc3dmc_bench" || exit 1
+have_draco=1
+if ! c++ -std=c++17 -O2 "$here/draco_bench.cc" -ldraco -o "$out/draco_bench" 2>"$out/draco_build.log"; then
+    have_draco=0
+    echo "sc3dmc bench: Draco side not built (libdraco-dev missing?), see $out/draco_build.log"
+fi
+
+field() { sed -E "s/.*[ ^]$1=([^ ]*).*/\1/" <<<" $2"; }
+
+printf '%-8s %4s %9s %7s %9s %9s %9s %10s %9s  %s\n' model bits bytes bpv enc_ms dec_ms Mtri/s peak_MB arrays_MB codec
+for model in bunny dragon; do
+    case $model in
+    bunny) ply=$W3DC_SHARED/content/static/stanford_bunny/bun_zipper.ply runs=15 ;;
+    dragon) ply=$W3DC_SHARED/content/static/stanford_dragon/dragon_vrip.ply.gz runs=5 ;;
+    esac
+    for bits in 12 14; do
+        ours=$("$out/sc3dmc_bench" "$ply" "$bits" "$runs" "$out/$model.raw") || { echo "sc3dmc_bench failed"; exit 1; }
+        printf '%-8s %4s %9s %7s %9s %9s %9s %10.2f %9.2f  %s\n' "$model" "$bits" \
+            "$(field bytes "$ours")" "$(field bpv "$ours")" "$(field encode_ms "$ours")" \
+            "$(field decode_ms "$ours")" "$(field mtri_per_s "$ours")" \
+            "$(echo "$(field peak_bytes "$ours") / 1048576" | bc -l)" \
+            "$(echo "$(field arrays_bytes "$ours") / 1048576" | bc -l)" "sc3dmc (w3dc)"
+        [ $have_draco = 1 ] || continue
+        draco=$("$out/draco_bench" "$out/$model.raw" "$bits" "$runs") || { echo "draco_bench failed"; continue; }
+        printf '%-8s %4s %9s %7s %9s %9s %9s %10.2f %9s  %s\n' "$model" "$bits" \
+            "$(field bytes "$draco")" "$(field bpv "$draco")" "$(field encode_ms "$draco")" \
+            "$(field decode_ms "$draco")" "$(field mtri_per_s "$draco")" \
+            "$(echo "$(field peak_bytes "$draco") / 1048576" | bc -l)" "" "draco (cl 7)"
+        printf '%-8s %4s   ratios: decode speed sc3dmc/draco %.2fx (target >= 1.5), size %.2fx, decode memory %.2fx the output arrays (target <= 1.25)\n' \
+            "$model" "$bits" \
+            "$(echo "$(field decode_ms "$draco") / $(field decode_ms "$ours")" | bc -l)" \
+            "$(echo "$(field bytes "$ours") / $(field bytes "$draco")" | bc -l)" \
+            "$(echo "$(field peak_bytes "$ours") / $(field arrays_bytes "$ours")" | bc -l)"
+    done
+done
+rm -f "$out"/*.raw
