@@ -10,14 +10,16 @@
     COMMAND(check, "validate a package and every file it names")             \
     COMMAND(decode, "dump an .s3d, .anm or .bba stream as text")             \
     COMMAND(encode, "encode a mesh (SC3DMC-RAW text) as an .s3d stream")     \
-    COMMAND(render, "render a poster of a package (PNG, OSMesa)")
+    COMMAND(render, "render a poster of a package (PNG, OSMesa)")            \
+    COMMAND(pose, "print the skinned vertices of a shape at time T")
 
 /* The stream dumps of `w3dc decode FILE`, chosen by the file's extension:
  * DECODER(name, ".ext") for each, implemented as
  * `int w3dc_decode_<name>(int argc, char **argv)` with argv[1] the file. */
 #define W3DC_DECODERS(DECODER)                                                \
     DECODER(s3d, ".s3d")                                                      \
-    DECODER(anm, ".anm")
+    DECODER(anm, ".anm")                                                      \
+    DECODER(bba, ".bba")
 
 #define COMMAND(name, summary) int w3dc_cmd_##name(int argc, char **argv);
 W3DC_COMMANDS(COMMAND)
