@@ -2,7 +2,8 @@
 // import and run inside a module Worker, which WebGL the canvas gives, and
 // the device hints the manifest policy uses (docs/HTTP.md, client profile).
 
-const PROBE_TIMEOUT_MS = 8000;
+// Generous: a loaded phone (or a test machine) may take seconds to start it.
+const PROBE_TIMEOUT_MS = 15000;
 
 // Starts the decode Worker and asks it to import the decoders.  Resolves to
 // { worker, decoders: ['sc3dmc', 'anm', 'bba'], failures: {name: message} };
@@ -38,15 +39,17 @@ export function startWorker(skip) {
     });
 }
 
-// The profile of docs/HTTP.md as URL query parameters.
+// The profile of docs/HTTP.md as URL query parameters.  A path forced by
+// ?decode=server is asked for by declaring no decoders, so the manifest's
+// sizes are those of the decoded buffers; ?decode=client declares what the
+// Worker has (viewer.js remaps if the server's policy still says server).
 export function profileQuery(caps) {
     const q = new URLSearchParams();
-    q.set('decoders', caps.decoders.join(','));
+    q.set('decoders', caps.force === 'server' ? '' : caps.decoders.join(','));
     q.set('webgl', String(caps.webgl));
     if (caps.cores) q.set('cores', String(caps.cores));
     if (caps.memory) q.set('memory', String(caps.memory));
     if (caps.saveData) q.set('save_data', '1');
-    if (caps.force) q.set('decode', caps.force);
     return q.toString();
 }
 

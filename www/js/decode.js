@@ -10,7 +10,7 @@
 
 const MODULES = ['sc3dmc', 'anm', 'bba', 'pose', 'vbuf'];
 // Which modules a profile decoder name needs.
-const NEEDS = { sc3dmc: ['sc3dmc', 'vbuf'], anm: ['anm', 'pose'], bba: ['bba', 'pose', 'anm'] };
+const NEEDS = { sc3dmc: ['sc3dmc'], anm: ['anm', 'pose'], bba: ['bba', 'pose'] };
 
 const modules = {};
 
@@ -55,39 +55,76 @@ function meshFromContainer(v) {
     };
 }
 
+// Triangles grouped by sub-mesh, stable, sub-meshes in increasing index:
+// the order of the server's W3DV (decoders/vbuf_sc3dmc.c), so both paths
+// issue the same draws.
+function groupTriangles(triangles, submesh, vertexCount) {
+    let nsub = 1;
+    for (let i = 0; i < vertexCount; i++) if (submesh[i] >= nsub) nsub = submesh[i] + 1;
+    const first = new Uint32Array(nsub + 1), ntri = triangles.length / 3;
+    for (let t = 0; t < ntri; t++) first[submesh[triangles[3 * t]] + 1]++;
+    const submeshes = [];
+    for (let s = 0; s < nsub; s++) {
+        const n = first[s + 1];
+        first[s + 1] += first[s];
+        if (n) submeshes.push({ material: s, first: 3 * first[s], count: 3 * n });
+    }
+    if (!submeshes.length) submeshes.push({ material: 0, first: 0, count: 0 });
+    const indices = vertexCount <= 65536 ? new Uint16Array(triangles.length) : new Uint32Array(triangles.length);
+    for (let t = 0; t < ntri; t++) {
+        const at = 3 * first[submesh[triangles[3 * t]]]++;
+        indices[at] = triangles[3 * t];
+        indices[at + 1] = triangles[3 * t + 1];
+        indices[at + 2] = triangles[3 * t + 2];
+    }
+    return { indices, submeshes };
+}
+
 async function decodeMesh(r, nbones, nmaterials) {
-    const vbuf = await need('vbuf');
-    if (r.format === 'w3dv') return meshFromContainer(vbuf.readMesh(new Uint8Array(r.buffer)));
+    if (r.format === 'w3dv') return meshFromContainer((await need('vbuf')).readMesh(new Uint8Array(r.buffer)));
     if (r.format !== 'sc3dmc') throw new Error(`unknown mesh format "${r.format}"`);
     const sc3dmc = await need('sc3dmc');
-    const decoded = sc3dmc.decode(new Uint8Array(r.buffer));
-    // The same Table 1 reading and sub-mesh grouping as the server's W3DV.
-    return meshFromContainer(vbuf.readMesh(vbuf.fromSc3dmc(decoded, nbones, nmaterials)));
+    const m = sc3dmc.decode(new Uint8Array(r.buffer));
+    // The seed's Table 1 reading of the attributes (sub-mesh, bones).
+    const layout = sc3dmc.layoutFind(m);
+    const v = sc3dmc.vertexLayout(m, layout, nbones, nmaterials);
+    const { indices, submeshes } = groupTriangles(m.triangles, v.submesh, m.ncoord);
+    return {
+        vertexCount: m.ncoord,
+        positions: m.coords,
+        normals: m.nnormal === m.ncoord && m.nnormal ? m.normals : null,
+        uvs: layout.texcoord >= 0 ? m.floats[layout.texcoord].data : null,
+        joints: layout.count >= 8 ? v.joints : null,
+        weights: layout.count >= 8 ? v.weights : null,
+        indices,
+        submeshes,
+    };
 }
 
 async function decodeSkeleton(r) {
-    const vbuf = await need('vbuf');
     if (r.format === 'w3ds') {
-        const s = vbuf.readSkeleton(new Uint8Array(r.buffer));
+        const s = (await need('vbuf')).readSkeleton(new Uint8Array(r.buffer));
         return { boneCount: s.boneCount, parents: s.parents, bindLocal: s.bindLocal, inverseBind: s.inverseBind };
     }
     if (r.format !== 'anm') throw new Error(`unknown skeleton format "${r.format}"`);
-    const anm = await need('anm');
-    const parsed = anm.parse(new Uint8Array(r.buffer));
-    const { parents } = anm.hierarchy(parsed);
-    const bind = anm.bind(parsed);
-    return { boneCount: parsed.bones.length, parents: Int32Array.from(parents),
-             bindLocal: bind.local, inverseBind: bind.inverseBind, anm: parsed };
+    const [anm, pose] = await Promise.all([need('anm'), need('pose')]);
+    const skel = pose.skeleton(anm.parse(new Uint8Array(r.buffer)));
+    return { boneCount: skel.boneCount, parents: skel.parentIndex, bindLocal: skel.bindLocal,
+             inverseBind: skel.inverseBind, skel };
 }
 
 async function decodeClip(r, skeleton) {
-    const vbuf = await need('vbuf');
     let a;
     if (r.format === 'w3da') {
-        a = vbuf.readAnimation(new Uint8Array(r.buffer));
+        a = (await need('vbuf')).readAnimation(new Uint8Array(r.buffer));
     } else if (r.format === 'bba') {
+        // The output frames of the stream (key frames and the frames
+        // interpolated between them), as local matrices like W3DA's.
         const pose = await need('pose');
-        a = pose.sampleClip(new Uint8Array(r.buffer), skeleton.anm);
+        const clip = pose.clipFromBba(skeleton.skel, new Uint8Array(r.buffer));
+        const n = 16 * skeleton.boneCount, local = new Float32Array(clip.frameCount * n);
+        for (let j = 0; j < clip.frameCount; j++) clip.localMatrices(j, local.subarray(j * n, (j + 1) * n));
+        a = { frameCount: clip.frameCount, boneCount: skeleton.boneCount, fpsNum: clip.fpsNum, fpsDen: clip.fpsDen, local };
     } else {
         throw new Error(`unknown animation format "${r.format}"`);
     }
@@ -98,8 +135,9 @@ async function decodeClip(r, skeleton) {
              locals: a.local };
 }
 
-// job: { mesh, skeleton | null, clips: [] }, each { format, name, buffer,
-// what }.  Returns { mesh, skeleton, clips }; throws an Error with `what`.
+// job: { mesh, skeleton | null, clips: [], materials }, resources as
+// { format, name, buffer, what }; materials: how many the shape has.
+// Returns { mesh, skeleton, clips }; throws an Error with `what`.
 export async function decodeShape(job) {
     const step = async (what, f) => {
         try {
@@ -109,11 +147,11 @@ export async function decodeShape(job) {
         }
     };
     const skeleton = job.skeleton ? await step(job.skeleton.what, () => decodeSkeleton(job.skeleton)) : null;
-    const mesh = await step(job.mesh.what, () => decodeMesh(job.mesh, skeleton ? skeleton.boneCount : 0, 0));
+    const mesh = await step(job.mesh.what, () => decodeMesh(job.mesh, skeleton ? skeleton.boneCount : 0, job.materials));
     const clips = [];
     if (skeleton)
         for (const c of job.clips) clips.push(await step(c.what, () => decodeClip(c, skeleton)));
-    if (skeleton) delete skeleton.anm;  // parser state stays in the Worker
+    if (skeleton) delete skeleton.skel;  // the decoder's state stays here
     return { mesh, skeleton, clips };
 }
 

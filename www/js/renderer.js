@@ -73,6 +73,8 @@ export class Renderer {
             Math.floor((vectors - RESERVED_UNIFORM_VECTORS) / 4)));
         this.forcePalette = options.palette || 'auto';  // 'auto' | 'texture' | 'uniform'
         this.programs = new Map();
+        this.meshes = new Map();    // decoded mesh -> its GPU buffers
+        this.textures = new Map();  // image -> texture
         const d = this.derivatives && version === 1 ? { HAS_DERIVATIVES: true } : {};
         this.background = program(gl, S.prelude(version === 2, 'vertex', {}) + S.backgroundVertex,
                                   S.prelude(version === 2, 'fragment', {}) + S.backgroundFragment, ['aCorner']);
@@ -124,6 +126,11 @@ export class Renderer {
         return p;
     }
 
+    texture(image) {
+        if (!this.textures.has(image)) this.textures.set(image, this.uploadTexture(image));
+        return this.textures.get(image);
+    }
+
     // Uploads an image (ImageBitmap or canvas) with mipmaps.  WebGL1 cannot
     // mipmap or repeat a non-power-of-two texture: resample it first.
     uploadTexture(image) {
@@ -158,18 +165,23 @@ export class Renderer {
         if (m.indices instanceof Uint32Array && !this.uint32)
             throw new Error('this WebGL has no 32-bit indices (OES_element_index_uint) for a mesh of ' +
                             m.vertexCount + ' vertices');
+        const mode = shape.skin ? this.paletteMode(shape.skin.boneCount) : 'static';
+        // Instances share their mesh's buffers (unless skinned on the CPU,
+        // which rewrites them) and materials share their images' textures.
+        const shared = mode !== 'cpu' && this.meshes.get(m);
         const g = {
-            position: this.buffer(gl.ARRAY_BUFFER, m.positions),
-            normal: this.buffer(gl.ARRAY_BUFFER, m.normals),
-            uv: m.uvs ? this.buffer(gl.ARRAY_BUFFER, m.uvs) : null,
+            position: shared ? shared.position : this.buffer(gl.ARRAY_BUFFER, m.positions),
+            normal: shared ? shared.normal : this.buffer(gl.ARRAY_BUFFER, m.normals),
+            uv: shared ? shared.uv : m.uvs ? this.buffer(gl.ARRAY_BUFFER, m.uvs) : null,
             joints: null, weights: null, palette: null,
-            index: this.buffer(gl.ELEMENT_ARRAY_BUFFER, m.indices),
+            index: shared ? shared.index : this.buffer(gl.ELEMENT_ARRAY_BUFFER, m.indices),
             indexType: m.indices instanceof Uint32Array ? gl.UNSIGNED_INT : gl.UNSIGNED_SHORT,
             indexSize: m.indices.BYTES_PER_ELEMENT,
-            textures: shape.materials.map(mat => mat.image ? this.uploadTexture(mat.image) : null),
-            mode: shape.skin ? this.paletteMode(shape.skin.boneCount) : 'static',
+            textures: shape.materials.map(mat => mat.image ? this.texture(mat.image) : null),
+            mode,
             dynamic: null,
         };
+        if (mode !== 'cpu' && !shared) this.meshes.set(m, g);
         if (g.mode === 'uniform' || g.mode === 'texture') {
             g.joints = this.buffer(gl.ARRAY_BUFFER, m.joints);
             g.jointsType = m.joints instanceof Uint8Array ? gl.UNSIGNED_BYTE : gl.UNSIGNED_SHORT;
@@ -260,6 +272,7 @@ export class Renderer {
         gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
         this.drawBackground(aspect);
         this.drawGround(scene);
+        if (scene.hidden) return;  // the test hook's background-only frame
 
         // Key and fill lights follow the camera: from its upper right and
         // its left, expressed in world space from the view matrix's rows.

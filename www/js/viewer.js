@@ -33,6 +33,11 @@ export async function showObject(id, params) {
         return { frame: hook.frame, time: hook.time };
     };
     hook.play = () => view.setPlaying(true);
+    // Draws without the model (background and ground only) or with it.
+    hook.setModelVisible = on => {
+        view.scene.hidden = !on;
+        view.renderFrame();
+    };
     hook.setClip = name => { view.clipName = name; view.time = 0; view.dirty = true; };
     try {
         await view.start();
@@ -56,6 +61,7 @@ class Viewer {
         this.time = 0;
         this.clipName = null;
         this.palettes = [];
+        this.jobs = 0;
     }
 
     step(text) {
@@ -76,8 +82,10 @@ class Viewer {
     async start() {
         $('loading').hidden = false;
         this.step('Checking this browser');
+        // The Worker imports the decoders while the GPU context comes up.
+        const probing = startWorker(this.noJsDecoders);
         const context = this.wantWebGL > 0 ? createContext(this.canvas, this.wantWebGL) : null;
-        const probe = await startWorker(this.noJsDecoders);
+        const probe = await probing;
         this.worker = probe.worker;
         const caps = { decoders: probe.decoders, webgl: context ? context.version : 0, force: this.force,
                        ...deviceHints() };
@@ -108,53 +116,65 @@ class Viewer {
         badge.textContent = path === 'client' ? 'decoded here' : 'decoded on server';
         badge.classList.toggle('server', path === 'server');
 
-        // Downloads, all at once; the bar counts body bytes against the
+        // Downloads, all at once, each URL once (shapes may share a texture
+        // or, as instances, a mesh); the bar counts body bytes against the
         // manifest's sizes.
-        const resources = [];
-        shapes.forEach((s, i) => {
-            resources.push({ shape: i, kind: 'mesh', ...s.mesh });
-            if (s.skeleton) resources.push({ shape: i, kind: 'skeleton', ...s.skeleton });
-            s.clips.forEach((c, k) => resources.push({ shape: i, kind: 'clip', index: k, ...c }));
-            s.materials.forEach((m, k) => {
-                if (m && m.texture && m.texture.url) resources.push({ shape: i, kind: 'texture', index: k, ...m.texture });
-            });
-        });
-        const total = resources.reduce((n, r) => n + (r.bytes || 0), 0);
+        const files = new Map();
+        const file = (r, what) => {
+            if (!r || !r.url) return null;
+            if (!files.has(r.url)) files.set(r.url, { url: r.url, bytes: r.bytes || 0, format: r.format, what, uses: 0 });
+            const f = files.get(r.url);
+            f.uses++;
+            return f;
+        };
+        const jobs = shapes.map((s, i) => ({
+            mesh: file(s.mesh, `mesh of shape ${i}`),
+            skeleton: file(s.skeleton, `skeleton of shape ${i}`),
+            clips: s.clips.map(c => ({ name: c.name, file: file(c, `clip "${c.name}" of shape ${i}`) })),
+            textures: s.materials.map((m, k) => file(m && m.texture, `texture of material ${k} of shape ${i}`)),
+            materials: s.materials.length,
+        }));
+        const total = [...files.values()].reduce((n, f) => n + f.bytes, 0);
         let done = 0;
         this.progress(0, total);
-        this.step(`Downloading ${resources.length} file${resources.length > 1 ? 's' : ''}`);
+        this.step(`Downloading ${files.size} file${files.size > 1 ? 's' : ''}`);
         const t0 = performance.now();
-        await Promise.all(resources.map(async r => {
-            const what = r.kind === 'texture' ? `texture ${r.index} of shape ${r.shape}` :
-                         r.kind === 'clip' ? `clip "${r.name}" of shape ${r.shape}` : `${r.kind} of shape ${r.shape}`;
-            const got = await fetchBytes(r.url, r.bytes, n => { done += n; this.progress(done, total); }, what);
-            r.buffer = got.buffer;
-            r.serverMs = serverTiming(got.response);
-            r.what = what;
+        await Promise.all([...files.values()].map(async f => {
+            const got = await fetchBytes(f.url, f.bytes, n => { done += n; this.progress(done, total); }, f.what);
+            f.buffer = got.buffer;
+            f.serverMs = serverTiming(got.response);
         }));
         this.stats.set('download', `${(performance.now() - t0).toFixed(0)} ms`);
         $('topline-fill').classList.add('done');
 
         this.step(path === 'client' ? (this.worker ? 'Decoding in a Worker' : 'Decoding') : 'Reading decoded buffers');
         const td = performance.now();
-        const images = shapes.map(() => []);
-        const imageJobs = resources.filter(r => r.kind === 'texture').map(async r => {
-            try {
-                images[r.shape][r.index] = await createImageBitmap(new Blob([r.buffer]),
-                    { colorSpaceConversion: 'none', premultiplyAlpha: 'none' });
-            } catch (e) {
-                throw new LoadError(r.what, `the image does not decode (${e.message})`, 'The texture file is damaged; re-pack the model.');
+        const bitmaps = new Map();
+        const image = f => {
+            if (!bitmaps.has(f)) {
+                bitmaps.set(f, createImageBitmap(new Blob([f.buffer]), { colorSpaceConversion: 'none', premultiplyAlpha: 'none' })
+                    .catch(e => { throw new LoadError(f.what, `the image does not decode (${e.message})`,
+                                                      'The texture file is damaged; re-pack the model.'); }));
             }
-        });
-        const decoded = await Promise.all(shapes.map((s, i) => this.decode(i, resources.filter(r => r.shape === i && r.kind !== 'texture'))));
-        await Promise.all(imageJobs);
-        const clientMs = decoded.reduce((n, d) => n + d.ms, 0);
-        const serverMs = resources.reduce((n, r) => n + (r.serverMs || 0), 0);
+            return bitmaps.get(f);
+        };
+        const imagesReady = Promise.all(jobs.map(j => Promise.all(j.textures.map(f => f && image(f)))));
+        // Shapes with the same streams (instances) share one decode.
+        const decodes = new Map();
+        const decoded = await Promise.all(jobs.map(j => {
+            const key = [j.mesh, j.skeleton, ...j.clips.map(c => c.file)].map(f => f && f.url).join(' ');
+            if (!decodes.has(key)) decodes.set(key, this.decode(j));
+            return decodes.get(key);
+        }));
+        const images = await imagesReady;
+        const uniqueDecodes = await Promise.all(decodes.values());
+        const clientMs = uniqueDecodes.reduce((n, d) => n + d.ms, 0);
+        const serverMs = [...files.values()].reduce((n, f) => n + (f.serverMs || 0), 0);
         const where = path === 'client' ? (this.worker ? 'client Worker' : 'client main thread') : 'server';
         this.stats.values.decodeWhere = where;
         this.stats.values.decodeMs = path === 'client' ? clientMs : serverMs;
         this.stats.set('decode', path === 'client' ? `${clientMs.toFixed(1)} ms · ${where}` :
-            (resources.some(r => r.serverMs !== null) ? `${serverMs.toFixed(1)} ms · server` : 'server (cached)'));
+            ([...files.values()].some(f => f.serverMs !== null) ? `${serverMs.toFixed(1)} ms · server` : 'on the server'));
         this.stats.set('prepare', `${(performance.now() - td).toFixed(0)} ms`);
 
         this.step('Uploading to the GPU');
@@ -191,22 +211,22 @@ class Viewer {
     }
 
     // Decodes one shape's streams: in the Worker when there is one (either
-    // path: the server path only wraps the containers), else here.
-    async decode(shapeIndex, parts) {
-        const job = {
-            mesh: parts.find(p => p.kind === 'mesh'),
-            skeleton: parts.find(p => p.kind === 'skeleton') || null,
-            clips: parts.filter(p => p.kind === 'clip').sort((a, b) => a.index - b.index),
+    // path: the server path only wraps the containers), else here.  A
+    // buffer only this job uses is transferred, a shared one copied.
+    async decode(job) {
+        const part = f => f && { format: f.format, buffer: f.buffer, what: f.what };
+        const message = {
+            mesh: part(job.mesh), skeleton: part(job.skeleton), materials: job.materials,
+            clips: job.clips.map(c => ({ ...part(c.file), name: c.name })),
         };
-        const strip = p => p && { format: p.format, name: p.name, buffer: p.buffer, what: p.what };
-        const message = { mesh: strip(job.mesh), skeleton: strip(job.skeleton), clips: job.clips.map(strip) };
         if (!this.worker) {
             const t = performance.now();
             const result = await decodeShape(message);
             return { ...result, ms: performance.now() - t };
         }
-        const id = shapeIndex + 1;
-        const transfer = [job.mesh.buffer, ...(job.skeleton ? [job.skeleton.buffer] : []), ...job.clips.map(c => c.buffer)];
+        const id = ++this.jobs;
+        const transfer = [job.mesh, job.skeleton, ...job.clips.map(c => c.file)]
+            .filter(f => f && f.uses === 1).map(f => f.buffer);
         return new Promise((resolve, reject) => {
             const onMessage = e => {
                 if (!e.data || e.data.op !== 'decoded' || e.data.id !== id) return;
@@ -334,7 +354,11 @@ class Viewer {
         $('loading').hidden = true;
         const panel = $('error-panel');
         const what = e instanceof LoadError ? e.what : 'viewer';
-        $('error-title').textContent = `Could not load ${what}`;
+        $('error-title').textContent = what === 'manifest' ? 'Could not open this object' :
+                                       what === 'rendering' ? 'Rendering stopped' : `Could not load the ${what}`;
+        $('hint').hidden = true;
+        $('reset-view').hidden = true;
+        if (!hook.ready) this.canvas.hidden = true;  // nothing drawn yet: show the stage, not a black canvas
         $('error-message').textContent = e instanceof LoadError ? e.detail : String(e && e.message || e);
         $('error-hint').textContent = e instanceof LoadError && e.hint ? e.hint : 'Reload the page; if it persists, try the other decode path.';
         const actions = [];
@@ -347,7 +371,9 @@ class Viewer {
         };
         const here = new URLSearchParams(location.search);
         link('Retry', location.pathname + location.search, true);
-        for (const other of ['client', 'server']) {
+        // The other decode path helps when a stream failed, not when the
+        // object itself is unknown.
+        for (const other of what === 'manifest' ? [] : ['client', 'server']) {
             if (this.path === other || here.get('decode') === other) continue;
             here.set('decode', other);
             link(`Decode on the ${other}`, '/?' + here.toString());

@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# Suite "browser": the viewer in headless Chromium (SwiftShader GPU) against
+# the real w3dc-server, with packages built by `w3dc pack` from
+# ../shared/content in a temporary folder.  Cases: tests/browser/viewer.mjs.
+# Screenshots go to build/test-logs/browser/.
+set -u
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+. "$root/tests/lib.sh"
+: "${W3DC_BIN:=$root/build/bin}"
+: "${W3DC_SHARED:=$root/../shared}"
+: "${CHROMIUM:=/usr/bin/chromium}"
+export CHROMIUM
+
+finish() { t_summary browser; exit $?; }
+skip_all() { t_skip "browser: $*"; finish; }
+
+[ -x "$CHROMIUM" ] || skip_all "no Chromium at $CHROMIUM"
+command -v node >/dev/null || skip_all "no node"
+[ -d "$here/node_modules/playwright-core" ] || skip_all "no playwright-core (run: make deps)"
+[ -x "$W3DC_BIN/w3dc-server" ] || skip_all "no $W3DC_BIN/w3dc-server"
+t_have_shared || skip_all "no ../shared (W3DC_SHARED=$W3DC_SHARED): nothing to pack"
+
+work=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-browser.XXXXXX")
+server_pid=
+cleanup() {
+    [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
+    rm -rf "$work"
+}
+trap cleanup EXIT
+shots=$root/build/test-logs/browser
+mkdir -p "$shots" "$work/content" "$work/cache"
+
+# The objects: a skinned, animated character and a static multi-material
+# model, packed now (the browser tests need real packages).
+objects=
+pack() {  # pack ID KIND SOURCE
+    if [ ! -f "$W3DC_SHARED/$3" ]; then
+        t_skip "pack $1: no $W3DC_SHARED/$3"
+    elif "$W3DC_BIN/w3dc" pack "$W3DC_SHARED/$3" -o "$work/content/$1" --name "$1" >"$work/pack-$1.log" 2>&1; then
+        objects="$objects $1:$2"
+    else
+        t_fail "pack $1: $(tail -n 1 "$work/pack-$1.log")"
+    fi
+}
+if "$W3DC_BIN/w3dc" pack --help >/dev/null 2>&1; then
+    pack CesiumMan skinned content/CesiumMan/glTF/CesiumMan.gltf
+    pack CesiumMilkTruck static content/static/CesiumMilkTruck/CesiumMilkTruck.gltf
+else
+    t_skip "browser objects: no 'w3dc pack' in $W3DC_BIN"
+fi
+[ -n "$objects" ] || finish
+
+port=$(t_free_port)
+(cd "$root" && exec "$W3DC_BIN/w3dc-server" --listen "127.0.0.1:$port" --content "$work/content" \
+    --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
+server_pid=$!
+for _ in $(seq 1 100); do
+    curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break
+    kill -0 "$server_pid" 2>/dev/null || break
+    sleep 0.1
+done
+if ! curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1; then
+    t_fail "browser: w3dc-server did not start: $(tail -n 3 "$work/server.log")"
+    finish
+fi
+
+# `w3dc pose PACKAGE --time T` prints the skinned positions the tests
+# compare with the viewer's CPU mirror; without it those cases skip.
+pose=
+if "$W3DC_BIN/w3dc" pose --help >/dev/null 2>&1; then
+    pose="\"$W3DC_BIN/w3dc\" pose \"$work/content/\$1/\$1.json\" --time \"\$2\""
+fi
+
+out=$work/viewer.out
+W3DC_URL="http://127.0.0.1:$port" W3DC_SHOTS=$shots W3DC_OBJECTS=$objects W3DC_POSE=$pose \
+    node "$here/viewer.mjs" 2>&1 | tee "$out"
+rc=${PIPESTATUS[0]}
+t__p=$((t__p + $(grep -c '^ok ' "$out")))
+t__f=$((t__f + $(grep -c '^FAIL ' "$out")))
+t__s=$((t__s + $(grep -c '^skip ' "$out")))
+if [ "$rc" -ne 0 ] && ! grep -q '^FAIL ' "$out"; then
+    t_fail "browser: viewer.mjs exited abnormally"
+fi
+if grep -qiE 'AddressSanitizer|runtime error' "$work/server.log"; then
+    t_fail "browser: the server log shows a sanitizer report"
+fi
+finish

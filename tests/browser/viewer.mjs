@@ -1,0 +1,247 @@
+// Browser tests of the viewer: Debian's Chromium driven by playwright-core,
+// GPU emulated by SwiftShader, against the real w3dc-server (run.sh starts
+// it).  Prints ok/FAIL/skip lines; run.sh adds the summary.
+//
+// Environment: W3DC_URL (the server), W3DC_SHOTS (screenshot folder),
+// W3DC_OBJECTS ("id:kind ..." with kind skinned|static), W3DC_POSE (a
+// command printing `w3dc pose` output for OBJECT and TIME, or empty),
+// CHROMIUM (the browser binary).
+
+import { chromium } from 'playwright-core';
+import { writeFileSync, mkdtempSync, rmSync } from 'node:fs';
+import { execFileSync } from 'node:child_process';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { readPng, diffImages } from './png.mjs';
+
+const BASE = process.env.W3DC_URL;
+const SHOTS = process.env.W3DC_SHOTS;
+const OBJECTS = (process.env.W3DC_OBJECTS || '').split(/\s+/).filter(Boolean).map(s => {
+    const [id, kind] = s.split(':');
+    return { id, kind };
+});
+const POSE = process.env.W3DC_POSE || '';
+const VIEWPORT = { width: 800, height: 600 };
+const READY_MS = 90000;  // SwiftShader on a loaded machine compiles slowly
+const FLAGS = ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-sandbox',
+               '--disable-background-networking', '--disable-component-update', '--disable-sync',
+               '--no-first-run', '--disable-quic', '--disable-features=Translate,MediaRouter'];
+
+let failures = 0;
+const out = line => process.stdout.write(line + '\n');
+const pass = name => out(`ok   ${name}`);
+const fail = (name, why) => { failures++; out(`FAIL ${name}: ${why}`); };
+const skip = (name, why) => out(`skip ${name}: ${why}`);
+const check = (name, cond, why) => (cond ? pass(name) : fail(name, why));
+
+async function launch(extra = []) {
+    const profile = mkdtempSync(join(tmpdir(), 'w3dc-chromium-'));
+    const context = await chromium.launchPersistentContext(profile, {
+        executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+        headless: true, args: [...FLAGS, ...extra], viewport: VIEWPORT,
+    });
+    return { context, close: async () => { await context.close(); rmSync(profile, { recursive: true, force: true }); } };
+}
+
+// Opens url in a new page, collecting console errors and page errors, and
+// waits until the hook says ready or error.
+async function open(context, url) {
+    const page = await context.newPage();
+    const errors = [];
+    page.on('console', m => {
+        if (m.type() === 'error') errors.push(m.text() + (m.location().url ? ` (${m.location().url})` : ''));
+    });
+    page.on('pageerror', e => errors.push(e.message));
+    try {
+        await page.goto(BASE + url);
+        await page.waitForFunction(() => window.__w3dc && (window.__w3dc.ready || window.__w3dc.error),
+                                   null, { timeout: READY_MS });
+    } catch (e) {
+        // A hung or crashed server: report it on this case, go on with the next.
+        return { page, errors, state: { ready: false, error: e.message.split('\n')[0], caps: null, stats: null } };
+    }
+    const state = await page.evaluate(() => ({ ready: __w3dc.ready, path: __w3dc.path, error: __w3dc.error,
+                                               caps: __w3dc.caps, stats: __w3dc.stats }));
+    return { page, errors, state };
+}
+
+async function canvasShot(page, name) {
+    const png = await page.locator('#canvas').screenshot();
+    writeFileSync(join(SHOTS, name + '.png'), png);
+    return readPng(png);
+}
+
+// The model's size (bounding-box diagonal) of a flat x,y,z array.
+function diagonal(p) {
+    const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity];
+    for (let i = 0; i < p.length; i += 3)
+        for (let k = 0; k < 3; k++) { min[k] = Math.min(min[k], p[i + k]); max[k] = Math.max(max[k], p[i + k]); }
+    return Math.hypot(max[0] - min[0], max[1] - min[1], max[2] - min[2]);
+}
+
+async function testCatalog(context) {
+    const { page, errors, state } = await open(context, '/');
+    const cards = await page.locator('.card').count();
+    await page.waitForTimeout(500);
+    await page.screenshot({ path: join(SHOTS, 'catalog.png') });
+    check('catalog lists the objects', state.ready && cards >= OBJECTS.length,
+          `ready ${state.ready}, ${cards} cards for ${OBJECTS.length} objects, error ${JSON.stringify(state.error)}`);
+    // A missing poster falls back to a monogram by design; other errors count.
+    const others = errors.filter(e => !e.includes('/poster.png'));
+    const thumbs = await page.locator('.thumb img, .thumb .initials').count();
+    check('catalog cards show a poster or a monogram', thumbs === cards, `${thumbs} of ${cards}`);
+    check('catalog without console errors', others.length === 0, others.join(' | '));
+    await page.close();
+}
+
+// One object in one decode path; returns the screenshot at a fixed time
+// for the cross-path comparison.
+const T_SHOT = 0.55;
+async function testObject(context, o, path) {
+    const name = `${o.id} ${path}`;
+    const { page, errors, state } = await open(context, `/?object=${encodeURIComponent(o.id)}&decode=${path}`);
+    if (!state.ready) {
+        fail(`${name}: ready`, JSON.stringify(state.error));
+        await page.close();
+        return null;
+    }
+    check(`${name}: ready on the ${path} path`, state.path === path && state.stats.decodeWhere.startsWith(path),
+          `path ${state.path}, decoded ${state.stats.decodeWhere}`);
+    check(`${name}: every byte of the manifest fetched`, state.stats.bytesFetched > 0 &&
+          state.stats.bytesFetched === state.stats.bytesTotal, `${state.stats.bytesFetched} of ${state.stats.bytesTotal}`);
+
+    await page.evaluate(t => __w3dc.seek(t), T_SHOT);
+    const shot = await canvasShot(page, `${o.id}-${path}`);
+    await page.evaluate(() => __w3dc.setModelVisible(false));
+    const empty = await canvasShot(page, `${o.id}-${path}-background`);
+    await page.evaluate(() => __w3dc.setModelVisible(true));
+    const cover = diffImages(shot, empty);
+    check(`${name}: the model is drawn`, cover.fraction > 0.02 && cover.fraction < 0.9,
+          `${(100 * cover.fraction).toFixed(2)}% of the canvas differs from the background`);
+
+    if (o.kind === 'skinned') {
+        const before = await page.evaluate(() => ({ frame: __w3dc.frame, time: __w3dc.time }));
+        await page.evaluate(() => __w3dc.play());
+        let advanced = true;
+        try {
+            await page.waitForFunction(b => __w3dc.frame !== b.frame && __w3dc.time !== b.time, before, { timeout: 30000 });
+        } catch { advanced = false; }
+        const after = await page.evaluate(() => ({ frame: __w3dc.frame, time: __w3dc.time }));
+        check(`${name}: the animation advances`, advanced, `frame ${before.frame} -> ${after.frame}`);
+        await poseMatches(page, o, name);
+    }
+    await page.screenshot({ path: join(SHOTS, `${o.id}-${path}-page.png`) });
+    check(`${name}: no console errors`, errors.length === 0, errors.join(' | '));
+    await page.close();
+    return shot;
+}
+
+// The CPU mirror of the drawn skin against `w3dc pose` at the same time.
+const T_POSE = 0.77;
+async function poseMatches(page, o, name) {
+    const test = `${name}: skinned positions match w3dc pose`;
+    if (!POSE) return skip(test, 'no `w3dc pose` in $W3DC_BIN');
+    const { frame } = await page.evaluate(t => __w3dc.seek(t), T_POSE);
+    const mine = await page.evaluate(() => __w3dc.skinnedPositions());
+    let ref;
+    try {
+        ref = execFileSync('/bin/sh', ['-c', POSE, 'pose', o.id, String(T_POSE)], { maxBuffer: 1 << 28 }).toString()
+            .trim().split(/\s+/).map(Number);
+    } catch (e) {
+        return fail(test, `w3dc pose failed: ${e.message}`);
+    }
+    if (ref.length !== mine.length) return fail(test, `${ref.length / 3} reference vertices, ${mine.length / 3} drawn`);
+    const size = diagonal(ref);
+    let worst = 0;
+    for (let i = 0; i < ref.length; i++) worst = Math.max(worst, Math.abs(ref[i] - mine[i]));
+    check(test, worst <= 1e-4 * size, `max difference ${worst.toExponential(3)} at frame ${frame}, model size ${size.toFixed(4)}`);
+}
+
+async function testPaths(context) {
+    for (const o of OBJECTS) {
+        const shots = {};
+        for (const path of ['client', 'server']) shots[path] = await testObject(context, o, path);
+        if (!shots.client || !shots.server) {
+            skip(`${o.id}: client and server screenshots agree`, 'a path did not render');
+            continue;
+        }
+        const d = diffImages(shots.client, shots.server);
+        check(`${o.id}: client and server screenshots agree`, d.fraction < 0.005 && d.mean < 1,
+              `${(100 * d.fraction).toFixed(3)}% of pixels differ, mean ${d.mean.toFixed(3)}`);
+    }
+}
+
+async function testFallbacks(context) {
+    const skinned = OBJECTS.find(o => o.kind === 'skinned') || OBJECTS[0];
+    {
+        const { page, errors, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&nojsdecoders=1`);
+        check('without JS decoders the server path is chosen', state.ready && state.path === 'server' &&
+              state.caps && state.caps.decoders.length === 0, `ready ${state.ready}, path ${state.path}, error ${JSON.stringify(state.error)}`);
+        check('without JS decoders: no console errors', errors.length === 0, errors.join(' | '));
+        await page.close();
+    }
+    {
+        const { page, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&webgl=1`);
+        let cover = { fraction: 0 };
+        if (state.ready) {
+            await page.evaluate(t => __w3dc.seek(t), T_SHOT);
+            const shot = await canvasShot(page, `${skinned.id}-webgl1`);
+            await page.evaluate(() => __w3dc.setModelVisible(false));
+            cover = diffImages(shot, await canvasShot(page, `${skinned.id}-webgl1-background`));
+        }
+        check('WebGL1 fallback draws the model', state.ready && state.caps.webgl === 1 && cover.fraction > 0.02,
+              `ready ${state.ready}, webgl ${state.caps && state.caps.webgl}, ${(100 * cover.fraction).toFixed(2)}% drawn`);
+        await page.close();
+    }
+    if (skinned.kind === 'skinned') {
+        // The float-texture bone palette must draw what the uniform one does.
+        const shots = {}, modes = {};
+        for (const palette of ['uniform', 'texture']) {
+            const { page, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&decode=server&palette=${palette}`);
+            modes[palette] = state.stats && state.stats.paletteMode;
+            if (state.ready) {
+                await page.evaluate(t => __w3dc.seek(t), T_SHOT);
+                shots[palette] = await canvasShot(page, `${skinned.id}-palette-${palette}`);
+            }
+            await page.close();
+        }
+        const d = shots.uniform && shots.texture ? diffImages(shots.uniform, shots.texture) : { fraction: 1, mean: 255 };
+        check('bone palette in a float texture draws like uniforms', modes.texture === 'texture' && d.fraction < 0.002,
+              `modes ${JSON.stringify(modes)}, ${(100 * d.fraction).toFixed(3)}% differ`);
+    }
+}
+
+async function testPoster() {
+    const skinned = OBJECTS.find(o => o.kind === 'skinned') || OBJECTS[0];
+    const b = await launch(['--disable-webgl', '--disable-webgl2', '--disable-3d-apis']);
+    try {
+        const { page, state } = await open(b.context, `/?object=${encodeURIComponent(skinned.id)}`);
+        const shown = await page.evaluate(() => {
+            const img = document.getElementById('poster');
+            return !img.hidden && img.naturalWidth > 0 && document.getElementById('canvas').hidden;
+        });
+        await page.screenshot({ path: join(SHOTS, 'poster-no-webgl.png') });
+        check('without WebGL the poster is shown', state.ready && state.path === 'poster' && shown,
+              `ready ${state.ready}, path ${state.path}, poster shown ${shown}, error ${JSON.stringify(state.error)}`);
+        await page.close();
+    } finally {
+        await b.close();
+    }
+}
+
+const b = await launch();
+try {
+    await testCatalog(b.context);
+    await testPaths(b.context);
+    await testFallbacks(b.context);
+} catch (e) {
+    fail('browser run', e.stack || e.message);
+} finally {
+    await b.close();
+}
+try {
+    await testPoster();
+} catch (e) {
+    fail('poster run', e.stack || e.message);
+}
+process.exit(failures ? 1 : 0);
