@@ -3,6 +3,7 @@
 codec $W3DC_SHARED/tools/bba_ref.py (BBA.md section 5).
 
   bba_ref_dump.py dump FILE...          decode each stream, print canonical text
+  bba_ref_dump.py sets FILE             the 'set' lines of `w3dc decode FILE`
   bba_ref_dump.py gen SEED MODE FILE    write bba_ref's random test stream
 
 Canonical text (tests/unit/test_bba.c prints the same from the C decoder):
@@ -31,6 +32,24 @@ def dump(path):
     return '\n'.join(out) + '\n'
 
 
+NAMES = [c[0] for c in bba_ref.COMPONENTS]
+
+
+def sets(path):
+    """One line per listed bone: 'set BONEID name=value...' (%.9g), as the
+    frame part of the `w3dc decode` dump (docs/DUMPS.md)."""
+    data = open(path, 'rb').read()
+    h, pos = bba_ref.read_header(data)
+    st = bba_ref.CodecState(len(h['bones']))
+    out = []
+    while pos < len(data):
+        _, _, ups, pos = bba_ref.decode_frame(h, st, data, pos)
+        for bone, vals in ups:
+            out.append('set %d' % h['bones'][bone][0] +
+                       ''.join(' %s=%.9g' % (NAMES[c], vals[c]) for c in sorted(vals)))
+    return '\n'.join(out) + '\n'
+
+
 def gen(seed, mode, path):
     h, frames = bba_ref._random_stream(random.Random(seed), mode)
     st = bba_ref.CodecState(len(h['bones']))
@@ -42,5 +61,7 @@ if __name__ == '__main__':
     if sys.argv[1] == 'dump':
         for p in sys.argv[2:]:
             sys.stdout.write(dump(p))
+    elif sys.argv[1] == 'sets':
+        sys.stdout.write(sets(sys.argv[2]))
     else:
         gen(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4])
