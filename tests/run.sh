@@ -4,7 +4,7 @@
 # exits non-zero without such a line counts as one failure.  The last line
 # printed here is the project's summary "N passed, N failed, N skipped".
 #
-#   tests/run.sh [SUITE...]     suites: unit conformance js integration nginx browser fuzz
+#   tests/run.sh [SUITE...]     suites: unit conformance pack js integration nginx browser fuzz
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$here")
@@ -16,7 +16,7 @@ logs=$root/build/test-logs
 mkdir -p "$logs"
 
 suites=("$@")
-[ ${#suites[@]} -gt 0 ] || suites=(unit conformance js render integration nginx browser fuzz)
+[ ${#suites[@]} -gt 0 ] || suites=(unit conformance pack js render integration nginx browser fuzz)
 
 run_suite() {
     case $1 in

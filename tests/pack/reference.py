@@ -1,0 +1,285 @@
+#!/usr/bin/env python3
+"""The pack tests' reference: reads the source models (glTF 2.0, OBJ) and the
+packed streams' dumps without assimp or any w3dc code.  Pure Python 3.
+
+  reference.py facts MODEL.glb|.gltf|.obj   what the summary must say (JSON):
+                                            triangles, joints, clips, weight sums
+  reference.py skin MODEL CLIP T            the skinned vertices of the skinned
+                                            primitives at time T (linear blend
+                                            skinning, glTF 2.0 §3.7.3), "x y z"
+  reference.py near DUMP MODEL.obj          the decoded positions of an .s3d dump
+                                            (w3dc decode) against the OBJ's vertices:
+                                            the largest distance both ways, per axis,
+                                            in quantisation steps (pass: <= 0.5)
+"""
+import base64
+import json
+import math
+import os
+import struct
+import sys
+
+COMPONENTS = {5120: ('b', 1), 5121: ('B', 1), 5122: ('h', 2), 5123: ('H', 2),
+              5125: ('I', 4), 5126: ('f', 4)}
+WIDTH = {'SCALAR': 1, 'VEC2': 2, 'VEC3': 3, 'VEC4': 4, 'MAT4': 16}
+
+
+def load(path):
+    data = open(path, 'rb').read()
+    buffers = []
+    if data[:4] == b'glTF':
+        jlen = struct.unpack_from('<I', data, 12)[0]
+        doc = json.loads(data[20:20 + jlen])
+        off = 20 + jlen
+        if off + 8 <= len(data):
+            blen = struct.unpack_from('<I', data, off)[0]
+            buffers.append(data[off + 8:off + 8 + blen])
+    else:
+        doc = json.loads(data)
+    folder = os.path.dirname(path)
+    for i, b in enumerate(doc.get('buffers', [])):
+        uri = b.get('uri')
+        if uri is None:
+            continue  # the GLB chunk, already loaded
+        if uri.startswith('data:'):
+            raw = base64.b64decode(uri.split(',', 1)[1])
+        else:
+            raw = open(os.path.join(folder, uri), 'rb').read()
+        if i < len(buffers):
+            buffers[i] = raw
+        else:
+            buffers.append(raw)
+    return doc, buffers
+
+
+def accessor(doc, buffers, index):
+    a = doc['accessors'][index]
+    fmt, size = COMPONENTS[a['componentType']]
+    width = WIDTH[a['type']]
+    n = a['count']
+    if 'bufferView' not in a:
+        return [[0.0] * width for _ in range(n)]
+    bv = doc['bufferViews'][a['bufferView']]
+    buf = buffers[bv.get('buffer', 0)]
+    base = bv.get('byteOffset', 0) + a.get('byteOffset', 0)
+    stride = bv.get('byteStride', size * width)
+    out = []
+    for i in range(n):
+        row = list(struct.unpack_from('<%d%s' % (width, fmt), buf, base + i * stride))
+        if a.get('normalized'):
+            scale = {5120: 127.0, 5121: 255.0, 5122: 32767.0, 5123: 65535.0}[a['componentType']]
+            row = [max(v / scale, -1.0) for v in row]
+        out.append(row)
+    return out
+
+
+# Matrices: 4x4 row-major nested lists, column vectors.
+def mat_mul(a, b):
+    return [[sum(a[r][k] * b[k][c] for k in range(4)) for c in range(4)] for r in range(4)]
+
+
+def mat_from_gltf(m):  # glTF stores column-major
+    return [[m[4 * c + r] for c in range(4)] for r in range(4)]
+
+
+def mat_trs(t, q, s):
+    x, y, z, w = q
+    r = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+    return [[r[i][0] * s[0], r[i][1] * s[1], r[i][2] * s[2], t[i]] for i in range(3)] + \
+        [[0.0, 0.0, 0.0, 1.0]]
+
+
+def node_trs(node):
+    return (node.get('translation', [0.0, 0.0, 0.0]), node.get('rotation', [0.0, 0.0, 0.0, 1.0]),
+            node.get('scale', [1.0, 1.0, 1.0]))
+
+
+def slerp(a, b, u):
+    d = sum(x * y for x, y in zip(a, b))
+    if d < 0:
+        b, d = [-x for x in b], -d
+    if d > 0.9995:
+        q = [x + u * (y - x) for x, y in zip(a, b)]
+    else:
+        th = math.acos(min(1.0, d))
+        sa, sb = math.sin((1 - u) * th), math.sin(u * th)
+        q = [(sa * x + sb * y) / math.sin(th) for x, y in zip(a, b)]
+    n = math.sqrt(sum(x * x for x in q))
+    return [x / n for x in q]
+
+
+def sample(doc, buffers, sampler, t):
+    times = [r[0] for r in accessor(doc, buffers, sampler['input'])]
+    values = accessor(doc, buffers, sampler['output'])
+    if sampler.get('interpolation') == 'CUBICSPLINE':
+        values = values[1::3]  # the key values between the tangents
+    if t <= times[0]:
+        return values[0]
+    if t >= times[-1]:
+        return values[-1]
+    k = max(i for i in range(len(times)) if times[i] <= t)
+    if sampler.get('interpolation') == 'STEP':
+        return values[k]
+    u = (t - times[k]) / (times[k + 1] - times[k])
+    if len(values[k]) == 4:
+        return slerp(values[k], values[k + 1], u)
+    return [x + u * (y - x) for x, y in zip(values[k], values[k + 1])]
+
+
+def globals_at(doc, buffers, clip, t):
+    """Global matrix of every node at time t of animation `clip` (None: rest)."""
+    trs = [list(node_trs(n)) for n in doc['nodes']]
+    if clip is not None:
+        anim = doc['animations'][clip]
+        for ch in anim['channels']:
+            tgt = ch['target']
+            if 'node' not in tgt or tgt['path'] not in ('translation', 'rotation', 'scale'):
+                continue
+            v = sample(doc, buffers, anim['samplers'][ch['sampler']], t)
+            trs[tgt['node']][('translation', 'rotation', 'scale').index(tgt['path'])] = v
+    local = []
+    for i, n in enumerate(doc['nodes']):
+        local.append(mat_from_gltf(n['matrix']) if 'matrix' in n else mat_trs(*trs[i]))
+    parent = {}
+    for i, n in enumerate(doc['nodes']):
+        for c in n.get('children', []):
+            parent[c] = i
+    out = [None] * len(doc['nodes'])
+
+    def glob(i):
+        if out[i] is None:
+            out[i] = local[i] if i not in parent else mat_mul(glob(parent[i]), local[i])
+        return out[i]
+    for i in range(len(doc['nodes'])):
+        glob(i)
+    return out
+
+
+def skinned(doc, buffers, clip, t):
+    g = globals_at(doc, buffers, clip, t)
+    pts = []
+    for node in doc['nodes']:
+        if 'mesh' not in node or 'skin' not in node:
+            continue
+        skin = doc['skins'][node['skin']]
+        ibm = [mat_from_gltf(m) for m in accessor(doc, buffers, skin['inverseBindMatrices'])]
+        joint_mats = [mat_mul(g[j], ibm[k]) for k, j in enumerate(skin['joints'])]
+        for prim in doc['meshes'][node['mesh']]['primitives']:
+            at = prim['attributes']
+            pos = accessor(doc, buffers, at['POSITION'])
+            joints = accessor(doc, buffers, at['JOINTS_0'])
+            weights = accessor(doc, buffers, at['WEIGHTS_0'])
+            for p, js, ws in zip(pos, joints, weights):
+                total = sum(ws)
+                v = [0.0, 0.0, 0.0]
+                for j, w in zip(js, ws):
+                    if w == 0:
+                        continue
+                    m = joint_mats[int(j)]
+                    for r in range(3):
+                        v[r] += w / total * (m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2] + m[r][3])
+                pts.append(v)
+    return pts
+
+
+def facts(doc, buffers):
+    tris = 0
+    renorm = 0
+    for mesh in doc.get('meshes', []):
+        for prim in mesh['primitives']:
+            if prim.get('mode', 4) != 4:
+                continue
+            if 'indices' in prim:
+                tris += doc['accessors'][prim['indices']]['count'] // 3
+            else:
+                tris += doc['accessors'][prim['attributes']['POSITION']]['count'] // 3
+    # Weight sums are counted once per accessor (primitives may share one).
+    seen = set()
+    for mesh in doc.get('meshes', []):
+        for prim in mesh['primitives']:
+            w = prim['attributes'].get('WEIGHTS_0')
+            if w is None or w in seen:
+                continue
+            seen.add(w)
+            renorm += sum(1 for ws in accessor(doc, buffers, w) if abs(sum(ws) - 1) > 0.5 / 4095)
+    return {'triangles': tris, 'joints': len(set(j for s in doc.get('skins', []) for j in s['joints'])),
+            'clips': len(doc.get('animations', [])), 'weights_renormalised': renorm}
+
+
+def obj_read(path):
+    verts, tris = [], 0
+    for line in open(path):
+        f = line.split()
+        if f and f[0] == 'v':
+            verts.append([float(x) for x in f[1:4]])
+        elif f and f[0] == 'f':
+            tris += len(f) - 3
+    return verts, tris
+
+
+def dump_read(path):
+    """coord_min/max, coord_qbits and the positions of a `w3dc decode` dump."""
+    head, pos, lines = {}, [], open(path).read().split('\n')
+    i = 0
+    while i < len(lines):
+        f = lines[i].split()
+        if f and f[0] in ('coord_min', 'coord_max'):
+            head[f[0]] = [float(x) for x in f[1:4]]
+        elif f and f[0] == 'coord_qbits':
+            head['qbits'] = int(f[1])
+        elif f and f[0] == 'positions':
+            n = int(f[1])
+            pos = [[float(x) for x in lines[i + 1 + k].split()[1:4]] for k in range(n)]
+            i += n
+        i += 1
+    return head, pos
+
+
+def worst_step(a, b, step):
+    """max over points p of a of min over q of b of max_axis |p - q| / step."""
+    cell = max(step) * 4
+    grid = {}
+    for q in b:
+        grid.setdefault(tuple(int(math.floor(c / cell)) for c in q), []).append(q)
+    worst = 0.0
+    for p in a:
+        key = [int(math.floor(c / cell)) for c in p]
+        best = float('inf')
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for dz in (-1, 0, 1):
+                    for q in grid.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
+                        best = min(best, max(abs(p[k] - q[k]) / step[k] for k in range(3)))
+        worst = max(worst, best)
+    return worst
+
+
+def main():
+    cmd, path = sys.argv[1], sys.argv[2]
+    if cmd == 'near':
+        head, pos = dump_read(path)
+        src, _ = obj_read(sys.argv[3])
+        step = [(hi - lo) / ((1 << head['qbits']) - 1) for lo, hi in
+                zip(head['coord_min'], head['coord_max'])]
+        print('%.6f' % max(worst_step(pos, src, step), worst_step(src, pos, step)))
+        return
+    if path.lower().endswith('.obj'):
+        _, tris = obj_read(path)
+        print(json.dumps({'triangles': tris, 'joints': 0, 'clips': 0, 'weights_renormalised': 0}))
+        return
+    doc, buffers = load(path)
+    if cmd == 'facts':
+        print(json.dumps(facts(doc, buffers)))
+    elif cmd == 'skin':
+        clip = next(i for i, a in enumerate(doc.get('animations', []))
+                    if a.get('name', 'clip%d' % i) == sys.argv[3] or 'clip%d' % i == sys.argv[3])
+        for v in skinned(doc, buffers, clip, float(sys.argv[4])):
+            print('%.7g %.7g %.7g' % tuple(v))
+    else:
+        sys.exit('unknown command ' + cmd)
+
+
+if __name__ == '__main__':
+    main()

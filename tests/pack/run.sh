@@ -1,0 +1,195 @@
+#!/usr/bin/env bash
+# Suite "pack": `w3dc pack` on every model of ../shared/content.
+#
+#  - every model packs, or (the files assimp refuses) fails with exit 1, one
+#    line on stderr, and nothing left behind;
+#  - every package passes `w3dc check` (skipped until check exists);
+#  - the summary (--summary-json) says what the sources say: triangles, clips
+#    and weight sums counted by tests/pack/reference.py from the glTF/OBJ
+#    files themselves, bones, sub-meshes and merges from the README's
+#    description of each model;
+#  - fidelity: decoded positions of static models within half a quantisation
+#    step of the source; skinned poses (`w3dc pose`) against the glTF source
+#    skinned by reference.py (skipped until pose exists);
+#  - the options: --strict, --clip, a missing texture, an OUTDIR that is not
+#    a package, packing twice.
+set -u
+here=$(cd "$(dirname "$0")" && pwd)
+. "$here/../lib.sh"
+w3dc=$W3DC_BIN/w3dc
+ref=$here/reference.py
+
+if ! t_have_shared; then
+    t_skip "pack: ../shared is absent (set W3DC_SHARED to its path)"
+    t_summary pack
+    exit
+fi
+if ! command -v python3 >/dev/null; then
+    t_skip "pack: python3 is missing"
+    t_summary pack
+    exit
+fi
+content=$W3DC_SHARED/content
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-pack.XXXXXX")
+trap 'rm -rf "$tmp"' EXIT
+have() { "$w3dc" "$1" --help >/dev/null 2>&1; }
+
+# Models assimp 5.2 cannot read (README: "the converter must report it cleanly").
+refused=" minetest_character/character.b3d "
+
+# id of a model path: its path with '/' and '.' made '_'.
+model_id() { local s=${1%.*}; s=${s//\//_}; echo "${s//./_}"; }
+# The NAME w3dc pack gives by default: the file's base name without extension.
+model_name() { local b=${1##*/}; echo "${b%.*}"; }
+# json_get FILE KEY: one field of a summary.
+json_get() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1])).get(sys.argv[2], ""))' "$1" "$2"; }
+
+models=$(cd "$content" && find . -type f \( -iname '*.glb' -o -iname '*.gltf' -o -iname '*.fbx' \
+    -o -iname '*.dae' -o -iname '*.obj' -o -iname '*.x' -o -iname '*.b3d' -o -iname '*.ply' \) |
+    sed 's|^\./||' | sort)
+
+for rel in $models; do
+    id=$(model_id "$rel") out=$tmp/pkg/$id
+    "$w3dc" pack "$content/$rel" -o "$out" --summary-json >"$tmp/$id.sum" 2>"$tmp/$id.err"
+    rc=$?
+    if [[ $refused == *" $rel "* ]]; then
+        lines=$(wc -l <"$tmp/$id.err")
+        left=$(ls -d "$out"* 2>/dev/null | wc -l)
+        if [ "$rc" -eq 1 ] && [ "$lines" -eq 1 ] && [ "$left" -eq 0 ]; then
+            t_pass "pack $rel: refused cleanly: $(cat "$tmp/$id.err")"
+        else
+            t_fail "pack $rel: exit $rc, $lines stderr lines, $left folders left (want 1, 1, 0)"
+        fi
+        continue
+    fi
+    if [ "$rc" -ne 0 ] || [ ! -f "$out/$(model_name "$rel").json" ]; then
+        t_fail "pack $rel: exit $rc: $(grep -v warning "$tmp/$id.err" | head -n 1)"
+        continue
+    fi
+    t_pass "pack $rel"
+    if have check; then
+        if "$w3dc" check "$out/$(model_name "$rel").json" >"$tmp/$id.check" 2>&1; then
+            t_pass "check $rel"
+        else
+            t_fail "check $rel: $(head -n 3 "$tmp/$id.check" | tr '\n' ' ')"
+        fi
+    else
+        t_skip "check $rel: w3dc check is not built"
+    fi
+done
+
+# expect REL KEY=VALUE...: the summary of REL has these values; the source's
+# own counts (reference.py facts: triangles, clips in the file, weight sums)
+# are checked for glTF and OBJ files.
+expect() {
+    local rel=$1 id sum key want got bad=""
+    shift
+    id=$(model_id "$rel") sum=$tmp/$(model_id "$rel").sum
+    if [ ! -s "$sum" ] || [ "$(json_get "$sum" ok)" != True ]; then
+        t_fail "summary $rel: no summary"
+        return
+    fi
+    local checks=("$@")
+    case $rel in
+    *.glb | *.gltf | *.obj)
+        facts=$(python3 "$ref" facts "$content/$rel") || { t_fail "summary $rel: reference.py"; return; }
+        for pair in triangles:triangles clips:source_clips weights_renormalised:weights_renormalised; do
+            want=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])' "$facts" "${pair%%:*}")
+            checks+=("${pair#*:}=$want")
+        done ;;
+    esac
+    for kv in "${checks[@]}"; do
+        key=${kv%%=*} want=${kv#*=}
+        got=$(json_get "$sum" "$key")
+        [ "$got" = "$want" ] || bad="$bad $key=$got (want $want)"
+    done
+    if [ -z "$bad" ]; then t_pass "summary $rel: ${checks[*]}"; else t_fail "summary $rel:$bad"; fi
+}
+
+# README: 19 joints, 1 texture, 210 vertices whose weights do not sum to 1.
+expect CesiumMan/glTF-Binary/CesiumMan.glb clips=1 bones=19 submeshes=1 textures=1 weights_cut=0 skinned_meshes=1
+# README: 24 joints, 3 clips.
+expect Fox/glTF-Binary/Fox.glb clips=3 bones=24 submeshes=1 textures=1 weights_cut=0
+# README: 2 textures, 5 rigid meshes parented to bones.  32 joints.
+expect Quaternius_Wizard/Wizard.glb clips=11 bones=32 submeshes=2 textures=2 rigid_merged=5 skinned_meshes=1 shapes=1
+# README: 2 skinned meshes sharing one skin, merged.  23 joints + the
+# animated armature node above them.
+expect girl/girl.glb clips=2 bones=24 skinned_meshes=2 shapes=1 submeshes=1
+# README: 19 groups (one shape each), 4 textured materials.
+expect static/assimp_spider_obj/spider.obj shapes=19 streams=19 submeshes=19 textures=4 bones=0
+# README: 4 sub-meshes, one atlas; the two wheel nodes share one stream.
+# Its one clip turns the wheels (node animation, no skeleton): left out.
+expect static/CesiumMilkTruck/CesiumMilkTruck.gltf clips=0 shapes=3 streams=2 submeshes=4 textures=1 bones=0 outside_channels=2
+# README: up to 6 weights per vertex.  Counts as assimp 5.2 reads the file:
+# 2112 triangles, 15 nodes in the skeleton, 1515 vertices over 4 weights.
+expect assimp_skinned/animation_with_skeleton.fbx triangles=2112 bones=15 clips=1 weights_cut=1515 cameras=1 lights=1
+
+# ---- fidelity: a static model's decoded positions ----
+for rel in static/utah_teapot/teapot.obj static/stanford_bunny/bunny_lowres_npm.obj; do
+    id=$(model_id "$rel")
+    s3d=$tmp/pkg/$id/$(model_name "$rel")_0.s3d
+    if "$w3dc" decode "$s3d" >"$tmp/$id.dump" 2>"$tmp/$id.derr"; then
+        worst=$(python3 "$ref" near "$tmp/$id.dump" "$content/$rel")
+        # Half a step, and the float rounding of the dequantisation (§8.2).
+        if python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) <= 0.5 + 1e-4 else 1)' "$worst"; then
+            t_pass "fidelity $rel: decoded positions within $worst quantisation steps"
+        else
+            t_fail "fidelity $rel: a decoded position is $worst steps from the source (max 0.5)"
+        fi
+    else
+        t_fail "fidelity $rel: w3dc decode: $(head -n 1 "$tmp/$id.derr")"
+    fi
+done
+
+# ---- options and failures ----
+fox=$content/Fox/glTF-Binary/Fox.glb
+if "$w3dc" pack "$fox" -o "$tmp/strict" --strict >/dev/null 2>"$tmp/strict.err"; then
+    t_fail "strict: Fox (3 clips) packed with --strict"
+elif [ -e "$tmp/strict" ] || ls -d "$tmp"/strict.tmp* >/dev/null 2>&1; then
+    t_fail "strict: a folder was left behind"
+else
+    t_pass "strict: Fox's 3 clips refused: $(head -n 1 "$tmp/strict.err")"
+fi
+"$w3dc" pack "$fox" -o "$tmp/walk" --strict --clip Walk --summary-json >"$tmp/walk.sum" 2>/dev/null
+t_check "strict --clip Walk: one clip" [ "$(json_get "$tmp/walk.sum" clips)" = 1 ]
+"$w3dc" pack "$fox" -o "$tmp/fps" --clip Run --fps 10 >/dev/null 2>&1
+t_check "--fps 10: one BBA stream written" [ -s "$tmp/fps/Fox_0_0.bba" ]
+if "$w3dc" pack "$fox" -o "$tmp/noclip" --clip Dance >/dev/null 2>"$tmp/noclip.err"; then
+    t_fail "--clip Dance: Fox has no such clip, yet packed"
+else
+    t_pass "--clip Dance refused: $(head -n 1 "$tmp/noclip.err")"
+fi
+
+# A missing texture is an error, and nothing is written.
+mkdir -p "$tmp/src"
+printf 'mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3 4/4\n' >"$tmp/src/quad.obj"
+printf 'newmtl m\nKd 1 0 0\nmap_Kd nowhere.png\n' >"$tmp/src/quad.mtl"
+if "$w3dc" pack "$tmp/src/quad.obj" -o "$tmp/quad" >/dev/null 2>"$tmp/quad.err"; then
+    t_fail "missing texture: packed anyway"
+elif [ "$(wc -l <"$tmp/quad.err")" -ne 1 ] || [ -e "$tmp/quad" ]; then
+    t_fail "missing texture: want one line and no folder: $(cat "$tmp/quad.err")"
+else
+    t_pass "missing texture refused: $(cat "$tmp/quad.err")"
+fi
+printf 'newmtl m\nKd 1 0 0\n' >"$tmp/src/quad.mtl"
+"$w3dc" pack "$tmp/src/quad.obj" -o "$tmp/quad" --summary-json >"$tmp/quad.sum" 2>/dev/null
+t_check "untextured OBJ quad: 2 triangles" [ "$(json_get "$tmp/quad.sum" triangles)" = 2 ]
+t_check "untextured OBJ quad keeps its colour" grep -q '"diffuse": \[1, 0, 0\]' "$tmp/quad/quad.json"
+
+# OUTDIR: replaced when it holds a package, refused when it holds other files.
+"$w3dc" pack "$tmp/src/quad.obj" -o "$tmp/quad" >/dev/null 2>&1
+t_check "pack twice: the package is replaced" [ -f "$tmp/quad/quad.json" ]
+t_check "pack twice: no temporary folder left" [ -z "$(ls -d "$tmp"/quad.tmp* 2>/dev/null)" ]
+mkdir -p "$tmp/notpkg" && echo keep >"$tmp/notpkg/notes.txt"
+if "$w3dc" pack "$tmp/src/quad.obj" -o "$tmp/notpkg" >/dev/null 2>&1; then
+    t_fail "OUTDIR with other files: replaced"
+else
+    t_check "OUTDIR with other files: refused and kept" [ -f "$tmp/notpkg/notes.txt" ]
+fi
+if "$w3dc" pack "$tmp/src/nothing.obj" -o "$tmp/none" >/dev/null 2>"$tmp/none.err"; then
+    t_fail "unreadable input: packed"
+else
+    t_check "unreadable input: one line" [ "$(wc -l <"$tmp/none.err")" -eq 1 ]
+fi
+
+t_summary pack
