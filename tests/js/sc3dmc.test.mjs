@@ -4,7 +4,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync, readdirSync, readFileSync } from 'node:fs';
 import { join } from 'node:path';
-import { decode, probe, Sc3dmcError } from '../../www/js/decoders/sc3dmc.js';
+import { decode, layoutFind, probe, Sc3dmcError, vertexLayout } from '../../www/js/decoders/sc3dmc.js';
 import { sc3dmcDump, stripComments } from './dump.mjs';
 import { shared, NO_SHARED, sharedPath, readBytes, w3dc, runW3dc, w3dcDecodes, throwsCode } from './common.mjs';
 
@@ -167,4 +167,91 @@ test('sc3dmc: limits are honoured', { skip: shared ? false : NO_SHARED }, () => 
   const limits = { maxVertices: 1000, maxTriangles: 1 << 20, maxAttributes: 8, maxBytes: 1 << 30 };
   assert.equal(throwsCode(assert, () => probe(bytes, limits), 'vertices').code, 'OVER_LIMIT');
   assert.equal(throwsCode(assert, () => decode(bytes, { ...limits, maxVertices: 1 << 20, maxBytes: 1000 }), 'bytes').code, 'OVER_LIMIT');
+});
+
+// The encoder input of a vector case: per-vertex float and int attribute
+// values in input order, and vmap (input vertex -> decoded vertex).
+function readInput(dir) {
+  const tok = readFileSync(join(dir, 'input.raw.txt'), 'utf8').split(/\s+/);
+  const at = (word, from = 0) => tok.indexOf(word, from);
+  const ncoord = Number(tok[at('ncoord') + 1]);
+  const dims = { float: [], int: [] };
+  for (let i = at('nfloat'); (i = at('float', i + 1)) >= 0;) dims.float[Number(tok[i + 1])] = Number(tok[i + 2]);
+  for (let i = at('nint'); (i = at('int', i + 1)) >= 0;) dims.int[Number(tok[i + 1])] = Number(tok[i + 2]);
+  const data = (kind, a) => {
+    const i = tok.findIndex((w, k) => w === `${kind}data` && tok[k + 1] === String(a));
+    return tok.slice(i + 2, i + 2 + ncoord * dims[kind][a]).map(Number);
+  };
+  const map = readFileSync(join(dir, 'map.txt'), 'utf8').split('\n');
+  const vmap = new Int32Array(ncoord);
+  const first = map.findIndex((l) => l.startsWith('vmap '));
+  for (let i = 0; i < ncoord; i++) vmap[Number(map[first + 1 + i].split(' ')[0])] = Number(map[first + 1 + i].split(' ')[1]);
+  return { ncoord, dims, data, vmap };
+}
+
+// Table 1 values against the encoder input: joints exact, weights within
+// the quantisation, sub-mesh indices exact (skin8: 4 joints + 4 weights).
+const TABLE1 = [
+  ['sc3dmc', 'e1_skin8_floatattr', { skin: ['float', 0] }],
+  ['sc3dmc', 'e2_skin8_native', { joints: ['int', 0], weights: ['float', 0] }],
+  ['sc3dmc', 'e3_skin8_native_ascii', { joints: ['int', 0], weights: ['float', 0] }],
+  ['sc3dmc', 'd1_submesh_int1', { submesh: ['int', 0, 0] }],
+  ['sc3dmc', 'd3_submesh_float1', { submesh: ['float', 0, 0] }],
+  ['sc3dmc-real', 'cm1_cesiumman_skin8', { skin: ['float', 1] }],
+  ['sc3dmc-real', 'fx2_fox_skin8_native', { joints: ['int', 0], weights: ['float', 1] }],
+  ['sc3dmc-real', 'gl1_girl_skin9', { skin: ['float', 1], submesh: ['float', 1, 8] }],
+  ['sc3dmc-real', 'wz1_wizard_skin9', { skin: ['float', 1], submesh: ['float', 1, 8] }],
+  ['sc3dmc-real', 'tr2_milktruck_submesh_int1', { submesh: ['int', 0, 0] }],
+];
+
+test('sc3dmc Table 1: joints, weights and sub-meshes match the encoder input', { skip: shared ? false : NO_SHARED }, async (t) => {
+  for (const [set, c, roles] of TABLE1) {
+    await t.test(`table 1 ${c}`, () => {
+      const dir = sharedPath('vectors', set, c);
+      const mesh = decode(readBytes(join(dir, `${c}.s3d`)));
+      const { submesh, joints, weights } = vertexLayout(mesh);
+      const input = readInput(dir);
+      const skin = roles.skin && input.data(...roles.skin), sd = roles.skin && input.dims[roles.skin[0]][roles.skin[1]];
+      const J = roles.joints && input.data(...roles.joints), W = roles.weights && input.data(...roles.weights);
+      const S = roles.submesh && input.data(roles.submesh[0], roles.submesh[1]);
+      const sdim = roles.submesh && input.dims[roles.submesh[0]][roles.submesh[1]];
+      for (let i = 0; i < input.ncoord; i++) {
+        const v = input.vmap[i];
+        if (S) assert.equal(submesh[v], S[i * sdim + roles.submesh[2]], `vertex ${v} sub-mesh`);
+        if (!skin && !J) continue;
+        const w = [0, 1, 2, 3].map((k) => (skin ? skin[i * sd + 4 + k] : W[4 * i + k]));
+        const sum = w.reduce((a, b) => a + b, 0);
+        for (let k = 0; k < 4; k++) {
+          // A weight quantised to 0 makes its joint invalid (0).
+          if (weights[4 * v + k] === 0) {
+            assert.ok(w[k] / sum < 2e-3, `vertex ${v} weight ${k}: 0 vs ${w[k] / sum}`);
+            assert.equal(joints[4 * v + k], 0, `vertex ${v} joint ${k}`);
+            continue;
+          }
+          assert.equal(joints[4 * v + k], skin ? skin[i * sd + k] : J[4 * i + k], `vertex ${v} joint ${k}`);
+          assert.ok(Math.abs(weights[4 * v + k] - w[k] / sum) < 2e-3, `vertex ${v} weight ${k}: ${weights[4 * v + k]} vs ${w[k] / sum}`);
+        }
+      }
+    });
+  }
+});
+
+test('sc3dmc Table 1: layouts and errors', { skip: shared ? false : NO_SHARED }, () => {
+  const mesh = (set, c) => decode(readBytes(sharedPath('vectors', set, c, `${c}.s3d`)));
+  const cm = mesh('sc3dmc-real', 'cm1_cesiumman_skin8');
+  assert.deepEqual(layoutFind(cm), { count: 8, texcoord: 0, skinFloat: 1, jointsInt: -1, weightsFloat: -1, submeshInt: -1 });
+  assert.deepEqual(layoutFind(mesh('sc3dmc', 'f2_skin9_native')), { count: 9, texcoord: -1, skinFloat: -1, jointsInt: 0, weightsFloat: 0, submeshInt: 1 });
+  assert.equal(layoutFind(mesh('sc3dmc', 'c1_sphere_nuv')).count, 0);
+  // The bunny's synthetic sub-mesh index splits shared vertices.
+  const err = throwsCode(assert, () => vertexLayout(mesh('sc3dmc', 'f1_skin9_floatattr')), 'f1');
+  assert.equal(err.code, 'SHARED_VERTEX');
+  assert.ok(err.item >= 0);
+  assert.equal(throwsCode(assert, () => vertexLayout(cm, null, 10), 'nbones').code, 'BONE_OUT_OF_RANGE');
+  assert.equal(throwsCode(assert, () => vertexLayout(mesh('sc3dmc-real', 'tr2_milktruck_submesh_int1'), null, 0, 3), 'nsub').code, 'SUBMESH_OUT_OF_RANGE');
+  const plain = vertexLayout(mesh('sc3dmc', 'a1_tetra'));
+  assert.deepEqual([...plain.weights.subarray(0, 8)], [1, 0, 0, 0, 1, 0, 0, 0]);
+  const two = { ...cm, floats: [cm.floats[1], cm.floats[1]] };
+  assert.equal(throwsCode(assert, () => layoutFind(two), 'two').code, 'NO_LAYOUT');
+  const wide = { ...cm, floats: [{ ...cm.floats[1], type: 5, dim: 8 }] };
+  assert.equal(throwsCode(assert, () => layoutFind(wide), 'wide').code, 'TOO_MANY_WEIGHTS');
 });

@@ -999,3 +999,136 @@ export function decode(bytes, limits = LIMITS_DEFAULT) {
     connectivityBytes: h.connectivityBytes, coordBytes: cr.bytes, normalBytes: nr.bytes,
   };
 }
+
+// ---------------------------------------------------------------------------
+// Web3DCoding Table 1 (spec/web3dcoding-seed.txt, SC3DMC.md §11)
+
+/**
+ * Which attributes carry the sub-mesh index and the bone indices/weights
+ * (w3dc_sc3dmc_layout_find): { count (Table 1: 0, 1, 8 or 9), texcoord,
+ * skinFloat, jointsInt, weightsFloat, submeshInt } (attribute indices, -1 =
+ * absent).  Texcoord: the first dim-2 TEXCOORD float attribute, else the
+ * first dim-2 UNKNOWN one.  Literal layout: one UNKNOWN float attribute of
+ * dim 1, 8 or 9.  Native layout: int JOINT_ID dim 4 + float WEIGHT dim 4;
+ * sub-mesh: an UNKNOWN or INDEX int attribute of dim 1 (also beside a
+ * literal dim 8).  Throws TOO_MANY_WEIGHTS (joints or weights wider than 4)
+ * or NO_LAYOUT (two candidates for one role, joints without weights, mixed
+ * layouts).
+ */
+export function layoutFind(mesh) {
+  const layout = { count: 0, texcoord: -1, skinFloat: -1, jointsInt: -1, weightsFloat: -1, submeshInt: -1 };
+  const pick = (role, a, what) => {
+    if (layout[role] >= 0) fail('NO_LAYOUT', what);
+    layout[role] = a;
+  };
+  let guessUv = -1;
+  mesh.floats.forEach((fa, a) => {
+    if (fa.dim === 2 && fa.type === FLOAT_TEXCOORD) {
+      if (layout.texcoord < 0) layout.texcoord = a;
+    } else if (fa.dim === 2 && fa.type === FLOAT_UNKNOWN) {
+      if (guessUv < 0) guessUv = a;
+    } else if (fa.type === FLOAT_WEIGHT) {
+      if (fa.dim > 4) fail('TOO_MANY_WEIGHTS', 'weight attribute dim > 4');
+      if (fa.dim === 4) pick('weightsFloat', a, 'two weight attributes');
+    } else if (fa.type === FLOAT_UNKNOWN && (fa.dim === 1 || fa.dim === 8 || fa.dim === 9)) {
+      pick('skinFloat', a, 'two Table 1 float attributes');
+    }
+  });
+  if (layout.texcoord < 0) layout.texcoord = guessUv;
+  mesh.ints.forEach((ia, a) => {
+    if (ia.type === INT_JOINT_ID) {
+      if (ia.dim > 4) fail('TOO_MANY_WEIGHTS', 'joint attribute dim > 4');
+      if (ia.dim === 4) pick('jointsInt', a, 'two joint attributes');
+    } else if (ia.dim === 1 && (ia.type === INT_UNKNOWN || ia.type === INT_INDEX)) {
+      pick('submeshInt', a, 'two sub-mesh attributes');
+    }
+  });
+  if ((layout.jointsInt >= 0) !== (layout.weightsFloat >= 0)) fail('NO_LAYOUT', 'joint ids without weights or weights without joint ids');
+  const sub = layout.submeshInt >= 0 ? 1 : 0;
+  if (layout.skinFloat >= 0) {
+    const dim = mesh.floats[layout.skinFloat].dim;
+    if (layout.jointsInt >= 0 || (sub && dim !== 8)) fail('NO_LAYOUT', 'literal and native layouts mixed');
+    layout.count = dim + sub;
+  } else {
+    layout.count = (layout.jointsInt >= 0 ? 8 : 0) + sub;
+  }
+  return layout;
+}
+
+// The nearest integer of a decoded index component, floorf(x + 0.5f) as
+// the C computes it; -1 (out of range) for huge or non-finite values.
+function roundIndex(x) {
+  if (!(x > -1e9 && x < 1e9)) return -1;
+  return Math.floor(Math.fround(x + 0.5));
+}
+
+// Sub-mesh index of vertex v, or -1 when the layout has none.
+function submeshOf(mesh, layout, v) {
+  if (layout.submeshInt >= 0) return mesh.ints[layout.submeshInt].data[v];
+  if (layout.skinFloat >= 0 && (layout.count === 1 || layout.count === 9)) {
+    const fa = mesh.floats[layout.skinFloat];
+    return roundIndex(fa.data[v * fa.dim + fa.dim - 1]);
+  }
+  return -1;
+}
+
+/**
+ * Per-vertex Table 1 values of a decoded mesh (w3dc_sc3dmc_vertex_layout;
+ * layout from layoutFind, or null to find it here): { submesh:
+ * Uint32Array(n), joints: Uint16Array(4n), weights: Float32Array(4n) }.
+ * Bone indices are rounded; weights renormalised to sum 1 (in float, as
+ * the C); a zero weight's joint is 0.  Without weights: joints 0, weights
+ * (1, 0, 0, 0); without sub-mesh index: 0.  Throws, with the vertex number
+ * in `item`: BONE_OUT_OF_RANGE (index >= nbones; 0 = unchecked),
+ * SUBMESH_OUT_OF_RANGE (>= nsubmeshes; 0 = unchecked), SHARED_VERTEX (for
+ * counts 1 and 9, a triangle whose vertices carry different sub-mesh
+ * indices), BAD_WEIGHTS (a negative or infinite weight, or all zero).
+ */
+export function vertexLayout(mesh, layout = null, nbones = 0, nsubmeshes = 0) {
+  layout ??= layoutFind(mesh);
+  const n = mesh.ncoord, fr = Math.fround;
+  const submesh = new Uint32Array(n), joints = new Uint16Array(4 * n), weights = new Float32Array(4 * n);
+  const skin = layout.skinFloat >= 0 ? mesh.floats[layout.skinFloat] : null;
+  const idx = [0, 0, 0, 0], w = [0, 0, 0, 0];
+  for (let v = 0; v < n; v++) {
+    const s = submeshOf(mesh, layout, v);
+    if (s < -1 || (s >= 0 && nsubmeshes && s >= nsubmeshes) || s > 0xffffffff)
+      fail('SUBMESH_OUT_OF_RANGE', `Table 1: vertex ${v}: sub-mesh index ${s} of ${nsubmeshes}`, -1, v);
+    submesh[v] = s < 0 ? 0 : s;
+    if (layout.count < 8) {
+      weights[4 * v] = 1;
+      continue;
+    }
+    let sum = 0;
+    for (let k = 0; k < 4; k++) {
+      if (skin) {
+        idx[k] = roundIndex(skin.data[v * skin.dim + k]);
+        w[k] = skin.data[v * skin.dim + 4 + k];
+      } else {
+        idx[k] = mesh.ints[layout.jointsInt].data[4 * v + k];
+        w[k] = mesh.floats[layout.weightsFloat].data[4 * v + k];
+      }
+      if (!(w[k] >= 0) || w[k] === Infinity) fail('BAD_WEIGHTS', `Table 1: vertex ${v}: weight ${k} is ${w[k]}`, -1, v);
+      sum = fr(sum + w[k]);
+    }
+    if (sum === 0) fail('BAD_WEIGHTS', `Table 1: vertex ${v}: all weights are zero`, -1, v);
+    for (let k = 0; k < 4; k++) {
+      if (w[k] === 0) continue;   // a zero weight makes its bone index invalid
+      if (idx[k] < 0 || idx[k] > 0xffff || (nbones && idx[k] >= nbones))
+        fail('BONE_OUT_OF_RANGE', `Table 1: vertex ${v}: bone index ${idx[k]} of ${nbones} bones`, -1, v);
+      joints[4 * v + k] = idx[k];
+      weights[4 * v + k] = w[k] / sum;
+    }
+  }
+  if (layout.count === 1 || layout.count === 9) {
+    const t = mesh.triangles;
+    for (let i = 0; i < t.length; i += 3) {
+      const s0 = submeshOf(mesh, layout, t[i]);
+      for (let k = 1; k < 3; k++) {
+        if (submeshOf(mesh, layout, t[i + k]) !== s0)
+          fail('SHARED_VERTEX', `Table 1: vertex ${t[i + k]} of triangle ${i / 3} is in another sub-mesh than vertex ${t[i]}`, -1, t[i + k]);
+      }
+    }
+  }
+  return { submesh, joints, weights };
+}
