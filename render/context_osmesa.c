@@ -1,25 +1,30 @@
 /* The renderer's GL context on Mesa's OSMesa (software rasteriser, llvmpipe):
- * a compatibility-profile context drawing into memory we own. */
+ * a compatibility-profile context. */
 #include "context.h"
 
 #include <GL/osmesa.h>
 #include <stdio.h>
 #include <stdlib.h>
 
+/* OSMesa needs a colour buffer to make a context current.  One fixed size
+ * for every bind: Mesa 22 keeps an internal record per framebuffer size for
+ * the life of the process, so binding buffers of the requested poster sizes
+ * would let clients grow the server's memory; the renderer draws into its
+ * own framebuffer objects instead. */
+#define BIND_SIDE 16
+
 struct w3dc__gl {
     OSMesaContext osmesa;
-    uint8_t *buffer;  /* RGBA8, width * height * 4 */
-    uint32_t width, height;
-    uint32_t max_side;
+    uint8_t buffer[BIND_SIDE * BIND_SIDE * 4];
 };
 
 struct w3dc__gl *w3dc__gl_create(char *msg, size_t msg_size)
 {
-    /* A compatibility profile: the background and the GLSL 1.20 shaders
-     * use client-side arrays, which core profiles dropped. */
+    /* A compatibility profile: the shaders are GLSL 1.20 and the arrays are
+     * client-side, which core profiles dropped. */
     static const int attribs[] = {
         OSMESA_FORMAT, OSMESA_RGBA,
-        OSMESA_DEPTH_BITS, 24,
+        OSMESA_DEPTH_BITS, 0,
         OSMESA_STENCIL_BITS, 0,
         OSMESA_ACCUM_BITS, 0,
         OSMESA_PROFILE, OSMESA_COMPAT_PROFILE,
@@ -28,7 +33,6 @@ struct w3dc__gl *w3dc__gl_create(char *msg, size_t msg_size)
         0,
     };
     struct w3dc__gl *gl = calloc(1, sizeof *gl);
-    int max_w = 0, max_h = 0;
     if (!gl) {
         snprintf(msg, msg_size, "out of memory");
         return NULL;
@@ -39,33 +43,13 @@ struct w3dc__gl *w3dc__gl_create(char *msg, size_t msg_size)
         free(gl);
         return NULL;
     }
-    OSMesaGetIntegerv(OSMESA_MAX_WIDTH, &max_w);
-    OSMesaGetIntegerv(OSMESA_MAX_HEIGHT, &max_h);
-    /* Mesa 22 answers 16384 (llvmpipe's largest texture), context or not. */
-    gl->max_side = (uint32_t)(max_w < max_h ? max_w : max_h);
     return gl;
 }
 
-int w3dc__gl_bind(struct w3dc__gl *gl, uint32_t width, uint32_t height,
-                  char *msg, size_t msg_size)
+int w3dc__gl_bind(struct w3dc__gl *gl, char *msg, size_t msg_size)
 {
-    if (width != gl->width || height != gl->height) {
-        /* width, height <= max_side (16384 at most): no overflow in size_t. */
-        uint8_t *buffer = malloc((size_t)width * height * 4);
-        if (!buffer) {
-            snprintf(msg, msg_size, "out of memory for a %ux%u framebuffer",
-                     (unsigned)width, (unsigned)height);
-            return -1;
-        }
-        free(gl->buffer);
-        gl->buffer = buffer;
-        gl->width = width;
-        gl->height = height;
-    }
-    if (!OSMesaMakeCurrent(gl->osmesa, gl->buffer, GL_UNSIGNED_BYTE, (GLsizei)width,
-                           (GLsizei)height)) {
-        snprintf(msg, msg_size, "OSMesaMakeCurrent failed for %ux%u", (unsigned)width,
-                 (unsigned)height);
+    if (!OSMesaMakeCurrent(gl->osmesa, gl->buffer, GL_UNSIGNED_BYTE, BIND_SIDE, BIND_SIDE)) {
+        snprintf(msg, msg_size, "OSMesaMakeCurrent failed");
         return -1;
     }
     return 0;
@@ -77,16 +61,10 @@ void w3dc__gl_unbind(struct w3dc__gl *gl)
     OSMesaMakeCurrent(NULL, NULL, GL_UNSIGNED_BYTE, 0, 0);
 }
 
-uint32_t w3dc__gl_max_side(const struct w3dc__gl *gl)
-{
-    return gl->max_side;
-}
-
 void w3dc__gl_destroy(struct w3dc__gl *gl)
 {
     if (!gl)
         return;
     OSMesaDestroyContext(gl->osmesa);
-    free(gl->buffer);
     free(gl);
 }

@@ -4,9 +4,27 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <zlib.h>
 
 #include "render.h"
 #include "scene.h"
+
+/* stb_image_write's own deflate is several times slower than zlib's for a
+ * larger file; posters are compressed with zlib at its default level (the
+ * encoder's `quality` is not used). */
+static unsigned char *zlib_compress(unsigned char *data, int size, int *out_size, int quality)
+{
+    uLongf bound = compressBound((uLong)size);
+    unsigned char *out = malloc(bound);
+    (void)quality;
+    if (!out || compress2(out, &bound, data, (uLong)size, Z_DEFAULT_COMPRESSION) != Z_OK ||
+        bound > INT32_MAX) {
+        free(out);
+        return NULL;
+    }
+    *out_size = (int)bound;
+    return out;
+}
 
 /* Only the formats a browser shows and textures use; no stdio (images
  * arrive as bytes), no globals we would change (thread safety: neither
@@ -19,6 +37,7 @@
 #define STBI_NO_STDIO
 #define STB_IMAGE_IMPLEMENTATION
 #define STBI_WRITE_NO_STDIO
+#define STBIW_ZLIB_COMPRESS zlib_compress
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wshadow"

@@ -188,6 +188,11 @@ struct ground_program {
 
 struct w3dc_render_context {
     struct w3dc__gl *gl;
+    /* The framebuffer object drawn into: colour and depth renderbuffers of
+     * target_width x target_height, resized when a render needs another
+     * size. */
+    GLuint framebuffer, color, depth;
+    uint32_t target_width, target_height, max_side;
     struct model_program model;
     struct backdrop_program backdrop;
     struct ground_program ground;
@@ -285,6 +290,48 @@ static int build_programs(struct w3dc_render_context *ctx, char *msg, size_t msg
     return 0;
 }
 
+/* The framebuffer object, its storage made by set_target_size. */
+static void create_target(struct w3dc_render_context *ctx)
+{
+    GLint renderbuffer = 0, viewport[2] = {0, 0};
+    glGenFramebuffers(1, &ctx->framebuffer);
+    glGenRenderbuffers(1, &ctx->color);
+    glGenRenderbuffers(1, &ctx->depth);
+    /* Names become objects when first bound; only objects can be attached. */
+    glBindRenderbuffer(GL_RENDERBUFFER, ctx->color);
+    glBindRenderbuffer(GL_RENDERBUFFER, ctx->depth);
+    glBindFramebuffer(GL_FRAMEBUFFER, ctx->framebuffer);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, ctx->color);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, ctx->depth);
+    glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &renderbuffer);
+    glGetIntegerv(GL_MAX_VIEWPORT_DIMS, viewport);
+    ctx->max_side = (uint32_t)(renderbuffer < viewport[0] ? renderbuffer : viewport[0]);
+    if (viewport[1] < (GLint)ctx->max_side)
+        ctx->max_side = (uint32_t)viewport[1];
+}
+
+/* Binds the framebuffer object with storage of width x height (the sizes
+ * are at most ctx->max_side).  Returns 0, or -1 when GL has no memory for
+ * it. */
+static int set_target_size(struct w3dc_render_context *ctx, uint32_t width, uint32_t height)
+{
+    glBindFramebuffer(GL_FRAMEBUFFER, ctx->framebuffer);
+    if (width != ctx->target_width || height != ctx->target_height) {
+        glBindRenderbuffer(GL_RENDERBUFFER, ctx->color);
+        glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, (GLsizei)width, (GLsizei)height);
+        glBindRenderbuffer(GL_RENDERBUFFER, ctx->depth);
+        glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT24, (GLsizei)width,
+                              (GLsizei)height);
+        ctx->target_width = width;
+        ctx->target_height = height;
+    }
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+        ctx->target_width = ctx->target_height = 0;  /* respecify next time */
+        return -1;
+    }
+    return 0;
+}
+
 int w3dc_render_context_create(struct w3dc_render_context **out,
                                struct w3dc_render_error *err)
 {
@@ -296,11 +343,11 @@ int w3dc_render_context_create(struct w3dc_render_context **out,
     ctx->gl = w3dc__gl_create(msg, sizeof msg);
     if (!ctx->gl)
         goto fail;
-    /* Shaders need a current context: bind the smallest framebuffer. */
-    if (w3dc__gl_bind(ctx->gl, W3DC_RENDER_MIN_SIZE, W3DC_RENDER_MIN_SIZE, msg, sizeof msg) != 0)
+    if (w3dc__gl_bind(ctx->gl, msg, sizeof msg) != 0)
         goto fail_gl;
     if (build_programs(ctx, msg, sizeof msg) != 0)
         goto fail_bound;
+    create_target(ctx);
     w3dc__gl_unbind(ctx->gl);
     *out = ctx;
     return 0;
@@ -317,7 +364,7 @@ void w3dc_render_context_destroy(struct w3dc_render_context *ctx)
 {
     if (!ctx)
         return;
-    /* Destroying the GL context frees its programs. */
+    /* Destroying the GL context frees its programs and framebuffer. */
     w3dc__gl_destroy(ctx->gl);
     free(ctx->posed);
     free(ctx->skin_scratch);
@@ -659,19 +706,24 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
     ss = supersampling(params->width, params->height);
     sw = params->width * ss;
     sh = params->height * ss;
-    if (sw > w3dc__gl_max_side(ctx->gl) || sh > w3dc__gl_max_side(ctx->gl))
+    if (sw > ctx->max_side || sh > ctx->max_side)
         return w3dc__render_fail(err, W3DC_RENDER_BAD_SIZE,
                                  "%ux%u samples exceed the GL limit %u", (unsigned)sw,
-                                 (unsigned)sh, (unsigned)w3dc__gl_max_side(ctx->gl));
+                                 (unsigned)sh, (unsigned)ctx->max_side);
     if (reserve((void **)&ctx->samples, &ctx->samples_cap, (size_t)sw * sh, 4) != 0 ||
         pose_scene(ctx, scene, params->time, !(params->faults & W3DC_RENDER_FAULT_NO_SKINNING),
                    lo, hi) != 0)
         return w3dc__render_fail(err, W3DC_RENDER_NO_MEMORY, "out of memory for %ux%u",
                                  (unsigned)sw, (unsigned)sh);
-    if (w3dc__gl_bind(ctx->gl, sw, sh, msg, sizeof msg) != 0)
-        return w3dc__render_fail(err, W3DC_RENDER_NO_MEMORY, "%s", msg);
+    if (w3dc__gl_bind(ctx->gl, msg, sizeof msg) != 0)
+        return w3dc__render_fail(err, W3DC_RENDER_NO_CONTEXT, "%s", msg);
     while (glGetError() != GL_NO_ERROR)
         ;
+    if (set_target_size(ctx, sw, sh) != 0) {
+        w3dc__gl_unbind(ctx->gl);
+        return w3dc__render_fail(err, W3DC_RENDER_NO_MEMORY, "no GL memory for %ux%u samples",
+                                 (unsigned)sw, (unsigned)sh);
+    }
     cam = frame(lo, hi, params->yaw, params->pitch, (float)params->width / (float)params->height);
     glViewport(0, 0, (GLsizei)sw, (GLsizei)sh);
     glClear(GL_DEPTH_BUFFER_BIT);
