@@ -198,12 +198,6 @@ static int visited_vertex(struct rec *r, uint32_t k, uint32_t *w)
     return 0;
 }
 
-static void v2t_add(struct w3dc__v2t *v2t, uint32_t v, uint32_t corner)
-{
-    v2t->next[corner] = v2t->head[v];
-    v2t->head[v] = corner;
-}
-
 /* The fan's k-th vertex is w: emits triangle (focus, prev, w) from k = 1. */
 static int fan_vertex(struct rec *r, uint32_t k, uint32_t *prev, uint32_t w)
 {
@@ -218,8 +212,7 @@ static int fan_vertex(struct rec *r, uint32_t k, uint32_t *prev, uint32_t w)
         tri[0] = r->focus;
         tri[1] = *prev;
         tri[2] = w;
-        for (uint32_t j = 0; j < 3; j++)
-            v2t_add(&r->c->v2t, tri[j], 3 * t + j);
+        w3dc__v2t_add(&r->c->v2t, t);
     }
     *prev = w;
     return 0;
@@ -305,11 +298,13 @@ static int build_visited(struct rec *r, uint32_t *tmp, uint32_t *conquered)
     const struct w3dc__v2t *v2t = &r->c->v2t;
     uint32_t n = 0, f = r->focus;
     *conquered = 0;
+    /* The conquered triangles were made by earlier foci: f is never their
+     * first vertex, so the corner lists hold them all. */
     for (uint32_t c = v2t->head[f]; c != W3DC__NONE; c = v2t->next[c]) {
-        const uint32_t *t = r->c->tris + (c - c % 3);
+        const uint32_t *t = r->c->tris + 3 * (size_t)(c >> 1);
         if (++*conquered > r->c->maxv2t)
             return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
-        for (int i = 0; i < 3; i++)
+        for (int i = 1; i < 3; i++)
             if (t[i] > f)
                 r->vis[n++] = t[i];  /* n <= 2 maxV2T <= visited_cap */
     }
@@ -345,6 +340,8 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
     }
     for (uint32_t v = 0; v < c->ncoord; v++)
         c->v2t.head[v] = W3DC__NONE;
+    c->v2t.tris = c->tris;
+    c->v2t.ntri = c->ntri;
 
     for (r.focus = 0; r.focus < c->ncoord; r.focus++) {
         uint32_t conquered, before = r.ntri;
@@ -389,15 +386,13 @@ int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *e
 {
     struct syms order;
     struct w3dc__in in = {c->order_block, end, c->ascii};
-    uint32_t *tris = c->tris;
+    uint32_t *dest = tmp, *done = tmp + c->ntri, *tris = c->tris;
     int64_t prev = 0;
     int rc;
     syms_setup(&order, "triangle order", SYM_ESCAPE, M_ORDER, &c->models[4]);
     if ((rc = syms_open(&order, &in, base, err)) != 0)
         return rc;
-    memcpy(tmp, tris, 3 * (size_t)c->ntri * sizeof *tris);
-    for (uint32_t t = 0; t < c->ntri; t++)
-        tris[3 * (size_t)t] = W3DC__NONE;  /* marks the free positions */
+    memset(done, 0, (size_t)c->ntri * sizeof *done);  /* here: positions taken */
     for (uint32_t i = 0; i < c->ntri; i++) {
         int64_t u, t;
         if ((rc = syms_next(&order, &u, err)) != 0)
@@ -405,11 +400,30 @@ int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *e
         if (u < 0)
             return block_error(err, W3DC_SC3DMC_BAD_VALUE, &order, "negative entry");
         t = w3dc__unzz((uint64_t)u) + prev;
-        if (t < 0 || t >= (int64_t)c->ntri || tris[3 * (size_t)t] != W3DC__NONE)
+        if (t < 0 || t >= (int64_t)c->ntri || done[t])
             return block_error(err, W3DC_SC3DMC_INDEX_OUT_OF_RANGE, &order,
                                "not a permutation of the triangles");
-        memcpy(tris + 3 * (size_t)t, tmp + 3 * (size_t)i, 3 * sizeof *tris);
+        done[t] = 1;
+        dest[i] = (uint32_t)t;
         prev = t + 1;
     }
-    return syms_close(&order, err);
+    if ((rc = syms_close(&order, err)) != 0)
+        return rc;
+    /* Triangle i goes to dest[i]: follow each cycle of the permutation. */
+    memset(done, 0, (size_t)c->ntri * sizeof *done);
+    for (uint32_t start = 0; start < c->ntri; start++) {
+        uint32_t cur[3], j = start;
+        if (done[start])
+            continue;
+        memcpy(cur, tris + 3 * (size_t)start, sizeof cur);
+        do {
+            uint32_t d = dest[j], next[3];
+            memcpy(next, tris + 3 * (size_t)d, sizeof next);
+            memcpy(tris + 3 * (size_t)d, cur, sizeof cur);
+            memcpy(cur, next, sizeof cur);
+            done[j] = 1;
+            j = d;
+        } while (j != start);
+    }
+    return 0;
 }

@@ -265,7 +265,7 @@ static int decode_sizes(struct w3dc_sc3dmc_info *info, uint32_t maxv2t)
     for (uint32_t a = 0; a < info->nint; a++)
         bad |= add_size(&out, 4 * n * info->ints[a].dim);
     bad |= add_size(&scratch, NMODELS * sizeof(struct w3dc__data_model)) |
-           add_size(&scratch, 4 * n) | add_size(&scratch, 12 * (uint64_t)info->ntriangles) |
+           add_size(&scratch, 4 * n) | add_size(&scratch, 8 * (uint64_t)info->ntriangles) |
            add_size(&scratch, 2 * 4 * (2 * (uint64_t)maxv2t + 2));
     info->output_bytes = out;
     info->scratch_bytes = scratch;
@@ -351,7 +351,6 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
     struct w3dc__cand cand[2];
     int64_t pred[W3DC_SC3DMC_MAX_DIM];
     const struct w3dc__v2t *v2t = &d->conn.v2t;
-    const uint32_t *tris = d->conn.tris;
 
     memset(&s, 0, sizeof s);
     s.ascii = in->ascii;
@@ -430,7 +429,7 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
 
     for (uint32_t v = 0; v < a->n; v++) {
         int32_t *q = a->q + v * a->stride;
-        unsigned nc = w3dc__candidates(v, cmode, tris, v2t, cand);
+        unsigned nc = w3dc__candidates(v, cmode, v2t, cand);
         int raw = 0;
         if (nc >= 2) {
             uint32_t p;
@@ -498,7 +497,7 @@ static int surface_normals(struct decoder *d, float *normals, const int32_t *qco
         float pa, pb, a, b;
         int face0, face1;
         int32_t q0 = q[3 * (size_t)v], q1 = q[3 * (size_t)v + 1];
-        w3dc__normal_sum(v, d->conn.tris, &d->conn.v2t, qcoord, sum);
+        w3dc__normal_sum(v, &d->conn.v2t, qcoord, sum);
         w3dc__normal_predictor(sum, &pa, &pb, &face0);
         face1 = face0 + q[3 * (size_t)v + 2];
         if (face1 < 0 || face1 > 5)
@@ -577,7 +576,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     d.conn.models = (struct w3dc__data_model *)(void *)carve(
         &p, NMODELS * sizeof(struct w3dc__data_model));
     d.conn.v2t.head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)n);
-    d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 12 * (uint64_t)info.ntriangles);
+    d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info.ntriangles);
     d.conn.visited_cap = 2 * maxv2t + 2;
     d.conn.visited = (uint32_t *)(void *)carve(&p, 2 * 4 * (uint64_t)d.conn.visited_cap);
     d.conn.ncoord = info.ncoord;

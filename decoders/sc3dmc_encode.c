@@ -128,8 +128,8 @@ static void put_value(struct writer *w, struct w3dc__ac_enc *ac, struct w3dc__bi
 }
 
 /* 0, or -1 when a raw-coded integer is negative. */
-static int encode_array(struct writer *w, const struct enc_array *a, const uint32_t *tris,
-                        const struct w3dc__v2t *v2t, struct w3dc__buf *choices)
+static int encode_array(struct writer *w, const struct enc_array *a, const struct w3dc__v2t *v2t,
+                        struct w3dc__buf *choices)
 {
     size_t start = w->b->size;
     struct w3dc__ac_enc ac;
@@ -166,7 +166,7 @@ static int encode_array(struct writer *w, const struct enc_array *a, const uint3
         const int32_t *q = a->q + (size_t)v * a->dim;
         struct w3dc__cand cand[2];
         int64_t pred[2][W3DC_SC3DMC_MAX_DIM];
-        unsigned nc = w3dc__candidates(v, cmode, tris, v2t, cand);
+        unsigned nc = w3dc__candidates(v, cmode, v2t, cand);
         if (nc >= 2) {
             unsigned best = 0;
             double best_cost = INFINITY;
@@ -287,7 +287,7 @@ static void quantize(const float *values, const uint32_t *inv, uint32_t n, uint3
 
 /* Mode-6 residuals and face differences (§9), decoded order. */
 static void normal_residuals(const float *normals, const uint32_t *inv, uint32_t n,
-                             const uint32_t *tris, const struct w3dc__v2t *v2t,
+                             const struct w3dc__v2t *v2t,
                              const int32_t *qcoord, float *resid, int32_t *faces)
 {
     for (uint32_t v = 0; v < n; v++) {
@@ -295,7 +295,7 @@ static void normal_residuals(const float *normals, const uint32_t *inv, uint32_t
         float x = nv[0], y = nv[1], z = nv[2], pa, pb, a, b, norm;
         int face0, face1;
         int64_t sum[3];
-        w3dc__normal_sum(v, tris, v2t, qcoord, sum);
+        w3dc__normal_sum(v, v2t, qcoord, sum);
         w3dc__normal_predictor(sum, &pa, &pb, &face0);
         norm = (float)sqrt((double)x * x + (double)y * y + (double)z * z);
         if (norm != 0.0f) {
@@ -430,7 +430,7 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
     struct w3dc__tfan tf = {0};
     struct w3dc__data_model *models = NULL;
     struct writer w;
-    struct w3dc__v2t v2t = {NULL, NULL};
+    struct w3dc__v2t v2t = {NULL, NULL, NULL, 0};
     uint32_t *tris = NULL, *ibids = NULL, *dtris = NULL, nt = 0, n = mesh->ncoord, dropped = 0;
     int32_t *order = NULL, *qcoord = NULL, *q = NULL, *faces = NULL;
     float *resid = NULL, cmin[3], cmax[3], mn[W3DC_SC3DMC_MAX_DIM], mx[W3DC_SC3DMC_MAX_DIM];
@@ -479,25 +479,25 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
                 "corrupts these)", tf.large_fans, 256);
     }
 
-    /* The decoder's view: decoded indices, fan order, smallest first. */
+    /* The decoder's view: decoded indices, fan order, smallest first
+     * (which sorts them by first vertex, as w3dc__v2t wants). */
     dtris = malloc((3 * (size_t)nt + 1) * sizeof *dtris);
     v2t.head = malloc((size_t)n * sizeof *v2t.head);
-    v2t.next = malloc((3 * (size_t)nt + 1) * sizeof *v2t.next);
+    v2t.next = malloc((2 * (size_t)nt + 1) * sizeof *v2t.next);
     qcoord = malloc(3 * (size_t)n * sizeof *qcoord);
     if (!dtris || !v2t.head || !v2t.next || !qcoord)
         goto fail;
     for (uint32_t v = 0; v < n; v++)
         v2t.head[v] = W3DC__NONE;
+    v2t.tris = dtris;
+    v2t.ntri = nt;
     for (uint32_t i = 0; i < nt; i++) {
         const uint32_t *o = tris + 3 * (size_t)tf.tinv[i];
         uint32_t d[3] = {tf.vmap[o[0]], tf.vmap[o[1]], tf.vmap[o[2]]};
         int r = d[1] < d[0] && d[1] < d[2] ? 1 : d[2] < d[0] && d[2] < d[1] ? 2 : 0;
-        for (int k = 0; k < 3; k++) {
-            uint32_t corner = 3 * i + (uint32_t)k;
-            dtris[corner] = d[(k + r) % 3];
-            v2t.next[corner] = v2t.head[dtris[corner]];
-            v2t.head[dtris[corner]] = corner;
-        }
+        for (int k = 0; k < 3; k++)
+            dtris[3 * (size_t)i + k] = d[(k + r) % 3];
+        w3dc__v2t_add(&v2t, i);
     }
 
     w.b = &buf;
@@ -570,7 +570,7 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
 
     /* Arrays (§8, §9). */
     quantize(mesh->coords, tf.inv, n, 3, cmin, cmax, p->coord_qbits, qcoord);
-    encode_array(&w, &(struct enc_array){n, 3, qcoord, p->coord_pred, 0, NULL}, dtris, &v2t,
+    encode_array(&w, &(struct enc_array){n, 3, qcoord, p->coord_pred, 0, NULL}, &v2t,
                  &choices);
     if (mesh->nnormal) {
         static const float lo[2] = {-2.0f, -2.0f}, hi[2] = {2.0f, 2.0f};
@@ -585,17 +585,17 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
                 free(ident);
                 goto fail;
             }
-            normal_residuals(mesh->normals, tf.inv, n, dtris, &v2t, qcoord, resid, faces);
+            normal_residuals(mesh->normals, tf.inv, n, &v2t, qcoord, resid, faces);
             for (uint32_t v = 0; v < n; v++)
                 ident[v] = v;  /* residuals are already in decoded order */
             quantize(resid, ident, n, 2, lo, hi, p->normal_qbits + 1, q);
             free(ident);
             encode_array(&w, &(struct enc_array){n, 2, q, W3DC_SC3DMC_PRED_SURF_NORMALS, 0, faces},
-                         dtris, &v2t, &choices);
+                         &v2t, &choices);
         } else {
             min_max(mesh->normals, n, 3, p->qmode, mn, mx);
             quantize(mesh->normals, tf.inv, n, 3, mn, mx, p->normal_qbits, q);
-            encode_array(&w, &(struct enc_array){n, 3, q, p->normal_pred, 0, NULL}, dtris, &v2t,
+            encode_array(&w, &(struct enc_array){n, 3, q, p->normal_pred, 0, NULL}, &v2t,
                          &choices);
         }
         free(q);
@@ -608,7 +608,7 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
             goto fail;
         min_max(fa->data, n, fa->dim, fa->qmode < 0 ? p->qmode : fa->qmode, mn, mx);
         quantize(fa->data, tf.inv, n, fa->dim, mn, mx, fa->qbits, q);
-        encode_array(&w, &(struct enc_array){n, fa->dim, q, fa->pred, 0, NULL}, dtris, &v2t,
+        encode_array(&w, &(struct enc_array){n, fa->dim, q, fa->pred, 0, NULL}, &v2t,
                      &choices);
         free(q);
         q = NULL;
@@ -621,7 +621,7 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
         for (uint32_t v = 0; v < n; v++)
             memcpy(q + (size_t)v * ia->dim, ia->data + (size_t)tf.inv[v] * ia->dim,
                    ia->dim * sizeof *q);
-        if (encode_array(&w, &(struct enc_array){n, ia->dim, q, ia->pred, 1, NULL}, dtris, &v2t,
+        if (encode_array(&w, &(struct enc_array){n, ia->dim, q, ia->pred, 1, NULL}, &v2t,
                          &choices) != 0) {
             rc = w3dc__fail(err, W3DC_SC3DMC_BAD_MESH, 0, a,
                             "int attribute %u: negative value where it is coded without "

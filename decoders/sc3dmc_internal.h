@@ -114,17 +114,33 @@ static inline int64_t w3dc__unzz(uint64_t u)
 
 /* ---- connectivity (SC3DMC.md §6) ---------------------------------------- */
 
-/* Vertex -> incident triangles as linked corner lists: head[v] is a corner
- * 3t+k (or W3DC__NONE), next[corner] the following one. */
+/* Vertex -> incident triangles.  Every decoded triangle (t0, t1, t2) starts
+ * with its smallest vertex (SC3DMC.md §10) and triangles come in fan order,
+ * i.e. sorted by t0; so only the corners at positions 1 and 2 are listed:
+ * head[v] is a corner 2t + (k - 1) of triangle t with v at position k (or
+ * W3DC__NONE), next[corner] the following one.  The triangles with v at
+ * position 0 are the run tris[3i] == v, found by bisection. */
 struct w3dc__v2t {
-    uint32_t *head, *next;
+    uint32_t *head, *next;   /* ncoord, 2 ntri */
+    const uint32_t *tris;    /* 3 ntri, sorted by first vertex */
+    uint32_t ntri;
 };
+
+/* Adds triangle t (already in tris) to the lists. */
+static inline void w3dc__v2t_add(struct w3dc__v2t *v2t, uint32_t t)
+{
+    for (uint32_t k = 1; k < 3; k++) {
+        uint32_t v = v2t->tris[3 * (size_t)t + k], corner = 2 * t + k - 1;
+        v2t->next[corner] = v2t->head[v];
+        v2t->head[v] = corner;
+    }
+}
 
 struct w3dc__conn {
     uint32_t ncoord, ntri, maxv2t;
     int ascii, order_coded;
     uint32_t *tris;             /* 3 ntri, fan order */
-    struct w3dc__v2t v2t;       /* head: ncoord, next: 3 ntri */
+    struct w3dc__v2t v2t;
     uint32_t *visited;          /* 2 visited_cap entries (list + scratch) */
     uint32_t visited_cap;       /* >= 2 maxv2t */
     struct w3dc__data_model *models;  /* 5 */
@@ -135,7 +151,7 @@ struct w3dc__conn {
  * ends after the section. */
 int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
                       struct w3dc_sc3dmc_error *err);
-/* Applies the triangle-order block (after the arrays); tmp: 3 ntri. */
+/* Applies the triangle-order block (after the arrays); tmp: 2 ntri. */
 int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *end,
                      uint32_t *tmp, struct w3dc_sc3dmc_error *err);
 /* Visited list from its n raw entries (vertices > focus of the conquered
@@ -168,8 +184,8 @@ struct w3dc__cand {
 };
 
 /* The (up to) 2 smallest candidate keys of vertex v; returns their count. */
-unsigned w3dc__candidates(uint32_t v, unsigned mode, const uint32_t *tris,
-                          const struct w3dc__v2t *v2t, struct w3dc__cand out[2]);
+unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t,
+                          struct w3dc__cand out[2]);
 /* Prediction of candidate c for vertex components q (stride: ints apart). */
 void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,
                    unsigned dim, int64_t *pred);
@@ -177,8 +193,8 @@ void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,
 /* ---- normals (SC3DMC.md §9) --------------------------------------------- */
 
 /* Sum of the cross products of the triangles around v (quantized coords). */
-void w3dc__normal_sum(uint32_t v, const uint32_t *tris, const struct w3dc__v2t *v2t,
-                      const int32_t *qcoord, int64_t n[3]);
+void w3dc__normal_sum(uint32_t v, const struct w3dc__v2t *v2t, const int32_t *qcoord,
+                      int64_t n[3]);
 /* Geometric predictor: (pa, pb) and cube face of the sum n. */
 void w3dc__normal_predictor(const int64_t n[3], float *pa, float *pb, int *face);
 /* Cube mapping of a float vector. */

@@ -22,7 +22,7 @@ static int key_equal(const struct w3dc__cand *x, const struct w3dc__cand *y)
 }
 
 /* Keeps the 2 smallest distinct keys, sorted. */
-static void insert(struct w3dc__cand list[2], unsigned *n, struct w3dc__cand key)
+static inline void insert(struct w3dc__cand list[2], unsigned *n, struct w3dc__cand key)
 {
     if (*n > 0 && key_equal(&list[0], &key))
         return;
@@ -39,44 +39,42 @@ static void insert(struct w3dc__cand list[2], unsigned *n, struct w3dc__cand key
     }
 }
 
-unsigned w3dc__candidates(uint32_t v, unsigned mode, const uint32_t *tris,
-                          const struct w3dc__v2t *v2t, struct w3dc__cand out[2])
+unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t,
+                          struct w3dc__cand out[2])
 {
     unsigned n = 0;
     if (mode == W3DC_SC3DMC_PRED_NONE)
         return 0;
+    /* Triangles with v first have no vertex below v: only the listed
+     * corners (v at position 1 or 2) give candidates. */
     for (uint32_t c = v2t->head[v]; c != W3DC__NONE; c = v2t->next[c]) {
-        const uint32_t *t = tris + (c - c % 3);
-        if (mode == W3DC_SC3DMC_PRED_PARALLELOGRAM) {
-            uint32_t a, b;
-            switch (c % 3) {
-            case 0: a = t[1]; b = t[2]; break;
-            case 1: a = t[0]; b = t[2]; break;
-            default: a = t[0]; b = t[1]; break;
-            }
-            if (a < v && b < v) {
-                for (uint32_t c2 = v2t->head[a]; c2 != W3DC__NONE; c2 = v2t->next[c2]) {
-                    const uint32_t *u = tris + (c2 - c2 % 3);
-                    int64_t opp = -1;
-                    int has_b = 0;
-                    for (int i = 0; i < 3; i++) {
-                        if (u[i] == b)
-                            has_b = 1;
-                        if (u[i] < v && u[i] != a && u[i] != b)
-                            opp = u[i];
-                    }
-                    if (opp >= 0 && has_b) {
-                        struct w3dc__cand key = {-opp - 1, a > b ? a : b, a < b ? a : b};
-                        insert(out, &n, key);
-                    }
+        const uint32_t *t = v2t->tris + 3 * (size_t)(c >> 1);
+        uint32_t a = t[0], b = t[2 - (c & 1)];  /* the other two; a < v */
+        if (mode == W3DC_SC3DMC_PRED_PARALLELOGRAM && b < v) {
+            /* Triangles across edge (a, b): a < b, so b is never their
+             * first vertex and they are all in b's list. */
+            for (uint32_t c2 = v2t->head[b]; c2 != W3DC__NONE; c2 = v2t->next[c2]) {
+                const uint32_t *u = v2t->tris + 3 * (size_t)(c2 >> 1);
+                uint32_t third;
+                if (u[0] == a)
+                    third = u[2 - (c2 & 1)];
+                else if (u[1] == a || u[2] == a)
+                    third = u[0];
+                else
+                    continue;
+                if (third < v) {
+                    struct w3dc__cand key = {-(int64_t)third - 1, b, a};
+                    insert(out, &n, key);
                 }
             }
         }
-        for (int i = 0; i < 3; i++) {
-            if (t[i] < v) {
-                struct w3dc__cand key = {t[i], -1, -1};
-                insert(out, &n, key);
-            }
+        {
+            struct w3dc__cand key = {a, -1, -1};
+            insert(out, &n, key);
+        }
+        if (b < v) {
+            struct w3dc__cand key = {b, -1, -1};
+            insert(out, &n, key);
         }
     }
     return n;
@@ -98,26 +96,39 @@ void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,
     }
 }
 
-void w3dc__normal_sum(uint32_t v, const uint32_t *tris, const struct w3dc__v2t *v2t,
-                      const int32_t *qcoord, int64_t n[3])
+/* Adds the cross product of triangle t to s. */
+static void add_cross(const uint32_t *t, const int32_t *q, uint64_t s[3])
 {
+    const int32_t *p1 = q + 3 * (size_t)t[0], *p2 = q + 3 * (size_t)t[1];
+    const int32_t *p3 = q + 3 * (size_t)t[2];
+    int64_t e1[3], e2[3];
+    for (int i = 0; i < 3; i++) {
+        e1[i] = (int64_t)p2[i] - p1[i];
+        e2[i] = (int64_t)p3[i] - p1[i];
+    }
     /* Unsigned so that absurd coordinates wrap instead of overflowing; the
      * reference's 64-bit longs wrap the same way. */
+    s[0] += (uint64_t)e1[1] * (uint64_t)e2[2] - (uint64_t)e1[2] * (uint64_t)e2[1];
+    s[1] += (uint64_t)e1[2] * (uint64_t)e2[0] - (uint64_t)e1[0] * (uint64_t)e2[2];
+    s[2] += (uint64_t)e1[0] * (uint64_t)e2[1] - (uint64_t)e1[1] * (uint64_t)e2[0];
+}
+
+void w3dc__normal_sum(uint32_t v, const struct w3dc__v2t *v2t, const int32_t *qcoord,
+                      int64_t n[3])
+{
     uint64_t s[3] = {0, 0, 0};
-    for (uint32_t c = v2t->head[v]; c != W3DC__NONE; c = v2t->next[c]) {
-        const uint32_t *t = tris + (c - c % 3);
-        const int32_t *p1 = qcoord + 3 * (size_t)t[0];
-        const int32_t *p2 = qcoord + 3 * (size_t)t[1];
-        const int32_t *p3 = qcoord + 3 * (size_t)t[2];
-        int64_t e1[3], e2[3];
-        for (int i = 0; i < 3; i++) {
-            e1[i] = (int64_t)p2[i] - p1[i];
-            e2[i] = (int64_t)p3[i] - p1[i];
-        }
-        s[0] += (uint64_t)e1[1] * (uint64_t)e2[2] - (uint64_t)e1[2] * (uint64_t)e2[1];
-        s[1] += (uint64_t)e1[2] * (uint64_t)e2[0] - (uint64_t)e1[0] * (uint64_t)e2[2];
-        s[2] += (uint64_t)e1[0] * (uint64_t)e2[1] - (uint64_t)e1[1] * (uint64_t)e2[0];
+    uint32_t lo = 0, hi = v2t->ntri;
+    for (uint32_t c = v2t->head[v]; c != W3DC__NONE; c = v2t->next[c])
+        add_cross(v2t->tris + 3 * (size_t)(c >> 1), qcoord, s);
+    while (lo < hi) {  /* first triangle whose first vertex is >= v */
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (v2t->tris[3 * (size_t)mid] < v)
+            lo = mid + 1;
+        else
+            hi = mid;
     }
+    for (; lo < v2t->ntri && v2t->tris[3 * (size_t)lo] == v; lo++)
+        add_cross(v2t->tris + 3 * (size_t)lo, qcoord, s);
     for (int i = 0; i < 3; i++)
         n[i] = (int64_t)s[i];
 }
