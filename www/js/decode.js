@@ -108,8 +108,9 @@ async function decodeSkeleton(r) {
     }
     if (r.format !== 'anm') throw new Error(`unknown skeleton format "${r.format}"`);
     const [anm, pose] = await Promise.all([need('anm'), need('pose')]);
-    const skel = pose.skeleton(anm.parse(new Uint8Array(r.buffer)));
-    return { boneCount: skel.boneCount, parents: skel.parentIndex, bindLocal: skel.bindLocal,
+    const parsed = anm.parse(new Uint8Array(r.buffer));
+    const skel = pose.skeleton(parsed);
+    return { boneCount: skel.boneCount, parents: skel.parent, bindLocal: anm.bind(parsed).local,
              inverseBind: skel.inverseBind, skel };
 }
 
@@ -121,10 +122,14 @@ async function decodeClip(r, skeleton) {
         // The output frames of the stream (key frames and the frames
         // interpolated between them), as local matrices like W3DA's.
         const pose = await need('pose');
-        const clip = pose.clipFromBba(skeleton.skel, new Uint8Array(r.buffer));
-        const n = 16 * skeleton.boneCount, local = new Float32Array(clip.frameCount * n);
-        for (let j = 0; j < clip.frameCount; j++) clip.localMatrices(j, local.subarray(j * n, (j + 1) * n));
-        a = { frameCount: clip.frameCount, boneCount: skeleton.boneCount, fpsNum: clip.fpsNum, fpsDen: clip.fpsDen, local };
+        const clip = pose.clipDecode(skeleton.skel, new Uint8Array(r.buffer));
+        const B = skeleton.boneCount, F = clip ? clip.numFrames : 0, local = new Float32Array(F * 16 * B);
+        const at = new Float64Array(B * pose.POSE_STRIDE);
+        for (let j = 0; j < F; j++) {
+            clip.sample(j, at);
+            for (let b = 0; b < B; b++) pose.localMatrix(at, b, local.subarray(16 * (j * B + b), 16 * (j * B + b + 1)));
+        }
+        a = { frameCount: F, boneCount: B, fpsNum: clip ? clip.fpsNum : 1, fpsDen: clip ? clip.fpsDen : 1, local };
     } else {
         throw new Error(`unknown animation format "${r.format}"`);
     }

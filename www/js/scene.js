@@ -83,7 +83,7 @@ export function buildScene(manifest, decoded, images) {
     // so it is measured posed at frame 0 of its first clip.
     const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity], p = [0, 0, 0];
     for (const s of shapes) {
-        const P = s.skin ? skinVertices(s.mesh, s.skin.poseFrame(s.clips[0] || null, 0),
+        const P = s.skin ? skinVertices(s.mesh, s.skin.poseAt(s.clips[0] || null, { frame: 0, alpha: 0 }),
                                         new Float32Array(s.mesh.positions.length)) : s.mesh.positions;
         for (let v = 0; v < P.length; v += 3) {
             transformPoint(p, s.transform, P[v], P[v + 1], P[v + 2]);

@@ -26,12 +26,16 @@ export function boneOrder(parents) {
     return order;
 }
 
-// The output frame shown at time t (seconds) of a looping clip:
-// frame j is shown at j·den/num s (BBA.md §5.6), so j = floor(t·num/den),
-// wrapped from the last frame back to frame 0.
-export function frameAt(clip, t) {
-    const j = Math.floor(t * clip.fpsNum / clip.fpsDen);
-    return ((j % clip.frameCount) + clip.frameCount) % clip.frameCount;
+// Where time t (seconds) falls in a looping clip: frame j is shown at
+// j·den/num s (BBA.md §5.6), so the position is t·num/den, wrapped from the
+// last frame back to frame 0.  Returns { frame, alpha }: between frame and
+// frame + 1 by alpha; the last frame holds until the wrap (no blend back to
+// frame 0), as in decoders/pose.h.
+export function clipPosition(clip, t) {
+    const x = t * clip.fpsNum / clip.fpsDen, n = clip.frameCount;
+    const j = Math.floor(x);
+    const frame = ((j % n) + n) % n;
+    return { frame, alpha: frame === n - 1 ? 0 : x - j };
 }
 
 export function clipDuration(clip) {
@@ -61,11 +65,86 @@ export class Skin {
         return K;
     }
 
-    // The palette of frame j of clip (null: the bind pose, K = I).
-    poseFrame(clip, j) {
+    // The palette at position { frame, alpha } of clip (clip null: the bind
+    // pose, K = I).  Between two frames each bone's local matrix is split
+    // into translation, rotation and scale, which are blended like BBA key
+    // frames (BBA.md §5.6: linear, and shortest-arc slerp for the rotation).
+    poseAt(clip, { frame, alpha }) {
         if (!clip) return this.pose(this.skeleton.bindLocal, 0);
-        return this.pose(clip.locals, j * 16 * clip.boneCount);
+        const n = 16 * clip.boneCount, at = frame * n;
+        if (!(alpha > 0)) return this.pose(clip.locals, at);
+        if (!this.blend) this.blend = new Float32Array(n);
+        for (let b = 0; b < clip.boneCount; b++)
+            blendLocal(clip.locals, at + 16 * b, at + n + 16 * b, alpha, this.blend, 16 * b);
+        return this.pose(this.blend, 0);
     }
+}
+
+// m (at offset o) = T·R·S: translation, unit quaternion [x, y, z, w] and
+// per-axis scale (a mirror goes into a negative x scale).  Returns false
+// when m is not of that form (a shear, from a scaleOrientation or a
+// non-uniform scale under a rotated parent frame): it is then not blended.
+function decompose(m, o, out) {
+    const s = [0, 1, 2].map(c => Math.hypot(m[o + 4 * c], m[o + 4 * c + 1], m[o + 4 * c + 2]));
+    const det = m[o] * (m[o + 5] * m[o + 10] - m[o + 6] * m[o + 9]) - m[o + 4] * (m[o + 1] * m[o + 10] - m[o + 2] * m[o + 9])
+              + m[o + 8] * (m[o + 1] * m[o + 6] - m[o + 2] * m[o + 5]);
+    if (det < 0) s[0] = -s[0];
+    if (!s.every(v => Math.abs(v) > 1e-12)) return false;
+    const r = [0, 1, 2].map(c => [0, 1, 2].map(k => m[o + 4 * c + k] / s[c]));  // r[col][row]
+    for (let a = 0; a < 3; a++)
+        for (let b = a + 1; b < 3; b++)
+            if (Math.abs(r[a][0] * r[b][0] + r[a][1] * r[b][1] + r[a][2] * r[b][2]) > 1e-4) return false;
+    // Rotation matrix -> quaternion (Shepperd: the largest diagonal term).
+    const m00 = r[0][0], m11 = r[1][1], m22 = r[2][2], tr = m00 + m11 + m22, q = out.q;
+    if (tr > 0) {
+        const k = 0.5 / Math.sqrt(tr + 1);
+        q[3] = 0.25 / k; q[0] = (r[1][2] - r[2][1]) * k; q[1] = (r[2][0] - r[0][2]) * k; q[2] = (r[0][1] - r[1][0]) * k;
+    } else if (m00 > m11 && m00 > m22) {
+        const k = 2 * Math.sqrt(1 + m00 - m11 - m22);
+        q[3] = (r[1][2] - r[2][1]) / k; q[0] = 0.25 * k; q[1] = (r[1][0] + r[0][1]) / k; q[2] = (r[2][0] + r[0][2]) / k;
+    } else if (m11 > m22) {
+        const k = 2 * Math.sqrt(1 + m11 - m00 - m22);
+        q[3] = (r[2][0] - r[0][2]) / k; q[0] = (r[1][0] + r[0][1]) / k; q[1] = 0.25 * k; q[2] = (r[2][1] + r[1][2]) / k;
+    } else {
+        const k = 2 * Math.sqrt(1 + m22 - m00 - m11);
+        q[3] = (r[0][1] - r[1][0]) / k; q[0] = (r[2][0] + r[0][2]) / k; q[1] = (r[2][1] + r[1][2]) / k; q[2] = 0.25 * k;
+    }
+    out.t = [m[o + 12], m[o + 13], m[o + 14]];
+    out.s = s;
+    return true;
+}
+
+const A = { q: [0, 0, 0, 1] }, B = { q: [0, 0, 0, 1] };
+
+// The local matrix between L[oa] and L[ob] at alpha, into out[oo].
+function blendLocal(L, oa, ob, alpha, out, oo) {
+    if (!decompose(L, oa, A) || !decompose(L, ob, B)) {
+        for (let e = 0; e < 16; e++) out[oo + e] = L[oa + e];
+        return;
+    }
+    const a = A.q, b = B.q;
+    let d = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3], sign = 1;
+    if (d < 0) { d = -d; sign = -1; }  // the shorter arc
+    let wa = 1 - alpha, wb = alpha * sign;
+    const theta = Math.acos(Math.min(1, d));
+    if (theta > 1e-6) {
+        const st = Math.sin(theta);
+        wa = Math.sin((1 - alpha) * theta) / st;
+        wb = sign * Math.sin(alpha * theta) / st;
+    }
+    const q = [0, 1, 2, 3].map(i => wa * a[i] + wb * b[i]);
+    const l = Math.hypot(...q);
+    const [x, y, z, w] = q.map(v => v / l);
+    const t = [0, 1, 2].map(i => A.t[i] + (B.t[i] - A.t[i]) * alpha);
+    const s = [0, 1, 2].map(i => A.s[i] + (B.s[i] - A.s[i]) * alpha);
+    const R = [1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w),
+               2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w),
+               2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)];
+    for (let c = 0; c < 3; c++) {
+        for (let k = 0; k < 3; k++) out[oo + 4 * c + k] = R[3 * c + k] * s[c];
+        out[oo + 4 * c + 3] = 0;
+    }
+    out[oo + 12] = t[0]; out[oo + 13] = t[1]; out[oo + 14] = t[2]; out[oo + 15] = 1;
 }
 
 // Linear blend skinning with 4 weights, the math of the vertex shader

@@ -7,7 +7,8 @@ import { fetchJSON, fetchBytes, serverTiming, formatBytes, LoadError } from './f
 import { createContext, Renderer } from './renderer.js';
 import { OrbitCamera } from './camera.js';
 import { buildScene } from './scene.js';
-import { frameAt, clipDuration, skinVertices } from './skin.js';
+import { transformPoint } from './mat4.js';
+import { clipPosition, clipDuration, skinVertices } from './skin.js';
 import { Stats } from './stats.js';
 import { decodeShape } from './decode.js';
 
@@ -307,9 +308,9 @@ class Viewer {
         this.palettes = shapes.map(s => {
             if (!s.skin) return null;
             const clip = this.clipOf(s);
-            const j = clip ? frameAt(clip, this.time) : 0;
-            if (clip) frame = j;
-            return s.skin.poseFrame(clip, j);
+            const at = clip ? clipPosition(clip, this.time) : { frame: 0, alpha: 0 };
+            if (clip) frame = at.frame;
+            return s.skin.poseAt(clip, at);
         });
         this.renderer.draw(this.canvas, this.camera, this.scene, this.palettes,
                            (shape, positions, normals) => skinVertices(shape.mesh, this.palettes[shape.index], positions, normals));
@@ -340,13 +341,15 @@ class Viewer {
         requestAnimationFrame(t => this.tick(t));
     }
 
-    // The CPU mirror of what the vertex shader draws for shape i: skinned
-    // positions (mesh space, before the shape transform), from the palette of
-    // the last frame drawn.
-    skinnedPositions(i = this.scene.shapes.findIndex(s => s.skin)) {
-        const s = this.scene.shapes[Math.max(0, i)];
-        if (!s.skin) return Array.from(s.mesh.positions);
-        return Array.from(skinVertices(s.mesh, this.palettes[s.index], new Float32Array(s.mesh.positions.length)));
+    // The CPU mirror of what the vertex shader draws for shape i (default:
+    // the skinned one): positions skinned with the palette of the last frame
+    // drawn, then placed by the shape transform, as `w3dc pose` prints them.
+    skinnedPositions(i = Math.max(0, this.scene.shapes.findIndex(s => s.skin))) {
+        const s = this.scene.shapes[i], P = s.mesh.positions;
+        const skinned = s.skin ? skinVertices(s.mesh, this.palettes[i], new Float32Array(P.length)) : P;
+        const out = new Array(P.length);
+        for (let v = 0; v < P.length; v += 3) transformPoint(out, s.transform, skinned[v], skinned[v + 1], skinned[v + 2], v);
+        return out;
     }
 
     fail(e) {
