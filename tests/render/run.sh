@@ -33,6 +33,9 @@ size=256x256
 tolerance=24
 max_over=0.002
 
+# With a sanitizer build, Mesa's own leftovers are not ours to report.
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$here/lsan.supp}
+
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 mkdir -p "$logs"

@@ -14,6 +14,15 @@
 
 #define SIDE 64
 
+/* Under LeakSanitizer (config=sanitize): Mesa's own small records, kept
+ * until exit, are not our leaks.  The same list as tests/render/lsan.supp;
+ * only allocations made inside libOSMesa match. */
+const char *__lsan_default_suppressions(void);
+const char *__lsan_default_suppressions(void)
+{
+    return "leak:libOSMesa.so\n";
+}
+
 /* An in-memory package folder. */
 struct file {
     const char *name;
