@@ -7,41 +7,7 @@ import { spawnSync } from 'node:child_process';
 import { AnmError, bind, hierarchy, parse, probe, TOLERATED_LITTLE_ENDIAN, TOLERATED_TAGS, TOLERATED_PARENTS } from '../../www/js/decoders/anm.js';
 import { xformIdentity } from '../../www/js/decoders/xform.js';
 import { python3, shared, sharedPath, throwsCode } from './common.mjs';
-
-// ANM.md §4 writer (big-endian, tags 'ANM' 'SKL' 'TRF', ids 1, 2, 3...).
-export function writeAnm(skeletons, local = 1, { little = false, tags = [0x414e4d, 0x534b4c, 0x545246] } = {}) {
-  const size = 16 + skeletons.reduce((n, bones) => n + 15 + 87 * bones.length, 0);
-  const out = new Uint8Array(size), dv = new DataView(out.buffer);
-  let p = 0, id = 1;
-  const header = (tag, len) => {
-    if (little) { out[p] = tag & 255; out[p + 1] = (tag >> 8) & 255; out[p + 2] = tag >> 16; }
-    else { out[p] = tag >> 16; out[p + 1] = (tag >> 8) & 255; out[p + 2] = tag & 255; }
-    dv.setUint32(p + 3, id++, little);
-    dv.setUint32(p + 7, len, little);
-    p += 11;
-  };
-  header(tags[0], size);
-  dv.setUint32(p, skeletons.length, little);
-  out[p + 4] = local;
-  p += 5;
-  for (const bones of skeletons) {
-    header(tags[1], 15 + 87 * bones.length);
-    dv.setUint32(p, bones.length, little);
-    p += 4;
-    for (const b of bones) {
-      dv.setInt32(p, b.id, little);
-      dv.setInt32(p + 4, b.parent, little);
-      p += 8;
-      header(tags[2], 79);
-      const x = b.xform;
-      for (const v of [...x.rotation, ...x.scaleOrientation, ...x.center, ...x.translation, ...x.scale]) {
-        dv.setFloat32(p, v, little);
-        p += 4;
-      }
-    }
-  }
-  return out;
-}
+import { writeAnm } from './writers.mjs';
 
 const bone = (id, parent, translation = [0, 0, 0], extra = {}) => ({ id, parent, xform: { ...xformIdentity(), translation, ...extra } });
 const example = () => writeAnm([[bone(0, -1, [0, 1, 0]), bone(1, 0, [0, 0.5, 0])]]);
