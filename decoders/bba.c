@@ -31,15 +31,9 @@ static const uint8_t component_axis[W3DC_BBA_NUM_COMPONENTS] = {
 /* First-level mask groups T, R, S, SO, C: [first, end) components (§5.3). */
 static const uint8_t group_first[6] = {0, 3, 6, 9, 13, 16};
 
-/* Mask bits of all components of one class. */
-static uint16_t class_mask(unsigned c)
-{
-    uint16_t m = 0;
-    for (unsigned i = 0; i < W3DC_BBA_NUM_COMPONENTS; i++)
-        if (component_class[i] == c)
-            m |= (uint16_t)(1u << i);
-    return m;
-}
+/* Mask bits of the components of each class (the table above, inverted). */
+static const uint16_t class_mask[W3DC_BBA_NUM_CLASSES] = {
+    0x0007, 0x0038, 0x01C0, 0x0E00, 0x1000, 0xE000};
 
 enum w3dc_bba_class w3dc_bba_component_class(enum w3dc_bba_component c)
 {
@@ -581,7 +575,7 @@ static int check_update(struct w3dc_bba_decoder *d, unsigned bone, uint16_t mask
     d->seen[bone] = stamp;
     if (d->header.coding_mode == W3DC_BBA_CODED)
         for (unsigned c = 0; c < W3DC_BBA_NUM_CLASSES; c++)
-            if (d->header.quant.nbits[c] == 0 && (mask & class_mask(c)))
+            if (d->header.quant.nbits[c] == 0 && (mask & class_mask[c]))
                 return W3DC_BBA_DISABLED_CLASS;
     return W3DC_BBA_OK;
 }
@@ -1217,8 +1211,8 @@ int w3dc_bba_encode_animation(const struct w3dc_bba_animation *an,
                 if (component_distance(c, v[c], held[b][c]) > o->max_error[c / 3])
                     u->mask |= (uint16_t)(1u << c);
             /* all three angles of a rotation in an I-frame (§5.4) */
-            if (intra && (u->mask & class_mask(W3DC_BBA_CLASS_R)))
-                u->mask |= class_mask(W3DC_BBA_CLASS_R);
+            if (intra && (u->mask & class_mask[W3DC_BBA_CLASS_R]))
+                u->mask |= class_mask[W3DC_BBA_CLASS_R];
             for (unsigned c = 0; c < 9; c++) {
                 if (u->mask >> c & 1u) {
                     unsigned cls = component_class[c];

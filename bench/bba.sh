@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# BBA codec and pose evaluation (issue 4).
+#   1. Pose rate: frames per second of pose evaluation (sample between two
+#      output frames + local, global and skinning matrices) for skeletons of
+#      19 and 64 bones, and of stream decoding (BBA frames into a clip).
+#   2. Bit rate of CesiumMan's clip (2 s, 19 bones) sampled at 30 and 25 fps,
+#      coding mode 1 at several error targets and mode 0 for comparison.
+#      Published range for MPEG-4 BBA: 5-40 kbit/s at 25 fps (BBA.md §2.10).
+set -u
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(dirname "$here")
+: "${W3DC_BIN:=$root/build/bin}"
+: "${W3DC_SHARED:=$root/../shared}"
+lib=$W3DC_BIN/../lib/libw3dc.a
+out=$root/build/bench
+mkdir -p "$out"
+if [ ! -f "$lib" ]; then
+    echo "bba bench: $lib missing (run make first)"
+    exit 1
+fi
+cc -std=c11 -O2 -Wall -Wextra -D_GNU_SOURCE -I"$root/decoders" "$here/bba_bench.c" "$lib" -lm \
+    -o "$out/bba_bench" || exit 1
+field() { sed -E "s/.*[ ^]$1=([^ ]*).*/\1/" <<<" $2"; }
+
+echo "bba bench 1: pose evaluation, 300 frames at 30 fps, best of 15 runs (a shared machine: expect noise)"
+printf '%6s %8s %10s %16s %14s\n' bones bytes kbit/s decode_frames/s pose_frames/s
+for nb in 19 64; do
+    r=$("$out/bba_bench" speed "$nb" 300 15) || { echo "bba_bench speed failed"; exit 1; }
+    printf '%6s %8s %10s %16s %14s\n' "$nb" "$(field bytes "$r")" "$(field kbit_per_s "$r")" \
+        "$(field decode_fps "$r")" "$(field pose_fps "$r")"
+done
+
+gltf=$W3DC_SHARED/content/CesiumMan/glTF/CesiumMan.gltf
+if [ ! -r "$gltf" ] || ! command -v python3 >/dev/null; then
+    echo "bba bench 2: skipped (python3 or ../shared/content/CesiumMan missing)"
+    exit 0
+fi
+echo
+echo "bba bench 2: CesiumMan clip, 19 bones; max_error = T (m), R (rad per Euler angle), S"
+printf '%4s %4s %5s %22s %11s %7s %9s  %s\n' fps mode intra max_error "bits T/R/S" bytes kbit/s errors
+for fps in 30 25; do
+    python3 "$here/bba_samples.py" "$gltf" "$fps" >"$out/cesium_$fps.txt" || exit 1
+    while read -r mode intra et er es; do
+        r=$("$out/bba_bench" rate "$out/cesium_$fps.txt" "$mode" "$intra" "$et" "$er" "$es") ||
+            { echo "bba_bench rate failed"; exit 1; }
+        bits="-"
+        [ "$mode" = 1 ] && bits="$(field bits_t "$r")/$(field bits_r "$r")/$(field bits_s "$r")"
+        printf '%4s %4s %5s %22s %11s %7s %9s  %s\n' "$fps" "$mode" "$intra" "$et $er $es" "$bits" \
+            "$(field bytes "$r")" "$(field kbit_per_s "$r")" \
+            "$(field err_t "$r") $(field err_r "$r") $(field err_s "$r")"
+    done <<'CONFIGS'
+0 30 1e-4 1e-3 1e-4
+0 30 1e-9 1e-9 1e-9
+1 30 1e-4 1e-3 1e-4
+1 30 1e-3 5e-3 1e-3
+1 30 1e-5 1e-4 1e-5
+1 0 1e-4 1e-3 1e-4
+CONFIGS
+done
+echo "(published BBA range: 5-40 kbit/s at 25 fps; intra = frames between I-frames, 0 = only the first)"
