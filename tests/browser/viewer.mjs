@@ -177,7 +177,8 @@ async function testFallbacks(context) {
         const { page, errors, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&nojsdecoders=1`);
         check('without JS decoders the server path is chosen', state.ready && state.path === 'server' &&
               state.caps && state.caps.decoders.length === 0, `ready ${state.ready}, path ${state.path}, error ${JSON.stringify(state.error)}`);
-        check('without JS decoders: no console errors', errors.length === 0, errors.join(' | '));
+        check('without JS decoders: no console errors', state.ready && errors.length === 0,
+              state.ready ? errors.join(' | ') : 'the page did not get ready');
         await page.close();
     }
     {
@@ -216,7 +217,7 @@ async function testPoster() {
     const b = await launch(['--disable-webgl', '--disable-webgl2', '--disable-3d-apis']);
     try {
         const { page, state } = await open(b.context, `/?object=${encodeURIComponent(skinned.id)}`);
-        const shown = await page.evaluate(() => {
+        const shown = state.ready && await page.evaluate(() => {
             const img = document.getElementById('poster');
             return !img.hidden && img.naturalWidth > 0 && document.getElementById('canvas').hidden;
         });
