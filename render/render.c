@@ -42,12 +42,18 @@ int w3dc__render_fail(struct w3dc_render_error *err, int result, const char *fmt
 }
 
 /* Supersampling factor: 3x3 samples a pixel up to 512 px, 2x2 above, so
- * that the largest poster (2048) needs a 4096 px framebuffer (128 MiB with
- * depth) and not 6144. */
+ * that the largest poster (2048) needs 4096 x 4096 samples (192 MiB with
+ * depth and the read-back) and not 6144 x 6144. */
 static uint32_t supersampling(uint32_t width, uint32_t height)
 {
     return (width > 512 || height > 512) ? 2 : 3;
 }
+
+/* A context keeps its framebuffer and read-back memory between renders up
+ * to posters of 1024 px (2048 x 2048 samples, 48 MiB); a larger render
+ * gives its memory back when it is done, so that a pool of server workers
+ * does not hold 192 MiB each after one large poster. */
+#define KEEP_SAMPLES ((size_t)2048 * 2048)
 
 /* ---- shaders -------------------------------------------------------------- */
 
@@ -311,8 +317,8 @@ static void create_target(struct w3dc_render_context *ctx)
 }
 
 /* Binds the framebuffer object with storage of width x height (the sizes
- * are at most ctx->max_side).  Returns 0, or -1 when GL has no memory for
- * it. */
+ * are at most ctx->max_side; 0 x 0 releases the storage).  Returns 0, or -1
+ * when the framebuffer is not complete (no GL memory for it, or 0 x 0). */
 static int set_target_size(struct w3dc_render_context *ctx, uint32_t width, uint32_t height)
 {
     glBindFramebuffer(GL_FRAMEBUFFER, ctx->framebuffer);
@@ -372,21 +378,18 @@ void w3dc_render_context_destroy(struct w3dc_render_context *ctx)
     free(ctx);
 }
 
-/* Grows *buf to hold n elements of `size` bytes; 0 or -1 (overflow, no
- * memory). */
-static int reserve(void **buf, size_t *cap, size_t n, size_t size)
+/* buf grown to hold n elements of `size` bytes (cap counts them): buf
+ * itself, a larger block (buf is then freed), or NULL (overflow, no memory;
+ * buf stays). */
+static void *reserve(void *buf, size_t *cap, size_t n, size_t size)
 {
     void *p;
     if (n <= *cap)
-        return 0;
-    if (n > SIZE_MAX / size)
-        return -1;
-    p = realloc(*buf, n * size);
-    if (!p)
-        return -1;
-    *buf = p;
+        return buf;
+    if (n > SIZE_MAX / size || !(p = realloc(buf, n * size)))
+        return NULL;
     *cap = n;
-    return 0;
+    return p;
 }
 
 /* ---- pose and framing ----------------------------------------------------- */
@@ -400,21 +403,23 @@ static int pose_scene(struct w3dc_render_context *ctx, const struct w3dc_render_
     float *out;
     for (uint32_t i = 0; i < scene->nshapes; i++)
         total += (size_t)scene->shapes[i].mesh.vertex_count * 6;  /* loader-capped */
-    if (reserve((void **)&ctx->posed, &ctx->posed_cap, total, sizeof(float)) != 0)
+    if (!(out = reserve(ctx->posed, &ctx->posed_cap, total, sizeof *out)))
         return -1;
+    ctx->posed = out;
     for (int c = 0; c < 3; c++) {
         lo[c] = INFINITY;
         hi[c] = -INFINITY;
     }
-    out = ctx->posed;
     for (uint32_t i = 0; i < scene->nshapes; i++) {
         const struct w3dc__shape *s = &scene->shapes[i];
         const struct w3dc_vbuf_mesh *m = &s->mesh;
         size_t n3 = (size_t)m->vertex_count * 3;
         if (s->skin && skinning) {
-            if (reserve(&ctx->skin_scratch, &ctx->skin_scratch_cap,
-                        w3dc__skin_scratch(s->skin), 1) != 0)
+            void *scratch = reserve(ctx->skin_scratch, &ctx->skin_scratch_cap,
+                                    w3dc__skin_scratch(s->skin), 1);
+            if (!scratch)
                 return -1;
+            ctx->skin_scratch = scratch;
             w3dc__skin_apply(s, time, ctx->skin_scratch, out, out + n3);
         } else {
             memcpy(out, m->positions, n3 * sizeof(float));
@@ -699,7 +704,9 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
     struct camera cam;
     GLuint textures[W3DC__MAX_TEXTURES];
     const float *posed;
+    uint8_t *samples;
     GLenum gl_error;
+    int keep;
     int rc = check_params(params, err);
     if (rc != 0)
         return rc;
@@ -710,9 +717,11 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
         return w3dc__render_fail(err, W3DC_RENDER_BAD_SIZE,
                                  "%ux%u samples exceed the GL limit %u", (unsigned)sw,
                                  (unsigned)sh, (unsigned)ctx->max_side);
-    if (reserve((void **)&ctx->samples, &ctx->samples_cap, (size_t)sw * sh, 4) != 0 ||
-        pose_scene(ctx, scene, params->time, !(params->faults & W3DC_RENDER_FAULT_NO_SKINNING),
-                   lo, hi) != 0)
+    samples = reserve(ctx->samples, &ctx->samples_cap, (size_t)sw * sh, 4);
+    if (samples)
+        ctx->samples = samples;
+    if (!samples || pose_scene(ctx, scene, params->time,
+                               !(params->faults & W3DC_RENDER_FAULT_NO_SKINNING), lo, hi) != 0)
         return w3dc__render_fail(err, W3DC_RENDER_NO_MEMORY, "out of memory for %ux%u",
                                  (unsigned)sw, (unsigned)sh);
     if (w3dc__gl_bind(ctx->gl, msg, sizeof msg) != 0)
@@ -758,11 +767,20 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     glReadPixels(0, 0, (GLsizei)sw, (GLsizei)sh, GL_RGBA, GL_UNSIGNED_BYTE, ctx->samples);
     glDeleteTextures((GLsizei)scene->ntextures, textures);
+    keep = (size_t)sw * sh <= KEEP_SAMPLES;
+    if (!keep)
+        set_target_size(ctx, 0, 0);
     gl_error = glGetError();
     w3dc__gl_unbind(ctx->gl);
+    if (gl_error == GL_NO_ERROR)
+        downsample(ctx->samples, ss, params->width, params->height, rgb);
+    if (!keep) {
+        free(ctx->samples);
+        ctx->samples = NULL;
+        ctx->samples_cap = 0;
+    }
     if (gl_error != GL_NO_ERROR)
         return w3dc__render_fail(err, W3DC_RENDER_GL_ERROR, "GL error 0x%04x", gl_error);
-    downsample(ctx->samples, ss, params->width, params->height, rgb);
     return 0;
 }
 
