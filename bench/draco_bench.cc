@@ -7,7 +7,7 @@
 // key=value figures as sc3dmc_bench.  Peak memory of one decode is counted
 // by replacing the global operator new/delete (Draco allocates through them).
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <new>
@@ -41,10 +41,12 @@ void operator delete(void *ptr) noexcept
 
 void operator delete(void *ptr, size_t) noexcept { operator delete(ptr); }
 
+// Thread CPU time, as sc3dmc_bench measures.
 static double now_ms()
 {
-    using namespace std::chrono;
-    return duration<double, std::milli>(steady_clock::now().time_since_epoch()).count();
+    timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
 }
 
 static double median(std::vector<double> v)

@@ -3,7 +3,7 @@
  * Reads a triangle mesh (ASCII PLY, gzip or not), encodes it with the
  * reference parameters at QBITS position bits (parallelogram prediction,
  * binary), decodes it RUNS times, and prints one line of key=value figures:
- * median encode/decode ms, bytes, bits per vertex, decoded triangles per
+ * median encode/decode ms (thread CPU time), bytes, bits per vertex, decoded triangles per
  * second, and the peak memory of one decode (output arrays + scratch, from a
  * counting allocator) against the output arrays alone.  RAW_OUT gets the
  * mesh as "n t" + float32 xyz + uint32 indices for the Draco side. */
@@ -15,10 +15,12 @@
 
 #include "sc3dmc.h"
 
+/* CPU time of this thread: the bench machine is shared, and CPU time is
+ * far less disturbed by other processes than wall time. */
 static double now_ms(void)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
 }
 

@@ -7,11 +7,11 @@
 
 #include "sc3dmc_internal.h"
 
-#define AC_MIN_LEN 0x01000000u  /* 2^24 */
+#define AC_MIN_LEN W3DC__AC_MIN_LEN
 #define AC_MAX_LEN 0xFFFFFFFFu
-#define BM_SHIFT 13u
+#define BM_SHIFT W3DC__BM_SHIFT
 #define BM_MAX (1u << BM_SHIFT)
-#define DM_SHIFT 15u
+#define DM_SHIFT W3DC__DM_SHIFT
 #define DM_MAX (1u << DM_SHIFT)
 
 /* ---- models ------------------------------------------------------------- */
@@ -24,7 +24,7 @@ void w3dc__bit_model_init(struct w3dc__bit_model *m)
     m->cycle = m->left = 4;
 }
 
-static void bit_model_update(struct w3dc__bit_model *m)
+void w3dc__bit_model_update(struct w3dc__bit_model *m)
 {
     m->n += m->cycle;
     if (m->n > BM_MAX) {
@@ -40,7 +40,7 @@ static void bit_model_update(struct w3dc__bit_model *m)
     m->left = m->cycle;
 }
 
-static void data_model_update(struct w3dc__data_model *m)
+void w3dc__data_model_update(struct w3dc__data_model *m)
 {
     uint32_t scale, sum = 0, max_cycle = (m->nsym + 6) << 3;
     m->total += m->cycle;
@@ -95,109 +95,28 @@ void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym)
         m->count[k] = 1;
     m->total = 0;
     m->cycle = nsym;
-    data_model_update(m);
+    w3dc__data_model_update(m);
     m->cycle = m->left = (nsym + 6) >> 1;
 }
 
-static inline void data_model_count(struct w3dc__data_model *m, uint32_t s)
-{
-    m->count[s]++;
-    if (--m->left == 0)
-        data_model_update(m);
-}
-
 /* ---- decoder ------------------------------------------------------------ */
-
-static inline uint32_t next_byte(struct w3dc__ac_dec *d)
-{
-    return d->p < d->end ? *d->p++ : 0;
-}
-
-static inline void dec_renorm(struct w3dc__ac_dec *d)
-{
-    do {
-        d->value = (d->value << 8) | next_byte(d);
-        d->length <<= 8;
-    } while (d->length < AC_MIN_LEN);
-}
 
 void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end)
 {
     d->p = p;
     d->end = end;
     d->length = AC_MAX_LEN;
-    d->value = next_byte(d) << 24;
-    d->value |= next_byte(d) << 16;
-    d->value |= next_byte(d) << 8;
-    d->value |= next_byte(d);
+    d->value = 0;
+    for (int i = 0; i < 4; i++)
+        d->value = (d->value << 8) | w3dc__ac_next_byte(d);
 }
 
-unsigned w3dc__ac_dec_bit_static(struct w3dc__ac_dec *d)
+void w3dc__ac_dec_renorm(struct w3dc__ac_dec *d)
 {
-    uint32_t x = (BM_MAX / 2) * (d->length >> BM_SHIFT);
-    unsigned bit = d->value >= x;
-    if (bit) {
-        d->value -= x;
-        d->length -= x;
-    } else {
-        d->length = x;
-    }
-    if (d->length < AC_MIN_LEN)
-        dec_renorm(d);
-    return bit;
-}
-
-unsigned w3dc__ac_dec_bit(struct w3dc__ac_dec *d, struct w3dc__bit_model *m)
-{
-    uint32_t x = m->p0 * (d->length >> BM_SHIFT);
-    unsigned bit = d->value >= x;
-    if (bit) {
-        d->value -= x;
-        d->length -= x;
-    } else {
-        d->length = x;
-        m->c0++;
-    }
-    if (d->length < AC_MIN_LEN)
-        dec_renorm(d);
-    if (--m->left == 0)
-        bit_model_update(m);
-    return bit;
-}
-
-uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__data_model *m)
-{
-    uint32_t s, hi, x, y, L = d->length >> DM_SHIFT;
-    uint32_t dv = d->value / L;
-    if (dv >= DM_MAX) {
-        /* Only in a corrupt stream (value >= length): every dist is below
-         * 2^15, so the last symbol is the exact answer. */
-        s = m->nsym - 1;
-    } else {
-        if (m->table_size) {
-            uint32_t t = dv >> m->table_shift;
-            s = m->table[t];
-            hi = m->table[t + 1] + 1;
-        } else {
-            s = 0;
-            hi = m->nsym;
-        }
-        while (hi - s > 1) {  /* largest s with dist[s] <= dv */
-            uint32_t mid = (s + hi) >> 1;
-            if (m->dist[mid] > dv)
-                hi = mid;
-            else
-                s = mid;
-        }
-    }
-    x = m->dist[s] * L;
-    y = s == m->nsym - 1 ? d->length : m->dist[s + 1] * L;
-    d->value -= x;
-    d->length = y - x;
-    if (d->length < AC_MIN_LEN)
-        dec_renorm(d);
-    data_model_count(m, s);
-    return s;
+    do {
+        d->value = (d->value << 8) | w3dc__ac_next_byte(d);
+        d->length <<= 8;
+    } while (d->length < AC_MIN_LEN);
 }
 
 int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
@@ -213,16 +132,6 @@ int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
         r |= (uint64_t)w3dc__ac_dec_bit_static(d) << --k;
     v += r;
     return v > UINT32_MAX ? -1 : (int64_t)v;
-}
-
-int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__data_model *m,
-                             uint32_t M, uint32_t k, struct w3dc__bit_model *b1)
-{
-    int64_t u = w3dc__ac_dec_symbol(d, m), e;
-    if (u != (int64_t)M)
-        return u;
-    e = w3dc__ac_dec_expgolomb(d, k, b1);
-    return e < 0 ? -1 : u + e;
 }
 
 /* ---- encoder ------------------------------------------------------------ */
@@ -320,7 +229,7 @@ void w3dc__ac_enc_bit(struct w3dc__ac_enc *e, unsigned bit, struct w3dc__bit_mod
     if (!bit)
         m->c0++;
     if (--m->left == 0)
-        bit_model_update(m);
+        w3dc__bit_model_update(m);
 }
 
 void w3dc__ac_enc_symbol(struct w3dc__ac_enc *e, uint32_t s, struct w3dc__data_model *m)
@@ -334,7 +243,7 @@ void w3dc__ac_enc_symbol(struct w3dc__ac_enc *e, uint32_t s, struct w3dc__data_m
         e->length = m->dist[s + 1] * L - x;
     if (e->length < AC_MIN_LEN)
         enc_renorm(e);
-    data_model_count(m, s);
+    w3dc__data_model_count(m, s);
 }
 
 void w3dc__ac_enc_expgolomb(struct w3dc__ac_enc *e, uint32_t v, uint32_t k,

@@ -20,6 +20,9 @@
 
 /* ---- arithmetic coder (SC3DMC.md §5) ------------------------------------ */
 
+#define W3DC__AC_MIN_LEN 0x01000000u /* 2^24, SC3DMC.md §5.1 */
+#define W3DC__BM_SHIFT 13u
+#define W3DC__DM_SHIFT 15u
 #define W3DC__DM_MAX_SYMBOLS 2048u   /* FastAC limit, §5.1 */
 #define W3DC__DM_TABLE_MAX 514u      /* 2^9 + 2 lookup entries for 2048 symbols */
 
@@ -45,15 +48,109 @@ struct w3dc__ac_dec {
 };
 
 void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end);
-unsigned w3dc__ac_dec_bit_static(struct w3dc__ac_dec *d);
-unsigned w3dc__ac_dec_bit(struct w3dc__ac_dec *d, struct w3dc__bit_model *m);
-uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__data_model *m);
+void w3dc__ac_dec_renorm(struct w3dc__ac_dec *d);
+void w3dc__bit_model_update(struct w3dc__bit_model *m);
+void w3dc__data_model_update(struct w3dc__data_model *m);
+
 /* Exp-Golomb of order k (§5.2); -1 when the value would exceed 2^32 - 1. */
 int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
                                struct w3dc__bit_model *b1);
-/* Escape coding (§5.3): symbol < M, or M followed by Exp-Golomb. */
-int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__data_model *m,
-                             uint32_t M, uint32_t k, struct w3dc__bit_model *b1);
+
+/* The per-symbol decoder steps are inline: they are the inner loop. */
+static inline uint32_t w3dc__ac_next_byte(struct w3dc__ac_dec *d)
+{
+    return d->p < d->end ? *d->p++ : 0;
+}
+
+static inline void w3dc__data_model_count(struct w3dc__data_model *m, uint32_t s)
+{
+    m->count[s]++;
+    if (--m->left == 0)
+        w3dc__data_model_update(m);
+}
+
+static inline unsigned w3dc__ac_dec_bit_p0(struct w3dc__ac_dec *d, uint32_t p0)
+{
+    uint32_t x = p0 * (d->length >> W3DC__BM_SHIFT);
+    unsigned bit = d->value >= x;
+    if (bit) {
+        d->value -= x;
+        d->length -= x;
+    } else {
+        d->length = x;
+    }
+    if (d->length < W3DC__AC_MIN_LEN)
+        w3dc__ac_dec_renorm(d);
+    return bit;
+}
+
+static inline unsigned w3dc__ac_dec_bit_static(struct w3dc__ac_dec *d)
+{
+    return w3dc__ac_dec_bit_p0(d, 1u << (W3DC__BM_SHIFT - 1));
+}
+
+static inline unsigned w3dc__ac_dec_bit(struct w3dc__ac_dec *d, struct w3dc__bit_model *m)
+{
+    unsigned bit = w3dc__ac_dec_bit_p0(d, m->p0);
+    m->c0 += !bit;
+    if (--m->left == 0)
+        w3dc__bit_model_update(m);
+    return bit;
+}
+
+static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__data_model *m)
+{
+    uint32_t s, hi, x, y, L = d->length >> W3DC__DM_SHIFT;
+    if (m->table_size) {
+        uint32_t dv = d->value / L, t = dv >> m->table_shift;
+        if (t >= m->table_size) {
+            /* Only in a corrupt stream (value >= length): every dist is
+             * below 2^15, so the last symbol is the exact answer. */
+            s = m->nsym - 1;
+        } else {
+            s = m->table[t];
+            hi = m->table[t + 1] + 1;
+            while (hi - s > 1) {  /* largest s with dist[s] <= dv */
+                uint32_t mid = (s + hi) >> 1;
+                if (m->dist[mid] > dv)
+                    hi = mid;
+                else
+                    s = mid;
+            }
+        }
+    } else {
+        s = 0;
+        hi = m->nsym;
+        while (hi - s > 1) {  /* largest s with dist[s] * L <= value */
+            uint32_t mid = (s + hi) >> 1;
+            if (m->dist[mid] * L > d->value)
+                hi = mid;
+            else
+                s = mid;
+        }
+    }
+    x = m->dist[s] * L;
+    y = s == m->nsym - 1 ? d->length : m->dist[s + 1] * L;
+    d->value -= x;
+    d->length = y - x;
+    if (d->length < W3DC__AC_MIN_LEN)
+        w3dc__ac_dec_renorm(d);
+    w3dc__data_model_count(m, s);
+    return s;
+}
+
+/* Escape coding (§5.3): symbol < M, or M followed by Exp-Golomb; -1 when
+ * the value exceeds 2^32 - 1. */
+static inline int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__data_model *m,
+                                           uint32_t M, uint32_t k, struct w3dc__bit_model *b1)
+{
+    int64_t u = w3dc__ac_dec_symbol(d, m), e;
+    if (u != (int64_t)M)
+        return u;
+    e = w3dc__ac_dec_expgolomb(d, k, b1);
+    return e < 0 ? -1 : u + e;
+}
+
 
 /* Growable byte buffer of the encoder; `failed` sticks after an allocation
  * failure so that writers need not check every call. */

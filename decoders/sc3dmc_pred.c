@@ -7,34 +7,45 @@
 
 #include "sc3dmc_internal.h"
 
-static int key_less(const struct w3dc__cand *x, const struct w3dc__cand *y)
+/* The two lists of SC3DMC.md §8.3 kept apart: every parallelogram key
+ * (-c-1, b, a) ranks before every neighbour key (w, -1, -1).  Parallelograms
+ * rank by larger c, then smaller b = max(a, b), then smaller a; neighbours
+ * by smaller w.  Each list keeps its 2 best distinct entries. */
+struct para {
+    uint32_t c, b, a;
+};
+
+static inline int para_before(struct para x, struct para y)
 {
-    if (x->k0 != y->k0)
-        return x->k0 < y->k0;
-    if (x->k1 != y->k1)
-        return x->k1 < y->k1;
-    return x->k2 < y->k2;
+    return x.c != y.c ? x.c > y.c : x.b != y.b ? x.b < y.b : x.a < y.a;
 }
 
-static int key_equal(const struct w3dc__cand *x, const struct w3dc__cand *y)
+static inline void para_insert(struct para *list, unsigned *n, struct para k)
 {
-    return x->k0 == y->k0 && x->k1 == y->k1 && x->k2 == y->k2;
-}
-
-/* Keeps the 2 smallest distinct keys, sorted. */
-static inline void insert(struct w3dc__cand list[2], unsigned *n, struct w3dc__cand key)
-{
-    if (*n > 0 && key_equal(&list[0], &key))
+    if (*n > 0 && list[0].c == k.c && list[0].b == k.b && list[0].a == k.a)
         return;
-    if (*n > 1 && key_equal(&list[1], &key))
+    if (*n > 1 && list[1].c == k.c && list[1].b == k.b && list[1].a == k.a)
         return;
-    if (*n == 0 || key_less(&key, &list[0])) {
+    if (*n == 0 || para_before(k, list[0])) {
         list[1] = list[0];
-        list[0] = key;
-        if (*n < 2)
-            (*n)++;
-    } else if (*n == 1 || key_less(&key, &list[1])) {
-        list[1] = key;
+        list[0] = k;
+        *n += *n < 2;
+    } else if (*n == 1 || para_before(k, list[1])) {
+        list[1] = k;
+        *n = 2;
+    }
+}
+
+static inline void neighbour_insert(uint32_t *list, unsigned *n, uint32_t w)
+{
+    if ((*n > 0 && list[0] == w) || (*n > 1 && list[1] == w))
+        return;
+    if (*n == 0 || w < list[0]) {
+        list[1] = list[0];
+        list[0] = w;
+        *n += *n < 2;
+    } else if (*n == 1 || w < list[1]) {
+        list[1] = w;
         *n = 2;
     }
 }
@@ -42,7 +53,9 @@ static inline void insert(struct w3dc__cand list[2], unsigned *n, struct w3dc__c
 unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t,
                           struct w3dc__cand out[2])
 {
-    unsigned n = 0;
+    struct para para[2];
+    uint32_t nb[2];
+    unsigned np = 0, nn = 0, n = 0;
     if (mode == W3DC_SC3DMC_PRED_NONE)
         return 0;
     /* Triangles with v first have no vertex below v: only the listed
@@ -50,33 +63,31 @@ unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t
     for (uint32_t c = v2t->head[v]; c != W3DC__NONE; c = v2t->next[c]) {
         const uint32_t *t = v2t->tris + 3 * (size_t)(c >> 1);
         uint32_t a = t[0], b = t[2 - (c & 1)];  /* the other two; a < v */
-        if (mode == W3DC_SC3DMC_PRED_PARALLELOGRAM && b < v) {
-            /* Triangles across edge (a, b): a < b, so b is never their
-             * first vertex and they are all in b's list. */
-            for (uint32_t c2 = v2t->head[b]; c2 != W3DC__NONE; c2 = v2t->next[c2]) {
-                const uint32_t *u = v2t->tris + 3 * (size_t)(c2 >> 1);
-                uint32_t third;
-                if (u[0] == a)
-                    third = u[2 - (c2 & 1)];
-                else if (u[1] == a || u[2] == a)
-                    third = u[0];
-                else
-                    continue;
-                if (third < v) {
-                    struct w3dc__cand key = {-(int64_t)third - 1, b, a};
-                    insert(out, &n, key);
-                }
-            }
-        }
-        {
-            struct w3dc__cand key = {a, -1, -1};
-            insert(out, &n, key);
-        }
-        if (b < v) {
-            struct w3dc__cand key = {b, -1, -1};
-            insert(out, &n, key);
+        neighbour_insert(nb, &nn, a);
+        if (b > v)
+            continue;
+        neighbour_insert(nb, &nn, b);
+        if (mode != W3DC_SC3DMC_PRED_PARALLELOGRAM)
+            continue;
+        /* Triangles across edge (a, b): a < b, so b is never their first
+         * vertex and they are all in b's list. */
+        for (uint32_t c2 = v2t->head[b]; c2 != W3DC__NONE; c2 = v2t->next[c2]) {
+            const uint32_t *u = v2t->tris + 3 * (size_t)(c2 >> 1);
+            uint32_t third;
+            if (u[0] == a)
+                third = u[2 - (c2 & 1)];
+            else if (u[1] == a || u[2] == a)
+                third = u[0];
+            else
+                continue;
+            if (third < v)
+                para_insert(para, &np, (struct para){third, b, a});
         }
     }
+    for (unsigned i = 0; i < np; i++, n++)
+        out[n] = (struct w3dc__cand){-(int64_t)para[i].c - 1, para[i].b, para[i].a};
+    for (unsigned i = 0; i < nn && n < 2; i++, n++)
+        out[n] = (struct w3dc__cand){nb[i], -1, -1};
     return n;
 }
 
