@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <unistd.h>
 
+#include "anm.h"
+#include "bba.h"
 #include "render.h"
 #include "sc3dmc.h"
 #include "test.h"
@@ -75,14 +77,15 @@ static void make_bmp(uint8_t bmp[70], uint8_t r, uint8_t g, uint8_t b)
 /* Two quads of 4 vertices each (sub-meshes do not share vertices, seed §2):
  * x in [-1, 0] and [0, 1], y in [-0.5, 0.5], z = 0, counter-clockwise seen
  * from +Z, with an int attribute of dimension 1 = the sub-mesh index
- * (Table 1). */
-static int make_stream(unsigned char **s3d, size_t *size)
+ * (Table 1).  Skinned: every vertex also bound with weight 1 to boneID 0
+ * (Table 1 native layout: int JOINT_ID and float WEIGHT, dimension 4). */
+static int make_stream(int skinned, unsigned char **s3d, size_t *size)
 {
-    float coords[8 * 3], normals[8 * 3], uv[8 * 2];
-    int32_t submesh[8];
+    float coords[8 * 3], normals[8 * 3], uv[8 * 2], weights[8 * 4] = {0};
+    int32_t submesh[8], joints[8 * 4] = {0};
     uint32_t triangles[4 * 3];
-    struct w3dc_sc3dmc_float_attr texcoord = {0};
-    struct w3dc_sc3dmc_int_attr index = {0};
+    struct w3dc_sc3dmc_float_attr floats[2] = {{0}};
+    struct w3dc_sc3dmc_int_attr ints[2] = {{0}};
     struct w3dc_sc3dmc_mesh mesh = {0};
     struct w3dc_sc3dmc_encode_params params = W3DC_SC3DMC_ENCODE_DEFAULTS;
     for (int q = 0; q < 2; q++) {
@@ -98,35 +101,48 @@ static int make_stream(unsigned char **s3d, size_t *size)
             uv[2 * v] = corner[k][0];
             uv[2 * v + 1] = corner[k][1] + 0.5f;
             submesh[v] = q;
+            weights[4 * v] = 1;
         }
         for (int k = 0; k < 6; k++)
             triangles[6 * q + k] = 4 * (uint32_t)q + tri[k];
     }
-    texcoord = (struct w3dc_sc3dmc_float_attr){.dim = 2, .type = W3DC_SC3DMC_FLOAT_TEXCOORD,
-                                               .qbits = 10, .pred = W3DC_SC3DMC_PRED_PARALLELOGRAM,
-                                               .qmode = W3DC_SC3DMC_QMODE_DEFAULT, .data = uv};
-    index = (struct w3dc_sc3dmc_int_attr){.dim = 1, .type = W3DC_SC3DMC_INT_UNKNOWN,
-                                          .pred = W3DC_SC3DMC_PRED_NONE, .data = submesh};
+    floats[0] = (struct w3dc_sc3dmc_float_attr){.dim = 2, .type = W3DC_SC3DMC_FLOAT_TEXCOORD,
+                                                .qbits = 10, .pred = W3DC_SC3DMC_PRED_PARALLELOGRAM,
+                                                .qmode = W3DC_SC3DMC_QMODE_DEFAULT, .data = uv};
+    floats[1] = (struct w3dc_sc3dmc_float_attr){.dim = 4, .type = W3DC_SC3DMC_FLOAT_WEIGHT,
+                                                .qbits = 10, .pred = W3DC_SC3DMC_PRED_DIFFERENTIAL,
+                                                .qmode = W3DC_SC3DMC_QMODE_DEFAULT, .data = weights};
+    ints[0] = (struct w3dc_sc3dmc_int_attr){.dim = 1, .type = W3DC_SC3DMC_INT_UNKNOWN,
+                                            .pred = W3DC_SC3DMC_PRED_NONE, .data = submesh};
+    ints[1] = (struct w3dc_sc3dmc_int_attr){.dim = 4, .type = W3DC_SC3DMC_INT_JOINT_ID,
+                                            .pred = W3DC_SC3DMC_PRED_NONE, .data = joints};
     mesh.ncoord = mesh.nnormal = 8;
     mesh.ntriangles = 4;
-    mesh.nfloat = mesh.nint = 1;
+    mesh.nfloat = mesh.nint = skinned ? 2 : 1;
     mesh.coords = coords;
     mesh.normals = normals;
     mesh.triangles = triangles;
-    mesh.floats = &texcoord;
-    mesh.ints = &index;
+    mesh.floats = floats;
+    mesh.ints = ints;
     return w3dc_sc3dmc_encode(&mesh, &params, s3d, size, NULL, NULL);
 }
 
-static const char package_json[] =
-    "{\"object\": {\"name\": \"quads\", \"shapes\": [{\"filename\": \"quads.s3d\",\n"
-    "  \"transform\": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1],\n"
-    "  \"materials\": [{\"diffuse\": [1, 0, 0]}, {\"texture\": \"blue.bmp\"}]}]}}";
+#define PACKAGE_HEAD                                                              \
+    "{\"object\": {\"name\": \"quads\", \"shapes\": [{\"filename\": \"quads.s3d\",\n"         \
+    "  \"transform\": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1],\n"                          \
+    "  \"materials\": [{\"diffuse\": [1, 0, 0]}, {\"texture\": \"blue.bmp\"}]"
+static const char package_json[] = PACKAGE_HEAD "}]}}";
+static const char animated_json[] =
+    PACKAGE_HEAD ",\n  \"animation\": {\"anm_filename\": \"quads.anm\",\n"
+    "    \"bba_streams\": [{\"name\": \"turn\", \"fileName\": \"quads.bba\"}]}}]}}";
 
 struct fixture {
+    const char *json;
     unsigned char *s3d;
     size_t s3d_size;
     uint8_t bmp[70];
+    uint8_t anm[256];
+    struct w3dc_bba_buffer bba;
     struct folder folder;
     int warnings;
     char last_warning[320];
@@ -143,7 +159,8 @@ static void count_warning(void *user, const char *message)
 static int fixture_init(struct fixture *fx, const uint8_t *texture, size_t texture_size)
 {
     memset(fx, 0, sizeof *fx);
-    if (make_stream(&fx->s3d, &fx->s3d_size) != 0)
+    fx->json = package_json;
+    if (make_stream(0, &fx->s3d, &fx->s3d_size) != 0)
         return -1;
     make_bmp(fx->bmp, 0, 0, 255);
     fx->folder.files[0] = (struct file){"quads.s3d", fx->s3d, fx->s3d_size};
@@ -152,12 +169,45 @@ static int fixture_init(struct fixture *fx, const uint8_t *texture, size_t textu
     return 0;
 }
 
+/* Makes the package animated: the skinned stream, a skeleton of one bone
+ * (boneID 0, at the origin) and a clip of two frames at 1 fps, the second
+ * turning the bone by 90° about +Z.  Returns 0 when the encoders made the
+ * streams. */
+static int fixture_animate(struct fixture *fx)
+{
+    static const uint16_t ids[1] = {0};
+    static const struct w3dc_bba_trs rest = {{0, 0, 0}, {0, 0, 0, 1}, {1, 1, 1}};
+    struct w3dc_bba_trs frames[2] = {rest, rest};
+    struct w3dc_bba_animation clip = {1, ids, NULL, &rest, 2, frames, 1, 1};
+    struct w3dc_bba_encode_options bba_opt = W3DC_BBA_ENCODE_DEFAULTS;
+    struct w3dc_anm_bone bone = {0, W3DC_ANM_NO_PARENT, 0, w3dc_xform_identity()};
+    struct w3dc_anm anm = {&bone, 1, 1, 1, 0};
+    size_t anm_size = 0;
+    frames[1].rotation[2] = frames[1].rotation[3] = sqrt(0.5);
+    free(fx->s3d);
+    fx->json = animated_json;
+    if (make_stream(1, &fx->s3d, &fx->s3d_size) != 0 ||
+        w3dc_anm_write(&anm, fx->anm, sizeof fx->anm, &anm_size, NULL) != 0 ||
+        w3dc_bba_encode_animation(&clip, &bba_opt, &fx->bba, NULL) != 0)
+        return -1;
+    fx->folder.files[0] = (struct file){"quads.s3d", fx->s3d, fx->s3d_size};
+    fx->folder.files[2] = (struct file){"quads.anm", fx->anm, anm_size};
+    fx->folder.files[3] = (struct file){"quads.bba", fx->bba.data, fx->bba.size};
+    return 0;
+}
+
+static void fixture_free(struct fixture *fx)
+{
+    free(fx->s3d);
+    w3dc_bba_buffer_free(&fx->bba);
+}
+
 static int fixture_load(struct fixture *fx, struct w3dc_render_scene **scene,
                         struct w3dc_render_error *err)
 {
     struct w3dc_render_load_options opt = {count_warning, fx, NULL, 0};
-    return w3dc_render_scene_load(package_json, sizeof package_json - 1, folder_read,
-                                  &fx->folder, &opt, scene, err);
+    return w3dc_render_scene_load(fx->json, strlen(fx->json), folder_read, &fx->folder, &opt,
+                                  scene, err);
 }
 
 static const struct w3dc_render_params front = {SIDE, SIDE, 0.0, 0.0f, 0.0f, 0};
@@ -189,7 +239,7 @@ TEST(render_scene_loads_from_memory)
     ASSERT_EQ_INT(fixture_load(&fx, &scene, &err), W3DC_RENDER_OK);
     w3dc_render_scene_info(scene, &info);
     w3dc_render_scene_free(scene);
-    free(fx.s3d);
+    fixture_free(&fx);
     ASSERT_EQ_INT(info.shapes, 1);
     ASSERT_EQ_INT(info.vertices, 8);
     ASSERT_EQ_INT(info.triangles, 4);
@@ -227,7 +277,7 @@ TEST(render_draws_materials_and_texture)
     rc |= w3dc_render_pixels(ctx, scene, &p, flipped, &err);
     w3dc_render_context_destroy(ctx);
     w3dc_render_scene_free(scene);
-    free(fx.s3d);
+    fixture_free(&fx);
     ASSERT_EQ_INT(rc, 0);
     left = pixel(rgb, SIDE / 4, SIDE / 2);
     right = pixel(rgb, 3 * SIDE / 4, SIDE / 2);
@@ -260,7 +310,7 @@ TEST(render_corrupt_texture_is_a_warning)
     rc = w3dc_render_pixels(ctx, scene, &front, rgb, &err);
     w3dc_render_context_destroy(ctx);
     w3dc_render_scene_free(scene);
-    free(fx.s3d);
+    fixture_free(&fx);
     ASSERT_EQ_INT(rc, 0);
     ASSERT_EQ_INT(info.textures, 0);
     ASSERT_EQ_INT(fx.warnings, 1);
@@ -291,7 +341,7 @@ TEST(render_load_errors_name_the_file)
                   W3DC_RENDER_BAD_PACKAGE);
     ASSERT_EQ_INT(fx.folder.reads, 0);
     ASSERT(strstr(err.message, "filename") != NULL);
-    free(fx.s3d);
+    fixture_free(&fx);
 }
 
 /* Sizes outside 16..2048, a negative or non-finite time and a pitch beyond
@@ -333,7 +383,7 @@ TEST(render_params_are_checked)
     }
     w3dc_render_context_destroy(ctx);
     w3dc_render_scene_free(scene);
-    free(fx.s3d);
+    fixture_free(&fx);
 }
 
 struct job {
@@ -375,7 +425,7 @@ TEST(render_threads_share_a_scene)
     for (int i = 0; i < 2; i++)
         pthread_join(threads[i], NULL);
     w3dc_render_scene_free(scene);
-    free(fx.s3d);
+    fixture_free(&fx);
     for (int i = 0; i < 3; i++)
         ASSERT_EQ_INT(jobs[i].rc, 0);
     ASSERT_MEM_EQ(jobs[0].rgb, jobs[2].rgb, sizeof jobs[0].rgb);
@@ -406,7 +456,7 @@ TEST(render_compare_png)
     rc |= w3dc_render_poster(ctx, scene, &p, &small, &nsmall, &err);
     w3dc_render_context_destroy(ctx);
     w3dc_render_scene_free(scene);
-    free(fx.s3d);
+    fixture_free(&fx);
     if (rc == 0)
         rc = w3dc_render_compare_png(a, na, a, na, 0, &same, NULL, NULL, &err) |
              w3dc_render_compare_png(a, na, b, nb, 24, &other, &diff, &ndiff, &err);
@@ -431,4 +481,52 @@ TEST(render_compare_png)
     ASSERT(other.max_delta > 100);
     ASSERT_EQ_INT(diff_of_diff.width, SIDE);
     ASSERT_EQ_INT(diff_of_diff.height, SIDE);
+}
+
+/* The clip turns the quads by 90° about the view axis at t = 1 s: the strip
+ * stands upright (red below, blue above) where it lay across at t = 0; the
+ * clip loops after its 2 s, so t = 3 is t = 1 again; without skinning t = 1
+ * is the bind pose. */
+TEST(render_skins_at_the_clip_time)
+{
+    struct fixture fx;
+    struct w3dc_render_scene *scene = NULL;
+    struct w3dc_render_context *ctx = NULL;
+    struct w3dc_render_scene_info info;
+    struct w3dc_render_params p = front;
+    struct w3dc_render_error err;
+    static uint8_t t0[SIDE * SIDE * 3], t1[SIDE * SIDE * 3], t3[SIDE * SIDE * 3],
+        bind[SIDE * SIDE * 3];
+    const uint8_t *top, *bottom, *left;
+    int rc;
+    ASSERT_EQ_INT(fixture_init(&fx, NULL, 0), 0);
+    ASSERT_EQ_INT(fixture_animate(&fx), 0);
+    ASSERT_EQ_INT(fixture_load(&fx, &scene, &err), W3DC_RENDER_OK);
+    w3dc_render_scene_info(scene, &info);
+    ASSERT_EQ_INT(w3dc_render_context_create(&ctx, &err), W3DC_RENDER_OK);
+    rc = w3dc_render_pixels(ctx, scene, &p, t0, &err);
+    p.time = 1;
+    rc |= w3dc_render_pixels(ctx, scene, &p, t1, &err);
+    p.faults = W3DC_RENDER_FAULT_NO_SKINNING;
+    rc |= w3dc_render_pixels(ctx, scene, &p, bind, &err);
+    p.faults = 0;
+    p.time = 3;
+    rc |= w3dc_render_pixels(ctx, scene, &p, t3, &err);
+    w3dc_render_context_destroy(ctx);
+    w3dc_render_scene_free(scene);
+    fixture_free(&fx);
+    ASSERT_EQ_INT(rc, 0);
+    ASSERT_EQ_INT(info.bones, 1);
+    ASSERT_NEAR(info.clip_seconds, 2, 1e-9);
+    ASSERT_EQ_INT(fx.warnings, 0);
+    left = pixel(t0, SIDE / 4, SIDE / 2);
+    ASSERT(left[0] > 100 && left[2] < left[0] / 3);
+    left = pixel(t1, SIDE / 4, SIDE / 2);
+    ASSERT(left[0] < 80 && left[1] < 80 && left[2] < 90);  /* the backdrop */
+    top = pixel(t1, SIDE / 2, SIDE / 4);
+    bottom = pixel(t1, SIDE / 2, 3 * SIDE / 4);
+    ASSERT(top[2] > 100 && top[0] < top[2] / 3);
+    ASSERT(bottom[0] > 100 && bottom[2] < bottom[0] / 3);
+    ASSERT_MEM_EQ(t3, t1, sizeof t1);
+    ASSERT_MEM_EQ(bind, t0, sizeof t0);
 }
