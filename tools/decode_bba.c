@@ -182,7 +182,9 @@ int w3dc_decode_bba(int argc, char **argv)
     unsigned char *data = NULL;
     size_t size, pos = 0, used;
     uint32_t k = 0;
-    FILE *out = NULL;
+    char *text = NULL;
+    size_t text_size = 0;
+    FILE *mem = NULL, *out = NULL;
     int rc = 1, r;
 
     for (int i = 2; i < argc; i++) {
@@ -219,9 +221,10 @@ int w3dc_decode_bba(int argc, char **argv)
     if (clip.unknown_bones)
         fprintf(stderr, "w3dc decode: %s: warning: %u bones of the stream are not in %s\n",
                 path, (unsigned)clip.unknown_bones, anm_path);
-    if (!(out = w3dc_cli_open_output(out_path)))
+    /* the dump goes to memory first: a refused stream prints nothing */
+    if (!(mem = open_memstream(&text, &text_size)))
         goto done;
-    print_header(out, &dec->header, size);
+    print_header(mem, &dec->header, size);
     for (; pos < size; pos += used, k++) {
         r = w3dc_bba_decode_frame(dec, data + pos, size - pos, &used, &f);
         if (r != W3DC_BBA_OK) {
@@ -232,7 +235,7 @@ int w3dc_decode_bba(int argc, char **argv)
         if (f.skipped)
             fprintf(stderr, "w3dc decode: %s: warning: frame %u has the reserved type %u: "
                     "skipped\n", path, (unsigned)k, (unsigned)f.type);
-        print_frame(out, &dec->header, &f, k, pos, used);
+        print_frame(mem, &dec->header, &f, k, pos, used);
         if (w3dc_pose_clip_add_frame(&clip, &f, &perr) != W3DC_POSE_OK) {
             fprintf(stderr, "w3dc decode: %s: frame %u: %s\n", path, (unsigned)k,
                     w3dc_pose_strerror(perr.result));
@@ -244,15 +247,21 @@ int w3dc_decode_bba(int argc, char **argv)
         fprintf(stderr, "w3dc decode: %s: %s\n", path, w3dc_bba_strerror(r));
         goto done;
     }
-    if (print_poses(out, &clip, anm_path != NULL) != 0) {
+    if (print_poses(mem, &clip, anm_path != NULL) != 0 || (fputs("end\n", mem), fclose(mem))) {
+        mem = NULL;
         fprintf(stderr, "w3dc decode: %s: out of memory\n", path);
         goto done;
     }
-    fputs("end\n", out);
-    rc = ferror(out) ? 1 : 0;
+    mem = NULL;
+    if (!(out = w3dc_cli_open_output(out_path)))
+        goto done;
+    rc = fwrite(text, 1, text_size, out) == text_size && fflush(out) == 0 ? 0 : 1;
 done:
+    if (mem)
+        fclose(mem);
     if (out && out != stdout && fclose(out) != 0)
         rc = 1;
+    free(text);
     w3dc_pose_clip_free(&clip);
     w3dc_pose_skeleton_free(&skel);
     if (dec)

@@ -3,7 +3,7 @@
 # references.
 #   - `w3dc decode` of streams written by ../shared/tools/bba_ref.py prints
 #     the values bba_ref.py decodes (both coding modes);
-#   - `w3dc decode` refuses corrupt streams with exit 1 and a message;
+#   - `w3dc decode` refuses corrupt streams with exit 1, a message and no dump;
 #   - CesiumMan end to end: `w3dc pack` -> .s3d/.anm/.bba -> `w3dc pose`
 #     matches an independent glTF skinning of the source (gltf_skin.py) at
 #     several times, looping included; a wrong time must not match.
@@ -37,9 +37,9 @@ fi
 if [ -e "$tmp/ref1.bba" ]; then
     size=$(stat -c %s "$tmp/ref1.bba")
     head -c $((size - 3)) "$tmp/ref1.bba" >"$tmp/cut.bba"
-    "$w3dc" decode "$tmp/cut.bba" >/dev/null 2>"$tmp/cut.err"
+    "$w3dc" decode "$tmp/cut.bba" >"$tmp/cut.out" 2>"$tmp/cut.err"
     rc=$?
-    [ $rc = 1 ] && grep -q 'runs past the end' "$tmp/cut.err" &&
+    [ $rc = 1 ] && [ ! -s "$tmp/cut.out" ] && grep -q 'runs past the end' "$tmp/cut.err" &&
         t_pass "decode_truncated: exit 1, $(cat "$tmp/cut.err")" || t_fail "decode_truncated (exit $rc)"
     printf 'BBA2' >"$tmp/magic.bba"
     "$w3dc" decode "$tmp/magic.bba" >/dev/null 2>"$tmp/magic.err"
