@@ -148,7 +148,7 @@ int w3dc_anm_hierarchy(const struct w3dc_anm *anm, int32_t *parent_index, uint32
  * file holds local transforms (global = global[parent] · local); with 0 it
  * holds global ones (local = global[parent]^-1 · global).  Validates first;
  * W3DC_ANM_SINGULAR names a bone whose matrix has no inverse (a zero scale).
- * Any of the arrays may be NULL. */
+ * All three arrays are needed (local coordinates 0 uses the inverses). */
 int w3dc_anm_bind(const struct w3dc_anm *anm, w3dc_mat4 *local, w3dc_mat4 *global,
                   w3dc_mat4 *inverse_bind, struct w3dc_anm_error *err);
 

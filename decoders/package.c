@@ -257,6 +257,11 @@ static void read_material(struct parser *p, const cJSON *json, const struct path
                                 "per material), got an array");
     }
     read_string(p, json, "texture", at, 1, &m->texture);
+    /* The seed's template writes "texture": "" for a material without one. */
+    if (m->texture && !m->texture[0]) {
+        free(m->texture);
+        m->texture = NULL;
+    }
     read_numbers(p, json, "diffuse", at, m->diffuse, 3);
     read_numbers(p, json, "emissive", at, m->emissive, 3);
     read_numbers(p, json, "specular", at, m->specular, 3);

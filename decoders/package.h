@@ -85,7 +85,8 @@ struct cJSON;
 
 /* Seed §3.4; absent fields take the seed's defaults (VRML97 Material). */
 struct w3dc_package_material {
-    char *texture; /* the one texture of the sub-mesh (seed §2), or NULL */
+    char *texture; /* the one texture of the sub-mesh (seed §2), or NULL
+                      (absent, null or "", as in the seed's template) */
     double diffuse[3], emissive[3], specular[3];
     double ambient, shininess, transparency;
     struct cJSON *unknown; /* fields the seed does not define, or NULL */

@@ -177,6 +177,54 @@ TEST(anm_truncation_sweep)
     ASSERT_EQ_INT(parse_copy(file, 205, 0, bones, 2, &anm, &err), 0);
 }
 
+/* The same prefixes with the AnimationAtom size set to the prefix length,
+ * so that the inner atoms are what runs past the end: each must fail. */
+TEST(anm_inner_truncation_sweep)
+{
+    struct bytes o;
+    struct w3dc_anm_bone bones[3];
+    struct w3dc_anm anm;
+    struct w3dc_anm_error err;
+    put_file(&o, 3, (const int32_t[]){0, 1, 2}, (const int32_t[]){-1, 0, 1});
+    for (size_t len = 16; len < o.n; len++) {
+        struct bytes cut = o;
+        cut.n = len;
+        patch_u32(&cut, 7, (uint32_t)len);
+        for (int lenient = 0; lenient < 2; lenient++)
+            if (parse_copy(cut.b, cut.n, lenient, bones, 3, &anm, &err) == 0) {
+                test__fail(__FILE__, __LINE__, "prefix %zu parsed (lenient %d)", len, lenient);
+                return;
+            }
+    }
+}
+
+/* Every byte of a valid file flipped, one at a time: any result but a
+ * crash (ASan) or a half-filled output. */
+TEST(anm_byte_flip_sweep)
+{
+    struct bytes o;
+    struct w3dc_anm_bone bones[3];
+    struct w3dc_anm anm;
+    w3dc_mat4 m[9];
+    size_t parsed = 0;
+    put_file(&o, 3, (const int32_t[]){0, 1, 2}, (const int32_t[]){-1, 0, 1});
+    for (size_t i = 0; i < o.n; i++) {
+        struct bytes flip = o;
+        flip.b[i] ^= 0xFF;
+        for (int lenient = 0; lenient < 2; lenient++) {
+            if (parse_copy(flip.b, flip.n, lenient, bones, 3, &anm, NULL) != 0) {
+                ASSERT_EQ_INT(anm.bone_count, 0);
+                continue;
+            }
+            parsed++;
+            ASSERT_EQ_INT(anm.bone_count, 3);
+            (void)w3dc_anm_bind(&anm, m, m + 3, m + 6, NULL);
+        }
+    }
+    /* The atom ids and float bytes are free: many flips still parse. */
+    ASSERT(parsed > 0);
+}
+
 /* Every field of the example is byte-swapped: strict refuses the file
  * (the tag reads 'MNA'); lenient reads the same skeleton. */
 static void swap(unsigned char *p, size_t n)

@@ -153,7 +153,8 @@ TEST(package_round_trip)
         " \"s/k.anm\", \"bba_streams\": [{\"name\": \"walk\", \"fileName\": \"w.bba\","
         " \"loop\": true}, {\"name\": \"run\", \"fileName\": \"r.bba\"}], \"fps\": 30}},"
         " {\"filename\": \"n.s3d\", \"transform\": [1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1],"
-        " \"materials\": [{\"texture\": \"t\\u00e9.png\"}]}], \"author\": {\"x\": [1, {}]}},"
+        " \"materials\": [{\"texture\": \"t\\u00e9.png\"}, {\"texture\": \"\"}]}],"
+        " \"author\": {\"x\": [1, {}]}},"
         " \"v\": 2}",
     };
     for (size_t k = 0; k < sizeof inputs / sizeof *inputs; k++) {
@@ -176,6 +177,8 @@ TEST(package_round_trip)
             ASSERT_EQ_INT(b.shapes[0].animation->stream_count, 2);
             ASSERT(b.shapes[0].materials[0].texture == NULL);
             ASSERT_EQ_STR(b.shapes[1].materials[0].texture, "t\xc3\xa9.png");
+            /* An empty texture is no texture, as in the seed's template. */
+            ASSERT(b.shapes[1].materials[1].texture == NULL);
             ASSERT(strstr(t1, "\"loop\": true") && strstr(t1, "\"fps\": 30") &&
                    strstr(t1, "\"v\": 2") && strstr(t1, "\"author\": {\"x\":[1,{}]}"));
         }
