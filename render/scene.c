@@ -120,48 +120,40 @@ static int load_mesh(struct loader *l, struct w3dc__shape *shape, const char *na
 }
 
 /* The index of the texture file `name` in the scene, loading it on first
- * use; -1 (with a warning) when it cannot be read or decoded, so that the
- * sub-mesh is drawn with its diffuse colour.  Only running out of memory
- * fails the load. */
-static int load_texture(struct loader *l, const char *name, int *index)
+ * use; -1 (with a warning) when it cannot be read or decoded, whatever the
+ * reason, so that the sub-mesh is drawn with its diffuse colour. */
+static int texture_index(struct loader *l, const char *name)
 {
     struct w3dc_render_scene *s = l->scene;
     struct w3dc__texture *t;
     uint32_t max_side = l->opt && l->opt->max_texture_side ? l->opt->max_texture_side
                                                             : DEFAULT_MAX_TEXTURE_SIDE;
-    struct w3dc_render_error ignored;
     uint8_t *data;
     size_t size;
-    char msg[200];
-    *index = -1;
+    char msg[200] = "read failed";
+    int index = -1;
     for (uint32_t i = 0; i < s->ntextures; i++)
-        if (strcmp(l->texture_names[i], name) == 0) {
-            *index = s->textures[i].rgba ? (int)i : -1;
-            return 0;
-        }
+        if (strcmp(l->texture_names[i], name) == 0)
+            return s->textures[i].rgba ? (int)i : -1;
     if (s->ntextures == W3DC__MAX_TEXTURES || strlen(name) >= sizeof l->texture_names[0]) {
-        warnf(l, "%s: texture skipped (more than %d textures, or a long name)", name,
+        warnf(l, "texture %s: skipped (more than %d textures, or a long name)", name,
               W3DC__MAX_TEXTURES);
-        return 0;
+        return -1;
     }
     t = &s->textures[s->ntextures];
     snprintf(l->texture_names[s->ntextures], sizeof l->texture_names[0], "%s", name);
     s->ntextures++;
-    {
-        struct loader quiet = *l;
-        quiet.err = &ignored;
-        if (read_file(&quiet, name, &data, &size) != 0) {
-            warnf(l, "texture %s", ignored.message);
-            return 0;
-        }
+    if (l->read(l->read_user, name, &data, &size, msg, sizeof msg) != 0) {
+        warnf(l, "texture %s: %s; drawn without it", name, msg);
+        return -1;
     }
     if (w3dc__image_decode(data, size, 4, max_side, &t->rgba, &t->width, &t->height, msg,
                            sizeof msg) != 0)
         warnf(l, "texture %s: %s; drawn without it", name, msg);
     else
-        *index = (int)(s->ntextures - 1);
+        index = (int)(s->ntextures - 1);
     free(data);
-    return 0;
+    return index;
 }
 
 /* ---- skeleton and clip ---------------------------------------------------- */
@@ -318,9 +310,8 @@ static int load_shape(struct loader *l, const struct w3dc_package_shape *ps,
     shape->nmaterials = (uint32_t)ps->material_count;  /* <= package max_materials */
     for (size_t i = 0; i < ps->material_count; i++) {
         material_from_package(&ps->materials[i], &shape->materials[i]);
-        if (ps->materials[i].texture &&
-            (rc = load_texture(l, ps->materials[i].texture, &shape->materials[i].texture)) != 0)
-            return rc;
+        if (ps->materials[i].texture)
+            shape->materials[i].texture = texture_index(l, ps->materials[i].texture);
     }
     rc = load_mesh(l, shape, ps->filename, ps->animation ? nbones : 0, shape->nmaterials);
     if (rc != 0 || !ps->animation)
