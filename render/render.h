@@ -13,15 +13,20 @@
  *   params   what to draw: the image size, the time in the clip, the orbit
  *            angles.
  *
- * The picture: the scene at time `time` of the first clip of every animated
- * shape (CPU skinning with 4 weights, BBA.md §6.5; t = 0 is the clip's first
- * frame, the clip loops), placed by each shape's transform, seen by a camera
- * that orbits the centre of the posed bounding box at yaw/pitch and frames
- * its bounding sphere; lit like the viewer (a key, a fill and a rim light in
- * camera space plus ambient) with the VRML material of each sub-mesh
- * (ISO/IEC 14772-1 §4.14: diffuse, emissive, specular, ambientIntensity,
- * shininess, transparency; an RGB texture replaces the diffuse colour);
- * over a vertical gradient, supersampled and box-filtered.
+ * The picture: the scene at time `time` of the first clip of the animated
+ * shape (CPU skinning with 4 weights, pose.h, BBA.md §6.5; t = 0 is the
+ * clip's first frame, the clip loops), placed by each shape's transform,
+ * seen by a perspective camera that orbits the centre of the posed bounding
+ * box at yaw/pitch (the viewer's convention) from where the box's corners
+ * just fit; lit like the viewer (www/js/shaders.js: key and fill lights that
+ * follow the camera, a sky/ground hemisphere as ambient light, a filmic
+ * curve) with the VRML material of each sub-mesh (ISO/IEC 14772-1 §4.14:
+ * diffuse, emissive, specular, ambientIntensity, shininess, transparency;
+ * an RGB texture replaces the diffuse colour), transparent sub-meshes
+ * blended after the opaque ones; over the viewer's gradient backdrop with a
+ * soft contact shadow; 3x3 supersampled up to 512 px, 2x2 above, then
+ * box-filtered.  Deterministic: the same scene and params give the same
+ * pixels on the same Mesa build.
  *
  * Server use (a libuv thread pool):
  *   at startup or first use       w3dc_render_scene_load_file() per object
@@ -134,7 +139,9 @@ int w3dc_render_scene_load(const void *package, size_t size,
                            struct w3dc_render_error *err);
 
 /* The same for the package file at `path`, whose files are read from its
- * folder; names that are absolute or contain a ".." segment are refused.
+ * folder; a name that w3dc_package_url_problem refuses (absolute, "..",
+ * a scheme, ...) never reaches the file system.  err->message names the
+ * file that failed, except the package itself (the caller has its path).
  * This and its reader are the only file I/O of the module. */
 int w3dc_render_scene_load_file(const char *path,
                                 const struct w3dc_render_load_options *options,
@@ -157,8 +164,12 @@ void w3dc_render_scene_info(const struct w3dc_render_scene *scene,
 
 struct w3dc_render_context;
 
-/* Creates a context (GL context, shaders, scratch memory).  Returns 0 or
- * W3DC_RENDER_NO_CONTEXT / NO_MEMORY; err may be NULL. */
+/* Creates a context (GL context, shaders, framebuffer object).  Returns 0
+ * or W3DC_RENDER_NO_CONTEXT / NO_MEMORY; err may be NULL.  Creating one
+ * takes well under a second, and llvmpipe compiles its shader variants at a
+ * context's first render (about a second more), so keep contexts for the
+ * life of the worker.  A context holds the framebuffer of its last render while that
+ * is at most 1024 px (about 50 MiB); larger renders give it back. */
 int w3dc_render_context_create(struct w3dc_render_context **ctx,
                                struct w3dc_render_error *err);
 
@@ -168,7 +179,10 @@ void w3dc_render_context_destroy(struct w3dc_render_context *ctx);
 
 /* Renders the scene into rgb, width * height * 3 bytes, rows top to bottom.
  * Returns 0, W3DC_RENDER_BAD_SIZE / BAD_PARAMS for out-of-range params
- * (checked before any work), NO_MEMORY or GL_ERROR.  err may be NULL. */
+ * (checked before any work), NO_MEMORY, NO_CONTEXT (the context cannot be
+ * made current) or GL_ERROR.  err may be NULL.  Peak memory: about 12
+ * bytes per sample (3x3 or 2x2 samples a pixel): 7 MiB at 256 px, 48 MiB
+ * at 1024, 192 MiB at 2048. */
 int w3dc_render_pixels(struct w3dc_render_context *ctx,
                        const struct w3dc_render_scene *scene,
                        const struct w3dc_render_params *params, uint8_t *rgb,

@@ -483,7 +483,7 @@ int w3dc_render_scene_load_file(const char *path, const struct w3dc_render_load_
     memcpy(dir, path, dir_len);
     dir[dir_len] = '\0';
     if (read_path(path, &json, &size, msg, sizeof msg) != 0)
-        return w3dc__render_fail(err, W3DC_RENDER_IO, "%s: %s", path, msg);
+        return w3dc__render_fail(err, W3DC_RENDER_IO, "%s", msg);  /* the caller has the path */
     rc = w3dc_render_scene_load(json, size, folder_read, dir, options, scene, err);
     free(json);
     return rc;
