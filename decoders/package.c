@@ -401,6 +401,10 @@ int w3dc_package_parse(const char *text, size_t size, const struct w3dc_package_
         problem(p.report, "", "%zu bytes, over the limit of %zu", size, p.opt.max_bytes);
         return W3DC_PACKAGE_TOO_LARGE;
     }
+    /* RFC 8259 §8.1: a parser may ignore a byte order mark; some editors
+     * on Windows write one. */
+    if (size >= 3 && memcmp(text, "\xEF\xBB\xBF", 3) == 0)
+        text += 3, size -= 3;
     root = cJSON_ParseWithLengthOpts(text, size, &end, 0);
     if (!root) {
         size_t at = end && end >= text && end <= text + size ? (size_t)(end - text) : 0;

@@ -82,6 +82,14 @@ TEST(package_figure2_validates)
     ASSERT_EQ_STR(s->animation->streams[0].file_name, "rabbit_0_0.bba");
     w3dc_package_free(&pkg);
     ASSERT(pkg.shapes == NULL);
+    /* With a UTF-8 byte order mark in front. */
+    {
+        static char bom[sizeof figure2 + 3] = "\xEF\xBB\xBF";
+        memcpy(bom + 3, figure2, sizeof figure2);
+        ASSERT_EQ_INT(parse(bom, NULL, &pkg, &report), W3DC_PACKAGE_OK);
+        ASSERT_EQ_STR(pkg.name, "rabbit");
+        w3dc_package_free(&pkg);
+    }
     /* One stream: valid under strict too. */
     ASSERT_EQ_INT(parse(figure2, &(struct w3dc_package_options){.strict = 1}, &pkg, &report),
                   W3DC_PACKAGE_OK);
