@@ -2,6 +2,7 @@
  * every problem reported by JSON path, value checks, and a writer. */
 #include "package.h"
 
+#include <assert.h>
 #include <cJSON.h>
 #include <math.h>
 #include <stdarg.h>
@@ -195,6 +196,7 @@ static void read_numbers(struct parser *p, const cJSON *json, const char *key,
     struct path f = path_key(at, key);
     double values[16];
     int ok = 1;
+    assert(n <= 16);
     if (!v)
         return;
     if (!cJSON_IsArray(v) || cJSON_GetArraySize(v) != n) {
