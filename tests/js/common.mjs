@@ -42,6 +42,11 @@ export function w3dcDecodes(ext) {
   return r.status === 0 && r.stdout.split('\n').some((l) => l.trim() === ext);
 }
 
+/** Whether this w3dc has the subcommand (its --help succeeds). */
+export function w3dcHas(command) {
+  return !!w3dc && runW3dc([command, '--help']).status === 0;
+}
+
 /** python3, when present. */
 export const python3 = (() => {
   const r = spawnSync('python3', ['--version']);

@@ -12,7 +12,7 @@ import { parse as parsePackage } from '../../www/js/decoders/package.js';
 import { decode, vertexLayout } from '../../www/js/decoders/sc3dmc.js';
 import { parse as parseAnm } from '../../www/js/decoders/anm.js';
 import { clipDecode, matrices, normalMatrices, skeleton, skin } from '../../www/js/decoders/pose.js';
-import { readBytes, runW3dc, shared, sharedPath, w3dc } from './common.mjs';
+import { readBytes, runW3dc, shared, sharedPath, w3dcDecodes, w3dcHas } from './common.mjs';
 import { sc3dmcDump, stripComments } from './dump.mjs';
 
 const MODELS = ['CesiumMan', 'Fox'];
@@ -32,7 +32,7 @@ function extent(p) {
   return hi - lo;
 }
 
-test('pipeline: packed characters decode, pose and skin in JS', { skip: !w3dc ? 'w3dc not in $W3DC_BIN' : !shared ? 'no ../shared' : false }, async (t) => {
+test('pipeline: packed characters decode, pose and skin in JS', { skip: !shared ? 'no ../shared' : !w3dcHas('pack') || !w3dcDecodes('.s3d') ? 'w3dc pack / decode .s3d not in $W3DC_BIN' : false }, async (t) => {
   for (const model of MODELS) {
     await t.test(`pipeline ${model}`, () => {
       const dir = pack(model);
