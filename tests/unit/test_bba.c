@@ -902,3 +902,49 @@ TEST(bba_python_cross)
     }
     rmdir(dir);
 }
+
+/* I-frames are random access points: the stream cut before its second
+ * I-frame (header + the frames from there on, numOutputFrames 0) decodes
+ * to the same poses as the whole stream from that frame on. */
+TEST(bba_encode_random_access)
+{
+    enum { NB = 5, NF = 90 };
+    static struct w3dc_bba_trs initial[NB], samples[NF * NB];
+    static double init9[NB][9], whole[NF * NB][9], part[NF * NB][9];
+    static uint32_t types[NF];
+    const uint16_t ids[NB] = {0, 1, 2, 3, 4};
+    struct w3dc_bba_animation an = {NB, ids, NULL, initial, NF, samples, 30, 1};
+    smooth_samples(initial, samples, NB, NF);
+    for (unsigned b = 0; b < NB; b++) {
+        for (int a = 0; a < 3; a++) {
+            init9[b][a] = initial[b].translation[a];
+            init9[b][6 + a] = initial[b].scale[a];
+        }
+        w3dc_bba_euler_from_quat(0, initial[b].rotation, init9[b] + 3);
+    }
+    for (unsigned mode = 0; mode < 2; mode++) {
+        struct w3dc_bba_encode_options o = W3DC_BBA_ENCODE_DEFAULTS;
+        struct w3dc_bba_buffer out = {0}, cut = {0};
+        struct w3dc_bba_header h;
+        size_t pos;
+        o.coding_mode = (uint8_t)mode;
+        o.intra_interval = 40;
+        ASSERT_EQ_INT(w3dc_bba_encode_animation(&an, &o, &out, NULL), 0);
+        ASSERT_EQ_INT(decode_to_poses(&out, (const double (*)[9])init9, NB, whole, types), 0);
+        ASSERT_EQ_INT(w3dc_bba_probe(out.data, out.size, NULL, &h), 0);
+        pos = h.size;
+        for (int f = 0; f < 40; f++) /* skip 40 frames by their frameSize */
+            pos += 4 + ((size_t)out.data[pos] << 24 | (size_t)out.data[pos + 1] << 16 |
+                        (size_t)out.data[pos + 2] << 8 | out.data[pos + 3]);
+        ASSERT_EQ_INT(out.data[pos + 4], W3DC_BBA_FRAME_I);
+        cut.data = malloc(h.size + out.size - pos);
+        cut.size = h.size + out.size - pos;
+        memcpy(cut.data, out.data, h.size);
+        memset(cut.data + 16, 0, 4); /* numOutputFrames: unknown */
+        memcpy(cut.data + h.size, out.data + pos, out.size - pos);
+        ASSERT_EQ_INT(decode_to_poses(&cut, (const double (*)[9])init9, NB, part, types), 0);
+        ASSERT_MEM_EQ(part, whole[40 * NB], (NF - 40) * NB * sizeof part[0]);
+        free(cut.data);
+        w3dc_bba_buffer_free(&out);
+    }
+}
