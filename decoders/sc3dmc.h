@@ -79,11 +79,16 @@ struct w3dc_sc3dmc_limits {
     uint32_t max_triangles;
     uint32_t max_attributes;  /* float + integer attribute arrays */
     size_t max_bytes;         /* output arrays + scratch of one decode */
+    /* Triangles around one vertex (the header's maxV2T).  Prediction visits
+     * the neighbourhoods of neighbours, so decode work is bounded by
+     * O(ntriangles x max_valence); a hostile stream cannot make it
+     * quadratic in the mesh size. */
+    uint32_t max_valence;
 };
 /* Generous defaults for content served by w3dc (16M vertices, 32M
- * triangles, 64 attributes, 2 GiB). */
+ * triangles, 64 attributes, 2 GiB, valence 4096). */
 #define W3DC_SC3DMC_LIMITS_DEFAULT                                              \
-    { 16u << 20, 32u << 20, 64, (size_t)2 << 30 }
+    { 16u << 20, 32u << 20, 64, (size_t)2 << 30, 4096 }
 
 /* Caller allocator; NULL (or a NULL struct pointer) = libc malloc/free.
  * alloc returns NULL on failure. */

@@ -241,6 +241,8 @@ static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3d
     *maxv2t = hr_u32(&h, "maxV2T");
     hr_check(&h, *maxv2t <= info->ntriangles && (info->ntriangles == 0 || *maxv2t > 0),
              W3DC_SC3DMC_BAD_HEADER, "maxV2T", *maxv2t);
+    hr_check(&h, *maxv2t <= lim->max_valence, W3DC_SC3DMC_OVER_LIMIT,
+             "maxV2T (triangles around a vertex)", *maxv2t);
     hr_check(&h, 3 * (uint64_t)info->ntriangles <= (uint64_t)info->ncoord * *maxv2t,
              W3DC_SC3DMC_BAD_HEADER, "more triangles than ncoord x maxV2T allows",
              info->ntriangles);

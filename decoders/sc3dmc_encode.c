@@ -260,13 +260,16 @@ static void min_max(const float *v, uint32_t n, uint32_t dim, int qmode, float *
     }
 }
 
-/* trunc(x) for the quantizer; out-of-range values (a degenerate range)
- * are clamped instead of being undefined behaviour. */
-static int32_t to_int(float x)
+/* trunc(x) for the quantizer, clamped to [0, top].  Real data stays below
+ * top (the reference's own results, 2^q included, which float rounding can
+ * reach above 24 bits); only a degenerate range (a step that overflows to
+ * infinity, e.g. denormal extents) is clamped, so that every residual,
+ * parallelograms included, fits the 32 bits of the escape code. */
+static int32_t to_int(float x, uint32_t top)
 {
     if (!(x >= 0.0f))
         return 0;
-    return x >= 2147483647.0f ? INT32_MAX : (int32_t)x;
+    return x >= (float)top ? (int32_t)top : (int32_t)x;
 }
 
 /* out[v] = Q(values[inv[v]]): decoded order. */
@@ -274,14 +277,15 @@ static void quantize(const float *values, const uint32_t *inv, uint32_t n, uint3
                      const float *min, const float *max, uint32_t qbits, int32_t *out)
 {
     float delta[W3DC_SC3DMC_MAX_DIM];
+    uint32_t qmax = (1u << qbits) - 1, top = qbits >= 30 ? (1u << 30) - 1 : 1u << qbits;
     for (uint32_t d = 0; d < dim; d++) {
         float r = max[d] - min[d];
-        delta[d] = r > 0 ? (float)((1u << qbits) - 1) / r : 1.0f;
+        delta[d] = r > 0 ? (float)qmax / r : 1.0f;
     }
     for (uint32_t v = 0; v < n; v++) {
         const float *x = values + (size_t)inv[v] * dim;
         for (uint32_t d = 0; d < dim; d++)
-            out[(size_t)v * dim + d] = to_int((x[d] - min[d]) * delta[d] + 0.5f);
+            out[(size_t)v * dim + d] = to_int((x[d] - min[d]) * delta[d] + 0.5f, top);
     }
 }
 

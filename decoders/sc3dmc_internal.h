@@ -5,6 +5,7 @@
 #ifndef W3DC_SC3DMC_INTERNAL_H
 #define W3DC_SC3DMC_INTERNAL_H
 
+#include <assert.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -201,6 +202,7 @@ void w3dc__out_uv(struct w3dc__buf *b, uint32_t v);
 
 static inline uint32_t w3dc__zz(int64_t v)
 {
+    assert(v >= -((int64_t)1 << 31) && v < ((int64_t)1 << 31));
     return v >= 0 ? (uint32_t)(2 * v) : (uint32_t)(-2 * v - 1);
 }
 

@@ -16,7 +16,7 @@
     } while (0)
 
 /* Small limits keep each run fast. */
-static const struct w3dc_sc3dmc_limits limits = {1u << 16, 1u << 17, 16, 64u << 20};
+static const struct w3dc_sc3dmc_limits limits = {1u << 16, 1u << 17, 16, 64u << 20, 1024};
 
 static unsigned char *reencode(const struct w3dc_sc3dmc_mesh *m, size_t *size)
 {

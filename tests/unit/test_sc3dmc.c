@@ -447,6 +447,9 @@ TEST(sc3dmc_hostile_distinct_codes)
     lim = (struct w3dc_sc3dmc_limits)W3DC_SC3DMC_LIMITS_DEFAULT;
     lim.max_bytes = 1000;
     ASSERT_EQ_INT(decode_code(s, size, &lim), W3DC_SC3DMC_OVER_LIMIT);
+    lim = (struct w3dc_sc3dmc_limits)W3DC_SC3DMC_LIMITS_DEFAULT;
+    lim.max_valence = 5;  /* the grid has vertices with 6 triangles */
+    ASSERT_EQ_INT(decode_code(s, size, &lim), W3DC_SC3DMC_OVER_LIMIT);
     memcpy(c, s, size);
     put_u32(c + 0x0e, 0x7FFFFFFF);  /* ncoord far beyond what the bytes can hold */
     lim.max_vertices = UINT32_MAX;
