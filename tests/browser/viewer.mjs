@@ -65,8 +65,10 @@ async function open(context, url) {
     return { page, errors, state };
 }
 
+// The canvas's own pixels (no overlay panels), as drawn last.
 async function canvasShot(page, name) {
-    const png = await page.locator('#canvas').screenshot();
+    const url = await page.evaluate(() => document.getElementById('canvas').toDataURL('image/png'));
+    const png = Buffer.from(url.slice(url.indexOf(',') + 1), 'base64');
     writeFileSync(join(SHOTS, name + '.png'), png);
     return readPng(png);
 }
@@ -198,7 +200,7 @@ async function testFallbacks(context) {
         // The float-texture bone palette must draw what the uniform one does.
         const shots = {}, modes = {};
         for (const palette of ['uniform', 'texture']) {
-            const { page, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&decode=server&palette=${palette}`);
+            const { page, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&decode=client&palette=${palette}`);
             modes[palette] = state.stats && state.stats.paletteMode;
             if (state.ready) {
                 await page.evaluate(t => __w3dc.seek(t), T_SHOT);

@@ -1,5 +1,9 @@
-// Entry point: `/` shows the catalog, `/?object=ID[&decode=auto|client|server]`
-// shows one object.
+// Entry point: `/` shows the catalog, `/?object=ID` shows one object.
+// Parameters of the object page:
+//   decode=auto|client|server   force where the streams are decoded
+//   webgl=2|1|0                 use at most this WebGL (0: the poster)
+//   palette=auto|uniform|texture  where the bone palette lives (testing)
+//   nojsdecoders=1              report no JS decoders (testing the server path)
 
 import { showCatalog } from './catalog.js';
 import { showObject } from './viewer.js';
@@ -31,7 +35,8 @@ if (id) {
     $('crumb').hidden = false;
     $('title').textContent = id;
     const panel = $('stats-panel'), toggle = $('stats-toggle');
-    if (matchMedia('(max-width: 640px)').matches) {
+    // Narrow screens start with the stats folded away so the model has the room.
+    if (matchMedia('(max-width: 999px)').matches) {
         panel.classList.add('collapsed');
         toggle.setAttribute('aria-expanded', 'false');
     }

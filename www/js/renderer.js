@@ -286,16 +286,16 @@ export class Renderer {
 
         gl.enable(gl.DEPTH_TEST);
         gl.depthFunc(gl.LEQUAL);
-        const draws = [];
-        scene.shapes.forEach((shape, si) => {
-            for (const sub of shape.mesh.submeshes) {
-                const mat = shape.materials[sub.material] || shape.materials[0];
-                draws.push({ shape, si, sub, mat, transparent: mat.transparency > 0 });
-            }
-        });
-        draws.sort((a, b) => a.transparent - b.transparent);
+        if (!scene.draws) {
+            // One draw per sub-mesh, the transparent ones last.
+            scene.draws = scene.shapes.flatMap((shape, si) => shape.mesh.submeshes.map(sub => {
+                const k = sub.material < shape.materials.length ? sub.material : 0;
+                const mat = shape.materials[k];
+                return { shape, si, sub, mat, k, transparent: mat.transparency > 0 };
+            })).sort((a, b) => a.transparent - b.transparent);
+        }
         let bound = null;
-        for (const d of draws) {
+        for (const d of scene.draws) {
             if (bound !== d.shape) {
                 this.bindShape(d.shape, palettes[d.si], cpuSkin, camera, key, fill);
                 bound = d.shape;
@@ -352,7 +352,7 @@ export class Renderer {
         gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, g.index);
     }
 
-    drawSubmesh({ shape, sub, mat }) {
+    drawSubmesh({ shape, sub, mat, k }) {
         const gl = this.gl, g = shape.gpu;
         const prog = this.modelProgram(g.mode === 'cpu' ? 'static' : g.mode), u = prog.u;
         gl.uniform3fv(u.uDiffuse, mat.diffuse);
@@ -361,7 +361,8 @@ export class Renderer {
         gl.uniform1f(u.uAmbient, mat.ambient);
         gl.uniform1f(u.uShininess, mat.shininess);
         gl.uniform1f(u.uAlpha, 1 - mat.transparency);
-        const tex = g.textures[sub.material] || null;
+        // A texture needs coordinates; without them the diffuse colour shows.
+        const tex = g.uv ? g.textures[k] : null;
         gl.uniform1f(u.uHasTexture, tex ? 1 : 0);
         gl.bindTexture(gl.TEXTURE_2D, tex || this.white);
         if (mat.transparency > 0) {

@@ -39,7 +39,6 @@ export async function showObject(id, params) {
         view.scene.hidden = !on;
         view.renderFrame();
     };
-    hook.setClip = name => { view.clipName = name; view.time = 0; view.dirty = true; };
     try {
         await view.start();
     } catch (e) {
@@ -115,7 +114,7 @@ class Viewer {
         const badge = $('path-badge');
         badge.hidden = false;
         badge.textContent = path === 'client' ? 'decoded here' : 'decoded on server';
-        badge.classList.toggle('server', path === 'server');
+        badge.classList.toggle('badge-server', path === 'server');
 
         // Downloads, all at once, each URL once (shapes may share a texture
         // or, as instances, a mesh); the bar counts body bytes against the
@@ -253,8 +252,11 @@ class Viewer {
         img.alt = `Poster of ${manifest && manifest.name || this.id}`;
         img.hidden = false;
         img.addEventListener('load', () => { hook.ready = true; }, { once: true });
-        img.addEventListener('error', () => this.fail(new LoadError('poster', `no poster at ${url}`,
-            'This browser cannot render 3D and the server has no poster for this object.')), { once: true });
+        img.addEventListener('error', () => {
+            img.hidden = true;
+            this.fail(new LoadError('poster', `no poster at ${url}`,
+                'This browser cannot render 3D and the server has no poster for this object.'));
+        }, { once: true });
         img.src = url;
         hook.path = 'poster';
         this.stats.set('path', 'poster');
@@ -262,7 +264,7 @@ class Viewer {
         const badge = $('path-badge');
         badge.hidden = false;
         badge.textContent = 'poster';
-        badge.classList.add('poster');
+        badge.classList.add('badge-poster');
     }
 
     clipOf(shape) {
@@ -376,7 +378,7 @@ class Viewer {
         link('Retry', location.pathname + location.search, true);
         // The other decode path helps when a stream failed, not when the
         // object itself is unknown.
-        for (const other of what === 'manifest' ? [] : ['client', 'server']) {
+        for (const other of what === 'manifest' || what === 'poster' ? [] : ['client', 'server']) {
             if (this.path === other || here.get('decode') === other) continue;
             here.set('decode', other);
             link(`Decode on the ${other}`, '/?' + here.toString());
