@@ -530,3 +530,36 @@ TEST(render_skins_at_the_clip_time)
     ASSERT_MEM_EQ(t3, t1, sizeof t1);
     ASSERT_MEM_EQ(bind, t0, sizeof t0);
 }
+
+/* A stream cut short fails the load with the code of its kind and its file
+ * name, and leaves no scene (every prefix, so that ASan sees each edge). */
+TEST(render_truncated_streams_fail_cleanly)
+{
+    static const struct {
+        int file, result;
+        const char *name;
+    } cases[] = {
+        {0, W3DC_RENDER_BAD_MESH, "quads.s3d"},
+        {2, W3DC_RENDER_BAD_SKELETON, "quads.anm"},
+        {3, W3DC_RENDER_BAD_ANIMATION, "quads.bba"},
+    };
+    struct fixture fx;
+    struct w3dc_render_error err;
+    ASSERT_EQ_INT(fixture_init(&fx, NULL, 0), 0);
+    ASSERT_EQ_INT(fixture_animate(&fx), 0);
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0] && !test__failed; c++) {
+        struct file *f = &fx.folder.files[cases[c].file];
+        size_t full = f->size;
+        for (size_t n = 0; n < full && !test__failed; n++) {
+            struct w3dc_render_scene *scene = (void *)&fx;
+            int rc;
+            f->size = n;
+            rc = fixture_load(&fx, &scene, &err);
+            if (rc != cases[c].result || scene || !strstr(err.message, cases[c].name))
+                test__fail(__FILE__, __LINE__, "%s cut to %zu bytes: %d (%s)", cases[c].name, n,
+                           rc, err.message);
+        }
+        f->size = full;
+    }
+    fixture_free(&fx);
+}
