@@ -1,0 +1,271 @@
+/* Unit tests of `w3dc pack` below the command line (tools/pack.h): the
+ * import of small models written by the tests themselves, so that every
+ * expected value follows from the file.
+ *
+ *  - a glTF skin with a rigid mesh under a joint: bind pose, merge, weights,
+ *    renormalisation, skeleton, clip sampling;
+ *  - an OBJ whose texture is a TGA named with a Windows path in another
+ *    case: found, decoded, converted to PNG;
+ *  - a missing texture: an error, nothing imported. */
+#include <stdlib.h>
+#include <unistd.h>
+
+#include "pack.h"
+#include "test.h"
+
+/* A temporary folder for the files of one test, removed by dir_remove. */
+struct dir {
+    char path[64];
+};
+
+static int dir_make(struct dir *d)
+{
+    snprintf(d->path, sizeof d->path, "/tmp/w3dc-test-pack.XXXXXX");
+    return mkdtemp(d->path) ? 0 : -1;
+}
+
+static void dir_file(const struct dir *d, const char *name, const void *data, size_t size,
+                     char *path, size_t path_size)
+{
+    snprintf(path, path_size, "%s/%s", d->path, name);
+    FILE *f = fopen(path, "wb");
+    if (f) {
+        fwrite(data, 1, size, f);
+        fclose(f);
+    }
+}
+
+static void dir_remove(const struct dir *d, const char *const *names, size_t n)
+{
+    char path[128];
+    for (size_t i = 0; i < n; i++) {
+        snprintf(path, sizeof path, "%s/%s", d->path, names[i]);
+        unlink(path);
+    }
+    rmdir(d->path);
+}
+
+static struct w3dc_pack_options options(const char *input)
+{
+    struct w3dc_pack_options o = {0};
+    o.input = input;
+    o.outdir = "unused";
+    o.name = "t";
+    o.coord_qbits = 12, o.normal_qbits = 10, o.texcoord_qbits = 10;
+    o.all_clips = 1;
+    return o;
+}
+
+/* ---- the glTF skin ---- */
+
+static size_t base64(const unsigned char *in, size_t n, char *out)
+{
+    static const char abc[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    size_t o = 0;
+    for (size_t i = 0; i < n; i += 3) {
+        uint32_t v = (uint32_t)in[i] << 16 | (i + 1 < n ? (uint32_t)in[i + 1] << 8 : 0) |
+                     (i + 2 < n ? in[i + 2] : 0);
+        out[o++] = abc[v >> 18];
+        out[o++] = abc[(v >> 12) & 63];
+        out[o++] = i + 1 < n ? abc[(v >> 6) & 63] : '=';
+        out[o++] = i + 2 < n ? abc[v & 63] : '=';
+    }
+    out[o] = 0;
+    return o;
+}
+
+/* Two joints (joint1 one unit above joint0), a skinned triangle, a rigid
+ * triangle under joint1, and a clip turning joint1 with keys every 0.25 s
+ * for 1.25 s.  Buffer layout (bytes): positions 0, joints 36, weights 48,
+ * rigid positions 96, inverse bind matrices 132, key times 260, rotations
+ * 284, end 380. */
+static const char *gltf_skin(struct dir *d, char *path, size_t path_size)
+{
+    unsigned char buf[380];
+    static char uri[600], json[6000];
+    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 2, 0};
+    const unsigned char joints[12] = {0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0};
+    /* Vertex 1 sums to 0.8: renormalised to 0.625 / 0.375. */
+    const float weights[12] = {1, 0, 0, 0, 0.5f, 0.3f, 0, 0, 0.6f, 0.4f, 0, 0};
+    const float rigid[9] = {0, 0, 0, 0.5f, 0, 0, 0, 0.5f, 0};
+    float ibm[32] = {0};
+    float times[6], rot[24] = {0};
+    for (int k = 0; k < 4; k++)
+        ibm[5 * k] = ibm[16 + 5 * k] = 1;
+    ibm[16 + 13] = -1;  /* joint1 bound at y = 1: column-major translation */
+    for (int k = 0; k < 6; k++) {
+        times[k] = 0.25f * k;
+        rot[4 * k + 2] = sinf(0.1f * k);  /* about z */
+        rot[4 * k + 3] = cosf(0.1f * k);
+    }
+    memcpy(buf, pos, 36);
+    memcpy(buf + 36, joints, 12);
+    memcpy(buf + 48, weights, 48);
+    memcpy(buf + 96, rigid, 36);
+    memcpy(buf + 132, ibm, 128);
+    memcpy(buf + 260, times, 24);
+    memcpy(buf + 284, rot, 96);
+    size_t n = (size_t)snprintf(uri, sizeof uri, "data:application/octet-stream;base64,");
+    base64(buf, sizeof buf, uri + n);
+    snprintf(json, sizeof json,
+             "{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0]}],"
+             "\"nodes\":[{\"name\":\"root\",\"children\":[1,3]},"
+             "{\"name\":\"joint0\",\"children\":[2]},"
+             "{\"name\":\"joint1\",\"translation\":[0,1,0],\"children\":[4]},"
+             "{\"name\":\"skinned\",\"mesh\":0,\"skin\":0},"
+             "{\"name\":\"prop\",\"mesh\":1}],"
+             "\"skins\":[{\"joints\":[1,2],\"inverseBindMatrices\":4}],"
+             "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0,\"JOINTS_0\":1,"
+             "\"WEIGHTS_0\":2}}]},{\"primitives\":[{\"attributes\":{\"POSITION\":3}}]}],"
+             "\"animations\":[{\"name\":\"turn\",\"channels\":[{\"sampler\":0,"
+             "\"target\":{\"node\":2,\"path\":\"rotation\"}}],"
+             "\"samplers\":[{\"input\":5,\"output\":6}]}],"
+             "\"accessors\":["
+             "{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\","
+             "\"min\":[0,0,0],\"max\":[1,2,0]},"
+             "{\"bufferView\":1,\"componentType\":5121,\"count\":3,\"type\":\"VEC4\"},"
+             "{\"bufferView\":2,\"componentType\":5126,\"count\":3,\"type\":\"VEC4\"},"
+             "{\"bufferView\":3,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\","
+             "\"min\":[0,0,0],\"max\":[0.5,0.5,0]},"
+             "{\"bufferView\":4,\"componentType\":5126,\"count\":2,\"type\":\"MAT4\"},"
+             "{\"bufferView\":5,\"componentType\":5126,\"count\":6,\"type\":\"SCALAR\","
+             "\"min\":[0],\"max\":[1.25]},"
+             "{\"bufferView\":6,\"componentType\":5126,\"count\":6,\"type\":\"VEC4\"}],"
+             "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":36},"
+             "{\"buffer\":0,\"byteOffset\":36,\"byteLength\":12},"
+             "{\"buffer\":0,\"byteOffset\":48,\"byteLength\":48},"
+             "{\"buffer\":0,\"byteOffset\":96,\"byteLength\":36},"
+             "{\"buffer\":0,\"byteOffset\":132,\"byteLength\":128},"
+             "{\"buffer\":0,\"byteOffset\":260,\"byteLength\":24},"
+             "{\"buffer\":0,\"byteOffset\":284,\"byteLength\":96}],"
+             "\"buffers\":[{\"byteLength\":380,\"uri\":\"%s\"}]}",
+             uri);
+    dir_file(d, "skin.gltf", json, strlen(json), path, path_size);
+    return path;
+}
+
+/* The vertex of the shape at position p, or -1. */
+static int find_vertex(const struct w3dc_pack_shape *s, float x, float y, float z)
+{
+    for (uint32_t v = 0; v < s->nvertices; v++) {
+        const float *p = s->positions + 3 * (size_t)v;
+        if (fabsf(p[0] - x) < 1e-5f && fabsf(p[1] - y) < 1e-5f && fabsf(p[2] - z) < 1e-5f)
+            return (int)v;
+    }
+    return -1;
+}
+
+TEST(pack_skin_rigid_merge_and_weights)
+{
+    struct dir d;
+    char path[128];
+    struct w3dc_pack_scene sc;
+    struct w3dc_pack_log log = {.quiet = 1};
+    ASSERT(dir_make(&d) == 0);
+    struct w3dc_pack_options o = options(gltf_skin(&d, path, sizeof path));
+    int rc = w3dc_pack_import(&o, &sc, &log);
+    const char *names[] = {"skin.gltf"};
+    dir_remove(&d, names, 1);
+    ASSERT_EQ_INT(rc, 0);
+    /* One animated shape holding the skin and the prop. */
+    ASSERT_EQ_INT(sc.nshapes, 1);
+    ASSERT_EQ_INT(sc.animated, 0);
+    ASSERT_EQ_INT(sc.stats.skinned_meshes, 1);
+    ASSERT_EQ_INT(sc.stats.rigid_merged, 1);
+    const struct w3dc_pack_shape *s = &sc.shapes[0];
+    ASSERT_EQ_INT(s->ntriangles, 2);
+    ASSERT(s->joints && s->weights);
+    /* The skeleton: joint0 (the joints' common ancestor, not animated
+     * above), then joint1. */
+    ASSERT_EQ_INT(sc.nbones, 2);
+    ASSERT_EQ_STR(sc.bones[0].name, "joint0");
+    ASSERT_EQ_STR(sc.bones[1].name, "joint1");
+    ASSERT_EQ_INT(sc.bones[1].parent, 0);
+    ASSERT_NEAR(sc.bones[1].initial.t[1], 1, 1e-6);
+    /* Vertex (1,0,0): 0.5 / 0.3 renormalised, largest first. */
+    int v = find_vertex(s, 1, 0, 0);
+    ASSERT(v >= 0);
+    ASSERT_EQ_INT(s->joints[4 * v], 0);
+    ASSERT_EQ_INT(s->joints[4 * v + 1], 1);
+    ASSERT_NEAR(s->weights[4 * v], 0.625, 1e-6);
+    ASSERT_NEAR(s->weights[4 * v + 1], 0.375, 1e-6);
+    ASSERT_NEAR(s->weights[4 * v + 2], 0, 0);
+    ASSERT_EQ_INT(sc.stats.weights_renormalised, 1);
+    ASSERT_EQ_INT(sc.stats.weights_cut, 0);
+    /* The prop's corner (0.5,0,0) sits at (0.5,1,0) under joint1 in the
+     * bind pose, weighted 1 to it. */
+    v = find_vertex(s, 0.5f, 1, 0);
+    ASSERT(v >= 0);
+    ASSERT_EQ_INT(s->joints[4 * v], 1);
+    ASSERT_NEAR(s->weights[4 * v], 1, 0);
+    /* Keys every 0.25 s: 4 fps, frames at 0 .. 1.25 s. */
+    ASSERT_EQ_INT(sc.nclips, 1);
+    ASSERT_EQ_STR(sc.clips[0].name, "turn");
+    ASSERT_EQ_INT(sc.clips[0].fps, 4);
+    ASSERT_EQ_INT(sc.clips[0].nframes, 6);
+    /* The last frame is the last key: 1 rad about z. */
+    const struct w3dc_pack_trs *last = &sc.clips[0].frames[5 * sc.nbones + 1];
+    ASSERT_NEAR(fabs(last->r[2]), sin(0.5), 1e-5);
+    w3dc_pack_scene_free(&sc);
+}
+
+/* ---- textures ---- */
+
+/* A 2x2 uncompressed true-colour TGA (TGA 2.0 image type 2). */
+static const unsigned char tga[18 + 12] = {
+    0, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0, 2, 0, 2, 0, 24, 0,
+    255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255,
+};
+
+static const char quad_obj[] = "mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                               "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3 4/4\n";
+
+TEST(pack_texture_windows_path_converted)
+{
+    struct dir d;
+    char obj[128], other[128];
+    static const char mtl[] = "newmtl m\nKd 1 1 1\nmap_Kd C:\\Art\\Checker.TGA\n";
+    struct w3dc_pack_scene sc;
+    struct w3dc_pack_log log = {.quiet = 1};
+    ASSERT(dir_make(&d) == 0);
+    dir_file(&d, "checker.tga", tga, sizeof tga, other, sizeof other);
+    dir_file(&d, "quad.mtl", mtl, strlen(mtl), other, sizeof other);
+    dir_file(&d, "quad.obj", quad_obj, strlen(quad_obj), obj, sizeof obj);
+    struct w3dc_pack_options o = options(obj);
+    int rc = w3dc_pack_import(&o, &sc, &log);
+    const char *names[] = {"checker.tga", "quad.mtl", "quad.obj"};
+    dir_remove(&d, names, 3);
+    ASSERT_EQ_INT(rc, 0);
+    ASSERT_EQ_INT(sc.nshapes, 1);
+    ASSERT_EQ_INT(sc.shapes[0].ntriangles, 2);
+    ASSERT_EQ_INT(sc.ntextures, 1);
+    ASSERT_EQ_INT(sc.shapes[0].materials[0].texture, 0);
+    const struct w3dc_pack_texture *t = &sc.textures[0];
+    ASSERT_EQ_STR(t->name, "checker.png");
+    ASSERT_EQ_INT(t->converted, 1);
+    ASSERT_EQ_INT(t->width, 2);
+    ASSERT_EQ_INT(t->height, 2);
+    ASSERT(t->size > 8);
+    ASSERT_MEM_EQ(t->data, "\x89PNG\r\n\x1a\n", 8);
+    w3dc_pack_scene_free(&sc);
+}
+
+TEST(pack_texture_missing_is_an_error)
+{
+    struct dir d;
+    char obj[128], other[128];
+    static const char mtl[] = "newmtl m\nKd 1 0 0\nmap_Kd nowhere.png\n";
+    struct w3dc_pack_scene sc;
+    struct w3dc_pack_log log = {.quiet = 1};
+    ASSERT(dir_make(&d) == 0);
+    dir_file(&d, "quad.mtl", mtl, strlen(mtl), other, sizeof other);
+    dir_file(&d, "quad.obj", quad_obj, strlen(quad_obj), obj, sizeof obj);
+    struct w3dc_pack_options o = options(obj);
+    int rc = w3dc_pack_import(&o, &sc, &log);
+    const char *names[] = {"quad.mtl", "quad.obj"};
+    dir_remove(&d, names, 2);
+    ASSERT_EQ_INT(rc, -1);
+    ASSERT_EQ_INT(log.errors, 1);
+    ASSERT(strstr(log.first_error, "nowhere.png") != NULL);
+    w3dc_pack_scene_free(&sc);
+}
