@@ -195,9 +195,11 @@ struct w3dc_bba_decoder {
 };
 
 /* Parses the header from data (the start of the stream) and allocates the
- * per-bone state.  *consumed = header bytes on success.  NEED_MORE when the
- * header is incomplete (nothing allocated; call again with more bytes).
- * On any failure the decoder holds no memory. */
+ * per-bone state with malloc: 206 bytes per bone of the table (references,
+ * masks and one update each), after the bone count passed the limits.
+ * *consumed = header bytes on success.  NEED_MORE when the header is
+ * incomplete (nothing allocated; call again with more bytes).  On any
+ * failure the decoder holds no memory. */
 int w3dc_bba_decoder_init(struct w3dc_bba_decoder *dec, const void *data,
                           size_t size, const struct w3dc_bba_limits *limits,
                           size_t *consumed);

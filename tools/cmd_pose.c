@@ -156,7 +156,7 @@ int w3dc_cmd_pose(int argc, char **argv)
     size_t size;
     double t = NAN;
     long shape_index = 0;
-    int loop = 1, rc = 1, have_rig = 0;
+    int loop = 1, rc = 1, pr, have_rig = 0;
     FILE *out = NULL;
 
     memset(&rig, 0, sizeof rig);
@@ -190,16 +190,15 @@ int w3dc_cmd_pose(int argc, char **argv)
     }
     if (w3dc_cli_read_file(pkg_path, &data, &size) != 0)
         return 1;
-    rc = w3dc_package_parse((const char *)data, size, NULL, &pkg, &report);
-    if (rc != W3DC_PACKAGE_OK) {
-        fprintf(stderr, "w3dc pose: %s: %s", pkg_path, w3dc_package_strerror(rc));
+    pr = w3dc_package_parse((const char *)data, size, NULL, &pkg, &report);
+    if (pr != W3DC_PACKAGE_OK) {
+        fprintf(stderr, "w3dc pose: %s: %s", pkg_path, w3dc_package_strerror(pr));
         if (report.count)
-            fprintf(stderr, ": %s: %s", report.items[0].path, report.items[0].message);
+            fprintf(stderr, ": %s%s%s", report.items[0].path, *report.items[0].path ? ": " : "",
+                    report.items[0].message);
         fputc('\n', stderr);
-        rc = 1;
         goto done;
     }
-    rc = 1;
     free(data);
     data = NULL;
     if ((size_t)shape_index >= pkg.shape_count) {

@@ -247,7 +247,9 @@ int w3dc_decode_bba(int argc, char **argv)
         fprintf(stderr, "w3dc decode: %s: %s\n", path, w3dc_bba_strerror(r));
         goto done;
     }
-    if (print_poses(mem, &clip, anm_path != NULL) != 0 || (fputs("end\n", mem), fclose(mem))) {
+    r = print_poses(mem, &clip, anm_path != NULL);
+    fputs("end\n", mem);
+    if (fclose(mem) != 0 || r != 0) {
         mem = NULL;
         fprintf(stderr, "w3dc decode: %s: out of memory\n", path);
         goto done;
