@@ -1,11 +1,33 @@
 /* Fuzz target of decoders/anm: probe -> parse (strict and lenient) -> bind
- * -> write -> parse again; the second parse must succeed, strictly, with the
- * same bones and write the same bytes. */
+ * -> hierarchy -> write -> parse again; the order must put parents first,
+ * and the second parse must succeed, strictly, with the same bones and
+ * write the same bytes. */
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "anm.h"
+
+/* The hierarchy order lists every bone once, each after its parent. */
+static int parents_first(const struct w3dc_anm *anm)
+{
+    int32_t parent[W3DC_ANM_MAX_BONES];
+    uint32_t order[W3DC_ANM_MAX_BONES];
+    size_t position[W3DC_ANM_MAX_BONES];
+    if (w3dc_anm_hierarchy(anm, parent, order, NULL))
+        return 0;
+    for (size_t i = 0; i < anm->bone_count; i++)
+        position[i] = W3DC_ANM_MAX_BONES;
+    for (size_t k = 0; k < anm->bone_count; k++) {
+        if (order[k] >= anm->bone_count || position[order[k]] != W3DC_ANM_MAX_BONES)
+            return 0;
+        position[order[k]] = k;
+    }
+    for (size_t i = 0; i < anm->bone_count; i++)
+        if (parent[i] >= 0 && position[parent[i]] >= position[i])
+            return 0;
+    return 1;
+}
 
 static void round_trip(const uint8_t *data, size_t size, int lenient)
 {
@@ -26,6 +48,8 @@ static void round_trip(const uint8_t *data, size_t size, int lenient)
         goto done;
     /* A singular bind pose is a legal outcome; anything else is checked. */
     (void)w3dc_anm_bind(&anm, mats, mats + count, mats + 2 * count, NULL);
+    if (!parents_first(&anm))
+        abort();
     n = w3dc_anm_write_size(&anm);
     out = malloc(n);
     out2 = malloc(n);
