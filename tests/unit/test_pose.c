@@ -696,3 +696,54 @@ TEST(pose_cesium_man_end_to_end)
     free(samples);
     gltf_free(&g);
 }
+
+/* The VRML Transform order of a pose entry (BBA.md §6.1), by hand: a
+ * rotation about a center, and a scale along a scaleOrientation axis. */
+TEST(pose_local_matrix_hand_values)
+{
+    const double h = sqrt(0.5);
+    struct w3dc_pose_trs t = {{0, 0, 5}, {0, 0, h, h}, {1, 1, 1}, {0, 0, 0, 1}, {1, 0, 0}};
+    const float p[3] = {2, 0, 0}, y[3] = {0, 1, 0}, x[3] = {1, 0, 0};
+    float out[3];
+    w3dc_mat4 m = w3dc_pose_local_matrix(&t);
+    /* (2,0,0) turns 90 degrees about (1,0,0): (1,1,0), then up by 5 */
+    w3dc_mat4_transform_point(&m, p, out);
+    ASSERT_NEAR(out[0], 1, 1e-6);
+    ASSERT_NEAR(out[1], 1, 1e-6);
+    ASSERT_NEAR(out[2], 5, 1e-6);
+    /* scale 2 along the scaleOrientation's x axis, turned 90 degrees about
+     * Z: it stretches y and leaves x alone */
+    t = (struct w3dc_pose_trs){{0, 0, 0}, {0, 0, 0, 1}, {2, 1, 1}, {0, 0, h, h}, {0, 0, 0}};
+    m = w3dc_pose_local_matrix(&t);
+    w3dc_mat4_transform_point(&m, y, out);
+    ASSERT_NEAR(out[0], 0, 1e-6);
+    ASSERT_NEAR(out[1], 2, 1e-6);
+    w3dc_mat4_transform_point(&m, x, out);
+    ASSERT_NEAR(out[0], 1, 1e-6);
+    ASSERT_NEAR(out[1], 0, 1e-6);
+}
+
+/* Normals under a non-uniform scale use (K^-1)^T: scale x by 2 and the
+ * normal (1,1,0)/sqrt2 of the plane x + y = c becomes (1/2, 1, 0), normalised. */
+TEST(pose_normal_matrix_scale)
+{
+    struct w3dc_anm_bone bones[1] = {make_bone(0, -1, 0, 0, 0)};
+    struct w3dc_anm anm = make_anm(bones, 1);
+    struct w3dc_pose_skeleton s;
+    struct w3dc_pose_trs pose[1];
+    w3dc_mat4 global[1], skin[1], normal[1];
+    const float pos[3] = {1, 0, 0}, nrm[3] = {(float)sqrt(0.5), (float)sqrt(0.5), 0};
+    const uint16_t joints[4] = {0, 0, 0, 0};
+    const float weights[4] = {1, 0, 0, 0};
+    float out[3], outn[3];
+    ASSERT_EQ_INT(w3dc_pose_skeleton_init(&s, &anm, NULL), 0);
+    pose[0] = s.initial[0];
+    pose[0].scale[0] = 2;
+    w3dc_pose_matrices(&s, pose, global, skin);
+    w3dc_pose_normal_matrices(skin, 1, normal);
+    ASSERT_EQ_INT(w3dc_pose_skin(&s, skin, normal, 1, pos, nrm, joints, weights, out, outn), 0);
+    ASSERT_NEAR(out[0], 2, 1e-6);
+    ASSERT_NEAR(outn[0], 0.5 / sqrt(1.25), 1e-6);
+    ASSERT_NEAR(outn[1], 1 / sqrt(1.25), 1e-6);
+    w3dc_pose_skeleton_free(&s);
+}
