@@ -44,9 +44,10 @@ export async function fetchJSON(url, what) {
 }
 
 // Fetches url into an ArrayBuffer.  expected: the manifest's byte size (0 or
-// undefined: unknown, then Content-Length or growth).  onBytes(n) is called
-// with every chunk's length.  Returns { buffer, response }.
-export async function fetchBytes(url, expected, onBytes, what) {
+// undefined: unknown, then Content-Length or growth; onLength(n) is then
+// told the Content-Length, when there is one).  onBytes(n) is called with
+// every chunk's length.  Returns { buffer, response }.
+export async function fetchBytes(url, expected, onBytes, what, onLength = () => {}) {
     let res;
     try {
         res = await fetch(url);
@@ -55,6 +56,7 @@ export async function fetchBytes(url, expected, onBytes, what) {
     }
     if (!res.ok) throw new LoadError(what, await errorMessage(res), hintFor(res.status), res.status);
     const declared = Number(res.headers.get('Content-Length')) || 0;
+    if (!expected && declared) onLength(declared);
     let buf = new Uint8Array(expected || declared || 65536), length = 0;
     const reader = res.body.getReader();
     for (;;) {

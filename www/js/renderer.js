@@ -113,6 +113,13 @@ export class Renderer {
         return this.canPaletteTexture ? 'texture' : 'cpu';
     }
 
+    // Compiles the programs a scene will likely need before it is decoded:
+    // the static one, and the palette one of a skeleton that fits uniforms.
+    warm(skinned) {
+        this.modelProgram('static');
+        if (skinned) this.modelProgram(this.paletteMode(1));
+    }
+
     modelProgram(mode) {
         let p = this.programs.get(mode);
         if (p) return p;

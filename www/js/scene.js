@@ -15,7 +15,7 @@ const MATERIAL_DEFAULTS = { diffuse: [0.8, 0.8, 0.8], emissive: [0, 0, 0], specu
 
 const clamp01 = x => Math.min(1, Math.max(0, x));
 
-export function material(m, image) {
+function material(m, image) {
     const pick = (k, n) => {
         const v = m && m[k];
         if (n === 1) return Number.isFinite(v) ? clamp01(v) : MATERIAL_DEFAULTS[k];

@@ -134,16 +134,20 @@ class Viewer {
             textures: s.materials.map((m, k) => file(m && m.texture, `texture of material ${k} of shape ${i}`)),
             materials: s.materials.length,
         }));
-        const total = [...files.values()].reduce((n, f) => n + f.bytes, 0);
-        let done = 0;
+        let total = [...files.values()].reduce((n, f) => n + f.bytes, 0), done = 0;
         this.progress(0, total);
         this.step(`Downloading ${files.size} file${files.size > 1 ? 's' : ''}`);
         const t0 = performance.now();
-        await Promise.all([...files.values()].map(async f => {
-            const got = await fetchBytes(f.url, f.bytes, n => { done += n; this.progress(done, total); }, f.what);
+        const downloads = Promise.all([...files.values()].map(async f => {
+            const got = await fetchBytes(f.url, f.bytes, n => { done += n; this.progress(done, total); }, f.what,
+                                         n => { total += n; });
             f.buffer = got.buffer;
             f.serverMs = serverTiming(got.response);
         }));
+        // Shaders compile while the bytes arrive (slow on software GPUs).
+        this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
+        this.renderer.warm(shapes.some(s => s.skeleton));
+        await downloads;
         this.stats.set('download', `${(performance.now() - t0).toFixed(0)} ms`);
         $('topline-fill').classList.add('done');
 
@@ -180,7 +184,6 @@ class Viewer {
         this.step('Uploading to the GPU');
         this.scene = buildScene(manifest, decoded, images);
         for (const w of this.scene.warnings) console.warn('w3dc:', w);
-        this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
         for (const s of this.scene.shapes) this.renderer.addShape(s);
         const tris = this.scene.shapes.reduce((n, s) => n + s.mesh.indices.length / 3, 0);
         const verts = this.scene.shapes.reduce((n, s) => n + s.mesh.vertexCount, 0);
