@@ -72,7 +72,7 @@ void main() {
 // the diffuse colour; alpha = 1 − transparency (times texture alpha).
 // Colours are lit in linear space and shown through a filmic curve and the
 // sRGB gamma.  The scene's lights: a key and a fill that follow the camera,
-// and a sky/ground hemisphere as the ambient light.
+// a sky/ground hemisphere as the ambient light, and a faint rim.
 export const modelFragment = `
 uniform vec3 uDiffuse;
 uniform vec3 uEmissive;
@@ -119,8 +119,11 @@ void main() {
     }
     if (alpha < 0.01) discard;
     vec3 hemi = mix(GROUND, SKY, 0.5 + 0.5 * n.y);
+    // A faint rim of sky light separates the silhouette from the backdrop.
+    float rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * 0.35;
     vec3 c = toLinear(uEmissive) + diffuse * hemi * max(uAmbient, 0.05)
-           + light(n, v, uKeyDir, KEY, diffuse) + light(n, v, uFillDir, FILL, diffuse);
+           + light(n, v, uKeyDir, KEY, diffuse) + light(n, v, uFillDir, FILL, diffuse)
+           + SKY * rim * (0.25 + 0.75 * diffuse);
     gl_FragColor = vec4(tonemap(c), alpha);
 }
 `;
