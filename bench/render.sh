@@ -13,7 +13,8 @@ runs=${RENDER_RUNS:-7}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-echo "== render: poster time, median of $runs renders (ms; 3x3 supersampling to 512, 2x2 above)"
+echo "== render: poster time in ms, wall (CPU of all threads), median of renders 2..$runs"
+echo "   (3x3 supersampling up to 512 px, 2x2 above; the first render compiles shaders)"
 if ! "$w3dc" render --help >/dev/null 2>&1 || ! "$w3dc" pack --help >/dev/null 2>&1; then
     echo "render bench: skipped ($w3dc lacks render or pack)"
     exit 0
@@ -28,17 +29,18 @@ package() {
     "$w3dc" pack "$2" -o "$tmp/$1" >"$tmp/$1.log" 2>&1 && ls "$tmp/$1"/*.json | head -n 1
 }
 
-printf '%-12s %10s %10s %10s %10s\n' model triangles 256px 512px 1024px
+printf '%-12s %10s %16s %16s %16s %12s\n' model triangles 256px 512px 1024px first-256px
 row() {
-    local name=$1 json=$2 tris=$3 cells=""
+    local name=$1 json=$2 tris=$3 cells="" first=""
     shift 3
     for side in 256 512 1024; do
-        local line
-        line=$("$w3dc" render "$json" -o "$tmp/out.png" --size ${side}x$side --repeat "$runs" "$@" 2>&1 |
-               grep -o 'median [0-9.]* ms' | grep -o '[0-9.]*')
-        cells="$cells $(printf '%10s' "${line:-fail}")"
+        local line cell
+        line=$("$w3dc" render "$json" -o "$tmp/out.png" --size ${side}x$side --repeat "$runs" "$@" 2>&1)
+        cell=$(sed -nE 's/.*median ([0-9.]+) ms \(cpu ([0-9.]+) ms\).*/\1 (\2)/p' <<<"$line")
+        [ -n "$first" ] || first=$(sed -nE 's/.*first ([0-9.]+) ms.*/\1/p' <<<"$line")
+        cells="$cells $(printf '%16s' "${cell:-fail}")"
     done
-    printf '%-12s %10s%s\n' "$name" "$tris" "$cells"
+    printf '%-12s %10s%s %12s\n' "$name" "$tris" "$cells" "${first:-fail}"
 }
 
 if man=$(package CesiumMan "$W3DC_SHARED/content/CesiumMan/glTF/CesiumMan.gltf"); then

@@ -25,8 +25,9 @@ static void usage(FILE *out)
             "  --pitch DEG         elevation, -89..89 (default 12)\n"
             "  --fault NAME        render deliberately wrong, for the golden tests:\n"
             "                      no-skinning, flip-v, no-texture, flip-normals\n"
-            "  --repeat N          render N times (1..1000) and print the load, first\n"
-            "                      and median render times to stderr (benchmarks)\n\n"
+            "  --repeat N          render N times (1..1000) and print the load time, the\n"
+            "                      first render's and the median of the others (wall\n"
+            "                      and CPU) to stderr (benchmarks)\n\n"
             "--compare tells whether B matches A: it fails (exit 1) when more than the\n"
             "fraction F (default 0.002) of the pixels differ by more than N (default 24)\n"
             "in some channel; --diff writes the differences (red: over N).\n",
@@ -57,11 +58,18 @@ static void warn(void *user, const char *message)
     fprintf(stderr, "w3dc render: %s: warning: %s\n", (const char *)user, message);
 }
 
-static double now_ms(void)
+/* Wall-clock (CLOCK_MONOTONIC) or CPU time of every thread of the process,
+ * llvmpipe's included (CLOCK_PROCESS_CPUTIME_ID), in ms. */
+static double clock_ms(clockid_t clock)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(clock, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+
+static double now_ms(void)
+{
+    return clock_ms(CLOCK_MONOTONIC);
 }
 
 static int by_value(const void *a, const void *b)
@@ -75,22 +83,27 @@ static int render_timed(struct w3dc_render_context *ctx, const struct w3dc_rende
                         const struct w3dc_render_params *params, int repeat, double load_ms,
                         uint8_t **png, size_t *size, struct w3dc_render_error *err)
 {
-    double times[1000];
+    double times[1000], cpu[1000];
     for (int i = 0; i < repeat; i++) {
-        double t0 = now_ms();
+        double t0 = now_ms(), c0 = clock_ms(CLOCK_PROCESS_CPUTIME_ID);
         free(*png);
         *png = NULL;
         if (w3dc_render_poster(ctx, scene, params, png, size, err) != 0)
             return -1;
         times[i] = now_ms() - t0;
+        cpu[i] = clock_ms(CLOCK_PROCESS_CPUTIME_ID) - c0;
     }
     if (repeat > 1) {
         double first = times[0];
-        qsort(times, (size_t)repeat, sizeof times[0], by_value);
-        fprintf(stderr, "render %ux%u: load + context %.1f ms, first %.1f ms, median %.1f ms, min %.1f ms"
-                        " (%d runs)\n",
+        /* The first render compiles llvmpipe's shaders: left out of the
+         * medians. */
+        qsort(times + 1, (size_t)repeat - 1, sizeof times[0], by_value);
+        qsort(cpu + 1, (size_t)repeat - 1, sizeof cpu[0], by_value);
+        fprintf(stderr,
+                "render %ux%u: load + context %.1f ms, first %.1f ms, then median %.1f ms"
+                " (cpu %.1f ms), min %.1f ms (%d runs)\n",
                 (unsigned)params->width, (unsigned)params->height, load_ms, first,
-                times[repeat / 2], times[0], repeat);
+                times[1 + (repeat - 1) / 2], cpu[1 + (repeat - 1) / 2], times[1], repeat);
     }
     return 0;
 }
