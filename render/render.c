@@ -435,6 +435,15 @@ static int pose_scene(struct w3dc_render_context *ctx, const struct w3dc_render_
         }
         out += 2 * n3;
     }
+    /* No vertex, or an infinite one: frame the unit cube about the origin. */
+    for (int c = 0; c < 3; c++)
+        if (!(isfinite(lo[c]) && isfinite(hi[c]))) {
+            for (int k = 0; k < 3; k++) {
+                lo[k] = -1;
+                hi[k] = 1;
+            }
+            break;
+        }
     return 0;
 }
 
@@ -471,11 +480,6 @@ static struct camera frame(const float lo[3], const float hi[3], float yaw_deg, 
     float centre[3];
     struct camera cam;
     w3dc_mat4 view = w3dc_mat4_identity(), proj = {{0}};
-    if (!(lo[0] <= hi[0] && lo[1] <= hi[1] && lo[2] <= hi[2]) || !isfinite(lo[0] + lo[1] + lo[2]) ||
-        !isfinite(hi[0] + hi[1] + hi[2])) {
-        static const float unit_lo[3] = {-1, -1, -1}, unit_hi[3] = {1, 1, 1};
-        return frame(unit_lo, unit_hi, yaw_deg, pitch_deg, aspect);  /* empty scene */
-    }
     for (int c = 0; c < 3; c++) {
         centre[c] = (lo[c] + hi[c]) / 2;
         radius += (double)(hi[c] - lo[c]) * (hi[c] - lo[c]) / 4;
