@@ -117,3 +117,73 @@ export function sc3dmcDump(mesh, fileSize) {
 export function stripComments(text) {
   return text.split('\n').filter((l) => !l.startsWith('#')).join('\n');
 }
+
+const floatList = (label, v) => `${label} ${Array.from(v, g9).join(' ')}`;
+const TOLERATED = ['little_endian', 'tags', 'trailing_bytes', 'skeleton_count', 'parents'];
+
+/** The `w3dc decode FILE.anm` dump (docs/DUMPS.md), without its '#' line;
+ * global = the bind matrices of anm.js bind(). */
+export function anmDump(anm, global, fileSize) {
+  const L = [`file_size ${fileSize}`, `byte_order ${anm.tolerated & 1 ? 'little' : 'big'}`,
+    `local_coordinates ${anm.localCoordinates}`, `skeletons ${anm.skeletonCount}`, `bones ${anm.bones.length}`];
+  const tol = TOLERATED.filter((_, i) => anm.tolerated & (1 << i));
+  L.push(`tolerated ${tol.length ? tol.join(' ') : 'none'}`);
+  anm.bones.forEach((b, i) => {
+    const x = b.xform;
+    L.push(`bone ${i} id ${b.id} parent ${b.parent} skeleton ${b.skeleton}`, floatList('rotation', x.rotation),
+      floatList('scale_orientation', x.scaleOrientation), floatList('center', x.center),
+      floatList('translation', x.translation), floatList('scale', x.scale), floatList('global', global.subarray(16 * i, 16 * i + 16)));
+  });
+  L.push('end');
+  return L.join('\n') + '\n';
+}
+
+const COMPONENTS = ['tx', 'ty', 'tz', 'r1', 'r2', 'r3', 'sx', 'sy', 'sz', 'sox', 'soy', 'soz', 'soa', 'cx', 'cy', 'cz'];
+const CLASSES = ['T', 'R', 'S', 'SOA', 'SOR', 'C'];
+
+/** The `w3dc decode FILE.bba [--anm]` dump, without its '#' line, from a
+ * decoded stream ({ header, frames } of bba.js decodeAll), the pose module
+ * and the skeleton (null: the stream's bones as roots at the identity). */
+export function bbaDump({ header: h, frames }, fileSize, pose, skel, withGlobal) {
+  const L = [`file_size ${fileSize}`, `coding_mode ${h.codingMode}`, `frame_rate ${h.fpsNum} ${h.fpsDen}`,
+    `output_frames ${h.numOutputFrames}`, `bones ${h.numBones}`];
+  h.bones.forEach((b, i) => L.push(`bone ${i} id ${b.id} rotation_order ${b.rotationOrder}`));
+  if (h.quant) {
+    CLASSES.forEach((c, k) => {
+      let line = `quant ${c} nbits ${h.quant.nbits[k]}`;
+      if (k === 0 || k === 2 || k === 5) line += ` min ${h.quant.min[k].map(g9).join(' ')} max ${h.quant.max[k].map(g9).join(' ')}`;
+      L.push(line);
+    });
+  }
+  let offset = h.size;
+  frames.forEach((f, k) => {
+    const head = `frame ${k} offset ${offset} size ${f.size}`;
+    offset += f.size;
+    if (f.skipped) {
+      L.push(`${head} skipped ${f.type}`);
+      return;
+    }
+    L.push(`${head} type ${f.type === 0 ? 'I' : 'P'} key_frame_index ${f.keyFrameIndex} updates ${f.updates.length}`);
+    for (const u of f.updates) {
+      let line = `set ${h.bones[u.bone].id}`;
+      for (let c = 0; c < 16; c++) if ((u.mask >> c) & 1) line += ` ${COMPONENTS[c]}=${g9(u.value[c])}`;
+      L.push(line);
+    }
+  });
+  const clip = new pose.Clip(skel, h);
+  for (const f of frames) clip.addFrame(f);
+  const global = new Float32Array(16 * skel.boneCount), S = pose.POSE_STRIDE;
+  for (let j = 0; j < clip.numFrames; j++) {
+    const p = clip.sample(j);
+    pose.matrices(skel, p, global);
+    L.push(`pose ${j} time ${g9((j * clip.fpsDen) / clip.fpsNum)}`);
+    for (let b = 0; b < skel.boneCount; b++) {
+      const o = b * S, part = (name, at, n) => ` ${name} ${Array.from(p.subarray(o + at, o + at + n), g9).join(' ')}`;
+      L.push(`bone ${skel.anm.bones[b].id}${part('translation', pose.POSE_T, 3)}${part('rotation', pose.POSE_R, 4)}` +
+        `${part('scale', pose.POSE_S, 3)}${part('scale_orientation', pose.POSE_SO, 4)}${part('center', pose.POSE_C, 3)}`);
+      if (withGlobal) L.push(floatList('global', global.subarray(16 * b, 16 * b + 16)));
+    }
+  }
+  L.push('end');
+  return L.join('\n') + '\n';
+}

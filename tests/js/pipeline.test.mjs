@@ -2,7 +2,7 @@
 // ../shared/content: package.js -> sc3dmc.js (+ Table 1) -> anm.js ->
 // bba.js -> pose.js, every clip sampled and skinned on the CPU; the skinned
 // mesh stays finite and near its bind-pose size.  The mesh also decodes to
-// the same dump as the C decoder's.
+// the same dump as the C decoder's, and every clip to the same poses.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readdirSync, readFileSync } from 'node:fs';
@@ -11,9 +11,12 @@ import { join } from 'node:path';
 import { parse as parsePackage } from '../../www/js/decoders/package.js';
 import { decode, vertexLayout } from '../../www/js/decoders/sc3dmc.js';
 import { parse as parseAnm } from '../../www/js/decoders/anm.js';
-import { clipDecode, matrices, normalMatrices, skeleton, skin } from '../../www/js/decoders/pose.js';
+import * as pose from '../../www/js/decoders/pose.js';
+import { decodeAll } from '../../www/js/decoders/bba.js';
+
+const { clipDecode, matrices, normalMatrices, skeleton, skin } = pose;
 import { readBytes, runW3dc, shared, sharedPath, w3dcDecodes, w3dcHas } from './common.mjs';
-import { sc3dmcDump, stripComments } from './dump.mjs';
+import { bbaDump, sc3dmcDump, stripComments } from './dump.mjs';
 
 const MODELS = ['CesiumMan', 'Fox'];
 
@@ -32,7 +35,7 @@ function extent(p) {
   return hi - lo;
 }
 
-test('pipeline: packed characters decode, pose and skin in JS', { skip: !shared ? 'no ../shared' : !w3dcHas('pack') || !w3dcDecodes('.s3d') ? 'w3dc pack / decode .s3d not in $W3DC_BIN' : false }, async (t) => {
+test('pipeline: packed characters decode, pose and skin in JS', { skip: !shared ? 'no ../shared' : !w3dcHas('pack') || !w3dcDecodes('.s3d') || !w3dcDecodes('.bba') ? 'w3dc pack / decode .s3d .bba not in $W3DC_BIN' : false }, async (t) => {
   for (const model of MODELS) {
     await t.test(`pipeline ${model}`, () => {
       const dir = pack(model);
@@ -58,7 +61,11 @@ test('pipeline: packed characters decode, pose and skin in JS', { skip: !shared 
       for (let i = 0; i < P.length; i++) assert.ok(Math.abs(P[i] - mesh.coords[i]) <= 1e-3 * size, `bind pose vertex ${i / 3 | 0}`);
       assert.ok(shape.animation.streams.length >= 1);
       for (const s of shape.animation.streams) {
-        const clip = clipDecode(skel, readBytes(join(dir, s.fileName)));
+        const bba = readBytes(join(dir, s.fileName));
+        const clip = clipDecode(skel, bba);
+        const c = runW3dc(['decode', join(dir, s.fileName), '--anm', join(dir, shape.animation.anmFilename)]);
+        assert.equal(c.status, 0, c.stderr);
+        assert.equal(stripComments(bbaDump(decodeAll(bba), bba.length, pose, skel, true)), stripComments(c.stdout), `${s.name}: dump`);
         assert.ok(clip.numFrames >= 2, `${s.name}: ${clip.numFrames} frames`);
         assert.equal(clip.unknownBones, 0);
         for (let j = 0; j < clip.numFrames; j += Math.max(1, clip.numFrames >> 3)) {

@@ -16,8 +16,9 @@
 //   validate(bytes, limits)   -> number of frames (every check)
 //   eulerToQuat / eulerFromQuat (BBA.md §6.2), quantize / dequantize (§5.3)
 //
-// A frame is { type, skipped, keyFrameIndex, updates: [{ bone, mask,
-// value: Float64Array(16) }] }: bone indexes header.bones, mask bit c set =
+// A frame is { type, skipped, keyFrameIndex, size (bytes in the stream,
+// frameSize field included), updates: [{ bone, mask, value:
+// Float64Array(16) }] }: bone indexes header.bones, mask bit c set =
 // component c (canonical order, TX..CZ) present in value[c].  Values are
 // binary64 as the C decoder computes them (§5.1).  Failures throw a BbaError
 // whose `code` is the C result name ('BAD_MAGIC', 'RESIDUAL', ...).
@@ -397,6 +398,7 @@ export class Decoder {
     if (frameSize > this.limits.maxFrameBytes) fail('OVER_BYTE_LIMIT', `frameSize ${frameSize}`);
     if (avail - 4 < frameSize) return null;
     const frame = this.frameBody(b.subarray(p0 + 4, p0 + 4 + frameSize));
+    frame.size = 4 + frameSize;
     this.start += 4 + frameSize;
     if (this.start === this.end) this.start = this.end = 0;
     return frame;

@@ -29,7 +29,8 @@ export function mat4Identity(out = new Float32Array(16)) {
 export function mat4Mul(a, b, out = new Float32Array(16)) {
   for (let c = 0; c < 4; c++) {
     for (let r = 0; r < 4; r++) {
-      out[4 * c + r] = a[r] * b[4 * c] + a[4 + r] * b[4 * c + 1] + a[8 + r] * b[4 * c + 2] + a[12 + r] * b[4 * c + 3];
+      // 0 + … as the C sums from 0: a sum of -0 products is +0.
+      out[4 * c + r] = 0 + a[r] * b[4 * c] + a[4 + r] * b[4 * c + 1] + a[8 + r] * b[4 * c + 2] + a[12 + r] * b[4 * c + 3];
     }
   }
   return out;
@@ -46,7 +47,7 @@ function m3OfMat4(m, r = m3()) {
 function m3Mul(x, y, r = m3()) {
   for (let c = 0; c < 3; c++) {
     for (let row = 0; row < 3; row++) {
-      r[3 * c + row] = x[row] * y[3 * c] + x[3 + row] * y[3 * c + 1] + x[6 + row] * y[3 * c + 2];
+      r[3 * c + row] = 0 + x[row] * y[3 * c] + x[3 + row] * y[3 * c + 1] + x[6 + row] * y[3 * c + 2];
     }
   }
   return r;
