@@ -326,7 +326,9 @@ class Viewer {
     }
 
     tick(now) {
-        const dt = Math.min(0.25, Math.max(0, (now - this.last) / 1000));
+        // Wall-clock time, however slowly frames come (rAF times may precede
+        // the first tick's start, hence the floor at 0).
+        const dt = Math.max(0, (now - this.last) / 1000);
         this.last = now;
         const d = this.duration();
         if (this.playing && d > 0) {
