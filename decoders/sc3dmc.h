@@ -296,7 +296,7 @@ int w3dc_sc3dmc_layout_find(const struct w3dc_sc3dmc_mesh *mesh,
  * zero weight makes its bone index invalid (set to 0).  A mesh without
  * weights gets joints 0 and weights (1, 0, 0, 0); one without sub-mesh
  * index gets 0.  Errors carry the vertex number in err->item:
- * BONE_OUT_OF_RANGE (index >= nbones; nbones 0 = unchecked),
+ * BONE_OUT_OF_RANGE (index >= nbones, nbones 0 = unchecked; or > 65535),
  * SUBMESH_OUT_OF_RANGE (index >= nsubmeshes; 0 = unchecked),
  * SHARED_VERTEX (a triangle whose vertices carry different sub-mesh indices),
  * BAD_WEIGHTS (a negative weight or all weights zero). */
