@@ -31,10 +31,11 @@ for (const id of OBJECTS) {
                 await page.goto(`${BASE}/?object=${encodeURIComponent(id)}&decode=${path}`);
                 await page.waitForFunction(() => window.__w3dc && (window.__w3dc.ready || window.__w3dc.error),
                                            null, { timeout: 300000 });
-                await page.waitForTimeout(2000);  // let the fps counter fill its window
+                const f0 = await page.evaluate(() => __w3dc.stats.frames);
+                await page.waitForTimeout(3000);  // frames drawn in 3 s of playback
                 const s = await page.evaluate(() => ({ error: __w3dc.error, ...__w3dc.stats }));
                 if (s.error) throw new Error(s.error.message);
-                runs.push(s);
+                runs.push({ ...s, fps: (s.frames - f0) / 3 });
             } catch (e) {
                 console.log(`${pad(id, 22)}${pad(path, 8)} failed: ${e.message.split('\n')[0]}`);
                 failed++;

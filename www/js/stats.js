@@ -42,10 +42,11 @@ export class Stats {
         const w = this.window;
         w.push(now);
         while (w.length && now - w[0] > 1000) w.shift();
-        if (w.length > 1 && this.values.frames % 10 === 0) {
+        if (w.length > 1 && !(now - this.shown < 250)) {  // the text at most 4 times a second
             const fps = ((w.length - 1) * 1000) / (w[w.length - 1] - w[0]);
             this.values.fps = fps;
-            this.set('fps', fps.toFixed(0));
+            this.set('fps', fps < 10 ? fps.toFixed(1) : fps.toFixed(0));
+            this.shown = now;
         }
     }
 }
