@@ -197,9 +197,10 @@ async function testFallbacks(context) {
         await page.close();
     }
     if (skinned.kind === 'skinned') {
-        // The float-texture bone palette must draw what the uniform one does.
+        // The float-texture bone palette and CPU skinning must draw what the
+        // uniform palette does.
         const shots = {}, modes = {};
-        for (const palette of ['uniform', 'texture']) {
+        for (const palette of ['uniform', 'texture', 'cpu']) {
             const { page, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&decode=client&palette=${palette}`);
             modes[palette] = state.stats && state.stats.paletteMode;
             if (state.ready) {
@@ -208,9 +209,11 @@ async function testFallbacks(context) {
             }
             await page.close();
         }
-        const d = shots.uniform && shots.texture ? diffImages(shots.uniform, shots.texture) : { fraction: 1, mean: 255 };
-        check('bone palette in a float texture draws like uniforms', modes.texture === 'texture' && d.fraction < 0.002,
-              `modes ${JSON.stringify(modes)}, ${(100 * d.fraction).toFixed(3)}% differ`);
+        for (const mode of ['texture', 'cpu']) {
+            const d = shots.uniform && shots[mode] ? diffImages(shots.uniform, shots[mode]) : { fraction: 1 };
+            check(`skinning by ${mode === 'cpu' ? 'the CPU' : 'a float-texture palette'} draws like the uniform palette`,
+                  modes[mode] === mode && d.fraction < 0.002, `modes ${JSON.stringify(modes)}, ${(100 * d.fraction).toFixed(3)}% differ`);
+        }
     }
 }
 

@@ -2,7 +2,7 @@
 // Parameters of the object page:
 //   decode=auto|client|server   force where the streams are decoded
 //   webgl=2|1|0                 use at most this WebGL (0: the poster)
-//   palette=auto|uniform|texture  where the bone palette lives (testing)
+//   palette=auto|uniform|texture|cpu  where skinning happens (testing)
 //   nojsdecoders=1              report no JS decoders (testing the server path)
 
 import { showCatalog } from './catalog.js';

@@ -71,7 +71,7 @@ export class Renderer {
         const vectors = gl.getParameter(gl.MAX_VERTEX_UNIFORM_VECTORS);
         this.paletteUniforms = Math.max(0, Math.min(MAX_PALETTE_UNIFORMS,
             Math.floor((vectors - RESERVED_UNIFORM_VECTORS) / 4)));
-        this.forcePalette = options.palette || 'auto';  // 'auto' | 'texture' | 'uniform'
+        this.forcePalette = options.palette || 'auto';  // 'auto' | 'uniform' | 'texture' | 'cpu'
         this.programs = new Map();
         this.meshes = new Map();    // decoded mesh -> its GPU buffers
         this.textures = new Map();  // image -> texture
@@ -107,6 +107,7 @@ export class Renderer {
     // 'cpu' (no vertex texture fetch and too many bones for uniforms).
     paletteMode(boneCount) {
         const fitsUniforms = boneCount <= this.paletteUniforms;
+        if (this.forcePalette === 'cpu') return 'cpu';
         if (this.forcePalette === 'texture' && this.canPaletteTexture) return 'texture';
         if (this.forcePalette === 'uniform' && fitsUniforms) return 'uniform';
         if (fitsUniforms) return 'uniform';
