@@ -199,6 +199,11 @@ struct w3dc_render_context {
      * size. */
     GLuint framebuffer, color, depth;
     uint32_t target_width, target_height, max_side;
+    /* The textures of the scene drawn last (its serial; 0 = none), kept
+     * for the next poster of the same object. */
+    uint64_t texture_serial;
+    GLuint textures[W3DC__MAX_TEXTURES];
+    uint32_t ntextures;
     struct model_program model;
     struct backdrop_program backdrop;
     struct ground_program ground;
@@ -706,7 +711,6 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
     uint32_t ss, sw, sh;
     float lo[3], hi[3];
     struct camera cam;
-    GLuint textures[W3DC__MAX_TEXTURES];
     const float *posed;
     uint8_t *samples;
     GLenum gl_error;
@@ -749,8 +753,13 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
     glUniform1i(ctx->model.texture, 0);
     glUniform1i(ctx->model.flip_v, (params->faults & W3DC_RENDER_FAULT_FLIP_V) != 0);
     set_lights(&ctx->model, &cam);
-    for (uint32_t i = 0; i < scene->ntextures; i++)
-        textures[i] = scene->textures[i].rgba ? upload_texture(&scene->textures[i]) : 0;
+    if (ctx->texture_serial != scene->serial) {
+        glDeleteTextures((GLsizei)ctx->ntextures, ctx->textures);
+        for (uint32_t i = 0; i < scene->ntextures; i++)
+            ctx->textures[i] = scene->textures[i].rgba ? upload_texture(&scene->textures[i]) : 0;
+        ctx->ntextures = scene->ntextures;
+        ctx->texture_serial = scene->serial;
+    }
     glDepthFunc(GL_LEQUAL);
     /* Opaque sub-meshes first; then transparent ones blended over them,
      * testing depth without writing it. */
@@ -762,7 +771,8 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
         }
         posed = ctx->posed;
         for (uint32_t i = 0; i < scene->nshapes; i++) {
-            draw_shape(&ctx->model, &scene->shapes[i], posed, textures, params->faults, pass);
+            draw_shape(&ctx->model, &scene->shapes[i], posed, ctx->textures, params->faults,
+                       pass);
             posed += (size_t)scene->shapes[i].mesh.vertex_count * 6;
         }
     }
@@ -770,7 +780,6 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
     glDepthMask(GL_TRUE);
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
     glReadPixels(0, 0, (GLsizei)sw, (GLsizei)sh, GL_RGBA, GL_UNSIGNED_BYTE, ctx->samples);
-    glDeleteTextures((GLsizei)scene->ntextures, textures);
     keep = (size_t)sw * sh <= KEEP_SAMPLES;
     if (!keep)
         set_target_size(ctx, 0, 0);

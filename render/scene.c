@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -356,6 +357,10 @@ int w3dc_render_scene_load(const void *package, size_t size, w3dc_render_read_fn
         rc = load_shape(&l, &pkg.shapes[i], &l.scene->shapes[i]);
         if (rc != 0)
             goto done;
+    }
+    {
+        static atomic_uint_least64_t serials;
+        l.scene->serial = atomic_fetch_add(&serials, 1) + 1;  /* 0: no scene */
     }
     *out = l.scene;
     l.scene = NULL;

@@ -44,6 +44,9 @@ struct w3dc__shape {
 #define W3DC__MAX_TEXTURES 64
 
 struct w3dc_render_scene {
+    /* Unique in the process (never reused, unlike the address), so that a
+     * context can keep the textures of the scene it drew last. */
+    uint64_t serial;
     uint32_t nshapes, ntextures;
     struct w3dc__shape *shapes;
     struct w3dc__texture *textures;

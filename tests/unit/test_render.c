@@ -563,3 +563,38 @@ TEST(render_truncated_streams_fail_cleanly)
     }
     fixture_free(&fx);
 }
+
+/* A context keeps the textures of the scene it drew last: a second scene
+ * (a red texture under the same file name) drawn on the same context shows
+ * its own texture, and the first scene drawn again shows blue again. */
+TEST(render_context_textures_follow_the_scene)
+{
+    struct fixture blue, red;
+    struct w3dc_render_scene *a = NULL, *b = NULL;
+    struct w3dc_render_context *ctx = NULL;
+    struct w3dc_render_error err;
+    static uint8_t first[SIDE * SIDE * 3], second[SIDE * SIDE * 3], again[SIDE * SIDE * 3];
+    uint8_t red_bmp[70];
+    const uint8_t *p1, *p2;
+    int rc;
+    make_bmp(red_bmp, 255, 0, 0);
+    ASSERT_EQ_INT(fixture_init(&blue, NULL, 0), 0);
+    ASSERT_EQ_INT(fixture_init(&red, red_bmp, sizeof red_bmp), 0);
+    rc = fixture_load(&blue, &a, &err) | fixture_load(&red, &b, &err) |
+         w3dc_render_context_create(&ctx, &err);
+    if (rc == 0)
+        rc = w3dc_render_pixels(ctx, a, &front, first, &err) |
+             w3dc_render_pixels(ctx, b, &front, second, &err) |
+             w3dc_render_pixels(ctx, a, &front, again, &err);
+    w3dc_render_context_destroy(ctx);
+    w3dc_render_scene_free(a);
+    w3dc_render_scene_free(b);
+    fixture_free(&blue);
+    fixture_free(&red);
+    ASSERT_EQ_INT(rc, 0);
+    p1 = pixel(first, 3 * SIDE / 4, SIDE / 2);
+    p2 = pixel(second, 3 * SIDE / 4, SIDE / 2);
+    ASSERT(p1[2] > 100 && p1[0] < p1[2] / 3);
+    ASSERT(p2[0] > 100 && p2[2] < p2[0] / 3);
+    ASSERT_MEM_EQ(again, first, sizeof first);
+}
