@@ -168,8 +168,10 @@ struct w3dc_render_context;
  * or W3DC_RENDER_NO_CONTEXT / NO_MEMORY; err may be NULL.  Creating one
  * takes well under a second, and llvmpipe compiles its shader variants at a
  * context's first render (about a second more), so keep contexts for the
- * life of the worker.  A context holds the framebuffer of its last render while that
- * is at most 1024 px (about 50 MiB); larger renders give it back. */
+ * life of the worker.  Between renders a context holds the framebuffer of
+ * its last render while that was at most 1024 px (about 50 MiB; larger
+ * renders give it back) and the GL textures of the scene it drew last
+ * (reused when the next poster is of the same scene). */
 int w3dc_render_context_create(struct w3dc_render_context **ctx,
                                struct w3dc_render_error *err);
 
