@@ -551,11 +551,16 @@ function decodeConnectivity(r, h) {
         if (w > f && mark[w]++ === 0) visited[nvis++] = w;
       }
     }
-    const vis = visited.subarray(0, nvis);
-    vis.sort();
+    // Sorted ascending: insertion sort, the lists are a few entries long.
+    for (let i = 1; i < nvis; i++) {
+      const w = visited[i];
+      let j = i;
+      for (; j > 0 && visited[j - 1] > w; j--) visited[j] = visited[j - 1];
+      visited[j] = w;
+    }
     for (let i = 0; i < nvis; i++) {
-      val[i] = mark[vis[i]];
-      mark[vis[i]] = 0;
+      val[i] = mark[visited[i]];
+      mark[visited[i]] = 0;
     }
     if (nvis > 2) {
       // Valence-1 entries bubble towards the front.
