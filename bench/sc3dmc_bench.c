@@ -1,4 +1,4 @@
-/* SC3DMC codec benchmark: sc3dmc_bench MESH.ply[.gz] QBITS RUNS [RAW_OUT]
+/* SC3DMC codec benchmark: sc3dmc_bench MESH.ply[.gz] QBITS RUNS [RAW_OUT [S3D_OUT]]
  *
  * Reads a triangle mesh (ASCII PLY, gzip or not), encodes it with the
  * reference parameters at QBITS position bits (parallelogram prediction,
@@ -6,7 +6,8 @@
  * median encode/decode ms (thread CPU time), bytes, bits per vertex, decoded triangles per
  * second, and the peak memory of one decode (output arrays + scratch, from a
  * counting allocator) against the output arrays alone.  RAW_OUT gets the
- * mesh as "n t" + float32 xyz + uint32 indices for the Draco side. */
+ * mesh as "n t" + float32 xyz + uint32 indices for the Draco side; S3D_OUT
+ * the encoded stream (for profiling `w3dc decode --time`). */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -119,7 +120,7 @@ int main(int argc, char **argv)
     int runs;
     double *enc, *dec;
     if (argc < 4 || read_ply(argv[1], &m) != 0) {
-        fprintf(stderr, "usage: sc3dmc_bench MESH.ply[.gz] QBITS RUNS [RAW_OUT]\n");
+        fprintf(stderr, "usage: sc3dmc_bench MESH.ply[.gz] QBITS RUNS [RAW_OUT [S3D_OUT]]\n");
         return 2;
     }
     p.coord_qbits = (uint32_t)atoi(argv[2]);
@@ -160,6 +161,11 @@ int main(int argc, char **argv)
         if (!f || fwrite(hdr, sizeof hdr, 1, f) != 1 ||
             fwrite(m.coords, 12, m.ncoord, f) != m.ncoord ||
             fwrite(m.triangles, 12, m.ntriangles, f) != m.ntriangles || fclose(f) != 0)
+            return 1;
+    }
+    if (argc > 5) {
+        FILE *f = fopen(argv[5], "wb");
+        if (!f || fwrite(s, 1, size, f) != size || fclose(f) != 0)
             return 1;
     }
     free(s);
