@@ -1,0 +1,65 @@
+#include "buf.h"
+
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+#include <zlib.h>
+
+struct w3dc_buf *w3dc_buf_new(size_t size)
+{
+    if (size > SIZE_MAX - sizeof(struct w3dc_buf))
+        return NULL;
+    struct w3dc_buf *b = malloc(sizeof *b + size);
+    if (!b)
+        return NULL;
+    atomic_init(&b->refs, 1);
+    b->size = size;
+    return b;
+}
+
+struct w3dc_buf *w3dc_buf_copy(const void *data, size_t size)
+{
+    struct w3dc_buf *b = w3dc_buf_new(size);
+    if (b && size)
+        memcpy(b->data, data, size);
+    return b;
+}
+
+struct w3dc_buf *w3dc_buf_ref(struct w3dc_buf *b)
+{
+    if (b)
+        atomic_fetch_add_explicit(&b->refs, 1, memory_order_relaxed);
+    return b;
+}
+
+void w3dc_buf_unref(struct w3dc_buf *b)
+{
+    if (b && atomic_fetch_sub_explicit(&b->refs, 1, memory_order_acq_rel) == 1)
+        free(b);
+}
+
+struct w3dc_buf *w3dc_buf_gzip(const struct w3dc_buf *b)
+{
+    z_stream z = {0};
+    /* windowBits 15 + 16 asks zlib for the gzip wrapper instead of zlib's. */
+    if (b->size > UINT32_MAX ||
+        deflateInit2(&z, Z_BEST_COMPRESSION, Z_DEFLATED, 15 + 16, 9,
+                     Z_DEFAULT_STRATEGY) != Z_OK)
+        return NULL;
+    struct w3dc_buf *out = w3dc_buf_new(deflateBound(&z, (uLong)b->size) + 18);
+    if (!out)
+        goto fail;
+    z.next_in = (Bytef *)b->data;
+    z.avail_in = (uInt)b->size;
+    z.next_out = out->data;
+    z.avail_out = (uInt)out->size;
+    if (deflate(&z, Z_FINISH) != Z_STREAM_END || z.total_out >= b->size)
+        goto fail;
+    out->size = z.total_out;
+    deflateEnd(&z);
+    return out;
+fail:
+    deflateEnd(&z);
+    w3dc_buf_unref(out);
+    return NULL;
+}

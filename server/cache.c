@@ -1,0 +1,265 @@
+#include "cache.h"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
+
+/* The LRU is a doubly linked list, most recent first.  It holds one entry
+ * per decoded resource (tens to hundreds), so a linear lookup costs less
+ * than hashing would save. */
+struct entry {
+    struct entry *prev, *next;
+    struct w3dc_buf *identity, *gzip;
+    uint64_t bytes;
+    char key[];
+};
+
+struct w3dc_cache {
+    struct entry *head, *tail;
+    uint64_t max_bytes;
+    struct w3dc_cache_stats stats;
+};
+
+struct w3dc_cache *w3dc_cache_new(uint64_t max_bytes)
+{
+    struct w3dc_cache *c = calloc(1, sizeof *c);
+    if (c)
+        c->max_bytes = max_bytes;
+    return c;
+}
+
+static void unlink_entry(struct w3dc_cache *c, struct entry *e)
+{
+    if (e->prev)
+        e->prev->next = e->next;
+    else
+        c->head = e->next;
+    if (e->next)
+        e->next->prev = e->prev;
+    else
+        c->tail = e->prev;
+    e->prev = e->next = NULL;
+}
+
+static void push_front(struct w3dc_cache *c, struct entry *e)
+{
+    e->next = c->head;
+    if (c->head)
+        c->head->prev = e;
+    c->head = e;
+    if (!c->tail)
+        c->tail = e;
+}
+
+static void remove_entry(struct w3dc_cache *c, struct entry *e)
+{
+    unlink_entry(c, e);
+    c->stats.bytes -= e->bytes;
+    c->stats.entries--;
+    w3dc_buf_unref(e->identity);
+    w3dc_buf_unref(e->gzip);
+    free(e);
+}
+
+void w3dc_cache_free(struct w3dc_cache *c)
+{
+    if (!c)
+        return;
+    while (c->head)
+        remove_entry(c, c->head);
+    free(c);
+}
+
+static struct entry *find(const struct w3dc_cache *c, const char *key)
+{
+    for (struct entry *e = c->head; e; e = e->next)
+        if (strcmp(e->key, key) == 0)
+            return e;
+    return NULL;
+}
+
+int w3dc_cache_get(struct w3dc_cache *c, const char *key, struct w3dc_buf **identity,
+                   struct w3dc_buf **gzip)
+{
+    struct entry *e = find(c, key);
+    if (!e) {
+        c->stats.misses++;
+        return -1;
+    }
+    c->stats.hits++;
+    unlink_entry(c, e);
+    push_front(c, e);
+    *identity = w3dc_buf_ref(e->identity);
+    *gzip = w3dc_buf_ref(e->gzip);
+    return 0;
+}
+
+int w3dc_cache_put(struct w3dc_cache *c, const char *key, struct w3dc_buf *identity,
+                   struct w3dc_buf *gzip)
+{
+    struct entry *old = find(c, key);
+    if (old)
+        remove_entry(c, old);
+    uint64_t bytes = identity->size + (gzip ? gzip->size : 0);
+    if (bytes > c->max_bytes)
+        return 0;
+    size_t n = strlen(key) + 1;
+    struct entry *e = malloc(sizeof *e + n);
+    if (!e)
+        return -1;
+    memcpy(e->key, key, n);
+    e->prev = e->next = NULL;
+    e->identity = w3dc_buf_ref(identity);
+    e->gzip = w3dc_buf_ref(gzip);
+    e->bytes = bytes;
+    push_front(c, e);
+    c->stats.bytes += bytes;
+    c->stats.entries++;
+    while (c->stats.bytes > c->max_bytes) {
+        remove_entry(c, c->tail);
+        c->stats.evictions++;
+    }
+    return 0;
+}
+
+void w3dc_cache_drop(struct w3dc_cache *c, const char *prefix)
+{
+    size_t n = strlen(prefix);
+    for (struct entry *e = c->head, *next; e; e = next) {
+        next = e->next;
+        if (strncmp(e->key, prefix, n) == 0)
+            remove_entry(c, e);
+    }
+}
+
+void w3dc_cache_stats(const struct w3dc_cache *c, struct w3dc_cache_stats *out)
+{
+    *out = c->stats;
+}
+
+/* The disk header: magic, version, payload size, CRC-32 of the payload,
+ * CRC-32 of the 24 bytes before it; little-endian. */
+#define DISK_MAGIC "W3DCACHE"
+#define DISK_HEADER 32
+
+static void put32(unsigned char *p, uint32_t v)
+{
+    for (int i = 0; i < 4; i++)
+        p[i] = (unsigned char)(v >> (8 * i));
+}
+
+static uint32_t get32(const unsigned char *p)
+{
+    return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+static uint32_t crc(const unsigned char *p, size_t n)
+{
+    uLong c = crc32(0L, Z_NULL, 0);
+    /* crc32 takes uInt lengths: feed large payloads in pieces. */
+    while (n) {
+        uInt step = n > 1u << 30 ? 1u << 30 : (uInt)n;
+        c = crc32(c, p, step);
+        p += step;
+        n -= step;
+    }
+    return (uint32_t)c;
+}
+
+static int key_path(char *out, size_t size, const char *dir, const char *key, const char *suffix)
+{
+    int n = snprintf(out, size, "%s/%s%s", dir, key, suffix);
+    return n > 0 && (size_t)n < size ? 0 : -1;
+}
+
+static int read_all(int fd, unsigned char *p, size_t n)
+{
+    while (n) {
+        ssize_t got = read(fd, p, n);
+        if (got < 0 && errno == EINTR)
+            continue;
+        if (got <= 0)
+            return -1;
+        p += got;
+        n -= (size_t)got;
+    }
+    return 0;
+}
+
+struct w3dc_buf *w3dc_disk_cache_read(const char *dir, const char *key)
+{
+    char path[2048];
+    if (!dir || !*dir || key_path(path, sizeof path, dir, key, ""))
+        return NULL;
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+        return NULL;
+    struct w3dc_buf *b = NULL;
+    unsigned char h[DISK_HEADER];
+    struct stat st;
+    if (fstat(fd, &st) != 0 || read_all(fd, h, sizeof h) != 0 ||
+        memcmp(h, DISK_MAGIC, 8) != 0 || get32(h + 8) != 1 ||
+        get32(h + 24) != crc(h, 24))
+        goto corrupt;
+    uint64_t size = (uint64_t)get32(h + 12) | (uint64_t)get32(h + 16) << 32;
+    if ((uint64_t)st.st_size != size + DISK_HEADER || size > SIZE_MAX)
+        goto corrupt;
+    if (!(b = w3dc_buf_new((size_t)size)) || read_all(fd, b->data, b->size) != 0 ||
+        crc(b->data, b->size) != get32(h + 20))
+        goto corrupt;
+    close(fd);
+    return b;
+corrupt:
+    w3dc_buf_unref(b);
+    close(fd);
+    unlink(path);
+    return NULL;
+}
+
+static int write_all(int fd, const unsigned char *p, size_t n)
+{
+    while (n) {
+        ssize_t put = write(fd, p, n);
+        if (put < 0 && errno == EINTR)
+            continue;
+        if (put <= 0)
+            return -1;
+        p += put;
+        n -= (size_t)put;
+    }
+    return 0;
+}
+
+int w3dc_disk_cache_write(const char *dir, const char *key, const struct w3dc_buf *b)
+{
+    char path[2048], tmp[2100];
+    if (!dir || !*dir || key_path(path, sizeof path, dir, key, ""))
+        return -1;
+    /* The temporary name is unique per process and thread so that two
+     * instances sharing the folder never write the same file. */
+    static _Atomic unsigned counter;
+    char suffix[64];
+    snprintf(suffix, sizeof suffix, ".tmp.%ld.%u", (long)getpid(), counter++);
+    if (key_path(tmp, sizeof tmp, dir, key, suffix))
+        return -1;
+    unsigned char h[DISK_HEADER] = DISK_MAGIC;
+    put32(h + 8, 1);
+    put32(h + 12, (uint32_t)b->size);
+    put32(h + 16, (uint32_t)((uint64_t)b->size >> 32));
+    put32(h + 20, crc(b->data, b->size));
+    put32(h + 24, crc(h, 24));
+    int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+    if (fd < 0)
+        return -1;
+    int rc = write_all(fd, h, sizeof h) | write_all(fd, b->data, b->size);
+    rc |= close(fd);
+    if (rc == 0 && rename(tmp, path) == 0)
+        return 0;
+    unlink(tmp);
+    return -1;
+}

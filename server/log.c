@@ -1,0 +1,86 @@
+#include "log.h"
+
+#include <inttypes.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+static enum w3dc_log_level threshold = W3DC_LOG_INFO;
+static FILE *access_file;
+
+void w3dc_log_set_level(enum w3dc_log_level level)
+{
+    threshold = level;
+}
+
+void w3dc_log(enum w3dc_log_level level, const char *fmt, ...)
+{
+    static const char *const names[] = {"error", "warn", "info", "debug"};
+    if (level > threshold)
+        return;
+    char stamp[32];
+    time_t now = time(NULL);
+    struct tm tm;
+    gmtime_r(&now, &tm);
+    strftime(stamp, sizeof stamp, "%Y-%m-%dT%H:%M:%SZ", &tm);
+    char line[1024];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(line, sizeof line, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, "%s w3dc-server %s: %s\n", stamp, names[level], line);
+}
+
+void w3dc_access_close(void)
+{
+    if (access_file && access_file != stdout)
+        fclose(access_file);
+    access_file = NULL;
+}
+
+int w3dc_access_open(const char *path)
+{
+    w3dc_access_close();
+    if (!*path)
+        return 0;
+    access_file = strcmp(path, "-") == 0 ? stdout : fopen(path, "a");
+    if (!access_file)
+        return -1;
+    setvbuf(access_file, NULL, _IOLBF, 0);
+    return 0;
+}
+
+/* A request field in quotes: '"' and controls escaped as nginx does (\xHH). */
+static void quoted(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (; s && *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c == '"' || c == '\\' || c < 0x20 || c >= 0x7f)
+            fprintf(f, "\\x%02X", c);
+        else
+            fputc(c, f);
+    }
+    fputc('"', f);
+}
+
+void w3dc_access_write(const struct w3dc_access *a)
+{
+    if (!access_file)
+        return;
+    char stamp[40];
+    time_t now = time(NULL);
+    struct tm tm;
+    gmtime_r(&now, &tm);
+    strftime(stamp, sizeof stamp, "%d/%b/%Y:%H:%M:%S +0000", &tm);
+    fprintf(access_file, "%s - - [%s] ", a->addr, stamp);
+    char request[1200];
+    snprintf(request, sizeof request, "%s %s %s", a->method, a->target, a->version);
+    quoted(access_file, request);
+    fprintf(access_file, " %d %" PRIu64 " ", a->status, a->bytes);
+    quoted(access_file, a->referer ? a->referer : "-");
+    fputc(' ', access_file);
+    quoted(access_file, a->agent ? a->agent : "-");
+    fprintf(access_file, " %.3f\n", a->seconds);
+}

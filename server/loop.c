@@ -1,0 +1,525 @@
+/* The loop glue: the only file that includes both <uv.h> and
+ * <microhttpd.h> (h2o's uv-binding, redis's ae_*.c).
+ *
+ * One libuv loop owns everything.  libmicrohttpd runs without threads of
+ * its own, in epoll mode: its epoll descriptor is watched by a uv_poll,
+ * its next timeout drives a uv_timer, and MHD_run is called after either.
+ * A request whose answer needs a job is suspended (MHD_suspend_connection)
+ * and resumed from the job's completion, which libuv runs on this thread
+ * (uv_queue_work's after-work callback, delivered by the loop's own
+ * uv_async); resuming writes to MHD's inter-thread channel, which wakes the
+ * epoll descriptor, so the next MHD_run dispatches the request again.
+ *
+ * Shutdown: SIGTERM/SIGINT quiesce MHD (the listening socket is closed,
+ * connections stay), and the loop waits until no request is in flight and
+ * no job runs, or limits.shutdown_s passes; then MHD is stopped (idle
+ * keep-alive connections are closed) and the loop ends. */
+#include <arpa/inet.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <microhttpd.h>
+#include <netdb.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+#include <uv.h>
+
+#include "log.h"
+#include "server.h"
+#include "site.h"
+#include "watch.h"
+
+struct server {
+    uv_loop_t loop;
+    uv_poll_t poll;
+    uv_timer_t timer;     /* MHD's next timeout */
+    uv_timer_t stop;      /* the shutdown deadline, and the final check */
+    uv_signal_t hup, term, intr;
+    struct MHD_Daemon *mhd;
+    struct w3dc_site *site;
+    struct w3dc_watch *watch;
+    const struct w3dc_config_flags *flags;
+    char unix_path[108];
+    size_t inflight;      /* requests begun and not completed */
+    int stopping;
+};
+
+/* One request, from its first line to its completion. */
+struct request {
+    struct server *srv;
+    struct MHD_Connection *conn;
+    char *target;
+    struct w3dc_request req;
+    struct w3dc_request_state state;
+    const char *version;  /* MHD's, valid until completion */
+    int started;          /* the access handler has seen it */
+    int waiting;          /* suspended for a job */
+    int orphan;           /* completed while waiting: freed by the wake */
+    int status;
+    uint64_t bytes;
+    uint64_t start_ns;
+};
+
+static void request_free(struct request *rq)
+{
+    w3dc_site_release(rq->srv->site, &rq->state);
+    free(rq->target);
+    free(rq);
+}
+
+/* ---- driving MHD from the loop --------------------------------------------- */
+
+static void drive(struct server *s);
+
+static void on_timer(uv_timer_t *t)
+{
+    drive(t->data);
+}
+
+static void on_poll(uv_poll_t *p, int status, int events)
+{
+    (void)status;
+    (void)events;
+    drive(p->data);
+}
+
+static void drive(struct server *s)
+{
+    if (!s->mhd)
+        return;
+    MHD_run(s->mhd);
+    MHD_UNSIGNED_LONG_LONG ms;
+    if (s->mhd && MHD_get_timeout(s->mhd, &ms) == MHD_YES)
+        uv_timer_start(&s->timer, on_timer, ms, 0);
+    else
+        uv_timer_stop(&s->timer);
+}
+
+/* ---- requests --------------------------------------------------------------- */
+
+/* The first callback of a request: it sees the raw target, before MHD
+ * decodes it (w3dc_http_parse_target does the decoding, refusing escaped
+ * slashes and dot segments).  Its result becomes the request's context. */
+static void *on_uri(void *cls, const char *uri, struct MHD_Connection *conn)
+{
+    struct server *s = cls;
+    struct request *rq = calloc(1, sizeof *rq);
+    if (!rq)
+        return NULL;
+    rq->srv = s;
+    rq->conn = conn;
+    rq->target = strdup(uri ? uri : "");
+    rq->start_ns = uv_hrtime();
+    rq->status = 500;
+    s->inflight++;
+    return rq;
+}
+
+static void wake(void *arg)
+{
+    struct request *rq = arg;
+    rq->waiting = 0;
+    if (rq->orphan) {
+        request_free(rq);
+        return;
+    }
+    MHD_resume_connection(rq->conn);
+    /* MHD picks resumed connections up in its next MHD_run. */
+    uv_timer_start(&rq->srv->timer, on_timer, 0, 0);
+}
+
+static void free_buf(void *cls)
+{
+    w3dc_buf_unref(cls);
+}
+
+/* The reader of a bodiless reply.  libmicrohttpd never calls it for a
+ * 304 (a status without a body); were it called, the error closes the
+ * connection rather than send bytes that are not there. */
+static ssize_t no_body(void *cls, uint64_t pos, char *buf, size_t max)
+{
+    (void)cls;
+    (void)pos;
+    (void)buf;
+    (void)max;
+    return MHD_CONTENT_READER_END_WITH_ERROR;
+}
+
+static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
+{
+    struct MHD_Response *resp;
+    switch (r->body) {
+    case W3DC_BODY_BUF:
+        resp = MHD_create_response_from_buffer_with_free_callback_cls(
+            (size_t)r->length, r->buf->data + r->offset, free_buf, r->buf);
+        if (resp)
+            r->buf = NULL;  /* the response holds that reference now */
+        break;
+    case W3DC_BODY_FD:
+        /* sendfile(2): MHD_OPTION_SIGPIPE_HANDLED_BY_APP below allows it. */
+        resp = MHD_create_response_from_fd_at_offset64(r->length, r->fd, r->offset);
+        if (resp)
+            r->fd = -1;  /* MHD closes it */
+        break;
+    default:
+        /* No body (a 304): the reply's length is that of the entity, which
+         * libmicrohttpd sends as Content-Length (RFC 9110 §8.6 allows
+         * exactly that) instead of "Content-Length: 0". */
+        resp = MHD_create_response_from_callback(r->length, 64, no_body, NULL, NULL);
+        break;
+    }
+    w3dc_reply_release(r);
+    if (!resp)
+        return MHD_NO;
+    /* A 304 carries the length a 200 would have (RFC 9110 §8.6), not the
+     * "Content-Length: 0" that libmicrohttpd would give its empty body. */
+    for (size_t i = 0; i < r->nheaders; i++)
+        MHD_add_response_header(resp, r->headers[i].name, r->headers[i].value);
+    rq->status = r->status;
+    int head = rq->req.method == W3DC_METHOD_HEAD;
+    rq->bytes = head || r->status == 304 ? 0 : r->length;
+    enum MHD_Result ok = MHD_queue_response(rq->conn, (unsigned)r->status, resp);
+    MHD_destroy_response(resp);
+    return ok;
+}
+
+static const char *header(struct MHD_Connection *c, const char *name)
+{
+    return MHD_lookup_connection_value(c, MHD_HEADER_KIND, name);
+}
+
+static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const char *url,
+                                  const char *method, const char *version,
+                                  const char *upload_data, size_t *upload_size, void **req_cls)
+{
+    (void)url;  /* decoded by MHD; we parse the raw target instead */
+    (void)upload_data;
+    struct server *s = cls;
+    struct request *rq = *req_cls;
+    if (!rq)
+        return MHD_NO;
+    /* The first call comes when the headers are in: libmicrohttpd 0.9.75
+     * closes a connection whose response is queued then (the body might
+     * not have been read), so the answer waits for the second call, which
+     * comes once the whole request is in. */
+    if (!rq->started || *upload_size) {
+        rq->started = 1;
+        *upload_size = 0;  /* no route takes a body: it is read and dropped */
+        return MHD_YES;
+    }
+    struct w3dc_request *req = &rq->req;
+    req->method_name = method;
+    rq->version = version;
+    req->method = strcmp(method, "GET") == 0    ? W3DC_METHOD_GET
+                  : strcmp(method, "HEAD") == 0 ? W3DC_METHOD_HEAD
+                                                : W3DC_METHOD_OTHER;
+    req->if_none_match = header(conn, "If-None-Match");
+    req->if_modified_since = header(conn, "If-Modified-Since");
+    req->if_range = header(conn, "If-Range");
+    req->range = header(conn, "Range");
+    req->accept_encoding = header(conn, "Accept-Encoding");
+    req->origin = header(conn, "Origin");
+
+    struct w3dc_reply r;
+    w3dc_reply_init(&r);
+    struct w3dc_waiter waiter = {wake, rq};
+    int status = w3dc_site_dispatch(s->site, req, rq->target, &rq->state, &r, &waiter);
+    if (status == W3DC_PENDING) {
+        rq->waiting = 1;
+        MHD_suspend_connection(conn);
+        return MHD_YES;
+    }
+    return queue_reply(rq, &r);
+}
+
+/* The client's address: the peer, or the last X-Forwarded-For hop when the
+ * peer is a trusted proxy. */
+static void client_address(const struct server *s, struct MHD_Connection *c, char *out,
+                           size_t size)
+{
+    const union MHD_ConnectionInfo *info = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
+    const struct sockaddr *sa = info ? info->client_addr : NULL;
+    snprintf(out, size, "-");
+    if (sa && sa->sa_family == AF_INET)
+        inet_ntop(AF_INET, &((const struct sockaddr_in *)sa)->sin_addr, out, (socklen_t)size);
+    else if (sa && sa->sa_family == AF_INET6)
+        inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)sa)->sin6_addr, out, (socklen_t)size);
+    else if (sa && sa->sa_family == AF_UNIX)
+        snprintf(out, size, "unix:");
+    const struct w3dc_config *cfg = w3dc_site_config(s->site);
+    const char *xff = header(c, "X-Forwarded-For");
+    for (size_t i = 0; xff && i < cfg->nproxies; i++)
+        if (strcmp(cfg->proxies[i], out) == 0) {
+            const char *last = strrchr(xff, ',');
+            last = last ? last + 1 : xff;
+            while (*last == ' ')
+                last++;
+            snprintf(out, size, "%.*s", (int)strcspn(last, " "), last);
+            break;
+        }
+}
+
+static void check_stopped(struct server *s);
+
+static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
+                         enum MHD_RequestTerminationCode toe)
+{
+    struct server *s = cls;
+    struct request *rq = *req_cls;
+    if (!rq)
+        return;
+    *req_cls = NULL;
+    if (toe != MHD_REQUEST_TERMINATED_COMPLETED_OK && rq->status < 400)
+        rq->status = 499;  /* nginx's code for a client that went away */
+    char addr[INET6_ADDRSTRLEN + 8];
+    client_address(s, conn, addr, sizeof addr);
+    struct w3dc_access a = {
+        .addr = addr,
+        .method = rq->req.method_name ? rq->req.method_name : "-",
+        .target = rq->target,
+        .version = rq->version ? rq->version : "HTTP/1.1",
+        .referer = header(conn, "Referer"),
+        .agent = header(conn, "User-Agent"),
+        .status = rq->status,
+        .bytes = rq->bytes,
+        .seconds = (double)(uv_hrtime() - rq->start_ns) * 1e-9,
+    };
+    w3dc_access_write(&a);
+    w3dc_metrics_request(w3dc_site_metrics(s->site), rq->state.route ? rq->state.route : "none",
+                         rq->status, rq->bytes);
+    s->inflight--;
+    if (rq->waiting)
+        rq->orphan = 1;  /* its job still names it as a waiter */
+    else
+        request_free(rq);
+    if (s->stopping)
+        check_stopped(s);
+}
+
+static void on_connection(void *cls, struct MHD_Connection *c, void **socket_ctx,
+                          enum MHD_ConnectionNotificationCode code)
+{
+    (void)c;
+    (void)socket_ctx;
+    struct server *s = cls;
+    w3dc_site_metrics(s->site)->connections += code == MHD_CONNECTION_NOTIFY_STARTED ? 1 : -1;
+}
+
+/* ---- the listening socket ---------------------------------------------------- */
+
+static int listen_on(struct server *s, const char *spec)
+{
+    int fd = -1;
+    if (strncmp(spec, "unix:", 5) == 0) {
+        struct sockaddr_un un = {.sun_family = AF_UNIX};
+        if (strlen(spec + 5) >= sizeof un.sun_path) {
+            w3dc_log(W3DC_LOG_ERROR, "listen: unix socket path too long");
+            return -1;
+        }
+        snprintf(un.sun_path, sizeof un.sun_path, "%s", spec + 5);
+        unlink(un.sun_path);  /* a stale socket of a previous run */
+        if ((fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0)) < 0 ||
+            bind(fd, (struct sockaddr *)&un, sizeof un) != 0)
+            goto fail;
+        snprintf(s->unix_path, sizeof s->unix_path, "%s", un.sun_path);
+    } else {
+        char host[256];
+        const char *colon = strrchr(spec, ':');
+        if (!colon || colon == spec || (size_t)(colon - spec) >= sizeof host) {
+            w3dc_log(W3DC_LOG_ERROR, "listen: expected ADDR:PORT or unix:PATH, not %s", spec);
+            return -1;
+        }
+        snprintf(host, sizeof host, "%.*s", (int)(colon - spec), spec);
+        if (host[0] == '[') {  /* [::1]:8080 */
+            memmove(host, host + 1, strlen(host));
+            host[strcspn(host, "]")] = '\0';
+        }
+        struct addrinfo hints = {.ai_socktype = SOCK_STREAM, .ai_flags = AI_PASSIVE}, *ai;
+        int rc = getaddrinfo(host, colon + 1, &hints, &ai);
+        if (rc != 0) {
+            w3dc_log(W3DC_LOG_ERROR, "listen %s: %s", spec, gai_strerror(rc));
+            return -1;
+        }
+        int one = 1;
+        if ((fd = socket(ai->ai_family, SOCK_STREAM | SOCK_CLOEXEC, 0)) < 0 ||
+            setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) != 0 ||
+            bind(fd, ai->ai_addr, ai->ai_addrlen) != 0) {
+            freeaddrinfo(ai);
+            goto fail;
+        }
+        freeaddrinfo(ai);
+    }
+    if (listen(fd, 1024) != 0 || fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK) != 0)
+        goto fail;
+    return fd;
+fail:
+    w3dc_log(W3DC_LOG_ERROR, "listen %s: %s", spec, strerror(errno));
+    if (fd >= 0)
+        close(fd);
+    return -1;
+}
+
+/* ---- signals and shutdown ----------------------------------------------------- */
+
+static void close_handle(uv_handle_t *h, void *arg)
+{
+    (void)arg;
+    if (!uv_is_closing(h))
+        uv_close(h, NULL);
+}
+
+static void finish(uv_timer_t *t)
+{
+    struct server *s = t->data;
+    if (s->mhd) {
+        MHD_stop_daemon(s->mhd);  /* closes the idle keep-alive connections */
+        s->mhd = NULL;
+    }
+    w3dc_watch_close(s->watch);
+    s->watch = NULL;
+    /* Every handle closes; jobs still running keep the loop alive until
+     * their completion, which frees their orphaned requests. */
+    uv_walk(&s->loop, close_handle, NULL);
+}
+
+static void check_stopped(struct server *s)
+{
+    if (s->inflight == 0 && w3dc_site_busy(s->site) == 0)
+        uv_timer_start(&s->stop, finish, 0, 0);  /* not from inside MHD */
+}
+
+static void on_term(uv_signal_t *sig, int signum)
+{
+    struct server *s = sig->data;
+    if (s->stopping)
+        return;
+    s->stopping = 1;
+    w3dc_log(W3DC_LOG_INFO, "signal %d: stopping (%zu requests in flight)", signum, s->inflight);
+    MHD_socket fd = MHD_quiesce_daemon(s->mhd);
+    if (fd != MHD_INVALID_SOCKET)
+        close(fd);
+    if (s->unix_path[0])
+        unlink(s->unix_path);
+    uv_timer_start(&s->stop, finish, w3dc_site_config(s->site)->limits.shutdown_s * 1000u, 0);
+    check_stopped(s);
+}
+
+static void rewatch(struct server *s)
+{
+    size_t n;
+    char *const *folders = w3dc_site_folders(s->site, &n);
+    w3dc_watch_set(s->watch, folders, n);
+}
+
+static void on_change(void *arg)
+{
+    struct server *s = arg;
+    char err[512];
+    if (w3dc_site_rescan(s->site, err, sizeof err) != 0)
+        w3dc_log(W3DC_LOG_ERROR, "rescan: %s (the previous catalog stays)", err);
+    rewatch(s);
+}
+
+static void on_hup(uv_signal_t *sig, int signum)
+{
+    (void)signum;
+    struct server *s = sig->data;
+    struct w3dc_config cfg;
+    char err[512];
+    if (w3dc_config_load(&cfg, s->flags, err, sizeof err) != 0) {
+        w3dc_log(W3DC_LOG_ERROR, "SIGHUP: config: %s (the previous configuration stays)", err);
+        return;
+    }
+    if (w3dc_site_configure(s->site, &cfg, err, sizeof err) != 0)
+        w3dc_log(W3DC_LOG_ERROR, "SIGHUP: %s", err);
+    w3dc_log_set_level(cfg.log_level);
+    if (w3dc_access_open(cfg.access_log) != 0)
+        w3dc_log(W3DC_LOG_ERROR, "access_log %s: %s", cfg.access_log, strerror(errno));
+    rewatch(s);
+    w3dc_log(W3DC_LOG_INFO, "SIGHUP: configuration and catalog reloaded");
+}
+
+/* ---- run ------------------------------------------------------------------------- */
+
+int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flags *flags)
+{
+    /* The pool's size is read once, when libuv first uses the pool. */
+    char threads[16];
+    snprintf(threads, sizeof threads, "%u", cfg->threads);
+    setenv("UV_THREADPOOL_SIZE", threads, 1);
+    /* A client that goes away makes write/sendfile fail with EPIPE, not kill us. */
+    signal(SIGPIPE, SIG_IGN);
+    w3dc_log_set_level(cfg->log_level);
+    if (w3dc_access_open(cfg->access_log) != 0)
+        w3dc_log(W3DC_LOG_ERROR, "access_log %s: %s", cfg->access_log, strerror(errno));
+
+    struct server s = {.flags = flags};
+    char err[512];
+    int rc = 1, fd = -1;
+    if (uv_loop_init(&s.loop) != 0)
+        return 1;
+    if (!(s.site = w3dc_site_new(cfg, &s.loop, err, sizeof err))) {
+        w3dc_log(W3DC_LOG_ERROR, "%s", err);
+        goto done;
+    }
+    if ((fd = listen_on(&s, cfg->listen)) < 0)
+        goto done;
+    s.mhd = MHD_start_daemon(
+        MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME, 0, NULL, NULL, on_request, &s,
+        MHD_OPTION_LISTEN_SOCKET, fd,
+        MHD_OPTION_URI_LOG_CALLBACK, on_uri, &s,
+        MHD_OPTION_NOTIFY_COMPLETED, on_completed, &s,
+        MHD_OPTION_NOTIFY_CONNECTION, on_connection, &s,
+        MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->limits.connections,
+        MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)cfg->limits.timeout_s,
+        /* The connection's memory pool holds the request line and headers
+         * (over the limit: 414 or 431, answered by MHD) and the reply's
+         * headers. */
+        MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(cfg->limits.header_bytes + 4096),
+        MHD_OPTION_SIGPIPE_HANDLED_BY_APP, 1,
+        MHD_OPTION_END);
+    if (!s.mhd) {
+        w3dc_log(W3DC_LOG_ERROR, "libmicrohttpd did not start");
+        close(fd);
+        goto done;
+    }
+    const union MHD_DaemonInfo *info = MHD_get_daemon_info(s.mhd, MHD_DAEMON_INFO_EPOLL_FD);
+    uv_poll_init(&s.loop, &s.poll, info->epoll_fd);
+    uv_poll_start(&s.poll, UV_READABLE, on_poll);
+    uv_timer_init(&s.loop, &s.timer);
+    uv_timer_init(&s.loop, &s.stop);
+    s.poll.data = s.timer.data = s.stop.data = &s;
+    uv_signal_init(&s.loop, &s.hup);
+    uv_signal_init(&s.loop, &s.term);
+    uv_signal_init(&s.loop, &s.intr);
+    s.hup.data = s.term.data = s.intr.data = &s;
+    uv_signal_start(&s.hup, on_hup, SIGHUP);
+    uv_signal_start(&s.term, on_term, SIGTERM);
+    uv_signal_start(&s.intr, on_term, SIGINT);
+    if (!(s.watch = w3dc_watch_new(&s.loop, cfg->watch_debounce_ms, on_change, &s))) {
+        w3dc_log(W3DC_LOG_ERROR, "out of memory");
+        goto done;
+    }
+    rewatch(&s);
+    w3dc_log(W3DC_LOG_INFO, "listening on %s (%u pool threads, %u decode jobs)", cfg->listen,
+             cfg->threads, cfg->decode_jobs);
+    drive(&s);
+    uv_run(&s.loop, UV_RUN_DEFAULT);
+    rc = 0;
+done:
+    if (s.mhd)
+        MHD_stop_daemon(s.mhd);
+    s.mhd = NULL;
+    w3dc_watch_close(s.watch);
+    uv_walk(&s.loop, close_handle, NULL);
+    uv_run(&s.loop, UV_RUN_DEFAULT);  /* the close callbacks */
+    w3dc_site_free(s.site);
+    uv_loop_close(&s.loop);
+    w3dc_access_close();
+    return rc;
+}

@@ -1,0 +1,42 @@
+/* Decoded representations (docs/VBUF.md): a stream of the catalog turned
+ * into the container a client maps without decoding.  .s3d → W3DV, .anm →
+ * W3DS.  Runs on a pool thread: no shared state.
+ *
+ * Safe on untrusted input: the stream is probed first and the decode is
+ * refused, before any allocation, when it would create more vertices or
+ * need more bytes than the limits allow (the reason says which, for the
+ * client's 422); a stream that does not decode gives its decoder's
+ * message. */
+#ifndef W3DC_REPR_H
+#define W3DC_REPR_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "buf.h"
+#include "catalog.h"
+
+struct w3dc_repr_limits {
+    uint32_t max_vertices;
+    uint64_t max_bytes;   /* decoder output + scratch + the container */
+};
+
+/* True when files of this kind have a decoded representation here. */
+int w3dc_repr_available(enum w3dc_kind kind);
+/* The representation's format name ("w3dv", "w3ds"), content type and
+ * cache tag (format and container version: "w3dv1"). */
+const char *w3dc_repr_format(enum w3dc_kind kind);
+const char *w3dc_repr_type(enum w3dc_kind kind);
+const char *w3dc_repr_tag(enum w3dc_kind kind);
+
+/* Builds the representation of [data, data + size), a file of `kind`;
+ * nbones and nmaterials bound a mesh's joint and sub-mesh indices (0 =
+ * unchecked).  Returns 0 with *out (one reference), or the HTTP status of
+ * the failure (422: the stream is corrupt or over a limit; 500: memory)
+ * with a message for the client in msg. */
+int w3dc_repr_build(enum w3dc_kind kind, const unsigned char *data, size_t size,
+                    uint32_t nbones, uint32_t nmaterials,
+                    const struct w3dc_repr_limits *limits, struct w3dc_buf **out,
+                    char *msg, size_t msgsize);
+
+#endif
