@@ -4,7 +4,8 @@
 #      output frames + local, global and skinning matrices) for skeletons of
 #      19 and 64 bones, and of stream decoding (BBA frames into a clip).
 #   2. Bit rate of CesiumMan's clip (2 s, 19 bones) sampled at 30 and 25 fps,
-#      coding mode 1 at several error targets and mode 0 for comparison.
+#      coding mode 1 at several error targets and mode 0 for comparison, and
+#      key-frame reduction (keyFrameIndex) at 30 and 60 fps.
 #      Published range for MPEG-4 BBA: 5-40 kbit/s at 25 fps (BBA.md §2.10).
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
@@ -37,24 +38,34 @@ if [ ! -r "$gltf" ] || ! command -v python3 >/dev/null; then
 fi
 echo
 echo "bba bench 2: CesiumMan clip, 19 bones; max_error = T (m), R (rad per Euler angle), S"
-printf '%4s %4s %5s %22s %11s %7s %9s  %s\n' fps mode intra max_error "bits T/R/S" bytes kbit/s errors
-for fps in 30 25; do
+printf '%4s %4s %5s %4s %22s %11s %8s %7s %9s  %s\n' fps mode intra gap max_error "bits T/R/S" keys/all bytes kbit/s errors
+configs_30_25='0 30 0 1e-4 1e-3 1e-4
+0 30 0 1e-9 1e-9 1e-9
+1 30 0 1e-4 1e-3 1e-4
+1 30 0 1e-3 5e-3 1e-3
+1 30 0 1e-5 1e-4 1e-5
+1 0 0 1e-4 1e-3 1e-4
+1 30 8 1e-4 1e-3 1e-4'
+# at 60 fps the samples between the clip's 24 fps keys lie on its linear
+# segments: what key-frame reduction is for
+configs_60='1 30 0 1e-4 1e-3 1e-4
+1 30 8 1e-4 1e-3 1e-4'
+for fps in 30 25 60; do
     python3 "$here/bba_samples.py" "$gltf" "$fps" >"$out/cesium_$fps.txt" || exit 1
-    while read -r mode intra et er es; do
-        r=$("$out/bba_bench" rate "$out/cesium_$fps.txt" "$mode" "$intra" "$et" "$er" "$es") ||
+    configs=$configs_30_25
+    [ $fps = 60 ] && configs=$configs_60
+    while read -r mode intra gap et er es; do
+        r=$("$out/bba_bench" rate "$out/cesium_$fps.txt" "$mode" "$intra" "$et" "$er" "$es" "$gap") ||
             { echo "bba_bench rate failed"; exit 1; }
         bits="-"
         [ "$mode" = 1 ] && bits="$(field bits_t "$r")/$(field bits_r "$r")/$(field bits_s "$r")"
-        printf '%4s %4s %5s %22s %11s %7s %9s  %s\n' "$fps" "$mode" "$intra" "$et $er $es" "$bits" \
-            "$(field bytes "$r")" "$(field kbit_per_s "$r")" \
+        keys=$(($(field i_frames "$r") + $(field p_frames "$r")))
+        all=$((keys + $(field interpolated "$r")))
+        printf '%4s %4s %5s %4s %22s %11s %8s %7s %9s  %s\n' "$fps" "$mode" "$intra" "$gap" "$et $er $es" \
+            "$bits" "$keys/$all" "$(field bytes "$r")" "$(field kbit_per_s "$r")" \
             "$(field err_t "$r") $(field err_r "$r") $(field err_s "$r")"
-    done <<'CONFIGS'
-0 30 1e-4 1e-3 1e-4
-0 30 1e-9 1e-9 1e-9
-1 30 1e-4 1e-3 1e-4
-1 30 1e-3 5e-3 1e-3
-1 30 1e-5 1e-4 1e-5
-1 0 1e-4 1e-3 1e-4
-CONFIGS
+    done <<<"$configs"
 done
-echo "(published BBA range: 5-40 kbit/s at 25 fps; intra = frames between I-frames, 0 = only the first)"
+echo "(published BBA range: 5-40 kbit/s at 25 fps; intra = frames between I-frames, 0 = only the first;"
+echo " gap = max_interpolated, frames a key may leave to the decoder's interpolation; errors: largest"
+echo " decoded-minus-sample difference, R per Euler angle at keys and rotation angle in between)"

@@ -6,9 +6,10 @@
  *       rate (BBA frames into a pose clip per second) and the pose rate
  *       (sample between two frames + local, global and skinning matrices per
  *       second), as key=value pairs
- *   bba_bench rate SAMPLES MODE INTERVAL ERR_T ERR_R ERR_S
+ *   bba_bench rate SAMPLES MODE INTERVAL ERR_T ERR_R ERR_S KEYGAP
  *       encodes sampled bone transforms (bench/bba_samples.py's text) with
- *       w3dc_bba_encode_animation and prints bytes, kbit/s and the errors
+ *       w3dc_bba_encode_animation (KEYGAP = max_interpolated) and prints
+ *       bytes, kbit/s, frame counts and the errors
  */
 #include <math.h>
 #include <stdio.h>
@@ -136,6 +137,7 @@ static int rate(char **argv)
     o.intra_interval = (uint32_t)atoi(argv[2]);
     for (int k = 0; k < 3; k++)
         o.max_error[k] = atof(argv[3 + k]);
+    o.max_interpolated = (uint16_t)atoi(argv[6]);
     {
         struct w3dc_bba_animation an = {(uint16_t)nb, ids, NULL, initial, nf, samples, fps, 1};
         r = w3dc_bba_encode_animation(&an, &o, &bytes, &st);
@@ -144,9 +146,10 @@ static int rate(char **argv)
         fprintf(stderr, "bba_bench: %s\n", w3dc_bba_strerror(r));
         return 1;
     }
-    printf("bytes=%zu kbit_per_s=%.2f i_frames=%u p_frames=%u values=%llu bits_t=%u bits_r=%u "
-           "bits_s=%u err_t=%.2g err_r=%.2g err_s=%.2g\n",
-           st.bytes, st.kbit_per_s, st.i_frames, st.p_frames, (unsigned long long)st.values,
+    printf("bytes=%zu kbit_per_s=%.2f i_frames=%u p_frames=%u interpolated=%u values=%llu "
+           "bits_t=%u bits_r=%u bits_s=%u err_t=%.2g err_r=%.2g err_s=%.2g\n",
+           st.bytes, st.kbit_per_s, st.i_frames, st.p_frames, st.interpolated,
+           (unsigned long long)st.values,
            st.nbits[0], st.nbits[1], st.nbits[2], st.max_error[0], st.max_error[1],
            st.max_error[2]);
     w3dc_bba_buffer_free(&bytes);
@@ -158,9 +161,9 @@ int main(int argc, char **argv)
 {
     if (argc == 5 && strcmp(argv[1], "speed") == 0)
         return speed((unsigned)atoi(argv[2]), (unsigned)atoi(argv[3]), (unsigned)atoi(argv[4]));
-    if (argc == 8 && strcmp(argv[1], "rate") == 0)
+    if (argc == 9 && strcmp(argv[1], "rate") == 0)
         return rate(argv + 2);
-    fputs("usage: bba_bench speed BONES FRAMES RUNS | rate SAMPLES MODE INTERVAL ET ER ES\n",
+    fputs("usage: bba_bench speed BONES FRAMES RUNS | rate SAMPLES MODE INTERVAL ET ER ES KEYGAP\n",
           stderr);
     return 2;
 }

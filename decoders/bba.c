@@ -1038,6 +1038,28 @@ void w3dc_bba_euler_from_quat(unsigned order, const double q[4], double angles[3
     angles[0] = x, angles[1] = y, angles[2] = z;
 }
 
+/* §5.6: shortest arc, slerp; normalised lerp below 1e-6 rad. */
+void w3dc_bba_slerp(const double a[4], const double b[4], double t, double out[4])
+{
+    double dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    double sign = 1, wa = 1 - t, wb = t, n;
+    if (dot < 0)
+        sign = -1, dot = -dot;
+    if (dot > 1)
+        dot = 1;
+    if (acos(dot) >= 1e-6) {
+        double theta = acos(dot), s = sin(theta);
+        wa = sin((1 - t) * theta) / s;
+        wb = sin(t * theta) / s;
+    }
+    wb *= sign;
+    for (int i = 0; i < 4; i++)
+        out[i] = wa * a[i] + wb * b[i];
+    n = sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3]);
+    for (int i = 0; i < 4; i++)
+        out[i] /= n;
+}
+
 /* -------------------------------------------------------- sampled animation */
 
 /* Component values of a sample: T, Euler angles, S in canonical positions
@@ -1137,34 +1159,102 @@ static int check_animation(const struct w3dc_bba_animation *an,
     return W3DC_BBA_OK;
 }
 
-int w3dc_bba_encode_animation(const struct w3dc_bba_animation *an,
-                              const struct w3dc_bba_encode_options *o,
-                              struct w3dc_bba_buffer *out,
-                              struct w3dc_bba_encode_stats *stats)
+/* The sampled-animation encoder's state: what the decoder holds. */
+struct anim_encoder {
+    const struct w3dc_bba_animation *an;
+    const struct w3dc_bba_encode_options *o;
+    const struct w3dc_bba_header *h;
+    double (*initial)[9];  /* the fields an I-frame starts from (§5.4) */
+    double (*held)[9];     /* the fields after the last key */
+};
+
+static const struct w3dc_bba_trs *sample_at(const struct anim_encoder *e, uint32_t f,
+                                            unsigned b)
 {
-    static const unsigned classes[3] = {W3DC_BBA_CLASS_T, W3DC_BBA_CLASS_R,
-                                        W3DC_BBA_CLASS_S};
-    struct w3dc_bba_header *h = NULL;
-    struct w3dc_bba_encoder enc;
-    struct w3dc_bba_encode_stats st;
-    struct w3dc_bba_update *updates = NULL;
-    double (*held)[9] = NULL, (*initial)[9] = NULL;
-    size_t start = out->size;
-    int r = check_animation(an, o);
-    memset(&enc, 0, sizeof enc);
-    memset(&st, 0, sizeof st);
-    if (r != W3DC_BBA_OK)
-        return r;
-    if (an->fps_num == 0 || an->fps_den == 0)
-        return W3DC_BBA_BAD_FRAME_RATE;
-    h = calloc(1, sizeof *h);
-    updates = malloc(an->num_bones * sizeof *updates);
-    held = malloc(an->num_bones * sizeof *held);
-    initial = malloc(an->num_bones * sizeof *initial);
-    if (!h || !updates || !held || !initial) {
-        r = W3DC_BBA_NO_MEMORY;
-        goto done;
+    return &e->an->samples[(size_t)f * e->an->num_bones + b];
+}
+
+/* The key at frame f: the components to send (the updates; returns their
+ * count) and the fields the decoder then holds (next). */
+static uint16_t plan_key(const struct anim_encoder *e, uint32_t f, int intra,
+                         struct w3dc_bba_update *updates, double (*next)[9])
+{
+    const struct w3dc_bba_quant *q = &e->h->quant;
+    uint16_t n = 0;
+    memcpy(next, intra ? e->initial : e->held, e->an->num_bones * sizeof *next);
+    for (unsigned b = 0; b < e->an->num_bones; b++) {
+        struct w3dc_bba_update *u = &updates[n];
+        double v[9];
+        sample_components(sample_at(e, f, b), e->h->bones[b].rotation_order, v);
+        u->bone = (uint16_t)b;
+        u->mask = 0;
+        for (unsigned c = 0; c < 9; c++)
+            if (component_distance(c, v[c], next[b][c]) > e->o->max_error[c / 3])
+                u->mask |= (uint16_t)(1u << c);
+        /* all three angles of a rotation in an I-frame (§5.4) */
+        if (intra && (u->mask & class_mask[W3DC_BBA_CLASS_R]))
+            u->mask |= class_mask[W3DC_BBA_CLASS_R];
+        for (unsigned c = 0; c < 9; c++) {
+            enum w3dc_bba_class cls = (enum w3dc_bba_class)component_class[c];
+            if (!(u->mask >> c & 1u))
+                continue;
+            u->value[c] = v[c];
+            next[b][c] = e->o->coding_mode == W3DC_BBA_RAW
+                             ? (double)(float)v[c]
+                             : w3dc_bba_dequantize(q, cls, component_axis[c],
+                                                   w3dc_bba_quantize(q, cls, component_axis[c], v[c]));
+        }
+        if (u->mask)
+            n++;
     }
+    return n;
+}
+
+/* The largest errors (T, R as a rotation angle, S) of the frames strictly
+ * between keys at frames a and b when the decoder interpolates them from
+ * the fields from[] to to[] (§5.6, as pose.h does). */
+static void interpolation_error(const struct anim_encoder *e, uint32_t a, uint32_t b,
+                                double (*from)[9], double (*to)[9], double err[3])
+{
+    for (unsigned bone = 0; bone < e->an->num_bones; bone++) {
+        unsigned order = e->h->bones[bone].rotation_order;
+        double qa[4], qb[4];
+        w3dc_bba_euler_to_quat(order, from[bone] + 3, qa);
+        w3dc_bba_euler_to_quat(order, to[bone] + 3, qb);
+        for (uint32_t f = a + 1; f < b; f++) {
+            const struct w3dc_bba_trs *s = sample_at(e, f, bone);
+            double alpha = (double)(f - a) / (b - a), q[4], dot = 0, n = 0;
+            for (int k = 0; k < 3; k++) {
+                double t = from[bone][k] + alpha * (to[bone][k] - from[bone][k]);
+                double sc = from[bone][6 + k] + alpha * (to[bone][6 + k] - from[bone][6 + k]);
+                err[0] = fmax(err[0], fabs(t - s->translation[k]));
+                err[2] = fmax(err[2], fabs(sc - s->scale[k]));
+            }
+            w3dc_bba_slerp(qa, qb, alpha, q);
+            for (int k = 0; k < 4; k++) {
+                dot += q[k] * s->rotation[k];
+                n += s->rotation[k] * s->rotation[k];
+            }
+            dot = fabs(dot) / sqrt(n);
+            err[1] = fmax(err[1], 2 * acos(dot < 1 ? dot : 1));
+        }
+    }
+}
+
+static int interpolation_fits(const struct anim_encoder *e, uint32_t a, uint32_t b,
+                              double (*from)[9], double (*to)[9])
+{
+    double err[3] = {0, 0, 0};
+    interpolation_error(e, a, b, from, to, err);
+    return err[0] <= e->o->max_error[0] && err[1] <= e->o->max_error[1] &&
+           err[2] <= e->o->max_error[2];
+}
+
+/* The header of the stream: bone table, frame count and quantisers. */
+static int animation_header(const struct w3dc_bba_animation *an,
+                            const struct w3dc_bba_encode_options *o, struct w3dc_bba_header *h)
+{
+    static const unsigned classes[3] = {W3DC_BBA_CLASS_T, W3DC_BBA_CLASS_R, W3DC_BBA_CLASS_S};
     h->coding_mode = o->coding_mode;
     h->fps_num = an->fps_num;
     h->fps_den = an->fps_den;
@@ -1173,71 +1263,114 @@ int w3dc_bba_encode_animation(const struct w3dc_bba_animation *an,
     for (unsigned b = 0; b < an->num_bones; b++) {
         h->bones[b].id = an->bone_ids[b];
         h->bones[b].rotation_order = an->rotation_orders ? an->rotation_orders[b] : 0;
-        if (h->bones[b].rotation_order >= W3DC_BBA_NUM_ORDERS) {
-            r = W3DC_BBA_ROTATION_ORDER;
-            goto done;
-        }
-        sample_components(&an->initial[b], h->bones[b].rotation_order, initial[b]);
+        if (h->bones[b].rotation_order >= W3DC_BBA_NUM_ORDERS)
+            return W3DC_BBA_ROTATION_ORDER;
     }
-    if (o->coding_mode == W3DC_BBA_CODED) {
-        sample_ranges(an, &h->quant);
-        for (int k = 0; k < 3; k++) {
-            unsigned c = classes[k];
-            double range = 0;
-            for (int a = 0; has_range(c) && a < 3; a++)
-                range = fmax(range, (double)h->quant.max[c][a] - h->quant.min[c][a]);
-            h->quant.nbits[c] = o->nbits[k] ? o->nbits[k]
-                                            : bits_for_error(c, range, o->max_error[k] / 2);
-            st.nbits[k] = h->quant.nbits[c];
-        }
+    if (o->coding_mode != W3DC_BBA_CODED)
+        return W3DC_BBA_OK;
+    sample_ranges(an, &h->quant);
+    for (int k = 0; k < 3; k++) {
+        unsigned c = classes[k];
+        double range = 0;
+        for (int a = 0; has_range(c) && a < 3; a++)
+            range = fmax(range, (double)h->quant.max[c][a] - h->quant.min[c][a]);
+        h->quant.nbits[c] = o->nbits[k] ? o->nbits[k] : bits_for_error(c, range, o->max_error[k] / 2);
     }
-    r = w3dc_bba_encoder_init(&enc, h, out);
+    return W3DC_BBA_OK;
+}
+
+int w3dc_bba_encode_animation(const struct w3dc_bba_animation *an,
+                              const struct w3dc_bba_encode_options *o,
+                              struct w3dc_bba_buffer *out,
+                              struct w3dc_bba_encode_stats *stats)
+{
+    struct w3dc_bba_header *h = NULL;
+    struct w3dc_bba_encoder enc;
+    struct w3dc_bba_encode_stats st;
+    struct anim_encoder e;
+    struct w3dc_bba_update *best = NULL, *trial = NULL;
+    double (*best_next)[9] = NULL, (*trial_next)[9] = NULL;
+    size_t start = out->size, nb = an->num_bones;
+    uint32_t last = 0;
+    int r = check_animation(an, o);
+    memset(&enc, 0, sizeof enc);
+    memset(&st, 0, sizeof st);
+    memset(&e, 0, sizeof e);
+    if (r != W3DC_BBA_OK)
+        return r;
+    if (an->fps_num == 0 || an->fps_den == 0)
+        return W3DC_BBA_BAD_FRAME_RATE;
+    h = calloc(1, sizeof *h);
+    best = malloc(nb * sizeof *best);
+    trial = malloc(nb * sizeof *trial);
+    e.initial = malloc(nb * sizeof *e.initial);
+    e.held = malloc(nb * sizeof *e.held);
+    best_next = malloc(nb * sizeof *best_next);
+    trial_next = malloc(nb * sizeof *trial_next);
+    if (!h || !best || !trial || !e.initial || !e.held || !best_next || !trial_next) {
+        r = W3DC_BBA_NO_MEMORY;
+        goto done;
+    }
+    e.an = an, e.o = o, e.h = h;
+    r = animation_header(an, o, h);
+    if (r == W3DC_BBA_OK)
+        r = w3dc_bba_encoder_init(&enc, h, out);
     if (r != W3DC_BBA_OK)
         goto done;
-    for (uint32_t f = 0; f < an->num_frames; f++) {
-        int intra = f == 0 || (o->intra_interval && f % o->intra_interval == 0);
-        struct w3dc_bba_frame frame = {intra ? W3DC_BBA_FRAME_I : W3DC_BBA_FRAME_P,
-                                       0, 0, 0, updates};
-        if (intra)
-            memcpy(held, initial, an->num_bones * sizeof *held);
-        for (unsigned b = 0; b < an->num_bones; b++) {
-            struct w3dc_bba_update *u = &updates[frame.num_updates];
-            double v[9];
-            sample_components(&an->samples[(size_t)f * an->num_bones + b],
-                              h->bones[b].rotation_order, v);
-            u->bone = (uint16_t)b;
-            u->mask = 0;
-            for (unsigned c = 0; c < 9; c++)
-                if (component_distance(c, v[c], held[b][c]) > o->max_error[c / 3])
-                    u->mask |= (uint16_t)(1u << c);
-            /* all three angles of a rotation in an I-frame (§5.4) */
-            if (intra && (u->mask & class_mask[W3DC_BBA_CLASS_R]))
-                u->mask |= class_mask[W3DC_BBA_CLASS_R];
-            for (unsigned c = 0; c < 9; c++) {
-                if (u->mask >> c & 1u) {
-                    unsigned cls = component_class[c];
-                    u->value[c] = v[c];
-                    held[b][c] = o->coding_mode == W3DC_BBA_RAW
-                                     ? (double)(float)v[c]
-                                     : w3dc_bba_dequantize(
-                                           &h->quant, (enum w3dc_bba_class)cls, component_axis[c],
-                                           w3dc_bba_quantize(&h->quant, (enum w3dc_bba_class)cls,
-                                                             component_axis[c], v[c]));
-                    st.values++;
-                }
-                st.max_error[c / 3] =
-                    fmax(st.max_error[c / 3], component_distance(c, v[c], held[b][c]));
-            }
-            if (u->mask)
-                frame.num_updates++;
+    for (unsigned b = 0; b < nb; b++)
+        sample_components(&an->initial[b], h->bones[b].rotation_order, e.initial[b]);
+    memcpy(e.held, e.initial, nb * sizeof *e.held);
+    st.nbits[0] = h->quant.nbits[W3DC_BBA_CLASS_T];
+    st.nbits[1] = h->quant.nbits[W3DC_BBA_CLASS_R];
+    st.nbits[2] = h->quant.nbits[W3DC_BBA_CLASS_S];
+    /* Frame 0, then each key as far as interpolation reproduces the frames
+     * before it, never past an I-frame position or max_interpolated. */
+    for (uint32_t key = 0; key < an->num_frames; last = key++) {
+        uint32_t limit = an->num_frames - 1;
+        int intra = key == 0 || (o->intra_interval && key % o->intra_interval == 0);
+        uint16_t n = plan_key(&e, key, intra, best, best_next);
+        struct w3dc_bba_frame frame;
+        double err[3] = {0, 0, 0};
+        if (key > 0 && limit - key > o->max_interpolated)
+            limit = key + o->max_interpolated;
+        if (key > 0 && o->intra_interval)
+            limit = limit < (last / o->intra_interval + 1) * o->intra_interval
+                        ? limit : (last / o->intra_interval + 1) * o->intra_interval;
+        while (key > 0 && key < limit) {
+            int next_intra = o->intra_interval && (key + 1) % o->intra_interval == 0;
+            uint16_t tn = plan_key(&e, key + 1, next_intra, trial, trial_next);
+            struct w3dc_bba_update *tu = best;
+            double (*tv)[9] = best_next;
+            if (!interpolation_fits(&e, last, key + 1, e.held, trial_next))
+                break;
+            key++, intra = next_intra, n = tn;
+            best = trial, trial = tu;
+            best_next = trial_next, trial_next = tv;
         }
+        frame = (struct w3dc_bba_frame){intra ? W3DC_BBA_FRAME_I : W3DC_BBA_FRAME_P, 0,
+                                        (uint16_t)(key ? key - last - 1 : 0), n, best};
         r = w3dc_bba_encode_frame(&enc, &frame, out);
         if (r != W3DC_BBA_OK)
             goto done;
+        /* errors: the key's components, then the frames interpolated */
+        for (unsigned b = 0; b < nb; b++) {
+            double v[9];
+            sample_components(sample_at(&e, key, b), h->bones[b].rotation_order, v);
+            for (unsigned c = 0; c < 9; c++)
+                err[c / 3] = fmax(err[c / 3], component_distance(c, v[c], best_next[b][c]));
+        }
+        if (key > 0)
+            interpolation_error(&e, last, key, e.held, best_next, err);
+        for (int k = 0; k < 3; k++)
+            st.max_error[k] = fmax(st.max_error[k], err[k]);
+        for (unsigned k = 0; k < n; k++)
+            st.values += popcount16(best[k].mask);
+        st.interpolated += frame.key_frame_index;
         if (intra)
             st.i_frames++;
         else
             st.p_frames++;
+        memcpy(e.held, best_next, nb * sizeof *e.held);
     }
     st.bytes = out->size - start;
     st.kbit_per_s = st.bytes * 8.0 * an->fps_num / ((double)an->num_frames * an->fps_den) / 1000;
@@ -1248,8 +1381,11 @@ done:
         *stats = st;
     w3dc_bba_encoder_free(&enc);
     free(h);
-    free(updates);
-    free(held);
-    free(initial);
+    free(best);
+    free(trial);
+    free(e.initial);
+    free(e.held);
+    free(best_next);
+    free(trial_next);
     return r;
 }

@@ -268,6 +268,12 @@ void w3dc_bba_euler_to_quat(unsigned order, const double angles[3],
 void w3dc_bba_euler_from_quat(unsigned order, const double q[4],
                               double angles[3]);
 
+/* The rotation interpolation of key frames (§5.6, normative): unit
+ * quaternions a and b, the shorter arc (b negated when a·b < 0), spherical
+ * linear interpolation at t in [0, 1], normalised lerp when the angle
+ * between them is below 1e-6 rad; out is unit length.  pose.h uses it. */
+void w3dc_bba_slerp(const double a[4], const double b[4], double t, double out[4]);
+
 /* ----------------------------------------------------------------------
  * Sampled animation -> stream (for `w3dc pack`).
  *
@@ -280,14 +286,22 @@ void w3dc_bba_euler_from_quat(unsigned order, const double q[4],
  * decoder starts from at every I-frame, §5.4): components within tolerance
  * of it are left out of I-frames.
  *
- * Output: every sample is one key frame (keyFrameIndex 0; numOutputFrames =
- * num_frames).  Frame 0 and every `intra_interval`-th frame after it are
- * I-frames (random access points); in P-frames only the components that
- * moved by more than the tolerance since the value the decoder holds are
- * sent.  The encoder follows the decoder's reconstruction (closed loop), so
- * quantisation errors do not accumulate: every decoded component is within
- * max_error of its sample (for rotations: each Euler angle, so the rotation
- * itself is within 3 * max_error radians).
+ * Output: one output frame per sample (numOutputFrames = num_frames).
+ * Frame 0 and every `intra_interval`-th frame after it are I-frames (random
+ * access points); in P-frames only the components that moved by more than
+ * the tolerance since the value the decoder holds are sent.  The encoder
+ * follows the decoder's reconstruction (closed loop), so quantisation
+ * errors do not accumulate: every decoded component of a key frame is
+ * within max_error of its sample (for rotations: each Euler angle, so the
+ * rotation itself is within 3 * max_error radians).
+ *
+ * Key-frame reduction (max_interpolated > 0): a key may leave up to that
+ * many frames before it to the decoder's interpolation (keyFrameIndex,
+ * §5.6) when every one of them is reproduced within max_error (translation
+ * and scale per component, rotation as the angle between the interpolated
+ * and the sampled rotation).  Keys are chosen greedily, as far ahead as
+ * that holds, and always at frame 0, at the I-frame positions and at the
+ * last frame.  0 = every frame is a key (keyFrameIndex 0).
  *
  * Mode 1 quantisers: translation and scale ranges are the per-axis min/max
  * over the samples and the initial pose; nbits per class (T, R, S) as given,
@@ -321,18 +335,23 @@ struct w3dc_bba_encode_options {
     double max_error[3];      /* T (length units), R (radians), S; > 0 */
     uint8_t nbits[3];         /* mode 1: T, R, S bits 1..24, 0 = from
                                  max_error */
+    uint16_t max_interpolated; /* key-frame reduction: frames a key may leave
+                                  to interpolation, 0 = none */
 };
-/* 1 s random access at 30 fps; 0.1 mm at metre scale, 0.001 rad, 1e-4. */
-#define W3DC_BBA_ENCODE_DEFAULTS { W3DC_BBA_CODED, 30, { 1e-4, 1e-3, 1e-4 }, { 0, 0, 0 } }
+/* 1 s random access at 30 fps; 0.1 mm at metre scale, 0.001 rad, 1e-4;
+ * every frame a key. */
+#define W3DC_BBA_ENCODE_DEFAULTS { W3DC_BBA_CODED, 30, { 1e-4, 1e-3, 1e-4 }, { 0, 0, 0 }, 0 }
 
 struct w3dc_bba_encode_stats {
     size_t bytes;              /* stream size */
-    uint32_t i_frames, p_frames;
+    uint32_t i_frames, p_frames;   /* key frames of each type */
+    uint32_t interpolated;         /* output frames left to interpolation */
     uint64_t values;           /* components sent */
     uint8_t nbits[3];          /* the bits used (mode 1) */
     double kbit_per_s;         /* bytes * 8 / duration / 1000 */
     double max_error[3];       /* largest decoded-minus-sample difference per
-                                  class (Euler angle for R) */
+                                  class (R: Euler angle at keys, rotation
+                                  angle at interpolated frames) */
 };
 
 /* Encodes anim into out (appended).  stats may be NULL.  BAD_ARGUMENT for

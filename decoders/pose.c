@@ -87,30 +87,6 @@ static void quat_of_rotation(const w3dc_mat4 *m, double q[4])
         q[i] /= n;
 }
 
-/* §5.6: shortest arc, slerp; normalised lerp below 1e-6 rad. */
-static void slerp(const double a[4], const double b[4], double t, double out[4])
-{
-    double dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
-    double sign = 1, wa, wb, n;
-    if (dot < 0)
-        sign = -1, dot = -dot;
-    if (dot > 1)
-        dot = 1;
-    if (acos(dot) < 1e-6) {
-        wa = 1 - t, wb = t;
-    } else {
-        double theta = acos(dot), s = sin(theta);
-        wa = sin((1 - t) * theta) / s;
-        wb = sin(t * theta) / s;
-    }
-    wb *= sign;
-    for (int i = 0; i < 4; i++)
-        out[i] = wa * a[i] + wb * b[i];
-    n = sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3]);
-    for (int i = 0; i < 4; i++)
-        out[i] /= n;
-}
-
 void w3dc_pose_interpolate(const struct w3dc_pose_trs *a, const struct w3dc_pose_trs *b,
                            double alpha, struct w3dc_pose_trs *out)
 {
@@ -119,8 +95,8 @@ void w3dc_pose_interpolate(const struct w3dc_pose_trs *a, const struct w3dc_pose
         out->scale[i] = a->scale[i] + alpha * (b->scale[i] - a->scale[i]);
         out->center[i] = a->center[i] + alpha * (b->center[i] - a->center[i]);
     }
-    slerp(a->rotation, b->rotation, alpha, out->rotation);
-    slerp(a->scale_orientation, b->scale_orientation, alpha, out->scale_orientation);
+    w3dc_bba_slerp(a->rotation, b->rotation, alpha, out->rotation);
+    w3dc_bba_slerp(a->scale_orientation, b->scale_orientation, alpha, out->scale_orientation);
 }
 
 /* -------------------------------------------------- BBA component fields */

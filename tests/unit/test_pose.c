@@ -656,10 +656,13 @@ TEST(pose_cesium_man_end_to_end)
             gltf_node_trs(&g, g.joints[j], k / 24.0, trs);
             sample_of_trs(trs, &samples[k * g.num_joints + j]);
         }
-    for (unsigned mode = 0; mode < 2; mode++) {
+    /* modes 0 and 1, then mode 1 with key-frame reduction */
+    for (unsigned run = 0; run < 3; run++) {
+        unsigned mode = run > 0;
         struct w3dc_bba_animation an = {(uint16_t)g.num_joints, ids, NULL, initial,
                                         (uint32_t)clock->count, samples, 24, 1};
-        struct w3dc_bba_encode_options o = {(uint8_t)mode, 24, {1e-5, 1e-4, 1e-5}, {0, 0, 0}};
+        struct w3dc_bba_encode_options o = {(uint8_t)mode, 24, {1e-5, 1e-4, 1e-5}, {0, 0, 0},
+                                            (uint16_t)(run == 2 ? 6 : 0)};
         struct w3dc_bba_buffer bytes = {0};
         struct w3dc_pose_skeleton s;
         struct w3dc_pose_clip clip;
@@ -676,7 +679,8 @@ TEST(pose_cesium_man_end_to_end)
             for (int j = 0; j < g.num_joints; j++) {
                 double ref[3][4];
                 /* per level: each Euler angle within 1e-4 (3e-4 for the
-                 * rotation), translation 1e-5 per axis, scale 1e-5; the
+                 * rotation; an interpolated rotation within 1e-4),
+                 * translation 1e-5 per axis, scale 1e-5; the
                  * rotation error swings everything below by up to
                  * `extent` per level; 1e-5 for float matrices */
                 double tol_r = depth[j] * (3 * o.max_error[1] + 3 * o.max_error[2]) + 1e-5;
@@ -745,5 +749,68 @@ TEST(pose_normal_matrix_scale)
     ASSERT_NEAR(out[0], 2, 1e-6);
     ASSERT_NEAR(outn[0], 0.5 / sqrt(1.25), 1e-6);
     ASSERT_NEAR(outn[1], 1 / sqrt(1.25), 1e-6);
+    w3dc_pose_skeleton_free(&s);
+}
+
+/* Key-frame reduction: smooth motion at 30 fps, up to 10 frames left to
+ * interpolation.  Fewer keys, keys at every I-frame position and at the
+ * last frame, and every output frame within the promised error. */
+TEST(pose_encoder_key_reduction)
+{
+    enum { NB = 3, NF = 90 };
+    struct w3dc_anm_bone bones[NB] = {make_bone(0, -1, 0, 0, 0), make_bone(1, 0, 0, 1, 0),
+                                      make_bone(2, 1, 0, 1, 0)};
+    struct w3dc_anm anm = make_anm(bones, NB);
+    static struct w3dc_bba_trs initial[NB], samples[NF * NB];
+    const uint16_t ids[NB] = {0, 1, 2};
+    struct w3dc_bba_animation an = {NB, ids, NULL, initial, NF, samples, 30, 1};
+    struct w3dc_pose_skeleton s;
+    ASSERT_EQ_INT(w3dc_pose_skeleton_init(&s, &anm, NULL), 0);
+    for (unsigned b = 0; b < NB; b++)
+        initial[b] = (struct w3dc_bba_trs){{0, b ? 1 : 0, 0}, {0, 0, 0, 1}, {1, 1, 1}};
+    for (unsigned f = 0; f < NF; f++)
+        for (unsigned b = 0; b < NB; b++) {
+            struct w3dc_bba_trs *t = &samples[f * NB + b];
+            double a = 0.5 * sin(0.02 * f + b);
+            *t = initial[b];
+            t->rotation[0] = sin(a / 2), t->rotation[3] = cos(a / 2);
+            t->translation[2] = b ? 0 : 0.2 * f / NF;
+        }
+    for (unsigned mode = 0; mode < 2; mode++) {
+        struct w3dc_bba_encode_options o = W3DC_BBA_ENCODE_DEFAULTS;
+        struct w3dc_bba_encode_stats st, full;
+        struct w3dc_bba_buffer bytes = {0};
+        struct w3dc_pose_clip clip;
+        struct w3dc_pose_trs pose[NB];
+        o.coding_mode = (uint8_t)mode;
+        ASSERT_EQ_INT(w3dc_bba_encode_animation(&an, &o, &bytes, &full), 0);
+        w3dc_bba_buffer_free(&bytes);
+        o.max_interpolated = 10;
+        ASSERT_EQ_INT(w3dc_bba_encode_animation(&an, &o, &bytes, &st), 0);
+        ASSERT(st.bytes < full.bytes);
+        ASSERT_EQ_INT(st.i_frames, 3);
+        ASSERT(st.interpolated > NF / 2);
+        ASSERT_EQ_INT(st.i_frames + st.p_frames + st.interpolated, NF);
+        ASSERT_EQ_INT(w3dc_pose_clip_decode(&clip, &s, bytes.data, bytes.size, NULL, NULL), 0);
+        ASSERT_EQ_INT(clip.num_frames, NF);
+        ASSERT_EQ_INT(clip.num_keys, st.i_frames + st.p_frames);
+        for (uint32_t k = 0, i = 0; k < clip.num_keys; k++) {
+            ASSERT(k == 0 || clip.key_frame[k] - clip.key_frame[k - 1] <= 11);
+            if (clip.key_frame[k] % 30 == 0)
+                ASSERT_EQ_INT(clip.key_frame[k], 30 * i++);
+        }
+        ASSERT_EQ_INT(clip.key_frame[clip.num_keys - 1], NF - 1);
+        for (unsigned f = 0; f < NF; f++) {
+            w3dc_pose_clip_sample(&clip, f, pose);
+            for (unsigned b = 0; b < NB; b++) {
+                const struct w3dc_bba_trs *t = &samples[f * NB + b];
+                for (int k = 0; k < 3; k++)
+                    ASSERT_NEAR(pose[b].translation[k], t->translation[k], o.max_error[0] + 1e-7);
+                ASSERT_NEAR(qangle(pose[b].rotation, t->rotation), 0, 3 * o.max_error[1] + 1e-6);
+            }
+        }
+        w3dc_pose_clip_free(&clip);
+        w3dc_bba_buffer_free(&bytes);
+    }
     w3dc_pose_skeleton_free(&s);
 }
