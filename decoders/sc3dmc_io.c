@@ -1,4 +1,5 @@
 /* SC3DMC stream primitives (SC3DMC.md §2), result messages, error reports. */
+#include <assert.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
@@ -102,7 +103,7 @@ int w3dc__in_uv(struct w3dc__in *in, uint32_t *v)
 
 void w3dc__out_u8(struct w3dc__buf *b, int ascii, uint32_t v)
 {
-    (void)ascii;
+    assert(v < (ascii ? 128u : 256u));  /* the encoder checks its fields */
     w3dc__buf_byte(b, (uint8_t)v);
 }
 
