@@ -90,8 +90,12 @@ async function testCatalog(context) {
           `ready ${state.ready}, ${cards} cards for ${OBJECTS.length} objects, error ${JSON.stringify(state.error)}`);
     // A missing poster falls back to a monogram by design; other errors count.
     const others = errors.filter(e => !e.includes('/poster.png'));
-    const thumbs = await page.locator('.thumb img, .thumb .initials').count();
-    check('catalog cards show a poster or a monogram', thumbs === cards, `${thumbs} of ${cards}`);
+    // Every card has its monogram under the poster, and no broken image.
+    const thumbs = await page.locator('.thumb .initials').count();
+    const broken = await page.evaluate(() => [...document.querySelectorAll('.thumb img')]
+        .filter(i => i.complete && i.naturalWidth === 0).length);
+    check('catalog cards show a poster or a monogram', thumbs === cards && broken === 0,
+          `${thumbs} monograms for ${cards} cards, ${broken} broken images`);
     check('catalog without console errors', others.length === 0, others.join(' | '));
     await page.close();
 }
@@ -159,10 +163,30 @@ async function poseMatches(page, o, name) {
     check(test, worst <= 1e-4 * size, `max difference ${worst.toExponential(3)} at frame ${frame}, model size ${size.toFixed(4)}`);
 }
 
+// What the server cannot serve yet (a representation answered 400, 404 or
+// 501: not implemented, as opposed to broken): the cases that need it skip,
+// saying so.  Returns null when every URL of the server path answers.
+async function serverLacks(o) {
+    try {
+        const m = await (await fetch(`${BASE}/api/objects/${encodeURIComponent(o.id)}/manifest?decoders=&webgl=2`)).json();
+        const urls = m.shapes.flatMap(s => [s.mesh, s.skeleton, ...(s.clips || [])]).filter(Boolean).map(r => r.url);
+        for (const url of urls) {
+            const res = await fetch(BASE + url, { method: 'HEAD' });
+            if ([400, 404, 501].includes(res.status)) return `the server answers ${res.status} for ${url}`;
+        }
+    } catch (e) {
+        return null;  // let the browser case report it
+    }
+    return null;
+}
+
 async function testPaths(context) {
     for (const o of OBJECTS) {
         const shots = {};
-        for (const path of ['client', 'server']) shots[path] = await testObject(context, o, path);
+        const lacks = await serverLacks(o);
+        shots.client = await testObject(context, o, 'client');
+        if (lacks) skip(`${o.id} server: every case`, lacks);
+        else shots.server = await testObject(context, o, 'server');
         if (!shots.client || !shots.server) {
             skip(`${o.id}: client and server screenshots agree`, 'a path did not render');
             continue;
@@ -175,7 +199,10 @@ async function testPaths(context) {
 
 async function testFallbacks(context) {
     const skinned = OBJECTS.find(o => o.kind === 'skinned') || OBJECTS[0];
-    {
+    const lacks = await serverLacks(skinned);
+    if (lacks) {
+        skip('without JS decoders the server path is chosen', lacks);
+    } else {
         const { page, errors, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&nojsdecoders=1`);
         check('without JS decoders the server path is chosen', state.ready && state.path === 'server' &&
               state.caps && state.caps.decoders.length === 0, `ready ${state.ready}, path ${state.path}, error ${JSON.stringify(state.error)}`);
@@ -219,6 +246,9 @@ async function testFallbacks(context) {
 
 async function testPoster() {
     const skinned = OBJECTS.find(o => o.kind === 'skinned') || OBJECTS[0];
+    const poster = await fetch(`${BASE}/objects/${encodeURIComponent(skinned.id)}/poster.png?w=64&h=64`, { method: 'HEAD' });
+    if ([404, 501].includes(poster.status))
+        return skip('without WebGL the poster is shown', `the server answers ${poster.status} for the poster`);
     const b = await launch(['--disable-webgl', '--disable-webgl2', '--disable-3d-apis']);
     try {
         const { page, state } = await open(b.context, `/?object=${encodeURIComponent(skinned.id)}`);

@@ -12,9 +12,17 @@ const el = (tag, cls, text) => {
 
 const count = n => Number(n || 0).toLocaleString('en-US');
 
+// Initials of up to three words of the name ("CesiumMilkTruck" -> "CMT").
 function monogram(name) {
     const words = String(name).replace(/[_-]+/g, ' ').trim().split(/\s+|(?=[A-Z][a-z])/).filter(Boolean);
-    return (words.length > 1 ? words[0][0] + words[1][0] : String(name).slice(0, 2)).toUpperCase();
+    return (words.length > 1 ? words.slice(0, 3).map(w => w[0]).join('') : String(name).slice(0, 2)).toUpperCase();
+}
+
+// A stable hue per name, so posterless cards tell themselves apart.
+function hue(name) {
+    let h = 0;
+    for (const c of String(name)) h = (h * 31 + c.codePointAt(0)) >>> 0;
+    return h % 360;
 }
 
 function card(o) {
@@ -22,13 +30,10 @@ function card(o) {
     const a = el('a', 'card');
     a.href = '/?object=' + encodeURIComponent(o.id);
     const thumb = el('div', 'thumb');
-    const fallback = () => {
-        thumb.textContent = '';
-        thumb.append(el('span', 'initials', monogram(o.name || o.id)));
-        if (clips) thumb.append(tag);
-    };
-    const clips = (o.clips || []).length;
-    const tag = el('span', 'anim-tag', clips === 1 ? 'animated' : `${clips} clips`);
+    thumb.style.setProperty('--hue', String(hue(o.id)));
+    // The monogram stays underneath: the poster fades in over it when it
+    // arrives, and a missing poster leaves the monogram.
+    thumb.append(el('span', 'initials', monogram(o.name || o.id)));
     if (o.poster) {
         const img = el('img');
         img.alt = '';
@@ -36,13 +41,13 @@ function card(o) {
         img.decoding = 'async';
         img.width = 256;
         img.height = 256;
-        img.addEventListener('error', fallback, { once: true });
+        img.addEventListener('load', () => img.classList.add('loaded'), { once: true });
+        img.addEventListener('error', () => img.remove(), { once: true });
         img.src = o.poster + (o.poster.includes('?') ? '&' : '?') + 'w=256&h=256';
         thumb.append(img);
-        if (clips) thumb.append(tag);
-    } else {
-        fallback();
     }
+    const clips = (o.clips || []).length;
+    if (clips) thumb.append(el('span', 'anim-tag', clips === 1 ? 'animated' : `${clips} clips`));
     const body = el('div', 'card-body');
     body.append(el('h2', 'card-name', o.name || o.id));
     const facts = el('ul', 'facts');
