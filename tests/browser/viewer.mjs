@@ -169,8 +169,10 @@ async function poseMatches(page, o, name) {
 async function serverLacks(o) {
     try {
         const m = await (await fetch(`${BASE}/api/objects/${encodeURIComponent(o.id)}/manifest?decoders=&webgl=2`)).json();
-        const urls = m.shapes.flatMap(s => [s.mesh, s.skeleton, ...(s.clips || [])]).filter(Boolean).map(r => r.url);
-        for (const url of urls) {
+        const resources = m.shapes.flatMap(s => [s.mesh, s.skeleton, ...(s.clips || [])]).filter(Boolean);
+        const raw = resources.find(r => !['w3dv', 'w3ds', 'w3da'].includes(r.format));
+        if (raw) return `the server path sends ${raw.url} undecoded (format ${raw.format})`;
+        for (const url of resources.map(r => r.url)) {
             const res = await fetch(BASE + url, { method: 'HEAD' });
             if ([400, 404, 501].includes(res.status)) return `the server answers ${res.status} for ${url}`;
         }

@@ -121,6 +121,9 @@ async function decodeClip(r, skeleton) {
     } else if (r.format === 'bba') {
         // The output frames of the stream (key frames and the frames
         // interpolated between them), as local matrices like W3DA's.
+        // BBA addresses bones by boneID and starts from the ANM fields, which
+        // a decoded (W3DS) skeleton does not carry.
+        if (!skeleton.skel) throw new Error('a raw BBA clip needs the raw ANM skeleton, but the skeleton came decoded (w3ds)');
         const pose = await need('pose');
         const clip = pose.clipDecode(skeleton.skel, new Uint8Array(r.buffer));
         const B = skeleton.boneCount, F = clip ? clip.numFrames : 0, local = new Float32Array(F * 16 * B);

@@ -106,7 +106,11 @@ class Viewer {
         const path = this.force || manifest.decode;
         if (path !== 'client' && path !== 'server')
             throw new LoadError('manifest', `unknown decode choice "${manifest.decode}"`, 'Update the viewer or the server.');
-        const shapes = manifest.shapes.map(s => representation(s, path));
+        // The manifest's formats are followed resource by resource (a server
+        // may send some streams raw); only a path forced against its choice
+        // remaps them.
+        const remap = path !== manifest.decode;
+        const shapes = manifest.shapes.map(s => representation(s, path, remap));
         this.path = path;
         hook.path = path;
         this.stats.set('path', path === 'client' ? 'client decode' : 'server decode');
@@ -174,11 +178,18 @@ class Viewer {
         const uniqueDecodes = await Promise.all(decodes.values());
         const clientMs = uniqueDecodes.reduce((n, d) => n + d.ms, 0);
         const serverMs = [...files.values()].reduce((n, f) => n + (f.serverMs || 0), 0);
-        const where = path === 'client' ? (this.worker ? 'client Worker' : 'client main thread') : 'server';
+        // Where the streams were decoded: by their formats, since a server
+        // may leave some raw on its path.
+        const here = this.worker ? 'client Worker' : 'client main thread';
+        const raw = [...files.values()].filter(f => Object.values(RAW_FORMATS).includes(f.format)).length;
+        const decodedThere = [...files.values()].filter(f => Object.values(DECODED_FORMATS).includes(f.format)).length;
+        const where = !decodedThere ? here : raw ? `server and ${here}` : 'server';
+        const timed = [...files.values()].some(f => f.serverMs !== null);
+        const serverText = timed ? `${serverMs.toFixed(1)} ms · server` : 'on the server';
         this.stats.values.decodeWhere = where;
-        this.stats.values.decodeMs = path === 'client' ? clientMs : serverMs;
-        this.stats.set('decode', path === 'client' ? `${clientMs.toFixed(1)} ms · ${where}` :
-            ([...files.values()].some(f => f.serverMs !== null) ? `${serverMs.toFixed(1)} ms · server` : 'on the server'));
+        this.stats.values.decodeMs = decodedThere ? serverMs : clientMs;
+        this.stats.set('decode', !decodedThere ? `${clientMs.toFixed(1)} ms · ${here}` :
+            raw ? `${serverText} + ${clientMs.toFixed(1)} ms · ${here}` : serverText);
         this.stats.set('prepare', `${(performance.now() - td).toFixed(0)} ms`);
 
         this.step('Uploading to the GPU');
@@ -395,16 +406,16 @@ class Viewer {
     }
 }
 
-// The representation of a manifest shape for `path`: as the manifest says,
-// or, when ?decode= forced the other path than the server chose, the same
+// The representation of a manifest shape: as the manifest says, or (remap)
+// when ?decode= forced the other path than the server chose, the same
 // resources through the other representation (docs/HTTP.md: decoded
 // representations are the raw URL with ?repr=decoded).  Sizes of a remapped
 // resource are unknown (0) and the bar then counts Content-Length.
-function representation(shape, path) {
+function representation(shape, path, remap) {
     const want = path === 'server' ? DECODED_FORMATS : RAW_FORMATS;
     const map = (r, kind) => {
         if (!r) return null;
-        if (r.format === want[kind]) return r;
+        if (!remap || r.format === want[kind]) return r;
         const base = r.url.replace(/[?&]repr=decoded$/, '');
         return { ...r, format: want[kind], bytes: 0, url: path === 'server' ? base + '?repr=decoded' : base };
     };
