@@ -5,23 +5,27 @@
 #include <string.h>
 
 #include "anm.h"
+#include "bba.h"
+#include "pose.h"
 #include "sc3dmc.h"
 #include "vbuf.h"
 
 int w3dc_repr_available(enum w3dc_kind kind)
 {
-    return kind == W3DC_KIND_MESH || kind == W3DC_KIND_SKELETON;
+    return kind == W3DC_KIND_MESH || kind == W3DC_KIND_SKELETON || kind == W3DC_KIND_ANIMATION;
 }
 
 const char *w3dc_repr_format(enum w3dc_kind kind)
 {
-    return kind == W3DC_KIND_MESH ? "w3dv" : "w3ds";
+    return kind == W3DC_KIND_MESH ? "w3dv" : kind == W3DC_KIND_SKELETON ? "w3ds" : "w3da";
 }
 
 const char *w3dc_repr_type(enum w3dc_kind kind)
 {
     /* docs/VBUF.md */
-    return kind == W3DC_KIND_MESH ? "application/vnd.w3dc.vbuf" : "application/vnd.w3dc.skeleton";
+    return kind == W3DC_KIND_MESH       ? "application/vnd.w3dc.vbuf"
+           : kind == W3DC_KIND_SKELETON ? "application/vnd.w3dc.skeleton"
+                                        : "application/vnd.w3dc.animation";
 }
 
 #define W3DC_REPR__STR(x) #x
@@ -31,8 +35,9 @@ const char *w3dc_repr_tag(enum w3dc_kind kind)
 {
     /* The container version is part of every cache key and ETag, so a new
      * container version never meets an old cached form. */
-    return kind == W3DC_KIND_MESH ? "w3dv" W3DC_REPR__XSTR(W3DC_VBUF_VERSION)
-                                  : "w3ds" W3DC_REPR__XSTR(W3DC_VBUF_VERSION);
+    return kind == W3DC_KIND_MESH       ? "w3dv" W3DC_REPR__XSTR(W3DC_VBUF_VERSION)
+           : kind == W3DC_KIND_SKELETON ? "w3ds" W3DC_REPR__XSTR(W3DC_VBUF_VERSION)
+                                        : "w3da" W3DC_REPR__XSTR(W3DC_VBUF_VERSION);
 }
 
 static int build_mesh(const unsigned char *data, size_t size, uint32_t nbones,
@@ -75,68 +80,161 @@ static int build_mesh(const unsigned char *data, size_t size, uint32_t nbones,
     return 0;
 }
 
-static int build_skeleton(const unsigned char *data, size_t size, struct w3dc_buf **out,
+/* A parsed skeleton: the ANM file's bones (what w3dc_anm keeps pointers to). */
+struct skeleton {
+    struct w3dc_anm anm;
+    struct w3dc_anm_bone *bones;
+};
+
+static int parse_skeleton(const unsigned char *data, size_t size, struct skeleton *sk,
                           char *msg, size_t msgsize)
 {
     struct w3dc_anm_error e = {0};
-    struct w3dc_anm anm = {0};
     size_t nbones = 0;
-    struct w3dc_anm_bone *bones = NULL;
-    int32_t *parents = NULL;
-    w3dc_mat4 *local = NULL, *inverse = NULL;
-    int status = 422;
+    memset(sk, 0, sizeof *sk);
     int rc = w3dc_anm_probe(data, size, NULL, &nbones, &e);
-    if (rc == 0) {
-        bones = calloc(nbones, sizeof *bones);
-        parents = calloc(nbones, sizeof *parents);
-        local = calloc(nbones, sizeof *local);
-        inverse = calloc(nbones, sizeof *inverse);
-        if (!bones || !parents || !local || !inverse) {
-            snprintf(msg, msgsize, "out of memory");
-            status = 500;
-            goto done;
-        }
-        rc = w3dc_anm_parse(data, size, NULL, bones, nbones, &anm, &e);
+    if (rc == 0 && !(sk->bones = calloc(nbones, sizeof *sk->bones))) {
+        snprintf(msg, msgsize, "out of memory");
+        return 500;
     }
     if (rc == 0)
-        rc = w3dc_anm_hierarchy(&anm, parents, NULL, &e);
-    if (rc == 0)
-        rc = w3dc_anm_bind(&anm, local, NULL, inverse, &e);
+        rc = w3dc_anm_parse(data, size, NULL, sk->bones, nbones, &sk->anm, &e);
     if (rc != 0) {
         snprintf(msg, msgsize, "skeleton: %s", e.message[0] ? e.message : w3dc_anm_strerror(rc));
+        free(sk->bones);
+        sk->bones = NULL;
+        return 422;
+    }
+    return 0;
+}
+
+/* The container of a vbuf writer: size, then write into a new buffer. */
+#define WRITE_CONTAINER(what, value, out, msg, msgsize)                              \
+    do {                                                                            \
+        size_t n_ = 0;                                                              \
+        int rc_ = w3dc_vbuf_##what##_size(value, &n_);                              \
+        if (rc_ == 0 && !(*(out) = w3dc_buf_new(n_))) {                             \
+            snprintf(msg, msgsize, "out of memory");                                \
+            status = 500;                                                           \
+            goto done;                                                              \
+        }                                                                           \
+        if (rc_ == 0)                                                               \
+            rc_ = w3dc_vbuf_##what##_write(value, (*(out))->data, n_);              \
+        if (rc_ != 0) {                                                             \
+            snprintf(msg, msgsize, #what ": %s", w3dc_vbuf_strerror(rc_));          \
+            w3dc_buf_unref(*(out));                                                 \
+            *(out) = NULL;                                                          \
+            status = 422;                                                           \
+            goto done;                                                              \
+        }                                                                           \
+    } while (0)
+
+static int build_skeleton(const unsigned char *data, size_t size, struct w3dc_buf **out,
+                          char *msg, size_t msgsize)
+{
+    struct skeleton sk;
+    int32_t *parents = NULL;
+    w3dc_mat4 *local = NULL, *global = NULL, *inverse = NULL;
+    int status = parse_skeleton(data, size, &sk, msg, msgsize);
+    if (status)
+        return status;
+    size_t n = sk.anm.bone_count;
+    status = 500;
+    snprintf(msg, msgsize, "out of memory");
+    /* w3dc_anm_bind asserts that every array is given. */
+    if (!(parents = calloc(n, sizeof *parents)) || !(local = calloc(n, sizeof *local)) ||
+        !(global = calloc(n, sizeof *global)) || !(inverse = calloc(n, sizeof *inverse)))
+        goto done;
+    struct w3dc_anm_error e = {0};
+    int rc = w3dc_anm_hierarchy(&sk.anm, parents, NULL, &e);
+    if (rc == 0)
+        rc = w3dc_anm_bind(&sk.anm, local, global, inverse, &e);
+    if (rc != 0) {
+        snprintf(msg, msgsize, "skeleton: %s", e.message[0] ? e.message : w3dc_anm_strerror(rc));
+        status = 422;
         goto done;
     }
     /* w3dc_mat4 is exactly 16 floats, column-major, as W3DS stores them. */
-    struct w3dc_vbuf_skeleton sk = {(uint32_t)nbones, parents, local[0].m, inverse[0].m};
-    size_t n = 0;
-    if ((rc = w3dc_vbuf_skeleton_size(&sk, &n)) != 0 || !(*out = w3dc_buf_new(n)) ||
-        (rc = w3dc_vbuf_skeleton_write(&sk, (*out)->data, n)) != 0) {
-        snprintf(msg, msgsize, "skeleton: %s", rc ? w3dc_vbuf_strerror(rc) : "out of memory");
-        status = rc ? 422 : 500;
-        w3dc_buf_unref(*out);
-        *out = NULL;
-        goto done;
-    }
+    struct w3dc_vbuf_skeleton vs = {(uint32_t)n, parents, local[0].m, inverse[0].m};
+    WRITE_CONTAINER(skeleton, &vs, out, msg, msgsize);
     status = 0;
 done:
-    free(bones);
+    free(sk.bones);
     free(parents);
     free(local);
+    free(global);
     free(inverse);
     return status;
 }
 
-int w3dc_repr_build(enum w3dc_kind kind, const unsigned char *data, size_t size,
-                    uint32_t nbones, uint32_t nmaterials,
-                    const struct w3dc_repr_limits *limits, struct w3dc_buf **out,
-                    char *msg, size_t msgsize)
+/* W3DA: the clip sampled at every output frame (BBA.md §5.6), local
+ * matrices in the skeleton's order. */
+static int build_animation(const struct w3dc_repr_input *in, const struct w3dc_repr_limits *limits,
+                           struct w3dc_buf **out, char *msg, size_t msgsize)
+{
+    struct skeleton sk;
+    struct w3dc_pose_skeleton ps = {0};
+    struct w3dc_pose_clip clip = {0};
+    struct w3dc_pose_trs *pose = NULL;
+    float *local = NULL;
+    struct w3dc_pose_error e = {0};
+    if (!in->skeleton) {
+        snprintf(msg, msgsize, "animation: the shape has no skeleton");
+        return 422;
+    }
+    int status = parse_skeleton(in->skeleton, in->skeleton_size, &sk, msg, msgsize);
+    if (status)
+        return status;
+    status = 422;
+    if (w3dc_pose_skeleton_init(&ps, &sk.anm, &e) != 0) {
+        snprintf(msg, msgsize, "animation: skeleton: %s", w3dc_pose_strerror(e.result));
+        goto done;
+    }
+    /* Each output frame is bones x 64 bytes: cap the frames by the bytes. */
+    struct w3dc_bba_limits bl = W3DC_BBA_LIMITS_DEFAULT;
+    uint64_t per_frame = (uint64_t)ps.bone_count * 64u;
+    if (limits->max_bytes / per_frame < bl.max_output_frames)
+        bl.max_output_frames = (uint32_t)(limits->max_bytes / per_frame);
+    if (w3dc_pose_clip_decode(&clip, &ps, in->data, in->size, &bl, &e) != 0) {
+        snprintf(msg, msgsize, "animation: %s%s%s", w3dc_pose_strerror(e.result),
+                 e.bba_result ? ": " : "", e.bba_result ? w3dc_bba_strerror(e.bba_result) : "");
+        goto done;
+    }
+    size_t nb = ps.bone_count, nf = clip.num_frames;
+    status = 500;
+    snprintf(msg, msgsize, "out of memory");
+    if (!(pose = calloc(nb, sizeof *pose)) || !(local = calloc(nf * nb, 16 * sizeof *local)))
+        goto done;
+    for (size_t f = 0; f < nf; f++) {
+        w3dc_pose_clip_sample(&clip, (double)f, pose);
+        for (size_t b = 0; b < nb; b++) {
+            w3dc_mat4 m = w3dc_pose_local_matrix(&pose[b]);
+            memcpy(local + (f * nb + b) * 16, m.m, sizeof m.m);
+        }
+    }
+    struct w3dc_vbuf_animation va = {(uint32_t)nf, (uint32_t)nb, clip.fps_num, clip.fps_den, local};
+    WRITE_CONTAINER(animation, &va, out, msg, msgsize);
+    status = 0;
+done:
+    free(pose);
+    free(local);
+    w3dc_pose_clip_free(&clip);
+    w3dc_pose_skeleton_free(&ps);
+    free(sk.bones);
+    return status;
+}
+
+int w3dc_repr_build(const struct w3dc_repr_input *in, const struct w3dc_repr_limits *limits,
+                    struct w3dc_buf **out, char *msg, size_t msgsize)
 {
     *out = NULL;
-    switch (kind) {
+    switch (in->kind) {
     case W3DC_KIND_MESH:
-        return build_mesh(data, size, nbones, nmaterials, limits, out, msg, msgsize);
+        return build_mesh(in->data, in->size, in->nbones, in->nmaterials, limits, out, msg, msgsize);
     case W3DC_KIND_SKELETON:
-        return build_skeleton(data, size, out, msg, msgsize);
+        return build_skeleton(in->data, in->size, out, msg, msgsize);
+    case W3DC_KIND_ANIMATION:
+        return build_animation(in, limits, out, msg, msgsize);
     default:
         snprintf(msg, msgsize, "this file has no decoded representation");
         return 400;

@@ -1,6 +1,7 @@
 /* Decoded representations (docs/VBUF.md): a stream of the catalog turned
  * into the container a client maps without decoding.  .s3d → W3DV, .anm →
- * W3DS.  Runs on a pool thread: no shared state.
+ * W3DS, .bba → W3DA (sampled with the shape's skeleton).  Runs on a pool
+ * thread: no shared state.
  *
  * Safe on untrusted input: the stream is probed first and the decode is
  * refused, before any allocation, when it would create more vertices or
@@ -29,14 +30,21 @@ const char *w3dc_repr_format(enum w3dc_kind kind);
 const char *w3dc_repr_type(enum w3dc_kind kind);
 const char *w3dc_repr_tag(enum w3dc_kind kind);
 
-/* Builds the representation of [data, data + size), a file of `kind`;
- * nbones and nmaterials bound a mesh's joint and sub-mesh indices (0 =
- * unchecked).  Returns 0 with *out (one reference), or the HTTP status of
- * the failure (422: the stream is corrupt or over a limit; 500: memory)
- * with a message for the client in msg. */
-int w3dc_repr_build(enum w3dc_kind kind, const unsigned char *data, size_t size,
-                    uint32_t nbones, uint32_t nmaterials,
-                    const struct w3dc_repr_limits *limits, struct w3dc_buf **out,
-                    char *msg, size_t msgsize);
+/* What a representation is made from. */
+struct w3dc_repr_input {
+    enum w3dc_kind kind;
+    const unsigned char *data;       /* the stream */
+    size_t size;
+    const unsigned char *skeleton;   /* an animation's .anm */
+    size_t skeleton_size;
+    uint32_t nbones, nmaterials;     /* bound a mesh's joint and sub-mesh
+                                        indices (0 = unchecked) */
+};
+
+/* Builds the representation of in.  Returns 0 with *out (one reference),
+ * or the HTTP status of the failure (422: the stream is corrupt or over a
+ * limit; 500: memory) with a message for the client in msg. */
+int w3dc_repr_build(const struct w3dc_repr_input *in, const struct w3dc_repr_limits *limits,
+                    struct w3dc_buf **out, char *msg, size_t msgsize);
 
 #endif

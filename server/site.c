@@ -27,9 +27,9 @@ struct outcome {
     struct w3dc_site *site;
     char key[64];
     /* inputs, copied so that the worker touches nothing shared */
-    char *path, *cache_dir;
-    uint64_t size;
-    time_t mtime;
+    char *path, *skeleton_path, *cache_dir;
+    uint64_t size, skeleton_size;
+    time_t mtime, skeleton_mtime;
     enum w3dc_kind kind;
     uint32_t nbones, nmaterials;
     struct w3dc_repr_limits limits;
@@ -80,9 +80,32 @@ static double now_seconds(void)
     return (double)ts.tv_sec + (double)ts.tv_nsec * 1e-9;
 }
 
-static void decoded_key(char *out, size_t size, const struct w3dc_file *f)
+/* The file index of the skeleton that an animation (clip file index
+ * `file`) is sampled with, or -1. */
+static int skeleton_of(const struct w3dc_object *obj, const struct w3dc_file *f)
 {
-    snprintf(out, size, "%016" PRIx64 "-%s", f->hash, w3dc_repr_tag(f->kind));
+    for (size_t i = 0; i < obj->nshapes; i++)
+        for (size_t k = 0; k < obj->shapes[i].nclips; k++)
+            if (&obj->files[obj->shapes[i].clips[k].file] == f)
+                return obj->shapes[i].skeleton;
+    return -1;
+}
+
+/* The hash of what a decoded form is made of: the file, and for an
+ * animation also its skeleton (W3DA holds matrices of both). */
+static uint64_t decoded_hash(const struct w3dc_object *obj, const struct w3dc_file *f)
+{
+    int sk = f->kind == W3DC_KIND_ANIMATION ? skeleton_of(obj, f) : -1;
+    uint64_t h = f->hash;
+    if (sk >= 0)
+        h = (h ^ (obj->files[sk].hash << 1 | obj->files[sk].hash >> 63)) * 0x100000001b3u;
+    return h;
+}
+
+static void decoded_key(char *out, size_t size, const struct w3dc_object *obj,
+                        const struct w3dc_file *f)
+{
+    snprintf(out, size, "%016" PRIx64 "-%s", decoded_hash(obj, f), w3dc_repr_tag(f->kind));
 }
 
 static const struct known_size *known(const struct w3dc_site *s, const char *key)
@@ -132,18 +155,20 @@ static void outcome_unref(struct outcome *o)
         w3dc_buf_unref(o->identity);
         w3dc_buf_unref(o->gzip);
         free(o->path);
+        free(o->skeleton_path);
         free(o->cache_dir);
         free(o);
     }
 }
 
-static int read_input(struct outcome *o, struct w3dc_buf **out)
+/* Reads a file of the catalog, if it is still the one the catalog saw. */
+static struct w3dc_buf *read_file(const char *path, uint64_t size, time_t mtime)
 {
-    int fd = open(o->path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+    int fd = open(path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
     struct stat st;
     struct w3dc_buf *b = NULL;
-    if (fd >= 0 && fstat(fd, &st) == 0 && (uint64_t)st.st_size == o->size &&
-        st.st_mtime == o->mtime && (b = w3dc_buf_new((size_t)o->size))) {
+    if (fd >= 0 && fstat(fd, &st) == 0 && (uint64_t)st.st_size == size &&
+        st.st_mtime == mtime && (b = w3dc_buf_new((size_t)size))) {
         size_t done = 0;
         while (done < b->size) {
             ssize_t n = read(fd, b->data + done, b->size - done);
@@ -160,8 +185,7 @@ static int read_input(struct outcome *o, struct w3dc_buf **out)
     }
     if (fd >= 0)
         close(fd);
-    *out = b;
-    return b ? 0 : -1;
+    return b;
 }
 
 /* On a pool thread: the disk cache, else read, decode, compress, store. */
@@ -178,15 +202,21 @@ static void decode_work(void *arg)
         o->seconds = now_seconds() - t0;
         return;
     }
-    struct w3dc_buf *input;
-    if (read_input(o, &input) != 0) {
+    struct w3dc_buf *input = read_file(o->path, o->size, o->mtime), *skeleton = NULL;
+    if (input && o->skeleton_path)
+        skeleton = read_file(o->skeleton_path, o->skeleton_size, o->skeleton_mtime);
+    if (!input || (o->skeleton_path && !skeleton)) {
+        w3dc_buf_unref(input);
         o->status = 503;
         snprintf(o->message, sizeof o->message, "the file is being replaced; retry");
         return;
     }
-    o->status = w3dc_repr_build(o->kind, input->data, input->size, o->nbones, o->nmaterials,
-                                &o->limits, &o->identity, o->message, sizeof o->message);
+    struct w3dc_repr_input in = {o->kind, input->data, input->size,
+                                 skeleton ? skeleton->data : NULL, skeleton ? skeleton->size : 0,
+                                 o->nbones, o->nmaterials};
+    o->status = w3dc_repr_build(&in, &o->limits, &o->identity, o->message, sizeof o->message);
     w3dc_buf_unref(input);
+    w3dc_buf_unref(skeleton);
     if (o->status == 0) {
         o->gzip = w3dc_buf_gzip(o->identity);
         if (o->cache_dir && w3dc_disk_cache_write(o->cache_dir, o->key, o->identity) == 0 &&
@@ -253,7 +283,7 @@ static int start_decode(struct w3dc_site *s, const struct w3dc_object *obj,
                         struct w3dc_reply *r, const struct w3dc_waiter *w)
 {
     char key[64];
-    decoded_key(key, sizeof key, f);
+    decoded_key(key, sizeof key, obj, f);
     struct outcome *o = w3dc_jobs_find(s->jobs, key);
     struct w3dc_job_spec spec = {key, decode_work, decode_done, NULL};
     if (o) {
@@ -272,10 +302,16 @@ static int start_decode(struct w3dc_site *s, const struct w3dc_object *obj,
         o->mtime = f->mtime;
         o->kind = f->kind;
         mesh_bounds(obj, (int)(f - obj->files), &o->nbones, &o->nmaterials);
+        int sk = f->kind == W3DC_KIND_ANIMATION ? skeleton_of(obj, f) : -1;
+        if (sk >= 0) {
+            o->skeleton_path = strdup(obj->files[sk].path);
+            o->skeleton_size = obj->files[sk].size;
+            o->skeleton_mtime = obj->files[sk].mtime;
+        }
         o->limits.max_vertices = s->cfg.limits.decode_vertices;
         o->limits.max_bytes = s->cfg.limits.decode_bytes;
         spec.arg = o;
-        if (!o->path || (s->cfg.cache_dir[0] && !o->cache_dir) ||
+        if (!o->path || (s->cfg.cache_dir[0] && !o->cache_dir) || (sk >= 0 && !o->skeleton_path) ||
             w3dc_jobs_submit(s->jobs, &spec, w) < 0) {
             o->refs = 1;
             outcome_unref(o);
@@ -295,7 +331,7 @@ static int decoded_form(struct w3dc_site *s, const struct w3dc_object *obj,
                         struct w3dc_buf **identity, struct w3dc_buf **gzip)
 {
     char key[64];
-    decoded_key(key, sizeof key, f);
+    decoded_key(key, sizeof key, obj, f);
     const struct outcome *held = state->held;
     const struct failure *bad;
     if (held && strcmp(held->key, key) == 0) {
@@ -415,7 +451,7 @@ static double decoded_bytes(const struct w3dc_site *s, const struct w3dc_object 
             total += (double)f->size;  /* served as stored either way */
             continue;
         }
-        decoded_key(key, sizeof key, f);
+        decoded_key(key, sizeof key, obj, f);
         const struct known_size *k = known(s, key);
         if (!k)
             return -1;
@@ -505,12 +541,12 @@ static int add_resource(const struct w3dc_site *s, cJSON *parent, const char *ke
     snprintf(etag, sizeof etag, "%s", f->etag);
     if (decoded) {
         char k[64];
-        decoded_key(k, sizeof k, f);
+        decoded_key(k, sizeof k, o, f);
         const struct known_size *ks = known(s, k);
         if (!ks)
             return 1;
         bytes = ks->identity;
-        w3dc_http_etag(etag, sizeof etag, f->hash, bytes, w3dc_repr_tag(f->kind));
+        w3dc_http_etag(etag, sizeof etag, decoded_hash(o, f), bytes, w3dc_repr_tag(f->kind));
     }
     cJSON *j = key ? cJSON_AddObjectToObject(parent, key) : cJSON_CreateObject();
     if (!key)
@@ -662,7 +698,7 @@ static int serve_decoded(struct ctx *c, const struct w3dc_object *o, const struc
 {
     struct w3dc_site *s = c->s;
     if (!w3dc_repr_available(f->kind))
-        return w3dc_reply_error(c->r, 400, "'%s' has no decoded representation (.s3d and .anm have)",
+        return w3dc_reply_error(c->r, 400, "'%s' has no decoded representation (.s3d, .anm and .bba have)",
                                 f->name);
     c->state->route = "decoded";
     struct w3dc_buf *identity = NULL, *gzip = NULL;
@@ -676,7 +712,7 @@ static int serve_decoded(struct ctx *c, const struct w3dc_object *o, const struc
                             .buf = identity,
                             .gzip = gzip,
                             .fd = -1};
-    w3dc_http_etag(e.etag, sizeof e.etag, f->hash, identity->size, w3dc_repr_tag(f->kind));
+    w3dc_http_etag(e.etag, sizeof e.etag, decoded_hash(o, f), identity->size, w3dc_repr_tag(f->kind));
     status = w3dc_http_serve(c->req, &e, c->r);
     w3dc_buf_unref(identity);
     w3dc_buf_unref(gzip);

@@ -399,6 +399,31 @@ t_check "reload: a deleted package disappears" wait_for bash -c "[ \"\$(curl -s 
 echo '{"object": {"name": "fixed", "shapes": [{"filename": "x.s3d", "transform": [1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1], "materials": [{}]}]}}' >"$content/broken/broken.json"
 t_check "reload: a package that stays invalid stays listed invalid" wait_for bash -c "curl -s '$B/api/objects?all=1' | grep -q 'broken.json: x.s3d: no such file'"
 
+# A real skinned model packed by `w3dc pack`, added while serving: the
+# skeleton (W3DS) and the clip (W3DA) decoded on the server.
+glb=${W3DC_SHARED:-$root/../shared}/content/CesiumMan/glTF-Binary/CesiumMan.glb
+if [ -f "$glb" ] && "$W3DC" pack "$glb" -o "$tmp/spare/CesiumMan" >/dev/null 2>&1; then
+    mv "$tmp/spare/CesiumMan" "$content/CesiumMan"
+    t_check "skinned: a packed model appears" wait_for bash -c "curl -s $B/api/objects | grep -q '\"CesiumMan\"'"
+    fetch "$B/api/objects"
+    bones=$(obj CesiumMan bones)
+    w3d_header() {  # w3d_header FILE: magic and the u32 fields 12.. of a W3DS/W3DA header
+        python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(); print(d[:4].decode(), *struct.unpack_from('<II', d, 12), len(d) == struct.unpack_from('<I', d, 8)[0])" "$1"
+    }
+    fetch "$B/objects/CesiumMan/CesiumMan_0.anm?repr=decoded"
+    t_check "skinned: W3DS with the skeleton's bones" test "$code $(hdr Content-Type) $(w3d_header "$tmp/b" | cut -d' ' -f1,2,4)" = "200 application/vnd.w3dc.skeleton W3DS $bones True"
+    fetch "$B/objects/CesiumMan/CesiumMan_0_0.bba?repr=decoded"
+    t_check "skinned: W3DA over the skeleton's bones" test "$code $(hdr Content-Type) $(w3d_header "$tmp/b" | cut -d' ' -f1,3,4)" = "200 application/vnd.w3dc.animation W3DA $bones True"
+    manifest CesiumMan "decoders=sc3dmc&webgl=2&cores=8"
+    t_check "skinned: no ANM/BBA decoders -> server, all three decoded" test "$decision $(json "' '.join([d['shapes'][0]['mesh']['format'], d['shapes'][0]['skeleton']['format'], d['shapes'][0]['clips'][0]['format']])")" = "server w3dv w3ds w3da"
+    manifest CesiumMan "decoders=sc3dmc,anm,bba&webgl=2&cores=8"
+    t_check "skinned: every decoder -> client streams" test "$decision $(json "d['shapes'][0]['clips'][0]['format']")" = "client bba"
+    fetch "$B/api/objects"
+    t_check "skinned: the catalog's decoded_bytes once decoded" test "$(obj CesiumMan decoded_bytes)" != None
+else
+    t_skip "skinned: ../shared/content or w3dc pack unavailable"
+fi
+
 # ---- SIGHUP ------------------------------------------------------------------------------------
 
 config '"cors": {"origins": ["https://viewer.example"]}'
