@@ -41,7 +41,8 @@ static void log_line(struct w3dc_pack_log *log, int error, const char *fmt, va_l
     vsnprintf(line, sizeof line, fmt, ap);
     if (error && log->errors == 0)
         snprintf(log->first_error, sizeof log->first_error, "%s", line);
-    fprintf(stderr, "w3dc pack: %s%s\n", error ? "" : "warning: ", line);
+    if (!log->quiet)
+        fprintf(stderr, "w3dc pack: %s%s\n", error ? "" : "warning: ", line);
 }
 
 void w3dc_pack_warn(struct w3dc_pack_log *log, const char *fmt, ...)
@@ -52,8 +53,7 @@ void w3dc_pack_warn(struct w3dc_pack_log *log, const char *fmt, ...)
         log_line(log, 1, fmt, ap);
         log->errors++;
     } else {
-        if (!log->quiet)
-            log_line(log, 0, fmt, ap);
+        log_line(log, 0, fmt, ap);
         log->warnings++;
     }
     va_end(ap);
@@ -141,8 +141,7 @@ static int parse_args(int argc, char **argv, struct w3dc_pack_options *opt)
 
 /* One warning per limit that changed the content (seed, "Content
  * Preparation"); --strict makes each an error. */
-static void report_limits(const struct w3dc_pack_options *opt, const struct w3dc_pack_scene *sc,
-                          struct w3dc_pack_log *log)
+static void report_limits(const struct w3dc_pack_scene *sc, struct w3dc_pack_log *log)
 {
     const struct w3dc_pack_stats *st = &sc->stats;
     if (st->weights_cut)
@@ -180,7 +179,6 @@ static void report_limits(const struct w3dc_pack_options *opt, const struct w3dc
     if (st->untextured_uvs)
         w3dc_pack_warn(log, "%u textured meshes have no texture coordinates",
                        st->untextured_uvs);
-    (void)opt;
 }
 
 struct totals {
@@ -308,7 +306,7 @@ int w3dc_cmd_pack(int argc, char **argv)
         goto done;
     scene.name = name;
     name = NULL;
-    report_limits(&opt, &scene, &log);
+    report_limits(&scene, &log);
     if (log.errors)
         goto done;
     if (w3dc_pack_write(&opt, &scene, &out, &log) < 0)

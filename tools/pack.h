@@ -117,7 +117,8 @@ struct w3dc_pack_options {
 };
 
 /* Collects warnings (the seed's limits applied) and errors.  Every message
- * is one line; in --strict mode a warning counts as an error. */
+ * is one line on stderr ("w3dc pack: ..."), none with quiet; in --strict
+ * mode a warning counts as an error. */
 struct w3dc_pack_log {
     int strict, quiet;
     unsigned warnings, errors;

@@ -37,6 +37,8 @@
  * literal layout's weights) are counted as renormalised. */
 #define WEIGHT_SUM_TOLERANCE (0.5 / 4095.0)
 
+#define UNREAD (-2)  /* importer.material_texture: not looked at yet */
+
 struct node {
     const struct aiNode *ai;
     int parent;
@@ -58,7 +60,7 @@ struct importer {
     uint32_t nnodes;
     int root;                     /* skeleton root node, -1 */
     int *mesh_merged;             /* per aiMesh: merged into the animated shape */
-    int *material_texture;        /* per aiMaterial: texture index, -2 unread */
+    int *material_texture;        /* per aiMaterial: texture index, -1, UNREAD */
     uint32_t *shape_node;         /* per static shape: its node */
 };
 
@@ -303,20 +305,22 @@ static float clamp01(float v)
     return v < 0 ? 0 : v > 1 ? 1 : v;
 }
 
-static int material_texture(struct importer *im, unsigned index)
+/* The material's one texture: *texture = its index in scene->textures, or
+ * -1 for none.  Returns -1 when the texture cannot be used (reported). */
+static int material_texture(struct importer *im, unsigned index, int *texture)
 {
     const struct aiMaterial *mat = im->ai->mMaterials[index];
     struct aiString path, other;
     enum aiTextureType type = aiTextureType_DIFFUSE;
-    if (im->material_texture[index] != -2)
-        return im->material_texture[index];
-    im->material_texture[index] = -1;
+    *texture = im->material_texture[index];
+    if (*texture != UNREAD)
+        return 0;
+    *texture = im->material_texture[index] = -1;
     if (aiGetMaterialTextureCount(mat, type) == 0)
         type = aiTextureType_BASE_COLOR;
-    if (aiGetMaterialTextureCount(mat, type) == 0)
-        return -1;
-    if (aiGetMaterialTexture(mat, type, 0, &path, NULL, NULL, NULL, NULL, NULL, NULL) != aiReturn_SUCCESS)
-        return -1;
+    if (aiGetMaterialTextureCount(mat, type) == 0 ||
+        aiGetMaterialTexture(mat, type, 0, &path, NULL, NULL, NULL, NULL, NULL, NULL) != aiReturn_SUCCESS)
+        return 0;
     /* One layer of texture per mesh (seed): count the others. */
     for (int t = aiTextureType_NONE + 1; t <= AI_TEXTURE_TYPE_MAX; t++)
         for (unsigned k = 0; k < aiGetMaterialTextureCount(mat, (enum aiTextureType)t); k++)
@@ -349,9 +353,9 @@ static int material_texture(struct importer *im, unsigned index)
         emb.height = (int)tex->mHeight;
         emb.hint = tex->mFilename.data[0] ? tex->mFilename.data : tex->achFormatHint;
     }
-    im->material_texture[index] =
-        w3dc_pack_texture_add(im->scene, im->dir, path.data, tex ? &emb : NULL, im->log);
-    return im->material_texture[index] < 0 ? -3 : im->material_texture[index];
+    *texture = w3dc_pack_texture_add(im->scene, im->dir, path.data, tex ? &emb : NULL, im->log);
+    im->material_texture[index] = *texture;
+    return *texture < 0 ? -1 : 0;
 }
 
 static int material_read(struct importer *im, unsigned index, struct w3dc_pack_material *out)
@@ -374,8 +378,7 @@ static int material_read(struct importer *im, unsigned index, struct w3dc_pack_m
         out->shininess = clamp01(f / 128);
     if (aiGetMaterialFloatArray(mat, AI_MATKEY_OPACITY, &f, NULL) == aiReturn_SUCCESS)
         out->transparency = clamp01(1 - f);
-    out->texture = material_texture(im, index);
-    return out->texture == -3 ? -1 : 0;
+    return material_texture(im, index, &out->texture);
 }
 
 /* ---- shapes ---- */
@@ -688,9 +691,8 @@ static int build_static(struct importer *im, struct part *parts)
         uint32_t np = 0;
         for (unsigned k = 0; k < nd->ai->mNumMeshes; k++) {
             unsigned mi = nd->ai->mMeshes[k];
+            /* Skinned meshes are all in the animated shape. */
             if (mi >= ai->mNumMeshes || im->mesh_merged[mi] || !mesh_usable(ai->mMeshes[mi]))
-                continue;
-            if (ai->mMeshes[mi]->mNumBones > 0)
                 continue;
             parts[np] = (struct part){.mesh = ai->mMeshes[mi], .identity = 1, .rigid_bone = -1};
             aiIdentityMatrix4(&parts[np].to_shape);
@@ -720,51 +722,52 @@ static int build_static(struct importer *im, struct part *parts)
 
 /* ---- clips ---- */
 
+/* Where tick falls in a track: keys lo and hi (equal at the ends) and the
+ * blend factor between them.  `keys` is an array of aiVectorKey or
+ * aiQuatKey, read through mTime, the first member of both, at offset 0. */
+struct span {
+    unsigned lo, hi;
+    float a;
+};
+
+static struct span span_find(const void *keys, size_t stride, unsigned n, double tick)
+{
+#define KEY_TIME(i) (*(const double *)((const char *)keys + (size_t)(i) * stride))
+    struct span sp = {0, 0, 0};
+    if (n == 1 || tick <= KEY_TIME(0))
+        return sp;
+    if (tick >= KEY_TIME(n - 1)) {
+        sp.lo = sp.hi = n - 1;
+        return sp;
+    }
+    sp.hi = n - 1;
+    while (sp.hi - sp.lo > 1) {
+        unsigned mid = (sp.lo + sp.hi) / 2;
+        if (KEY_TIME(mid) <= tick)
+            sp.lo = mid;
+        else
+            sp.hi = mid;
+    }
+    double span = KEY_TIME(sp.hi) - KEY_TIME(sp.lo);
+    sp.a = span > 0 ? (float)((tick - KEY_TIME(sp.lo)) / span) : 0;
+    return sp;
+#undef KEY_TIME
+}
+
 static void lerp3(const struct aiVectorKey *k, unsigned n, double tick, float out[3])
 {
-    unsigned lo = 0, hi = n - 1;
-    if (tick <= k[0].mTime || n == 1) {
-        out[0] = k[0].mValue.x, out[1] = k[0].mValue.y, out[2] = k[0].mValue.z;
-        return;
-    }
-    if (tick >= k[n - 1].mTime) {
-        out[0] = k[n - 1].mValue.x, out[1] = k[n - 1].mValue.y, out[2] = k[n - 1].mValue.z;
-        return;
-    }
-    while (hi - lo > 1) {
-        unsigned mid = (lo + hi) / 2;
-        if (k[mid].mTime <= tick)
-            lo = mid;
-        else
-            hi = mid;
-    }
-    double span = k[hi].mTime - k[lo].mTime;
-    float a = span > 0 ? (float)((tick - k[lo].mTime) / span) : 0;
-    out[0] = k[lo].mValue.x + a * (k[hi].mValue.x - k[lo].mValue.x);
-    out[1] = k[lo].mValue.y + a * (k[hi].mValue.y - k[lo].mValue.y);
-    out[2] = k[lo].mValue.z + a * (k[hi].mValue.z - k[lo].mValue.z);
+    struct span sp = span_find(k, sizeof *k, n, tick);
+    const struct aiVector3D *p = &k[sp.lo].mValue, *q = &k[sp.hi].mValue;
+    out[0] = p->x + sp.a * (q->x - p->x);
+    out[1] = p->y + sp.a * (q->y - p->y);
+    out[2] = p->z + sp.a * (q->z - p->z);
 }
 
 static void slerp(const struct aiQuatKey *k, unsigned n, double tick, float out[4])
 {
-    unsigned lo = 0, hi = n - 1;
+    struct span sp = span_find(k, sizeof *k, n, tick);
     struct aiQuaternion q;
-    if (tick <= k[0].mTime || n == 1) {
-        q = k[0].mValue;
-    } else if (tick >= k[n - 1].mTime) {
-        q = k[n - 1].mValue;
-    } else {
-        while (hi - lo > 1) {
-            unsigned mid = (lo + hi) / 2;
-            if (k[mid].mTime <= tick)
-                lo = mid;
-            else
-                hi = mid;
-        }
-        double span = k[hi].mTime - k[lo].mTime;
-        float a = span > 0 ? (float)((tick - k[lo].mTime) / span) : 0;
-        aiQuaternionInterpolate(&q, &k[lo].mValue, &k[hi].mValue, a);
-    }
+    aiQuaternionInterpolate(&q, &k[sp.lo].mValue, &k[sp.hi].mValue, sp.a);
     aiQuaternionNormalize(&q);
     out[0] = q.x, out[1] = q.y, out[2] = q.z, out[3] = q.w;
 }
@@ -853,7 +856,7 @@ static int sample_clip(struct importer *im, const struct aiAnimation *a, struct 
                 slerp(ch->mRotationKeys, ch->mNumRotationKeys, tick, x.r);
             if (ch && ch->mNumScalingKeys)
                 lerp3(ch->mScalingKeys, ch->mNumScalingKeys, tick, x.s);
-            if (b == 0 && rp >= 0) {
+            if ((int)i == im->root && rp >= 0) {
                 struct aiMatrix4x4 local = matrix_from_trs(&x);
                 local = mat_mul(&above, &local);
                 x = trs_from_matrix(&local);
@@ -977,7 +980,7 @@ int w3dc_pack_import(const struct w3dc_pack_options *opt, struct w3dc_pack_scene
         goto out;
     }
     for (unsigned i = 0; i < im.ai->mNumMaterials; i++)
-        im.material_texture[i] = -2;
+        im.material_texture[i] = UNREAD;
     count_unsupported(&im);
     if (collect_nodes(&im) < 0 || build_skeleton(&im) < 0)
         goto out;

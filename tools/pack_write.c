@@ -38,27 +38,6 @@ struct writer {
     char *dir;        /* the temporary folder */
 };
 
-static int put_file(struct writer *w, const char *name, const void *data, size_t size,
-                    size_t *total)
-{
-    size_t n = strlen(w->dir) + strlen(name) + 2;
-    char *path = malloc(n);
-    int rc;
-    if (!path) {
-        w3dc_pack_error(w->log, "out of memory");
-        return -1;
-    }
-    snprintf(path, n, "%s/%s", w->dir, name);
-    rc = w3dc_cli_write_file(path, data, size);
-    free(path);
-    if (rc < 0) {
-        w->log->errors++;  /* w3dc_cli_write_file said why */
-        return -1;
-    }
-    *total += size;
-    return 0;
-}
-
 static char *file_name(const char *fmt, ...) __attribute__((format(printf, 1, 2)));
 static char *file_name(const char *fmt, ...)
 {
@@ -70,6 +49,27 @@ static char *file_name(const char *fmt, ...)
     va_end(ap);
     return s;
 }
+
+/* Writes name into the temporary folder and adds its size to *total. */
+static int put_file(struct writer *w, const char *name, const void *data, size_t size,
+                    size_t *total)
+{
+    char *path = file_name("%s/%s", w->dir, name);
+    int rc;
+    if (!path) {
+        w3dc_pack_error(w->log, "out of memory");
+        return -1;
+    }
+    rc = w3dc_cli_write_file(path, data, size);
+    free(path);
+    if (rc < 0) {
+        w->log->errors++;  /* w3dc_cli_write_file said why */
+        return -1;
+    }
+    *total += size;
+    return 0;
+}
+
 
 /* The Table 1 count of a shape (seed, Table 1): 0 one sub-mesh, no
  * weights; 1 sub-meshes; 8 weights; 9 both. */
@@ -165,7 +165,7 @@ static void axis_angle(const float q[4], float out[4])
     out[3] = (float)angle;
 }
 
-static int write_skeleton(struct writer *w, struct w3dc_pack_shape *s, uint32_t index, char **file)
+static int write_skeleton(struct writer *w, uint32_t index, char **file)
 {
     struct w3dc_pack_scene *sc = w->scene;
     struct w3dc_anm_bone *bones = w3dc_pack_calloc(sc->nbones, sizeof *bones);
@@ -205,7 +205,6 @@ no_memory:
 out:
     free(data);
     free(bones);
-    (void)s;
     return rc;
 }
 
@@ -409,11 +408,26 @@ static int publish(struct writer *w, const char *outdir)
         w3dc_pack_error(w->log, "%s exists and is not a package folder: not replacing it", outdir);
         return -1;
     }
-    if (renameat2(AT_FDCWD, w->dir, AT_FDCWD, outdir, RENAME_EXCHANGE) != 0) {
+    if (renameat2(AT_FDCWD, w->dir, AT_FDCWD, outdir, RENAME_EXCHANGE) == 0) {
+        remove_tree(w->dir);  /* now the old package */
+        return 0;
+    }
+    if (errno != EINVAL && errno != ENOSYS) {
         w3dc_pack_error(w->log, "%s: %s", outdir, strerror(errno));
         return -1;
     }
-    remove_tree(w->dir);  /* now the old package */
+    /* A file system without RENAME_EXCHANGE: the old package goes aside
+     * first, so OUTDIR is missing (never half-made) for an instant. */
+    char *old = file_name("%s.old%ld", outdir, (long)getpid());
+    if (!old || rename(outdir, old) != 0 || rename(w->dir, outdir) != 0) {
+        w3dc_pack_error(w->log, "%s: %s", outdir, old ? strerror(errno) : "out of memory");
+        if (old && access(outdir, F_OK) != 0)
+            rename(old, outdir);
+        free(old);
+        return -1;
+    }
+    remove_tree(old);
+    free(old);
     return 0;
 }
 
@@ -442,7 +456,7 @@ int w3dc_pack_write(const struct w3dc_pack_options *opt, struct w3dc_pack_scene 
         if (sc->shapes[i].instance < 0 && write_mesh(&w, &sc->shapes[i], i) < 0)
             goto out;
     if (sc->animated >= 0 && sc->nbones > 0) {
-        if (write_skeleton(&w, &sc->shapes[sc->animated], (uint32_t)sc->animated, &anm_file) < 0)
+        if (write_skeleton(&w, (uint32_t)sc->animated, &anm_file) < 0)
             goto out;
         for (uint32_t k = 0; k < sc->nclips; k++)
             if (write_clip(&w, &sc->clips[k], (uint32_t)sc->animated, k) < 0)

@@ -7,6 +7,17 @@ packed streams' dumps without assimp or any w3dc code.  Pure Python 3.
   reference.py skin MODEL CLIP T            the skinned vertices of the skinned
                                             primitives at time T (linear blend
                                             skinning, glTF 2.0 §3.7.3), "x y z"
+  reference.py sizes MODEL                  bytes of the source as published: the
+                                            whole (glTF: with its buffers and images)
+                                            and its images, "total images"
+  reference.py dump2obj DUMP OUT.obj        the geometry of an .s3d dump (positions,
+                                            normals, texture coordinates, triangles)
+                                            as an OBJ, for Draco; prints the bytes of
+                                            the stream without its Table 1 attribute
+  reference.py distance A B                 two point files ("x y z" lines): the
+                                            largest distance from a point of one to
+                                            the nearest of the other, both ways, and
+                                            the diagonal of A's bounding box
   reference.py near DUMP MODEL.obj          the decoded positions of an .s3d dump
                                             (w3dc decode) against the OBJ's vertices:
                                             the largest distance both ways, per axis,
@@ -256,8 +267,117 @@ def worst_step(a, b, step):
     return worst
 
 
+def points_read(path):
+    return [[float(x) for x in line.split()[:3]] for line in open(path) if line.strip()]
+
+
+def worst_distance(a, b, cell):
+    grid = {}
+    for q in b:
+        grid.setdefault(tuple(int(math.floor(c / cell)) for c in q), []).append(q)
+    worst = 0.0
+    for p in a:
+        key = [int(math.floor(c / cell)) for c in p]
+        best = float('inf')
+        for r in range(0, 64):
+            # search shells of cells until a point is found, then one more
+            for dx in range(-r, r + 1):
+                for dy in range(-r, r + 1):
+                    for dz in range(-r, r + 1):
+                        if max(abs(dx), abs(dy), abs(dz)) != r:
+                            continue
+                        for q in grid.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
+                            best = min(best, math.dist(p, q))
+            if best <= r * cell:
+                break
+        worst = max(worst, best)
+    return worst
+
+
+def sizes(path):
+    """(all bytes of the model, bytes of its images)."""
+    total = os.path.getsize(path)
+    if not path.lower().endswith(('.glb', '.gltf')):
+        return total, 0
+    doc, _ = load(path)
+    folder = os.path.dirname(path)
+    images = 0
+    for b in doc.get('buffers', []):
+        uri = b.get('uri')
+        if uri and not uri.startswith('data:'):
+            total += os.path.getsize(os.path.join(folder, uri))
+    for im in doc.get('images', []):
+        if 'bufferView' in im:
+            images += doc['bufferViews'][im['bufferView']]['byteLength']
+        elif im.get('uri', '').startswith('data:'):
+            images += len(base64.b64decode(im['uri'].split(',', 1)[1]))
+        elif 'uri' in im:
+            n = os.path.getsize(os.path.join(folder, im['uri']))
+            images += n
+            total += n
+    return total, images
+
+
+def dump2obj(dump, obj):
+    """Writes the dump's geometry as an OBJ; returns the stream's bytes
+    without the sections of its Table 1 (skin, sub-mesh) attributes."""
+    lines = open(dump).read().split('\n')
+    arrays, texcoord, sections, size, i = {}, None, {}, 0, 0
+    while i < len(lines):
+        f = lines[i].split()
+        if not f:
+            i += 1
+            continue
+        if f[0] == 'file_size':
+            size = int(f[1])
+        elif f[0] == 'floatattr' and len(f) > 7 and f[2] == 'n' and f[5] == '2' and f[7] == '4':
+            texcoord = int(f[1])
+        elif f[0] == 'section_bytes':
+            sections = {f[k]: int(f[k + 1]) for k in range(1, len(f) - 1, 2)}
+        elif f[0] in ('positions', 'normals', 'triangles', 'floatattr_data', 'intattr_data'):
+            key = f[0] if f[0] in ('positions', 'normals', 'triangles') else f[0] + f[1]
+            n = int(f[1] if f[0] in ('positions', 'normals', 'triangles') else f[2])
+            arrays[key] = [lines[i + 1 + k].split()[1:] for k in range(n)]
+            i += n
+        i += 1
+    uv = arrays.get('floatattr_data%d' % texcoord) if texcoord is not None else None
+    with open(obj, 'w') as out:
+        for p in arrays['positions']:
+            out.write('v %s %s %s\n' % tuple(p))
+        for n in arrays.get('normals', []):
+            out.write('vn %s %s %s\n' % tuple(n))
+        for t in uv or []:
+            out.write('vt %s %s\n' % tuple(t))
+        has_n = bool(arrays.get('normals'))
+        for t in arrays['triangles']:
+            c = [int(x) + 1 for x in t]
+            if uv and has_n:
+                out.write('f %d/%d/%d %d/%d/%d %d/%d/%d\n' % tuple(x for v in c for x in (v, v, v)))
+            elif has_n:
+                out.write('f %d//%d %d//%d %d//%d\n' % tuple(x for v in c for x in (v, v)))
+            else:
+                out.write('f %d %d %d\n' % tuple(c))
+    table1 = sum(v for k, v in sections.items()
+                 if (k.startswith('float') and k != 'float%s' % texcoord) or k.startswith('int'))
+    return size - table1
+
+
 def main():
     cmd, path = sys.argv[1], sys.argv[2]
+    if cmd == 'dump2obj':
+        print(dump2obj(path, sys.argv[3]))
+        return
+    if cmd == 'sizes':
+        print('%d %d' % sizes(path))
+        return
+    if cmd == 'distance':
+        a, b = points_read(path), points_read(sys.argv[3])
+        lo = [min(p[k] for p in a) for k in range(3)]
+        hi = [max(p[k] for p in a) for k in range(3)]
+        diag = math.dist(lo, hi)
+        cell = diag / 64
+        print('%.9g %.9g' % (max(worst_distance(a, b, cell), worst_distance(b, a, cell)), diag))
+        return
     if cmd == 'near':
         head, pos = dump_read(path)
         src, _ = obj_read(sys.argv[3])

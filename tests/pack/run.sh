@@ -141,8 +141,58 @@ for rel in static/utah_teapot/teapot.obj static/stanford_bunny/bunny_lowres_npm.
     fi
 done
 
-# ---- options and failures ----
 fox=$content/Fox/glTF-Binary/Fox.glb
+
+# ---- fidelity: skinned poses against the glTF source ----
+# `w3dc pose` decodes the package (SC3DMC, ANM, BBA) and skins it on the CPU;
+# reference.py skins the glTF itself.  Compared as point sets (the decoded
+# vertex order is SC3DMC's), both ways.  Tolerance: 1/500 of the model's
+# size.  The 12-bit positions alone are within 1/8190 of it; the rest is the
+# BBA quantiser (W3DC_BBA_ENCODE_DEFAULTS: 1e-3 rad per Euler angle, so a
+# limb of length L moves by up to ~2e-3 L per bone of the chain).
+# pose_check NAME PACKAGE MODEL CLIP T [REF_T]: REF_T (default T) is the
+# reference's time; a different one shows that the comparison can fail.
+pose_check() {
+    local name=$1 pkg=$2 model=$3 clip=$4 t=$5 rt=${6:-$5} d
+    if ! "$w3dc" pose "$pkg" --time "$t" >"$tmp/pose.txt" 2>"$tmp/pose.err"; then
+        t_fail "$name: w3dc pose: $(head -n 1 "$tmp/pose.err")"
+        return 2
+    fi
+    python3 "$ref" skin "$model" "$clip" "$rt" >"$tmp/ref.txt" || { t_fail "$name: reference.py"; return 2; }
+    d=$(python3 "$ref" distance "$tmp/ref.txt" "$tmp/pose.txt")
+    dist=${d% *} diag=${d#* }
+    python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) <= float(sys.argv[2]) / 500 else 1)' "$dist" "$diag"
+}
+if have pose; then
+    cm=$content/CesiumMan/glTF-Binary/CesiumMan.glb
+    for t in 0 0.5 1.03 1.7; do
+        if pose_check "pose CesiumMan t=$t" "$tmp/pkg/$(model_id CesiumMan/glTF-Binary/CesiumMan.glb)/CesiumMan.json" "$cm" clip0 "$t"; then
+            t_pass "pose CesiumMan t=$t: within $dist of the glTF source (size $diag)"
+        elif [ $? -eq 1 ]; then
+            t_fail "pose CesiumMan t=$t: $dist from the glTF source (size $diag; max 1/500)"
+        fi
+    done
+    pose_check "pose CesiumMan" "$tmp/pkg/$(model_id CesiumMan/glTF-Binary/CesiumMan.glb)/CesiumMan.json" "$cm" clip0 0.5 1.03
+    case $? in
+    0) t_fail "pose CesiumMan: t=0.5 matches the source at t=1.03 ($dist): the comparison cannot fail" ;;
+    1) t_pass "pose CesiumMan: t=0.5 differs from the source at t=1.03 by $dist" ;;
+    esac
+    # w3dc pose plays bba_streams[0]: one package per clip.
+    for clip in Survey Walk Run; do
+        "$w3dc" pack "$fox" --clip "$clip" -o "$tmp/fox_$clip" >/dev/null 2>&1
+        for t in 0 0.3 0.61; do
+            if pose_check "pose Fox $clip t=$t" "$tmp/fox_$clip/Fox.json" "$fox" "$clip" "$t"; then
+                t_pass "pose Fox $clip t=$t: within $dist of the glTF source (size $diag)"
+            elif [ $? -eq 1 ]; then
+                t_fail "pose Fox $clip t=$t: $dist from the glTF source (size $diag; max 1/500)"
+            fi
+        done
+    done
+else
+    t_skip "pose: w3dc pose is not built"
+fi
+
+# ---- options and failures ----
 if "$w3dc" pack "$fox" -o "$tmp/strict" --strict >/dev/null 2>"$tmp/strict.err"; then
     t_fail "strict: Fox (3 clips) packed with --strict"
 elif [ -e "$tmp/strict" ] || ls -d "$tmp"/strict.tmp* >/dev/null 2>&1; then
