@@ -36,10 +36,9 @@ for suite in "${suites[@]}"; do
         total_f=$((total_f + 1))
         continue
     fi
-    p=$(sed -E 's/.* ?([0-9]+) passed.*/\1/' <<<"$line")
-    f=$(sed -E 's/.* ([0-9]+) failed.*/\1/' <<<"$line")
-    s=0
-    grep -qE '[0-9]+ skipped' <<<"$line" && s=$(sed -E 's/.* ([0-9]+) skipped.*/\1/' <<<"$line")
+    p=$(grep -oE '[0-9]+ passed' <<<"$line" | grep -oE '[0-9]+')
+    f=$(grep -oE '[0-9]+ failed' <<<"$line" | grep -oE '[0-9]+')
+    s=$(grep -oE '[0-9]+ skipped' <<<"$line" | grep -oE '[0-9]+' || echo 0)
     if [ "$rc" -ne 0 ] && [ "$f" -eq 0 ]; then
         echo "$suite: exit $rc with no failure counted: counted as 1 failure"
         f=1
