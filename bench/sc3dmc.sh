@@ -31,6 +31,8 @@ fi
 
 field() { sed -E "s/.*[ ^]$1=([^ ]*).*/\1/" <<<" $2"; }
 
+echo "SC3DMC (w3dc) vs Draco: median thread CPU time per encode/decode (the machine may be shared),"
+echo "peak = decode memory high-water mark, arrays = decoded positions + triangles"
 printf '%-8s %4s %9s %7s %9s %9s %9s %10s %9s  %s\n' model bits bytes bpv enc_ms dec_ms Mtri/s peak_MB arrays_MB codec
 for model in bunny dragon; do
     case $model in
