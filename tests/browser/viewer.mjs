@@ -201,15 +201,15 @@ async function testPaths(context) {
 
 async function testFallbacks(context) {
     const skinned = OBJECTS.find(o => o.kind === 'skinned') || OBJECTS[0];
-    const lacks = await serverLacks(skinned);
-    if (lacks) {
-        skip('without JS decoders the server path is chosen', lacks);
-    } else {
+    {
+        // The choice holds whatever the server can serve; drawing needs it all.
+        const lacks = await serverLacks(skinned);
         const { page, errors, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&nojsdecoders=1`);
-        check('without JS decoders the server path is chosen', state.ready && state.path === 'server' &&
-              state.caps && state.caps.decoders.length === 0, `ready ${state.ready}, path ${state.path}, error ${JSON.stringify(state.error)}`);
-        check('without JS decoders: no console errors', state.ready && errors.length === 0,
-              state.ready ? errors.join(' | ') : 'the page did not get ready');
+        check('without JS decoders the server path is chosen', state.path === 'server' &&
+              state.caps && state.caps.decoders.length === 0, `path ${state.path}, caps ${JSON.stringify(state.caps)}`);
+        if (lacks) skip('without JS decoders the server path draws without console errors', lacks);
+        else check('without JS decoders the server path draws without console errors', state.ready && errors.length === 0,
+                   state.ready ? errors.join(' | ') : `not ready: ${JSON.stringify(state.error)}`);
         await page.close();
     }
     {
@@ -229,7 +229,7 @@ async function testFallbacks(context) {
         // The float-texture bone palette and CPU skinning must draw what the
         // uniform palette does.
         const shots = {}, modes = {};
-        for (const palette of ['uniform', 'texture', 'cpu']) {
+        for (const palette of ['auto', 'texture', 'cpu']) {
             const { page, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&decode=client&palette=${palette}`);
             modes[palette] = state.stats && state.stats.paletteMode;
             if (state.ready) {
@@ -239,9 +239,10 @@ async function testFallbacks(context) {
             await page.close();
         }
         for (const mode of ['texture', 'cpu']) {
-            const d = shots.uniform && shots[mode] ? diffImages(shots.uniform, shots[mode]) : { fraction: 1 };
+            const d = shots.auto && shots[mode] ? diffImages(shots.auto, shots[mode]) : { fraction: 1 };
             check(`skinning by ${mode === 'cpu' ? 'the CPU' : 'a float-texture palette'} draws like the uniform palette`,
-                  modes[mode] === mode && d.fraction < 0.002, `modes ${JSON.stringify(modes)}, ${(100 * d.fraction).toFixed(3)}% differ`);
+                  modes.auto === 'uniform' && modes[mode] === mode && d.fraction < 0.002,
+                  `modes ${JSON.stringify(modes)}, ${(100 * d.fraction).toFixed(3)}% differ`);
         }
     }
 }

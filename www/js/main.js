@@ -2,7 +2,8 @@
 // Parameters of the object page:
 //   decode=auto|client|server   force where the streams are decoded
 //   webgl=2|1|0                 use at most this WebGL (0: the poster)
-//   palette=auto|uniform|texture|cpu  where skinning happens (testing)
+//   palette=auto|texture|cpu    where skinning happens (testing; auto uses
+//                               uniforms when the bones fit)
 //   nojsdecoders=1              report no JS decoders (testing the server path)
 
 import { showCatalog } from './catalog.js';

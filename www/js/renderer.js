@@ -71,7 +71,7 @@ export class Renderer {
         const vectors = gl.getParameter(gl.MAX_VERTEX_UNIFORM_VECTORS);
         this.paletteUniforms = Math.max(0, Math.min(MAX_PALETTE_UNIFORMS,
             Math.floor((vectors - RESERVED_UNIFORM_VECTORS) / 4)));
-        this.forcePalette = options.palette || 'auto';  // 'auto' | 'uniform' | 'texture' | 'cpu'
+        this.forcePalette = options.palette || 'auto';  // 'auto' (uniforms when they fit) | 'texture' | 'cpu'
         this.programs = new Map();
         this.meshes = new Map();    // decoded mesh -> its GPU buffers
         this.textures = new Map();  // image -> texture
@@ -106,11 +106,9 @@ export class Renderer {
     // How a skin of boneCount bones is drawn: 'uniform', 'texture', or
     // 'cpu' (no vertex texture fetch and too many bones for uniforms).
     paletteMode(boneCount) {
-        const fitsUniforms = boneCount <= this.paletteUniforms;
         if (this.forcePalette === 'cpu') return 'cpu';
         if (this.forcePalette === 'texture' && this.canPaletteTexture) return 'texture';
-        if (this.forcePalette === 'uniform' && fitsUniforms) return 'uniform';
-        if (fitsUniforms) return 'uniform';
+        if (boneCount <= this.paletteUniforms) return 'uniform';
         return this.canPaletteTexture ? 'texture' : 'cpu';
     }
 
@@ -121,7 +119,10 @@ export class Renderer {
         if (skinned) this.modelProgram(this.paletteMode(1));
     }
 
+    // The model program for a skinning mode ('cpu' draws with the static
+    // one: the buffers already hold skinned vertices).
     modelProgram(mode) {
+        if (mode === 'cpu') mode = 'static';
         let p = this.programs.get(mode);
         if (p) return p;
         const defs = {};
@@ -316,7 +317,7 @@ export class Renderer {
 
     bindShape(shape, palette, cpuSkin, camera, key, fill) {
         const gl = this.gl, g = shape.gpu;
-        const prog = this.modelProgram(g.mode === 'cpu' ? 'static' : g.mode);
+        const prog = this.modelProgram(g.mode);
         gl.useProgram(prog.p);
         const u = prog.u;
         gl.uniformMatrix4fv(u.uModel, false, shape.transform);
@@ -362,7 +363,7 @@ export class Renderer {
 
     drawSubmesh({ shape, sub, mat, k }) {
         const gl = this.gl, g = shape.gpu;
-        const prog = this.modelProgram(g.mode === 'cpu' ? 'static' : g.mode), u = prog.u;
+        const prog = this.modelProgram(g.mode), u = prog.u;
         gl.uniform3fv(u.uDiffuse, mat.diffuse);
         gl.uniform3fv(u.uEmissive, mat.emissive);
         gl.uniform3fv(u.uSpecular, mat.specular);
