@@ -1,1 +1,13 @@
 /* Unit tests of the server module: X(name) for each TEST(name). */
+X(server_target_parses_path_and_query)
+X(server_target_refuses_traversal)
+X(server_range_parsing)
+X(server_validators_and_encoding)
+X(server_serve_follows_nginx)
+X(server_error_replies_are_json)
+X(server_config_names_the_option)
+X(server_flags_override_the_file)
+X(server_policy_serves_each_client_best)
+X(server_cache_is_an_lru_in_bytes)
+X(server_disk_cache_detects_damage)
+X(server_jobs_share_one_key)

@@ -1,0 +1,431 @@
+/* Unit tests of the server's pure parts: request targets, HTTP semantics,
+ * the configuration, the capability choice, the caches and the job queue
+ * (on a real libuv loop, which must close cleanly). */
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+#include <uv.h>
+
+#include "cache.h"
+#include "config.h"
+#include "http.h"
+#include "jobs.h"
+#include "policy.h"
+#include "test.h"
+
+static enum w3dc_target_result parse(struct w3dc_request *req, const char *target)
+{
+    memset(req, 0, sizeof *req);
+    return w3dc_http_parse_target(req, target);
+}
+
+TEST(server_target_parses_path_and_query)
+{
+    struct w3dc_request req;
+    ASSERT_EQ_INT(parse(&req, "/objects/a/my%20file.s3d?repr=decoded&w=5&flag&x=a+b%21"),
+                  W3DC_TARGET_OK);
+    ASSERT_EQ_STR(req.path, "/objects/a/my file.s3d");
+    ASSERT_EQ_INT(req.nargs, 4);
+    ASSERT_EQ_STR(w3dc_request_arg(&req, "repr"), "decoded");
+    ASSERT_EQ_STR(w3dc_request_arg(&req, "w"), "5");
+    ASSERT_EQ_STR(w3dc_request_arg(&req, "flag"), "");
+    ASSERT_EQ_STR(w3dc_request_arg(&req, "x"), "a b!");
+    ASSERT(w3dc_request_arg(&req, "h") == NULL);
+    ASSERT_EQ_INT(parse(&req, "/"), W3DC_TARGET_OK);
+    ASSERT_EQ_STR(req.path, "/");
+}
+
+TEST(server_target_refuses_traversal)
+{
+    static const struct { const char *target; enum w3dc_target_result r; } cases[] = {
+        {"/objects/../etc/passwd", W3DC_TARGET_DOT_SEGMENT},
+        {"/objects/%2e%2e/etc", W3DC_TARGET_DOT_SEGMENT},
+        {"/objects/.%2E/etc", W3DC_TARGET_DOT_SEGMENT},
+        {"/objects/./a", W3DC_TARGET_DOT_SEGMENT},
+        {"/objects//a", W3DC_TARGET_DOT_SEGMENT},
+        {"/objects/a/", W3DC_TARGET_DOT_SEGMENT},
+        {"/objects/..%2fetc", W3DC_TARGET_FORBIDDEN_CHAR},
+        {"/objects/a%2Fb", W3DC_TARGET_FORBIDDEN_CHAR},
+        {"/objects/a%00b", W3DC_TARGET_FORBIDDEN_CHAR},
+        {"/objects/a%5cb", W3DC_TARGET_FORBIDDEN_CHAR},
+        {"/objects/a\\b", W3DC_TARGET_FORBIDDEN_CHAR},
+        {"/objects/a%0ab", W3DC_TARGET_FORBIDDEN_CHAR},
+        {"/objects/a%zz", W3DC_TARGET_BAD_ESCAPE},
+        {"/objects/a%2", W3DC_TARGET_BAD_ESCAPE},
+        {"objects/a", W3DC_TARGET_NOT_ABSOLUTE},
+        {"http://host/a", W3DC_TARGET_NOT_ABSOLUTE},
+        {"/a?x=%00", W3DC_TARGET_FORBIDDEN_CHAR},
+    };
+    struct w3dc_request req;
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+        enum w3dc_target_result r = parse(&req, cases[i].target);
+        if (r != cases[i].r)
+            printf("    %s\n", cases[i].target);
+        ASSERT_EQ_INT(r, cases[i].r);
+        ASSERT(w3dc_target_status(r) == 400);
+    }
+    char long_target[W3DC_HTTP_MAX_PATH + 2];
+    memset(long_target, 'a', sizeof long_target - 1);
+    long_target[0] = '/';
+    long_target[sizeof long_target - 1] = '\0';
+    ASSERT_EQ_INT(parse(&req, long_target), W3DC_TARGET_TOO_LONG);
+    ASSERT_EQ_INT(w3dc_target_status(W3DC_TARGET_TOO_LONG), 414);
+    char many[512] = "/a?";
+    for (int i = 0; i <= W3DC_HTTP_MAX_ARGS; i++)
+        strcat(many, "k=v&");
+    ASSERT_EQ_INT(parse(&req, many), W3DC_TARGET_TOO_MANY_ARGS);
+}
+
+TEST(server_range_parsing)
+{
+    uint64_t first = 0, len = 0;
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=0-9", 100, &first, &len), 1);
+    ASSERT_EQ_INT(first, 0);
+    ASSERT_EQ_INT(len, 10);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=90-", 100, &first, &len), 1);
+    ASSERT_EQ_INT(first, 90);
+    ASSERT_EQ_INT(len, 10);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=95-200", 100, &first, &len), 1);
+    ASSERT_EQ_INT(len, 5);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=-30", 100, &first, &len), 1);
+    ASSERT_EQ_INT(first, 70);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=-300", 100, &first, &len), 1);
+    ASSERT_EQ_INT(first, 0);
+    ASSERT_EQ_INT(len, 100);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=100-", 100, &first, &len), 0);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=-0", 100, &first, &len), 0);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=0-1,5-6", 100, &first, &len), -1);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=9-2", 100, &first, &len), -1);
+    ASSERT_EQ_INT(w3dc_http_parse_range("items=0-1", 100, &first, &len), -1);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=a-b", 100, &first, &len), -1);
+    ASSERT_EQ_INT(w3dc_http_parse_range("bytes=-", 100, &first, &len), -1);
+    ASSERT_EQ_INT(w3dc_http_parse_range(NULL, 100, &first, &len), -1);
+}
+
+TEST(server_validators_and_encoding)
+{
+    ASSERT(w3dc_http_etag_match("\"abc\"", "\"abc\""));
+    ASSERT(w3dc_http_etag_match("\"x\", W/\"abc\"", "\"abc\""));
+    ASSERT(w3dc_http_etag_match("*", "\"abc\""));
+    ASSERT(!w3dc_http_etag_match("\"abcd\"", "\"abc\""));
+    ASSERT(!w3dc_http_etag_match(NULL, "\"abc\""));
+    ASSERT(w3dc_http_accepts_gzip("gzip, deflate, br"));
+    ASSERT(w3dc_http_accepts_gzip("br;q=1.0, gzip;q=0.5"));
+    ASSERT(!w3dc_http_accepts_gzip("gzip;q=0"));
+    ASSERT(!w3dc_http_accepts_gzip("deflate, gzipx"));
+    ASSERT(!w3dc_http_accepts_gzip(NULL));
+    char date[40];
+    w3dc_http_date(784111777, date, sizeof date);
+    ASSERT_EQ_STR(date, "Sun, 06 Nov 1994 08:49:37 GMT");
+    ASSERT_EQ_INT(w3dc_http_parse_date(date), 784111777);
+    ASSERT_EQ_INT(w3dc_http_parse_date("Sunday, 06-Nov-94 08:49:37 GMT"), -1);
+    ASSERT_EQ_STR(w3dc_http_mime("a/b.JSON"), "application/json");
+    ASSERT_EQ_STR(w3dc_http_mime("x.s3d"), "application/octet-stream");
+    ASSERT_EQ_STR(w3dc_http_mime("noext"), "application/octet-stream");
+    char etag[48];
+    w3dc_http_etag(etag, sizeof etag, 0xabcu, 16, "w3dv1");
+    ASSERT_EQ_STR(etag, "\"0000000000000abc-10-w3dv1\"");
+}
+
+/* Serves a 1000-byte buffer entity (with a gzip variant) to req. */
+static int serve(struct w3dc_request *req, struct w3dc_reply *r, struct w3dc_buf *b,
+                 struct w3dc_buf *gz)
+{
+    struct w3dc_entity e = {.type = "application/json", .cache_control = "no-cache",
+                            .mtime = 784111777, .size = b->size, .buf = b, .gzip = gz, .fd = -1};
+    snprintf(e.etag, sizeof e.etag, "\"e\"");
+    w3dc_reply_release(r);
+    w3dc_reply_init(r);
+    return w3dc_http_serve(req, &e, r);
+}
+
+TEST(server_serve_follows_nginx)
+{
+    struct w3dc_buf *b = w3dc_buf_new(1000);
+    ASSERT(b);
+    memset(b->data, 'a', b->size);
+    struct w3dc_buf *gz = w3dc_buf_gzip(b);
+    ASSERT(gz && gz->size < 100);
+    struct w3dc_request req;
+    struct w3dc_reply r;
+    w3dc_reply_init(&r);
+    parse(&req, "/x");
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 200);
+    ASSERT_EQ_INT(r.length, 1000);
+    ASSERT_EQ_STR(w3dc_reply_get(&r, "ETag"), "\"e\"");
+    ASSERT_EQ_STR(w3dc_reply_get(&r, "Vary"), "Accept-Encoding");
+    ASSERT_EQ_STR(w3dc_reply_get(&r, "Last-Modified"), "Sun, 06 Nov 1994 08:49:37 GMT");
+    req.accept_encoding = "gzip";
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 200);
+    ASSERT(r.buf == gz && r.length == gz->size);
+    ASSERT_EQ_STR(w3dc_reply_get(&r, "ETag"), "\"e-gz\"");
+    ASSERT_EQ_STR(w3dc_reply_get(&r, "Content-Encoding"), "gzip");
+    req.if_none_match = "\"e-gz\"";
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 304);
+    ASSERT(r.body == W3DC_BODY_NONE);
+    ASSERT_EQ_INT(r.length, gz->size);  /* the Content-Length a 200 has */
+    req.accept_encoding = NULL;
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 200);  /* "e-gz" is not the identity's */
+    req.if_none_match = NULL;
+    req.if_modified_since = "Sun, 06 Nov 1994 08:49:37 GMT";
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 304);
+    req.if_modified_since = "Sun, 06 Nov 1994 08:49:36 GMT";
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 200);
+    req.if_modified_since = NULL;
+    req.accept_encoding = "gzip";
+    req.range = "bytes=10-19";
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 206);  /* a range is of the identity */
+    ASSERT(r.buf == b && r.offset == 10 && r.length == 10);
+    ASSERT_EQ_STR(w3dc_reply_get(&r, "Content-Range"), "bytes 10-19/1000");
+    req.if_range = "\"other\"";
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 200);
+    req.if_range = NULL;
+    req.range = "bytes=5000-";
+    ASSERT_EQ_INT(serve(&req, &r, b, gz), 416);
+    ASSERT_EQ_STR(w3dc_reply_get(&r, "Content-Range"), "bytes */1000");
+    ASSERT(w3dc_reply_get(&r, "ETag") == NULL);
+    w3dc_reply_release(&r);
+    w3dc_buf_unref(gz);
+    w3dc_buf_unref(b);
+}
+
+TEST(server_error_replies_are_json)
+{
+    struct w3dc_reply r;
+    w3dc_reply_init(&r);
+    w3dc_reply_header(&r, "X-Before", "1");
+    ASSERT_EQ_INT(w3dc_reply_error(&r, 404, "no object '%s'", "a\"b"), 404);
+    ASSERT(w3dc_reply_get(&r, "X-Before") == NULL);
+    ASSERT_EQ_STR(w3dc_reply_get(&r, "Content-Type"), "application/json");
+    const char want[] = "{\"error\": {\"status\": 404, \"message\": \"no object 'a\\\"b'\"}}\n";
+    ASSERT_EQ_INT(r.length, strlen(want));
+    ASSERT_MEM_EQ(r.buf->data, want, strlen(want));
+    w3dc_reply_release(&r);
+}
+
+TEST(server_config_names_the_option)
+{
+    static const struct { const char *json, *error; } cases[] = {
+        {"{\"limits\": {\"connections\": \"many\"}}",
+         "limits.connections: expected an integer in 1..1000000"},
+        {"{\"limits\": {\"connections\": 0}}", "limits.connections: expected an integer in 1..1000000"},
+        {"{\"limits\": 3}", "limits: expected an object"},
+        {"{\"policy\": {\"mode\": \"always\"}}",
+         "policy.mode: expected one of \"auto\" \"client\" \"server\""},
+        {"{\"cors\": {\"origins\": [1]}}", "cors.origins: expected an array of at most 8 strings"},
+        {"{\"listen\": 8080}", "listen: expected a string of at most 255 bytes"},
+        {"{\"lisen\": \"x\"}", "lisen: unknown option"},
+        {"{\"threads\": 2, \"decode_jobs\": 2}", "decode_jobs: expected fewer than threads (2)"},
+        {"[1]", "(top level): expected an object"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+        struct w3dc_config c;
+        char err[256] = "";
+        w3dc_config_defaults(&c);
+        ASSERT_EQ_INT(w3dc_config_parse(&c, cases[i].json, strlen(cases[i].json), err, sizeof err), -1);
+        ASSERT_EQ_STR(err, cases[i].error);
+    }
+    struct w3dc_config c;
+    char err[256];
+    w3dc_config_defaults(&c);
+    const char ok[] = "{\"limits\": {\"decode_bytes\": 4096}, \"policy\": {\"weak_memory_gb\": 0.5},"
+                      " \"cors\": {\"origins\": [\"*\"]}, \"log_level\": \"debug\"}";
+    ASSERT_EQ_INT(w3dc_config_parse(&c, ok, strlen(ok), err, sizeof err), 0);
+    ASSERT_EQ_INT(c.limits.decode_bytes, 4096);
+    ASSERT_NEAR(c.policy.weak_memory_gb, 0.5, 0);
+    ASSERT_EQ_INT(c.cors.norigins, 1);
+    ASSERT_EQ_INT(c.log_level, W3DC_LOG_DEBUG);
+    ASSERT_EQ_INT(c.limits.connections, 1024);  /* defaults stay */
+}
+
+TEST(server_flags_override_the_file)
+{
+    char *argv[] = {"w3dc-server", "--listen", "unix:/tmp/s", "--threads", "3", "--log-level",
+                    "warn", "--content", "c", NULL};
+    struct w3dc_config_flags f;
+    struct w3dc_config c;
+    char err[256];
+    ASSERT_EQ_INT(w3dc_config_parse_flags(&f, 9, argv, err, sizeof err), 0);
+    ASSERT_EQ_INT(w3dc_config_load(&c, &f, err, sizeof err), 0);
+    ASSERT_EQ_STR(c.listen, "unix:/tmp/s");
+    ASSERT_EQ_STR(c.content, "c");
+    ASSERT_EQ_INT(c.threads, 3);
+    ASSERT_EQ_INT(c.decode_jobs, 2);
+    ASSERT_EQ_INT(c.log_level, W3DC_LOG_WARN);
+    char *bad[] = {"w3dc-server", "--threads", "1", NULL};
+    ASSERT_EQ_INT(w3dc_config_parse_flags(&f, 3, bad, err, sizeof err), -1);
+    ASSERT_EQ_STR(err, "--threads: expected an integer in 2..128");
+    char *unknown[] = {"w3dc-server", "--port", "1", NULL};
+    ASSERT_EQ_INT(w3dc_config_parse_flags(&f, 3, unknown, err, sizeof err), -1);
+    ASSERT_EQ_STR(err, "--port: unknown flag");
+}
+
+/* The decision for a query, or -1 when the profile is refused. */
+static int choose(const char *query, uint32_t triangles, unsigned needs)
+{
+    struct w3dc_config c;
+    struct w3dc_request req;
+    struct w3dc_profile p;
+    char target[256], err[128], reason[200];
+    w3dc_config_defaults(&c);
+    snprintf(target, sizeof target, "/api/objects/x/manifest%s%s", *query ? "?" : "", query);
+    if (parse(&req, target) != W3DC_TARGET_OK || w3dc_profile_parse(&req, &p, err, sizeof err))
+        return -1;
+    return (int)w3dc_policy_choose(&c, &p, needs, triangles, reason, sizeof reason);
+}
+
+TEST(server_policy_serves_each_client_best)
+{
+    unsigned mesh = W3DC_DECODER_SC3DMC, skinned = mesh | W3DC_DECODER_ANM | W3DC_DECODER_BBA;
+    ASSERT_EQ_INT(choose("", 100, mesh), W3DC_DECIDE_SERVER);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&webgl=2&cores=8&memory=8", 100, mesh), W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&webgl=2&cores=8", 100, skinned), W3DC_DECIDE_SERVER);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc,anm,bba,future&webgl=1", 100, skinned), W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&webgl=0", 100, mesh), W3DC_DECIDE_POSTER);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2", 100000, mesh), W3DC_DECIDE_SERVER);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&memory=1", 100000, mesh), W3DC_DECIDE_SERVER);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2", 1000, mesh), W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2&save_data=1", 100000, mesh), W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=16&memory=16", 100000, mesh), W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("webgl=3", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("cores=0", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("memory=x", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("save_data=yes", 100, mesh), -1);
+}
+
+static struct w3dc_buf *filled(size_t n, int c)
+{
+    struct w3dc_buf *b = w3dc_buf_new(n);
+    if (b)
+        memset(b->data, c, n);
+    return b;
+}
+
+TEST(server_cache_is_an_lru_in_bytes)
+{
+    struct w3dc_cache *c = w3dc_cache_new(250);
+    struct w3dc_buf *a = filled(100, 'a'), *b = filled(100, 'b'), *d = filled(100, 'd');
+    struct w3dc_buf *big = filled(300, 'x'), *got = NULL, *gz = NULL;
+    ASSERT(c && a && b && d && big);
+    ASSERT_EQ_INT(w3dc_cache_put(c, "1-a", a, NULL), 0);
+    ASSERT_EQ_INT(w3dc_cache_put(c, "2-b", b, NULL), 0);
+    ASSERT_EQ_INT(w3dc_cache_get(c, "1-a", &got, &gz), 0);  /* a is now the most recent */
+    ASSERT(got == a && gz == NULL);
+    w3dc_buf_unref(got);
+    ASSERT_EQ_INT(w3dc_cache_put(c, "3-d", d, NULL), 0);   /* evicts b */
+    ASSERT_EQ_INT(w3dc_cache_get(c, "2-b", &got, &gz), -1);
+    ASSERT_EQ_INT(w3dc_cache_put(c, "4-x", big, NULL), 0);  /* larger than the bound */
+    ASSERT_EQ_INT(w3dc_cache_get(c, "4-x", &got, &gz), -1);
+    struct w3dc_cache_stats st;
+    w3dc_cache_stats(c, &st);
+    ASSERT_EQ_INT(st.bytes, 200);
+    ASSERT_EQ_INT(st.entries, 2);
+    ASSERT_EQ_INT(st.evictions, 1);
+    ASSERT_EQ_INT(st.hits, 1);
+    ASSERT_EQ_INT(st.misses, 2);
+    w3dc_cache_drop(c, "1-");
+    ASSERT_EQ_INT(w3dc_cache_get(c, "1-a", &got, &gz), -1);
+    /* The cache's references go; the callers' stay valid. */
+    w3dc_cache_free(c);
+    ASSERT(a->data[99] == 'a' && d->data[0] == 'd');
+    w3dc_buf_unref(a);
+    w3dc_buf_unref(b);
+    w3dc_buf_unref(d);
+    w3dc_buf_unref(big);
+}
+
+TEST(server_disk_cache_detects_damage)
+{
+    char dir[] = "/tmp/w3dc-unit-cache.XXXXXX", path[128];
+    ASSERT(mkdtemp(dir));
+    snprintf(path, sizeof path, "%s/k", dir);
+    struct w3dc_buf *b = filled(5000, 'q'), *back;
+    ASSERT(b);
+    ASSERT_EQ_INT(w3dc_disk_cache_write(dir, "k", b), 0);
+    ASSERT((back = w3dc_disk_cache_read(dir, "k")) != NULL);
+    ASSERT_EQ_INT(back->size, 5000);
+    ASSERT_MEM_EQ(back->data, b->data, 5000);
+    w3dc_buf_unref(back);
+    /* One flipped payload byte: refused and removed. */
+    FILE *f = fopen(path, "r+b");
+    ASSERT(f);
+    fseek(f, 32 + 1234, SEEK_SET);
+    fputc('r', f);
+    fclose(f);
+    ASSERT(w3dc_disk_cache_read(dir, "k") == NULL);
+    struct stat st;
+    ASSERT(stat(path, &st) != 0);
+    /* Truncated: refused. */
+    ASSERT_EQ_INT(w3dc_disk_cache_write(dir, "k", b), 0);
+    ASSERT_EQ_INT(truncate(path, 2000), 0);
+    ASSERT(w3dc_disk_cache_read(dir, "k") == NULL);
+    /* A damaged header: refused. */
+    ASSERT_EQ_INT(w3dc_disk_cache_write(dir, "k", b), 0);
+    f = fopen(path, "r+b");
+    ASSERT(f);
+    fseek(f, 13, SEEK_SET);
+    fputc(0x7f, f);
+    fclose(f);
+    ASSERT(w3dc_disk_cache_read(dir, "k") == NULL);
+    ASSERT(w3dc_disk_cache_read(dir, "absent") == NULL);
+    ASSERT(w3dc_disk_cache_read("", "k") == NULL);
+    w3dc_buf_unref(b);
+    ASSERT_EQ_INT(rmdir(dir), 0);  /* no temporary file was left behind */
+}
+
+struct job_probe {
+    int works, dones, wakes;
+};
+
+static void probe_work(void *arg)
+{
+    struct job_probe *p = arg;
+    __atomic_add_fetch(&p->works, 1, __ATOMIC_RELAXED);
+}
+
+static void probe_done(void *arg)
+{
+    ((struct job_probe *)arg)->dones++;
+}
+
+static void probe_wake(void *arg)
+{
+    ((struct job_probe *)arg)->wakes++;
+}
+
+static void count_handle(uv_handle_t *h, void *arg)
+{
+    (void)h;
+    (*(int *)arg)++;
+}
+
+TEST(server_jobs_share_one_key)
+{
+    uv_loop_t loop;
+    ASSERT_EQ_INT(uv_loop_init(&loop), 0);
+    struct w3dc_jobs *j = w3dc_jobs_new(&loop, 1);
+    ASSERT(j);
+    struct job_probe a = {0}, b = {0}, waiters = {0};
+    struct w3dc_job_spec sa = {"a", probe_work, probe_done, &a};
+    struct w3dc_job_spec sb = {"b", probe_work, probe_done, &b};
+    struct w3dc_waiter w = {probe_wake, &waiters};
+    ASSERT_EQ_INT(w3dc_jobs_submit(j, &sa, &w), 1);
+    ASSERT_EQ_INT(w3dc_jobs_submit(j, &sa, &w), 0);  /* joins */
+    ASSERT_EQ_INT(w3dc_jobs_submit(j, &sb, &w), 1);  /* queued behind a (max 1) */
+    ASSERT_EQ_INT(w3dc_jobs_submit(j, &sb, NULL), 0);
+    ASSERT(w3dc_jobs_find(j, "a") == &a && w3dc_jobs_find(j, "b") == &b);
+    ASSERT_EQ_INT(w3dc_jobs_pending(j), 2);
+    uv_run(&loop, UV_RUN_DEFAULT);
+    ASSERT_EQ_INT(a.works, 1);
+    ASSERT_EQ_INT(b.works, 1);
+    ASSERT_EQ_INT(a.dones + b.dones, 2);
+    ASSERT_EQ_INT(waiters.wakes, 3);
+    ASSERT_EQ_INT(w3dc_jobs_pending(j), 0);
+    ASSERT(w3dc_jobs_find(j, "a") == NULL);
+    w3dc_jobs_free(j);
+    int open_handles = 0;
+    uv_walk(&loop, count_handle, &open_handles);
+    ASSERT_EQ_INT(open_handles, 0);
+    ASSERT_EQ_INT(uv_loop_close(&loop), 0);
+}
