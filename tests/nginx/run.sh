@@ -1,0 +1,144 @@
+#!/usr/bin/env bash
+# w3dc behind a real nginx: config/nginx/w3dc.conf (ports and paths
+# replaced) in front of two w3dc-server instances that share a disk cache.
+# nginx runs in the foreground with its own prefix, pid, logs and temp
+# folders in a temporary directory.
+set -u
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(dirname "$(dirname "$here")")
+. "$root/tests/lib.sh"
+: "${W3DC_BIN:=$root/build/bin}"
+SERVER=${W3DC_SERVER:-$W3DC_BIN/w3dc-server}
+W3DC=$W3DC_BIN/w3dc
+NGINX=${NGINX:-/usr/sbin/nginx}
+
+if [ ! -x "$NGINX" ] || [ ! -x "$SERVER" ] || [ ! -x "$W3DC" ] || ! command -v curl >/dev/null; then
+    t_skip "nginx: needs $NGINX, $SERVER, $W3DC and curl"
+    t_summary nginx
+    exit 0
+fi
+
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-nginx.XXXXXX")
+pids=()
+cleanup() {
+    for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done
+    for p in "${pids[@]}"; do wait "$p" 2>/dev/null; done
+    rm -rf "$tmp"
+}
+trap cleanup EXIT
+. "$root/tests/integration/content.sh"
+
+content=$tmp/content
+make_mesh_package "$content" cube cube_raw
+make_mesh_package "$content" grid grid_raw 60
+mkdir -p "$tmp/cache" "$tmp/nginx/cache" "$tmp/nginx/logs" "$tmp/nginx/temp"
+echo '{"access_log": "'"$tmp"'/w3dc-access.log"}' >"$tmp/w3dc.json"
+
+p1=$(t_free_port) p2=$(t_free_port) port=$(t_free_port)
+for p in "$p1" "$p2"; do
+    "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
+        --listen "127.0.0.1:$p" 2>>"$tmp/w3dc.err" &
+    pids+=($!)
+done
+srv1=${pids[0]}
+
+# The example, with this run's ports and folders.
+sed -e "s|127.0.0.1:8081|127.0.0.1:$p1|; s|127.0.0.1:8082|127.0.0.1:$p2|" \
+    -e "s|listen 80;|listen 127.0.0.1:$port;|" \
+    -e "s|/var/cache/nginx/w3dc|$tmp/nginx/cache|" \
+    "$root/config/nginx/w3dc.conf" >"$tmp/nginx/w3dc.conf"
+user=""
+[ "$(id -u)" -eq 0 ] && user="user root;"  # workers need the temporary folders
+cat >"$tmp/nginx/nginx.conf" <<EOF
+$user
+daemon off;
+master_process on;
+worker_processes 1;
+pid $tmp/nginx/nginx.pid;
+error_log $tmp/nginx/logs/error.log warn;
+events { worker_connections 256; }
+http {
+    access_log $tmp/nginx/logs/access.log;
+    client_body_temp_path $tmp/nginx/temp/body;
+    proxy_temp_path $tmp/nginx/temp/proxy;
+    fastcgi_temp_path $tmp/nginx/temp/fastcgi;
+    uwsgi_temp_path $tmp/nginx/temp/uwsgi;
+    scgi_temp_path $tmp/nginx/temp/scgi;
+    include $tmp/nginx/w3dc.conf;
+}
+EOF
+"$NGINX" -p "$tmp/nginx" -c "$tmp/nginx/nginx.conf" -e "$tmp/nginx/logs/error.log" &
+pids+=($!)
+
+B=http://127.0.0.1:$port
+ready() { curl -sf "http://127.0.0.1:$p1/healthz" >/dev/null && curl -sf "http://127.0.0.1:$p2/healthz" >/dev/null && curl -sf "$B/healthz" >/dev/null; }
+for _ in $(seq 100); do ready && break; sleep 0.1; done
+if ! ready; then
+    t_fail "nginx and two w3dc-server instances start"
+    cat "$tmp/nginx/logs/error.log" "$tmp/w3dc.err"
+    t_summary nginx
+    exit 1
+fi
+t_pass "nginx and two w3dc-server instances start"
+
+fetch() {
+    rm -f "$tmp/b"
+    code=$(curl -s -o "$tmp/b" -D "$tmp/h" -w '%{http_code}' "$@")
+    touch "$tmp/b"
+}
+hdr() { grep -i "^$1:" "$tmp/h" | head -n 1 | cut -d' ' -f2- | tr -d '\r'; }
+size() { wc -c <"$1" | tr -d ' '; }
+
+fetch "$B/api/objects"
+t_check "catalog through nginx" bash -c "[ $code = 200 ] && grep -q '\"grid\"' '$tmp/b'"
+fetch "$B/objects/cube/cube.s3d"
+etag=$(hdr ETag) len=$(size "$content/cube/cube.s3d")
+t_check "raw: the file's bytes" cmp -s "$tmp/b" "$content/cube/cube.s3d"
+t_check "raw: ETag and Last-Modified pass" test -n "$etag" -a -n "$(hdr Last-Modified)"
+t_check "raw: not cached by nginx" test "$(hdr X-Cache-Status)" = BYPASS
+fetch -H "If-None-Match: $etag" "$B/objects/cube/cube.s3d"
+t_check "raw: 304 passes through" test "$code" = 304 -a "$(hdr ETag)" = "$etag"
+fetch -H "Range: bytes=2-5" "$B/objects/cube/cube.s3d"
+t_check "raw: Range 206 passes through" test "$code" = 206 -a "$(hdr Content-Range)" = "bytes 2-5/$len" -a "$(size "$tmp/b")" = 4
+fetch -H "Range: bytes=99999-" "$B/objects/cube/cube.s3d"
+t_check "raw: 416 passes through" test "$code" = 416
+fetch --head "$B/objects/cube/cube.s3d"
+t_check "raw: HEAD" test "$code" = 200 -a "$(hdr Content-Length)" = "$len"
+fetch -X POST "$B/objects/cube/cube.s3d"
+t_check "405 with Allow through nginx" test "$code" = 405 -a "$(hdr Allow)" = "GET, HEAD"
+fetch "$B/objects/none/x.s3d"
+t_check "404 JSON through nginx" bash -c "[ $code = 404 ] && grep -q \"no object 'none'\" '$tmp/b'"
+fetch --path-as-is "$B/objects/cube/%2e%2e/%2e%2e/etc/passwd"
+t_check "traversal refused through nginx" bash -c "[ $code -ge 400 ] && ! grep -q root: '$tmp/b'"
+
+fetch "$B/objects/grid/grid.s3d?repr=decoded"
+cp "$tmp/b" "$tmp/grid.w3dv"
+t_check "decoded: first fetch is a MISS" test "$code" = 200 -a "$(hdr X-Cache-Status)" = MISS
+fetch "$B/objects/grid/grid.s3d?repr=decoded"
+t_check "decoded: second fetch is a HIT with the same bytes" bash -c "[ '$(hdr X-Cache-Status)' = HIT ] && cmp -s '$tmp/b' '$tmp/grid.w3dv'"
+detag=$(hdr ETag)
+fetch -H "If-None-Match: $detag" "$B/objects/grid/grid.s3d?repr=decoded"
+t_check "decoded: 304 from the cache" test "$code" = 304
+fetch -H "Range: bytes=0-3" "$B/objects/grid/grid.s3d?repr=decoded"
+t_check "decoded: Range from the cache" test "$code" = 206 -a "$(cat "$tmp/b")" = W3DV
+fetch -H "Accept-Encoding: gzip" "$B/objects/grid/grid.s3d?repr=decoded"
+t_check "decoded: gzip variant, exact length" bash -c "[ '$(hdr Content-Encoding)' = gzip ] && [ '$(hdr Content-Length)' = $(size "$tmp/b") ] && gunzip -c '$tmp/b' | cmp -s - '$tmp/grid.w3dv'"
+
+# The two instances share the disk cache: the second decodes nothing.
+fetch "http://127.0.0.1:$p1/objects/cube/cube.s3d?repr=decoded"
+fetch "http://127.0.0.1:$p2/objects/cube/cube.s3d?repr=decoded"
+hits=$(curl -s "http://127.0.0.1:$p2/metrics" | awk '/^w3dc_disk_cache_hits_total/{print $2}')
+hits1=$(curl -s "http://127.0.0.1:$p1/metrics" | awk '/^w3dc_disk_cache_hits_total/{print $2}')
+t_check "shared disk cache: one instance decodes, the other reads" test $((hits + hits1)) -ge 1
+
+# One instance stops: nginx keeps serving from the other.
+kill -TERM "$srv1"
+wait "$srv1"
+for i in 1 2 3 4; do
+    fetch "$B/objects/cube/cube.json?i=$i"
+    [ "$code" = 200 ] || break
+done
+t_check "one instance down: still served" test "$code" = 200
+
+t_check "no sanitizer report" bash -c "! grep -q 'runtime error\|AddressSanitizer\|LeakSanitizer' '$tmp/w3dc.err'"
+t_summary nginx
