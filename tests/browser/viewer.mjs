@@ -125,6 +125,26 @@ async function testObject(context, o, path) {
     check(`${name}: the model is drawn`, cover.fraction > 0.02 && cover.fraction < 0.9,
           `${(100 * cover.fraction).toFixed(2)}% of the canvas differs from the background`);
 
+    if (o.kind === 'static' && path === 'client') {
+        // The orbit camera: a drag turns it, the wheel zooms, a double click
+        // goes back to the framing.
+        const cam = () => page.evaluate(() => ({ yaw: __w3dc.viewer.camera.yaw, distance: __w3dc.viewer.camera.distance }));
+        const box = await page.locator('#canvas').boundingBox();
+        const home = await cam();
+        await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+        await page.mouse.down();
+        await page.mouse.move(box.x + box.width / 2 + 120, box.y + box.height / 2 + 30, { steps: 4 });
+        await page.mouse.up();
+        const dragged = await cam();
+        await page.mouse.wheel(0, 400);
+        const zoomed = await cam();
+        await page.mouse.dblclick(box.x + box.width / 2, box.y + box.height / 2);
+        const reset = await cam();
+        check(`${name}: drag orbits, wheel zooms, double click resets`,
+              dragged.yaw !== home.yaw && zoomed.distance > dragged.distance &&
+              reset.yaw === home.yaw && reset.distance === home.distance,
+              JSON.stringify({ home, dragged, zoomed, reset }));
+    }
     if (o.kind === 'skinned') {
         const before = await page.evaluate(() => ({ frame: __w3dc.frame, time: __w3dc.time }));
         await page.evaluate(() => __w3dc.play());
