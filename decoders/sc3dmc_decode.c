@@ -128,7 +128,7 @@ static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3d
         return w3dc__fail(err, W3DC_SC3DMC_TRUNCATED, size, 0,
                           "header says %u bytes, %zu present", (unsigned)info->stream_size, size);
     if (!h.rc && info->stream_size < size)
-        return w3dc__fail(err, W3DC_SC3DMC_TRAILING_BYTES, info->stream_size, 0,
+        return w3dc__fail(err, W3DC_SC3DMC_BAD_STREAM_SIZE, info->stream_size, 0,
                           "header says %u bytes, %zu present", (unsigned)info->stream_size, size);
     v = hr_u8(&h, "encode mode");
     hr_check(&h, v == W3DC__TFAN, W3DC_SC3DMC_BAD_ENCODE_MODE, "encode mode", v);

@@ -430,7 +430,7 @@ TEST(sc3dmc_hostile_distinct_codes)
     ASSERT_EQ_INT(decode_code(s, size - 1, NULL), W3DC_SC3DMC_TRUNCATED);
     memcpy(c, s, size);
     c[size] = 0;
-    ASSERT_EQ_INT(decode_code(c, size + 1, NULL), W3DC_SC3DMC_TRAILING_BYTES);
+    ASSERT_EQ_INT(decode_code(c, size + 1, NULL), W3DC_SC3DMC_BAD_STREAM_SIZE);
     put_u32(c + 4, (uint32_t)size + 1);  /* the stream says so too: bytes after the arrays */
     ASSERT_EQ_INT(decode_code(c, size + 1, NULL), W3DC_SC3DMC_TRAILING_BYTES);
     memcpy(c, s, size);
