@@ -29,6 +29,7 @@
 #include <unistd.h>
 #include <uv.h>
 
+#include "live.h"
 #include "log.h"
 #include "server.h"
 #include "site.h"
@@ -43,6 +44,7 @@ struct server {
     struct MHD_Daemon *mhd;
     struct w3dc_site *site;
     struct w3dc_watch *watch;
+    struct w3dc_live *live;  /* /live/: long-lived responses, request bodies */
     const struct w3dc_config_flags *flags;
     char unix_path[108];
     size_t inflight;      /* requests begun and not completed */
@@ -56,6 +58,7 @@ struct request {
     char *target;
     struct w3dc_request req;
     struct w3dc_request_state state;
+    struct w3dc_live_call *live;
     const char *version;  /* MHD's, valid until completion */
     int started;          /* the access handler has seen it */
     int waiting;          /* suspended for a job */
@@ -68,6 +71,7 @@ struct request {
 static void request_free(struct request *rq)
 {
     w3dc_site_release(rq->srv->site, &rq->state);
+    w3dc_live_call_free(rq->live);
     free(rq->target);
     free(rq);
 }
@@ -203,6 +207,13 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     struct request *rq = *req_cls;
     if (!rq)
         return MHD_NO;
+    if (w3dc_live_owns(rq->target)) {
+        rq->req.method_name = method;
+        rq->version = version;
+        rq->state.route = "live";
+        return w3dc_live_request(s->live, conn, method, rq->target, upload_data, upload_size,
+                                 &rq->live, &rq->status);
+    }
     /* The first call comes when the headers are in: libmicrohttpd 0.9.75
      * closes a connection whose response is queued then (the body might
      * not have been read), so the answer waits for the second call, which
@@ -403,6 +414,7 @@ static void on_term(uv_signal_t *sig, int signum)
     MHD_socket fd = MHD_quiesce_daemon(s->mhd);
     if (fd != MHD_INVALID_SOCKET)
         close(fd);
+    w3dc_live_stop(s->live);  /* live viewers' responses end */
     if (s->unix_path[0])
         unlink(s->unix_path);
     uv_timer_start(&s->stop, finish, w3dc_site_config(s->site)->limits.shutdown_s * 1000u, 0);
@@ -444,6 +456,13 @@ static void on_hup(uv_signal_t *sig, int signum)
     w3dc_log(W3DC_LOG_INFO, "SIGHUP: configuration and catalog reloaded");
 }
 
+/* Resumed live viewers: MHD picks them up in its next MHD_run. */
+static void kick(void *arg)
+{
+    struct server *s = arg;
+    uv_timer_start(&s->timer, on_timer, 0, 0);
+}
+
 /* ---- run ------------------------------------------------------------------------- */
 
 int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flags *flags)
@@ -467,10 +486,16 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
         w3dc_log(W3DC_LOG_ERROR, "%s", err);
         goto done;
     }
+    struct w3dc_live_limits live_limits = W3DC_LIVE_LIMITS_DEFAULT;
+    w3dc_live_limits_from_env(&live_limits);
+    if (!(s.live = w3dc_live_new(cfg->content, getenv("W3DC_LIVE_TOKEN"), &live_limits, kick, &s))) {
+        w3dc_log(W3DC_LOG_ERROR, "out of memory");
+        goto done;
+    }
     if ((fd = listen_on(&s, cfg->listen)) < 0)
         goto done;
     s.mhd = MHD_start_daemon(
-        MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME, 0, NULL, NULL, on_request, &s,
+        MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME | MHD_USE_TURBO, 0, NULL, NULL, on_request, &s,
         MHD_OPTION_LISTEN_SOCKET, fd,
         MHD_OPTION_URI_LOG_CALLBACK, on_uri, &s,
         MHD_OPTION_NOTIFY_COMPLETED, on_completed, &s,
@@ -512,9 +537,11 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
     uv_run(&s.loop, UV_RUN_DEFAULT);
     rc = 0;
 done:
+    w3dc_live_stop(s.live);
     if (s.mhd)
         MHD_stop_daemon(s.mhd);
     s.mhd = NULL;
+    w3dc_live_free(s.live);
     w3dc_watch_close(s.watch);
     uv_walk(&s.loop, close_handle, NULL);
     uv_run(&s.loop, UV_RUN_DEFAULT);  /* the close callbacks */

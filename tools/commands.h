@@ -11,7 +11,8 @@
     COMMAND(decode, "dump an .s3d, .anm or .bba stream as text")             \
     COMMAND(encode, "encode a mesh (SC3DMC-RAW text) as an .s3d stream")     \
     COMMAND(render, "render a poster of a package (PNG, OSMesa)")            \
-    COMMAND(pose, "print the skinned vertices of a shape at time T")
+    COMMAND(pose, "print the skinned vertices of a shape at time T")        \
+    COMMAND(live, "publish a packaged clip to a server as a live stream")
 
 /* The stream dumps of `w3dc decode FILE`, chosen by the file's extension:
  * DECODER(name, ".ext") for each, implemented as
