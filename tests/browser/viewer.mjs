@@ -213,7 +213,13 @@ async function testPaths(context) {
             skip(`${o.id}: client and server screenshots agree`, 'a path did not render');
             continue;
         }
-        const d = diffImages(shots.client, shots.server);
+        const { client: a, server: b } = shots;
+        if (a.width !== b.width || a.height !== b.height) {
+            fail(`${o.id}: client and server screenshots agree`, `canvas ${a.width}x${a.height} vs ${b.width}x${b.height} ` +
+                 '(the animation controls show on one path only?)');
+            continue;
+        }
+        const d = diffImages(a, b);
         check(`${o.id}: client and server screenshots agree`, d.fraction < 0.005 && d.mean < 1,
               `${(100 * d.fraction).toFixed(3)}% of pixels differ, mean ${d.mean.toFixed(3)}`);
     }
