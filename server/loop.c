@@ -456,6 +456,11 @@ static void on_hup(uv_signal_t *sig, int signum)
     w3dc_log(W3DC_LOG_INFO, "SIGHUP: configuration and catalog reloaded");
 }
 
+static size_t live_metrics(const void *live, char *out, size_t size)
+{
+    return w3dc_live_metrics(live, out, size);
+}
+
 /* Resumed live viewers: MHD picks them up in its next MHD_run. */
 static void kick(void *arg)
 {
@@ -492,6 +497,8 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
         w3dc_log(W3DC_LOG_ERROR, "out of memory");
         goto done;
     }
+    w3dc_site_metrics(s.site)->extra = live_metrics;
+    w3dc_site_metrics(s.site)->extra_arg = s.live;
     if ((fd = listen_on(&s, cfg->listen)) < 0)
         goto done;
     s.mhd = MHD_start_daemon(
