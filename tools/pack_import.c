@@ -32,6 +32,9 @@
 
 #define MAX_NODES (1u << 20)
 #define MAX_CLIP_SECONDS 3600.0
+/* Samples (frames x bones) of one clip: 320 MB here, twice that for the BBA
+ * encoder's input, before a long clip makes the machine swap. */
+#define MAX_CLIP_SAMPLES (1u << 23)
 #define FALLBACK_FPS 30   /* a clip with no key rate (a single pose) */
 /* Weight sums off by more than half a 12-bit step (SC3DMC.md §11, the
  * literal layout's weights) are counted as renormalised. */
@@ -464,8 +467,8 @@ static int skin_weights(struct importer *im, const struct aiMesh *m, uint16_t *j
             else
                 vi[kept++] = vi[i];
         }
+        qsort(vi, kept, sizeof *vi, influence_cmp);  /* sums may reorder */
         if (kept > W3DC_PACK_MAX_WEIGHTS) {
-            qsort(vi, kept, sizeof *vi, influence_cmp);
             st->weights_cut++;
             kept = W3DC_PACK_MAX_WEIGHTS;
         } else if (n > 0 && fabs(all - 1) > WEIGHT_SUM_TOLERANCE) {
@@ -821,6 +824,11 @@ static int sample_clip(struct importer *im, const struct aiAnimation *a, struct 
     /* Frames at j / fps up to the one that reaches the end (sampled at the
      * end itself), so the last key is never cut off. */
     clip->nframes = (uint32_t)ceil(duration * clip->fps - 1e-6) + 1;
+    if ((uint64_t)clip->nframes * sc->nbones > MAX_CLIP_SAMPLES) {
+        w3dc_pack_error(im->log, "%s: clip '%s': %u frames of %u bones is too long (lower --fps)",
+                        im->opt->input, a->mName.data, clip->nframes, sc->nbones);
+        return -1;
+    }
     clip->frames = w3dc_pack_calloc((size_t)clip->nframes * sc->nbones, sizeof *clip->frames);
     chan = w3dc_pack_calloc(sc->nbones, sizeof *chan);
     if (!clip->frames || !chan) {

@@ -4,6 +4,7 @@
  *
  *  - a glTF skin with a rigid mesh under a joint: bind pose, merge, weights,
  *    renormalisation, skeleton, clip sampling;
+ *  - a COLLADA skin with 6 weights on a vertex: the 4 largest, renormalised;
  *  - an OBJ whose texture is a TGA named with a Windows path in another
  *    case: found, decoded, converted to PNG;
  *  - a missing texture: an error, nothing imported. */
@@ -206,6 +207,68 @@ TEST(pack_skin_rigid_merge_and_weights)
     /* The last frame is the last key: 1 rad about z. */
     const struct w3dc_pack_trs *last = &sc.clips[0].frames[5 * sc.nbones + 1];
     ASSERT_NEAR(fabs(last->r[2]), sin(0.5), 1e-5);
+    w3dc_pack_scene_free(&sc);
+}
+
+/* ---- more than 4 weights ---- */
+
+/* Six chained joints (identity bind), one triangle; vertex (0,0,0) has the
+ * weights 0.3 0.25 0.2 0.1 0.1 0.05 on joints b0..b5, the others 1 on b1. */
+static const char six_weights_dae[] =
+    "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n"
+    "<COLLADA xmlns=\"http://www.collada.org/2005/11/COLLADASchema\" version=\"1.4.1\">\n"
+    "<asset><unit name=\"meter\" meter=\"1\"/><up_axis>Y_UP</up_axis></asset>\n"
+    "<library_geometries><geometry id=\"g\" name=\"tri\"><mesh>\n"
+    "<source id=\"p\"><float_array id=\"pa\" count=\"9\">0 0 0 1 0 0 0 1 0</float_array>\n"
+    "<technique_common><accessor source=\"#pa\" count=\"3\" stride=\"3\"><param name=\"X\" type=\"float\"/><param name=\"Y\" type=\"float\"/><param name=\"Z\" type=\"float\"/></accessor></technique_common></source>\n"
+    "<vertices id=\"v\"><input semantic=\"POSITION\" source=\"#p\"/></vertices>\n"
+    "<triangles count=\"1\"><input semantic=\"VERTEX\" source=\"#v\" offset=\"0\"/><p>0 1 2</p></triangles>\n"
+    "</mesh></geometry></library_geometries>\n"
+    "<library_controllers><controller id=\"c\"><skin source=\"#g\">\n"
+    "<bind_shape_matrix>1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1</bind_shape_matrix>\n"
+    "<source id=\"j\"><Name_array id=\"ja\" count=\"6\">b0 b1 b2 b3 b4 b5</Name_array>\n"
+    "<technique_common><accessor source=\"#ja\" count=\"6\" stride=\"1\"><param name=\"JOINT\" type=\"name\"/></accessor></technique_common></source>\n"
+    "<source id=\"m\"><float_array id=\"ma\" count=\"96\">1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1 1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1</float_array>\n"
+    "<technique_common><accessor source=\"#ma\" count=\"6\" stride=\"16\"><param name=\"TRANSFORM\" type=\"float4x4\"/></accessor></technique_common></source>\n"
+    "<source id=\"w\"><float_array id=\"wa\" count=\"7\">1 0.3 0.25 0.2 0.1 0.1 0.05</float_array>\n"
+    "<technique_common><accessor source=\"#wa\" count=\"7\" stride=\"1\"><param name=\"WEIGHT\" type=\"float\"/></accessor></technique_common></source>\n"
+    "<joints><input semantic=\"JOINT\" source=\"#j\"/><input semantic=\"INV_BIND_MATRIX\" source=\"#m\"/></joints>\n"
+    "<vertex_weights count=\"3\"><input semantic=\"JOINT\" source=\"#j\" offset=\"0\"/><input semantic=\"WEIGHT\" source=\"#w\" offset=\"1\"/>\n"
+    "<vcount>6 1 1</vcount><v>0 1 1 2 2 3 3 4 4 5 5 6 0 0 1 0</v></vertex_weights>\n"
+    "</skin></controller></library_controllers>\n"
+    "<library_visual_scenes><visual_scene id=\"s\">\n"
+    "<node id=\"b0\" sid=\"b0\" name=\"b0\" type=\"JOINT\"><node id=\"b1\" sid=\"b1\" name=\"b1\" type=\"JOINT\"><node id=\"b2\" sid=\"b2\" name=\"b2\" type=\"JOINT\"><node id=\"b3\" sid=\"b3\" name=\"b3\" type=\"JOINT\"><node id=\"b4\" sid=\"b4\" name=\"b4\" type=\"JOINT\"><node id=\"b5\" sid=\"b5\" name=\"b5\" type=\"JOINT\"/></node></node></node></node></node>\n"
+    "<node id=\"mesh\" name=\"mesh\"><instance_controller url=\"#c\"><skeleton>#b0</skeleton></instance_controller></node>\n"
+    "</visual_scene></library_visual_scenes>\n"
+    "<scene><instance_visual_scene url=\"#s\"/></scene>\n"
+    "</COLLADA>\n";
+
+TEST(pack_six_weights_keep_four_largest)
+{
+    struct dir d;
+    char path[128];
+    struct w3dc_pack_scene sc;
+    struct w3dc_pack_log log = {.quiet = 1};
+    ASSERT(dir_make(&d) == 0);
+    dir_file(&d, "six.dae", six_weights_dae, strlen(six_weights_dae), path, sizeof path);
+    struct w3dc_pack_options o = options(path);
+    int rc = w3dc_pack_import(&o, &sc, &log);
+    const char *names[] = {"six.dae"};
+    dir_remove(&d, names, 1);
+    ASSERT_EQ_INT(rc, 0);
+    ASSERT_EQ_INT(sc.nbones, 6);
+    ASSERT_EQ_INT(sc.stats.weights_cut, 1);
+    ASSERT_EQ_INT(sc.stats.weights_renormalised, 0);
+    const struct w3dc_pack_shape *s = &sc.shapes[0];
+    int v = find_vertex(s, 0, 0, 0);
+    ASSERT(v >= 0);
+    /* b3 and b4 tie at 0.1: the lower bone index stays. */
+    static const char *const bones[4] = {"b0", "b1", "b2", "b3"};
+    static const float kept[4] = {0.3f, 0.25f, 0.2f, 0.1f};
+    for (int k = 0; k < 4; k++) {
+        ASSERT_EQ_STR(sc.bones[s->joints[4 * v + k]].name, bones[k]);
+        ASSERT_NEAR(s->weights[4 * v + k], kept[k] / 0.85, 1e-6);
+    }
     w3dc_pack_scene_free(&sc);
 }
 
