@@ -106,7 +106,7 @@ test('sc3dmc: a trailing byte is refused', { skip: shared ? false : NO_SHARED },
   const bytes = readBytes(sharedPath('vectors', 'sc3dmc', 'a1_tetra', 'a1_tetra.s3d'));
   const longer = new Uint8Array(bytes.length + 1);
   longer.set(bytes);
-  assert.equal(throwsCode(assert, () => decode(longer), 'one more byte').code, 'BAD_STREAM_SIZE');
+  assert.equal(throwsCode(assert, () => decode(longer), 'one more byte').code, 'TRAILING_BYTES');
 });
 
 // Single-bit flips: each must either throw an Sc3dmcError or decode to a

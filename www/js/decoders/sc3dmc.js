@@ -63,12 +63,16 @@ function fail(code, detail, offset, item) {
   throw new Sc3dmcError(code, detail, offset, item);
 }
 
-/** Caps on what a decode may create (W3DC_SC3DMC_LIMITS_DEFAULT). */
+/** Caps on what a decode may create (W3DC_SC3DMC_LIMITS_DEFAULT); fields
+ * missing from the limits given to probe or decode take these values. */
 export const LIMITS_DEFAULT = Object.freeze({
   maxVertices: 16 << 20,
   maxTriangles: 32 << 20,
   maxAttributes: 64,
   maxBytes: 2 * 1024 * 1024 * 1024,
+  // Triangles around one vertex (the header's maxV2T): bounds the
+  // prediction work to O(ntriangles x maxValence).
+  maxValence: 4096,
 });
 
 export const BINARY = 0;
@@ -293,16 +297,17 @@ class ArithDecoder {
   }
 
   // Exp-Golomb of order k (§5.2): unary prefix with the adaptive model,
-  // suffix with the static one.
-  expGolomb(k, b1, offset) {
+  // suffix with the static one; -1 for values past 32 bits (corrupt data).
+  expGolomb(k, b1) {
     let v = 0;
     while (this.bit(b1)) {
       v += 2 ** k;
-      if (++k > EG_MAX_BITS) fail('BAD_VALUE', 'Exp-Golomb prefix too long', offset);
+      if (++k > EG_MAX_BITS) return -1;
     }
     let r = 0;
     while (k-- > 0) r = r * 2 + this.bitStatic();
-    return v + r;
+    v += r;
+    return v > 0xffffffff ? -1 : v;
   }
 }
 
@@ -339,78 +344,79 @@ function checkQbits(q, what, offset) {
   if (q < 1 || q > MAX_QBITS) fail('BAD_QBITS', `${what} ${q}`, offset);
 }
 
+// The checks and their order are those of the C parse_header, so both
+// decoders name the same result for a bad header.
 function readHeader(bytes, limits) {
   const r = streamReader(bytes);
   const h = { streamType: r.ascii ? ASCII : BINARY };
+  const check = (ok, code, what) => { if (!ok) fail(code, what, r.pos); };
   h.streamSize = r.u32('stream size');
-  if (h.streamSize > bytes.length) fail('TRUNCATED', `stream size ${h.streamSize}, have ${bytes.length} bytes`, 4);
-  if (h.streamSize < bytes.length) fail('BAD_STREAM_SIZE', `stream size ${h.streamSize}, data ${bytes.length}`, 4);
+  if (h.streamSize > bytes.length) fail('TRUNCATED', `header says ${h.streamSize} bytes, ${bytes.length} present`, bytes.length);
+  if (h.streamSize < bytes.length) fail('TRAILING_BYTES', `header says ${h.streamSize} bytes, ${bytes.length} present`, h.streamSize);
   h.encodeMode = r.u8('encode mode');
-  if (h.encodeMode !== TFAN) fail('BAD_ENCODE_MODE', `${h.encodeMode}`, r.pos - 1);
+  check(h.encodeMode === TFAN, 'BAD_ENCODE_MODE', `encode mode ${h.encodeMode}`);
   h.creaseAngle = r.f32('crease angle');
   h.flags = r.u8('flags');
-  const at = r.pos;
+  check((h.flags & 0xf0) === 0, 'BAD_HEADER', `reserved flag bits (${h.flags})`);
   h.ncoord = r.u32('ncoord');
   h.nnormal = r.u32('nnormal');
   h.nfloat = r.u32('nFloatAttr');
   h.nint = r.u32('nIntAttr');
-  if (h.ncoord === 0) fail('BAD_HEADER', 'no vertices', at);
-  if (h.nnormal !== 0 && h.nnormal !== h.ncoord) fail('BAD_HEADER', `nnormal ${h.nnormal} != ncoord ${h.ncoord}`, at + 4);
-  if (h.nfloat > MAX_ATTRIBUTES || h.nint > MAX_ATTRIBUTES) fail('BAD_HEADER', 'more than 256 attributes', at + 8);
-  if (h.ncoord > limits.maxVertices) fail('OVER_LIMIT', `${h.ncoord} vertices`, at);
-  if (h.nfloat + h.nint > limits.maxAttributes) fail('OVER_LIMIT', `${h.nfloat + h.nint} attributes`, at + 8);
+  check(h.ncoord > 0, 'BAD_HEADER', 'no vertices');
+  check(h.ncoord <= limits.maxVertices, 'OVER_LIMIT', `ncoord ${h.ncoord}`);
+  // Each vertex costs >= 3 symbols of a 258-symbol model, >= 0.0113 bits
+  // each (binary), or >= 3 bytes (ASCII): a bound before any allocation.
+  check(h.ncoord <= bytes.length * (r.ascii ? 1 : 256), 'BAD_HEADER', `ncoord ${h.ncoord} too large for the stream size`);
+  check(h.nnormal === 0 || h.nnormal === h.ncoord, 'BAD_HEADER', `nnormal ${h.nnormal} must be 0 or ncoord`);
+  check(h.nfloat <= MAX_ATTRIBUTES && h.nint <= MAX_ATTRIBUTES, 'BAD_HEADER', `attribute count ${h.nfloat + h.nint}`);
+  check(h.nfloat + h.nint <= limits.maxAttributes, 'OVER_LIMIT', `attribute count ${h.nfloat + h.nint}`);
   h.ntriangles = r.u32('ntriangles');
-  if (h.ntriangles > limits.maxTriangles) fail('OVER_LIMIT', `${h.ntriangles} triangles`, r.pos - 4);
-  // A vertex or a triangle costs at least one bit of the stream.
-  if (h.ncoord > 8 * bytes.length || h.ntriangles > 8 * bytes.length)
-    fail('BAD_HEADER', 'more vertices or triangles than the stream can hold', at);
+  check(h.ntriangles <= limits.maxTriangles, 'OVER_LIMIT', `ntriangles ${h.ntriangles}`);
   ({ min: h.coordMin, max: h.coordMax } = readMinMax(r, 3, 'coord min/max'));
   h.coordQbits = r.u8('coord qbits');
-  checkQbits(h.coordQbits, 'coord qbits', r.pos - 1);
+  checkQbits(h.coordQbits, 'coord qbits', r.pos);
   h.normalMin = null;
   h.normalMax = null;
   h.normalQbits = 0;
   if (h.nnormal > 0) {
-    r.u32('normal index count');
+    check(r.u32('normal index count') === 0, 'BAD_HEADER', 'normal index count');
     ({ min: h.normalMin, max: h.normalMax } = readMinMax(r, 3, 'normal min/max'));
-    r.u8('normal per-vertex');
+    check(r.u8('normal per-vertex') === 1, 'BAD_HEADER', 'normals not per vertex');
     h.normalQbits = r.u8('normal qbits');
-    checkQbits(h.normalQbits, 'normal qbits', r.pos - 1);
+    checkQbits(h.normalQbits, 'normal qbits', r.pos);
   }
   h.floats = [];
   for (let a = 0; a < h.nfloat; a++) {
-    const fa = { n: r.u32('float attribute count'), dim: 0, type: 0, qbits: 0, min: null, max: null };
-    if (fa.n > 0) {
-      if (fa.n !== h.ncoord) fail('BAD_HEADER', `float attribute ${a}: ${fa.n} elements, ${h.ncoord} vertices`, r.pos - 4);
-      r.u32('float attribute index count');
-      fa.dim = r.u8('float attribute dim');
-      if (fa.dim < 1 || fa.dim > MAX_DIM) fail('BAD_HEADER', `float attribute ${a}: dim ${fa.dim}`, r.pos - 1);
-      ({ min: fa.min, max: fa.max } = readMinMax(r, fa.dim, 'float attribute min/max'));
-      r.u8('float attribute per-vertex');
-      fa.type = r.u8('float attribute type');
-      fa.qbits = r.u8('float attribute qbits');
-      checkQbits(fa.qbits, `float attribute ${a} qbits`, r.pos - 1);
-    }
-    h.floats.push(fa);
+    const n = r.u32('float attribute count');
+    check(n === h.ncoord, 'BAD_HEADER', `float attribute ${a}: count ${n} differs from ncoord`);
+    check(r.u32('float attribute index count') === 0, 'BAD_HEADER', `float attribute ${a}: index count`);
+    const dim = r.u8('float attribute dim');
+    check(dim >= 1 && dim <= MAX_DIM, 'BAD_HEADER', `float attribute ${a}: dim ${dim}`);
+    const { min, max } = readMinMax(r, dim, 'float attribute min/max');
+    check(r.u8('float attribute per-vertex') === 1, 'BAD_HEADER', `float attribute ${a} not per vertex`);
+    const type = r.u8('float attribute type'), qbits = r.u8('float attribute qbits');
+    checkQbits(qbits, `float attribute ${a} qbits`, r.pos);
+    h.floats.push({ n, dim, type, qbits, min, max });
   }
   h.ints = [];
   for (let a = 0; a < h.nint; a++) {
-    const ia = { n: r.u32('int attribute count'), dim: 0, type: 0 };
-    if (ia.n > 0) {
-      if (ia.n !== h.ncoord) fail('BAD_HEADER', `int attribute ${a}: ${ia.n} elements, ${h.ncoord} vertices`, r.pos - 4);
-      r.u32('int attribute index count');
-      ia.dim = r.u8('int attribute dim');
-      if (ia.dim < 1 || ia.dim > MAX_DIM) fail('BAD_HEADER', `int attribute ${a}: dim ${ia.dim}`, r.pos - 1);
-      r.u8('int attribute per-vertex');
-      ia.type = r.u8('int attribute type');
-    }
-    h.ints.push(ia);
+    const n = r.u32('int attribute count');
+    check(n === h.ncoord, 'BAD_HEADER', `int attribute ${a}: count ${n} differs from ncoord`);
+    check(r.u32('int attribute index count') === 0, 'BAD_HEADER', `int attribute ${a}: index count`);
+    const dim = r.u8('int attribute dim');
+    check(dim >= 1 && dim <= MAX_DIM, 'BAD_HEADER', `int attribute ${a}: dim ${dim}`);
+    check(r.u8('int attribute per-vertex') === 1, 'BAD_HEADER', `int attribute ${a} not per vertex`);
+    h.ints.push({ n, dim, type: r.u8('int attribute type') });
   }
   h.connectivityOffset = r.pos;
   const mask = r.u8('connectivity mask');
-  if (mask & ~3) fail('BAD_CONNECTIVITY', `connectivity mask 0x${mask.toString(16)}`, r.pos - 1);
-  if (mask & 1) fail('BAD_CONNECTIVITY', 'vertex order coding is not supported', r.pos - 1);
+  check((mask & ~2) === 0, 'BAD_HEADER', `connectivity mask ${mask} (vertex order coding is not supported)`);
   h.triangleOrderCoded = (mask & 2) !== 0;
+  h.maxV2T = r.u32('maxV2T');
+  const nt = h.ntriangles, v2t = h.maxV2T;
+  check(v2t <= nt && (nt === 0 || v2t > 0), 'BAD_HEADER', `maxV2T ${v2t}`);
+  check(v2t <= limits.maxValence, 'OVER_LIMIT', `maxV2T (triangles around a vertex) ${v2t}`);
+  check(3 * nt <= h.ncoord * v2t, 'BAD_HEADER', `more triangles than ncoord x maxV2T allows (${nt})`);
   return { h, r };
 }
 
@@ -437,6 +443,7 @@ function checkBytes(h, limits) {
  * fields and the memory a decode needs ({outputBytes, scratchBytes}).
  * Throws Sc3dmcError. */
 export function probe(bytes, limits = LIMITS_DEFAULT) {
+  limits = { ...LIMITS_DEFAULT, ...limits };
   const { h } = readHeader(bytes, limits);
   const { bytes: out, scratch } = checkBytes(h, limits);
   return {
@@ -450,83 +457,131 @@ export function probe(bytes, limits = LIMITS_DEFAULT) {
 }
 
 // ---------------------------------------------------------------------------
-// Connectivity symbol blocks (§6.1)
+// Connectivity symbol blocks (§6.1), read lazily: each block has its own
+// reader (an arithmetic decoder, or a cursor on the ASCII entries), so no
+// symbol is buffered and each is checked where it is used (as in the C).
 
-const ESC = 'esc', PLAIN = 'plain', BITS = 'bits';
+const ESC = 0, PLAIN = 1, BITS = 2;
+const M_NUMFANS = 4, M_DEGREES = 16, M_INDICES = 8, M_ORDER = 16, CONFIG_SYMBOLS = 11;
+const U32_MAX = 0xffffffff;
 
-// Reads one block into an Int32Array of at most maxCount entries.
-// kind ESC: escape coded (binary: biased minv; ASCII: UV, or SV if signed);
-// PLAIN: configs; BITS: operations.
-function readBlock(r, what, kind, M, maxCount, signed) {
-  const start = r.pos;
-  const size = r.u32(`${what} size`);
-  const count = r.u32(`${what} count`);
-  if (size > r.end - start) fail('TRUNCATED', `${what}: block of ${size} bytes`, start);
-  const end = start + size;
-  if (count > maxCount) fail('BAD_CONNECTIVITY', `${what}: ${count} entries, at most ${maxCount}`, start);
-  const out = new Int32Array(count);
-  if (r.ascii) {
-    const br = new Reader(r.b, r.pos, end, true);
-    if (kind === BITS) {
-      for (let i = 0; i < count; i += 7) {
-        const s = br.u8(what);
-        for (let h = 0; h < 7 && i + h < count; h++) out[i + h] = (s >> h) & 1;
-      }
+class Syms {
+  // Opens the block at r.pos and moves r.pos past it.
+  constructor(r, name, kind, M = 0, signed = false) {
+    const start = r.pos, head = r.ascii ? 10 : 8;
+    this.name = name;
+    this.kind = kind;
+    this.M = M;
+    this.signed = signed;
+    this.offset = start;
+    this.used = 0;
+    this.ascii = r.ascii;
+    if (r.end - r.pos < 2 * (r.ascii ? 5 : 4)) this.fail('TRUNCATED', 'header');
+    const size = r.u32(name), count = r.u32(name);
+    this.count = count;
+    if (size < head || size > r.end - start) this.fail(size < head ? 'BAD_SECTION_SIZE' : 'TRUNCATED', 'size');
+    const end = start + size;
+    if (r.ascii) {
+      this.in = new Reader(r.b, r.pos, end, true);
+      this.bits = 0;
+      this.nbits = 0;
+    } else if (count === 0) {
+      if (size !== head) this.fail('BAD_SECTION_SIZE', 'empty block size');
     } else {
-      for (let i = 0; i < count; i++) out[i] = checkInt(signed ? br.sv(what) : br.uv(what), what, br.pos);
+      this.minv = 0;
+      if (kind !== BITS) {
+        if (end - r.pos < 4) this.fail('BAD_SECTION_SIZE', 'no minimum');
+        const stored = r.u32(name);
+        this.minv = kind === ESC ? stored - MINV_BIAS : stored;
+      }
+      this.ac = new ArithDecoder(r.b, r.pos, end);
+      this.bm = new BitModel();
+      if (kind !== BITS) this.dm = new DataModel(kind === ESC ? M + 2 : CONFIG_SYMBOLS);
     }
-    if (br.pos !== end) fail('BAD_SECTION_SIZE', `${what}: ${end - br.pos} unread bytes`, start);
     r.pos = end;
-    return out;
   }
-  if (count === 0) {
-    if (size !== 8) fail('BAD_SECTION_SIZE', `${what}: empty block of ${size} bytes`, start);
-    return out;
+
+  fail(code, what) {
+    fail(code, `connectivity ${this.name} block: ${what}`, this.offset);
   }
-  let minv = 0;
-  if (kind !== BITS) {
-    minv = r.u32(`${what} minv`);
-    if (kind === ESC) minv -= MINV_BIAS;
-  }
-  if (end < r.pos) fail('BAD_SECTION_SIZE', `${what}: block of ${size} bytes`, start);
-  const ac = new ArithDecoder(r.b, r.pos, end);
-  if (kind === BITS) {
-    const m = new BitModel();
-    for (let i = 0; i < count; i++) out[i] = ac.bit(m);
-  } else if (kind === PLAIN) {
-    const m = new DataModel(11);
-    for (let i = 0; i < count; i++) out[i] = checkInt(ac.symbol(m) + minv, what, start);
-  } else {
-    const m = new DataModel(M + 2), b1 = new BitModel();
-    for (let i = 0; i < count; i++) {
-      let x = ac.symbol(m);
-      if (x === M) x += ac.expGolomb(0, b1, start);
-      out[i] = checkInt(x + minv, what, start);
+
+  next() {
+    if (this.used === this.count) this.fail('BAD_CONNECTIVITY', 'more entries used than coded');
+    this.used++;
+    if (this.ascii) {
+      if (this.kind === BITS) {
+        if (this.nbits === 0) {
+          if (this.in.pos === this.in.end) this.fail('TRUNCATED', 'entries');
+          this.bits = this.in.b[this.in.pos++];
+          this.nbits = 7;
+        }
+        const bit = this.bits & 1;
+        this.bits >>= 1;
+        this.nbits--;
+        return bit;
+      }
+      const x = readUv(this.in);
+      if (x < 0) this.fail('TRUNCATED', 'entries');
+      return this.signed ? unzz(x) : x;
     }
+    if (this.kind === BITS) return this.ac.bit(this.bm);
+    if (this.kind === PLAIN) return this.ac.symbol(this.dm) + this.minv;
+    const u = escaped(this.ac, this.dm, this.M, 0, this.bm);
+    if (u < 0) this.fail('BAD_VALUE', 'escape value too large');
+    return u + this.minv;
   }
-  r.pos = end;
-  return out;
+
+  // All entries used, and an ASCII block's bytes exactly.
+  close() {
+    if (this.used !== this.count) this.fail('BAD_CONNECTIVITY', 'entries left unused');
+    if (this.ascii && this.kind !== BITS && this.in.pos !== this.in.end) this.fail('BAD_SECTION_SIZE', 'size differs from the entries');
+  }
 }
 
-function checkInt(v, what, offset) {
-  if (v > Q_LIMIT || v < -Q_LIMIT - 1) fail('BAD_VALUE', `${what}: ${v}`, offset);
-  return v;
+// ASCII var-uint (§2), or -1 when the bytes end or the value passes 32 bits.
+function readUv(rd) {
+  if (rd.pos === rd.end) return -1;
+  let v = rd.b[rd.pos++];
+  if (v === 127) {
+    let shift = 0, x;
+    do {
+      if (rd.pos === rd.end || shift > 30) return -1;
+      x = rd.b[rd.pos++];
+      v += (x >> 1) * 2 ** shift;
+      shift += 6;
+    } while (x & 1);
+  }
+  return v > U32_MAX ? -1 : v;
+}
+
+// Escape coding (§5.3): a symbol below M, or M + Exp-Golomb; -1 past 32 bits.
+function escaped(ac, dm, M, k, b1) {
+  const x = ac.symbol(dm);
+  if (x !== M) return x;
+  const e = ac.expGolomb(k, b1);
+  return e < 0 ? -1 : x + e;
 }
 
 // ---------------------------------------------------------------------------
-// Connectivity reconstruction (§6.2)
+// Connectivity reconstruction (§6.2), with the checks of the C decoder.
+
+// Fan vertex lists of the 10 configurations (§6.2 table): first and last
+// vertex (0/1 = V[0]/V[1], -1 none) around a middle run of new or coded
+// vertices whose length is the degree minus the ends.
+const FAN_FIRST = [0, 0, -1, -1, 0, 1, -1, 1, 1, -1];
+const FAN_LAST = [1, 1, 0, 1, -1, -1, -1, 0, 0, -1];
+const FAN_CODED = [false, true, false, false, false, false, false, false, true, true];
 
 function decodeConnectivity(r, h) {
-  const nv = h.ncoord, nt = h.ntriangles;
-  const start = r.pos - 1;           // the mask byte was read with the header
-  h.maxV2T = r.u32('maxV2T');
-  const maxFans = nt, maxFanVerts = 2 * nt;  // every fan has >= 1 triangle
-  const numFans = readBlock(r, 'numTFANs', ESC, 4, nv, false);
-  const degrees = readBlock(r, 'degrees', ESC, 16, maxFans, false);
-  const configs = readBlock(r, 'configs', PLAIN, 10, maxFans, false);
-  const ops = readBlock(r, 'operations', BITS, 0, maxFanVerts, false);
-  const indices = readBlock(r, 'indices', ESC, 8, maxFanVerts, true);
-  const order = h.triangleOrderCoded ? readBlock(r, 'triangle order', ESC, 16, nt, false) : null;
+  const nv = h.ncoord, nt = h.ntriangles, maxV2T = h.maxV2T;
+  const start = h.connectivityOffset;
+  const numFans = new Syms(r, 'numTFANs', ESC, M_NUMFANS);
+  const degrees = new Syms(r, 'degrees', ESC, M_DEGREES);
+  const configs = new Syms(r, 'configs', PLAIN);
+  const ops = new Syms(r, 'operations', BITS);
+  const indices = new Syms(r, 'indices', ESC, M_INDICES, true);
+  // Applied after the attribute arrays (§6.2); read here, used at the end.
+  const order = h.triangleOrderCoded ? new Syms(r, 'triangle order', ESC, M_ORDER) : null;
   h.connectivityBytes = r.pos - start;
 
   const tris = new Uint32Array(3 * nt);
@@ -534,17 +589,56 @@ function decodeConnectivity(r, h) {
   // creation order (corner c = 3·triangle + k).
   const head = new Int32Array(nv).fill(-1), tail = new Int32Array(nv), nextCorner = new Int32Array(3 * nt);
   const mark = new Int32Array(nv);
-  const visited = new Int32Array(nv), val = new Int32Array(nv);
-  let next = 0, ntri = 0;
-  let iFan = 0, iDeg = 0, iCfg = 0, iOp = 0, iIdx = 0;
-  const bad = (msg, item = -1) => fail('BAD_CONNECTIVITY', msg, start, item);
+  const visitedCap = 2 * maxV2T + 2;
+  const visited = new Int32Array(visitedCap), val = new Int32Array(visitedCap);
+  let next = 0, ntri = 0, nvis = 0, f = 0;
+  const bad = (code, what) => fail(code, `connectivity, focus vertex ${f}: ${what}`, start, f);
+  const newVertex = () => {
+    if (next === nv) bad('BAD_CONNECTIVITY', 'more vertices than ncoord');
+    if (nvis === visitedCap) bad('BAD_CONNECTIVITY', 'visited list over maxV2T');
+    visited[nvis++] = next;
+    return next++;
+  };
+  const codedVertex = () => {
+    if (ops.next() === 0) return newVertex();
+    const i = indices.next();
+    if (i < 0) {
+      if (-i - 1 >= nvis) bad('INDEX_OUT_OF_RANGE', 'visited-list index');
+      return visited[-i - 1];
+    }
+    if (i >= next - f) bad('INDEX_OUT_OF_RANGE', 'vertex index');
+    return f + i;
+  };
+  const visitedVertex = (k) => {
+    if (k >= nvis) bad('BAD_CONNECTIVITY', 'fan needs a visited vertex');
+    return visited[k];
+  };
+  let prev = 0;
+  // The fan's k-th vertex is w: emits triangle (f, prev, w) from k = 1.
+  const fanVertex = (k, w) => {
+    if (k > 0) {
+      if (ntri === nt) bad('BAD_CONNECTIVITY', 'more triangles than ntriangles');
+      if (w === prev || w === f || prev === f) bad('BAD_CONNECTIVITY', 'triangle repeats a vertex');
+      const t3 = 3 * ntri++;
+      tris[t3] = f; tris[t3 + 1] = prev; tris[t3 + 2] = w;
+      for (let j = 0; j < 3; j++) {
+        const v = tris[t3 + j], c = t3 + j;
+        nextCorner[c] = -1;
+        if (head[v] < 0) head[v] = c;
+        else nextCorner[tail[v]] = c;
+        tail[v] = c;
+      }
+    }
+    prev = w;
+  };
 
-  for (let f = 0; f < nv; f++) {
+  for (f = 0; f < nv; f++) {
     if (f === next) next++;
     // Local state: conquered triangles and the visited list.
-    let conquered = 0, nvis = 0;
+    let conquered = 0;
+    nvis = 0;
     for (let c = head[f]; c >= 0; c = nextCorner[c]) {
-      conquered++;
+      if (++conquered > maxV2T) bad('BAD_CONNECTIVITY', 'more triangles than maxV2T');
       const t3 = c - (c % 3);
       for (let k = 0; k < 3; k++) {
         const w = tris[t3 + k];
@@ -572,78 +666,26 @@ function decodeConnectivity(r, h) {
         }
       }
     }
-    if (iFan >= numFans.length) bad('numTFANs exhausted', f);
-    const nf = numFans[iFan++];
-    if (nf < 0) bad(`negative fan count ${nf}`, f);
+    const before = ntri;
+    const nf = numFans.next();
+    if (nf < 0 || nf > nt) bad('BAD_CONNECTIVITY', 'fan count');
     for (let fan = 0; fan < nf; fan++) {
-      if (iDeg >= degrees.length || iCfg >= configs.length) bad('degrees or configs exhausted', f);
-      const degree = degrees[iDeg++] + 2 - conquered;
-      const cfg = configs[iCfg++];
-      if (degree < 2) bad(`fan degree ${degree}`, f);
-      if (cfg < 0 || cfg > 9) bad(`fan config ${cfg}`, f);
-      if (ntri + degree - 1 > nt) bad(`more than ${nt} triangles`, f);
-      // Fan vertex k, resolved left to right (§6.2 table).
-      let prev = -1;
-      for (let k = 0; k < degree; k++) {
-        let w;
-        const first = k === 0, last = k === degree - 1;
-        let kind;  // 0 new, 1 coded, 2 V[0], 3 V[1]
-        switch (cfg) {
-          case 0: kind = first ? 2 : last ? 3 : 0; break;
-          case 1: kind = first ? 2 : last ? 3 : 1; break;
-          case 2: kind = last ? 2 : 0; break;
-          case 3: kind = last ? 3 : 0; break;
-          case 4: kind = first ? 2 : 0; break;
-          case 5: kind = first ? 3 : 0; break;
-          case 6: kind = 0; break;
-          case 7: kind = first ? 3 : last ? 2 : 0; break;
-          case 8: kind = first ? 3 : last ? 2 : 1; break;
-          default: kind = 1; break;
-        }
-        if (kind === 1) {
-          if (iOp >= ops.length) bad('operations exhausted', f);
-          if (ops[iOp++] === 1) {
-            if (iIdx >= indices.length) bad('indices exhausted', f);
-            const i = indices[iIdx++];
-            if (i < 0) {
-              if (-i - 1 >= nvis) fail('INDEX_OUT_OF_RANGE', `visited position ${-i - 1} of ${nvis}`, start, f);
-              w = visited[-i - 1];
-            } else {
-              w = f + i;
-              if (w >= next) fail('INDEX_OUT_OF_RANGE', `vertex ${w} not yet decoded`, start, f);
-            }
-          } else {
-            kind = 0;
-          }
-        } else if (kind >= 2) {
-          const pos = kind - 2;
-          if (pos >= nvis) fail('INDEX_OUT_OF_RANGE', `visited position ${pos} of ${nvis}`, start, f);
-          w = visited[pos];
-        }
-        if (kind === 0) {
-          if (next >= nv) bad(`more than ${nv} vertices`, f);
-          w = next++;
-          visited[nvis++] = w;
-        }
-        if (k > 0) {
-          const t3 = 3 * ntri++;
-          tris[t3] = f; tris[t3 + 1] = prev; tris[t3 + 2] = w;
-          for (let j = 0; j < 3; j++) {
-            const v = tris[t3 + j], c = t3 + j;
-            nextCorner[c] = -1;
-            if (head[v] < 0) head[v] = c;
-            else nextCorner[tail[v]] = c;
-            tail[v] = c;
-          }
-        }
-        prev = w;
-      }
+      const degree = degrees.next() + 2 - conquered;
+      const cfg = configs.next();
+      if (cfg < 0 || cfg > 9) bad('BAD_CONNECTIVITY', 'fan configuration');
+      if (degree < 2 || degree > nt + 1) bad('BAD_CONNECTIVITY', 'fan degree');
+      const first = FAN_FIRST[cfg], last = FAN_LAST[cfg];
+      const ends = (first >= 0) + (last >= 0);
+      let k = 0;
+      if (first >= 0) fanVertex(k++, visitedVertex(first));
+      for (let j = 0; j < degree - ends; j++) fanVertex(k++, FAN_CODED[cfg] ? codedVertex() : newVertex());
+      if (last >= 0) fanVertex(k++, visitedVertex(last));
+      if (conquered + (ntri - before) > maxV2T) bad('BAD_CONNECTIVITY', 'more triangles than maxV2T');
     }
   }
-  if (ntri !== nt) bad(`${ntri} triangles decoded, header says ${nt}`);
-  if (next !== nv) bad(`${next} vertices decoded, header says ${nv}`);
-  if (iFan !== numFans.length || iDeg !== degrees.length || iCfg !== configs.length ||
-      iOp !== ops.length || iIdx !== indices.length) bad('unused connectivity symbols');
+  if (ntri !== nt || next !== nv)
+    fail('BAD_CONNECTIVITY', `connectivity builds ${next} vertices and ${ntri} triangles, header says ${nv} and ${nt}`, start);
+  for (const s of [numFans, degrees, configs, ops, indices]) s.close();
   return { tris, order };
 }
 
@@ -664,16 +706,17 @@ function adjacency(tris, nv) {
 }
 
 // Triangle order (§6.2, last paragraph): fan order -> output order.
-function reorderTriangles(tris, order, offset) {
-  const nt = order.length, out = new Uint32Array(tris.length), filled = new Uint8Array(nt);
+function reorderTriangles(tris, order) {
+  const nt = tris.length / 3, out = new Uint32Array(tris.length), filled = new Uint8Array(nt);
   let prev = 0;
   for (let i = 0; i < nt; i++) {
-    const t = unzz(order[i] >>> 0) + prev;
-    if (t < 0 || t >= nt || filled[t]) fail('INDEX_OUT_OF_RANGE', `triangle order position ${t}`, offset, i);
+    const u = order.next(), t = (u < 0 ? NaN : unzz(u)) + prev;
+    if (!(t >= 0 && t < nt) || filled[t]) order.fail('INDEX_OUT_OF_RANGE', `triangle ${i} to position ${t}`);
     filled[t] = 1;
     out[3 * t] = tris[3 * i]; out[3 * t + 1] = tris[3 * i + 1]; out[3 * t + 2] = tris[3 * i + 2];
     prev = t + 1;
   }
+  order.close();
   return out;
 }
 
@@ -756,50 +799,53 @@ function decodeArray(r, h, what, n, D, isInt, normals, tris, adj, q) {
   let ac = null, b1 = null, mvals = null, mpred = null, M = 0, expK = 0, pr = null, ar = null;
   if (r.ascii) {
     ar = new Reader(r.b, r.pos, end, true);
-    if (surf) {
-      faces = new Int8Array(n);
-      for (let v = 0; v < n; v++) faces[v] = ar.sv(`${what} faces`);   // stored through a C char
-    }
     pr = new Reader(r.b, end, r.end, true);
+    if (r.end - end < 5) fail('TRUNCATED', `${what}: predictor block`, end);
     const psize = pr.u32(`${what} predictor size`);
-    if (psize < 5 || psize > r.end - end) fail('BAD_SECTION_SIZE', `${what}: predictor block of ${psize} bytes`, end);
+    if (psize < 5 || psize > r.end - end) fail(psize < 5 ? 'BAD_SECTION_SIZE' : 'TRUNCATED', `${what}: predictor block of ${psize} bytes`, end);
     pr.end = end + psize;
   } else {
     ac = new ArithDecoder(r.b, r.pos, end);
     b1 = new BitModel();
-    expK = ac.expGolomb(0, b1, start);
-    M = ac.expGolomb(0, b1, start);
-    if (expK > EG_MAX_BITS || M > 2046) fail('BAD_VALUE', `${what}: exp_k ${expK}, M ${M}`, start);
+    expK = ac.expGolomb(0, b1);
+    M = ac.expGolomb(0, b1);
+    if (expK < 0 || expK > 31 || M < 0 || M > 2046) fail('BAD_VALUE', `${what}: escape parameters`, start);
     mvals = new DataModel(M + 2);
     mpred = new DataModel(NEIGH + 1);
-    if (surf) {
-      const dm = new DataModel(12);
-      faces = new Int8Array(n);
-      for (let v = 0; v < n; v++) faces[v] = unzz(ac.symbol(dm));
+  }
+  if (surf) {
+    // Cube-face offsets, zig-zag coded (§9).
+    const dm = ac ? new DataModel(12) : null;
+    faces = new Int8Array(n);
+    for (let v = 0; v < n; v++) {
+      const u = ac ? ac.symbol(dm) : readUv(ar);
+      if (u < 0) fail('TRUNCATED', `${what}: face symbols`, start, v);
+      if (u > 11) fail('BAD_VALUE', `${what}: face symbol ${u}`, start, v);
+      faces[v] = unzz(u);
     }
   }
-  const residual = ac
-    ? () => { let x = ac.symbol(mvals); if (x === M) x += ac.expGolomb(expK, b1, start); return x; }
-    : () => ar.uv(what);
+  // The next raw value: -1 when corrupt (binary) or cut (ASCII).
+  const residual = ac ? () => escaped(ac, mvals, M, expK, b1) : () => readUv(ar);
+  const valueError = ac ? 'BAD_VALUE' : 'TRUNCATED';
 
   const cand = new Int32Array(3 * NEIGH);
   for (let v = 0; v < n; v++) {
     const o = v * D;
     const nc = candidates(v, cmode, parallelogram, tris, adj, cand);
     if (nc >= 2) {
-      const p = ac ? ac.symbol(mpred) : pr.u8(`${what} predictor`);
-      if (p >= NEIGH) fail('BAD_VALUE', `${what}: predictor ${p}`, start, v);
+      const p = ac ? ac.symbol(mpred) : pr.u8(`${what} predictor choices`);
+      if (p >= NEIGH) fail('BAD_VALUE', `${what}: predictor choice ${p}`, start, v);
       const k0 = cand[3 * p];
       for (let i = 0; i < D; i++) {
         const pred = k0 < 0
           ? q[cand[3 * p + 1] * D + i] + q[cand[3 * p + 2] * D + i] - q[(-k0 - 1) * D + i]
           : q[k0 * D + i];
-        q[o + i] = checkQ(unzz(residual()) + pred, what, start, v);
+        q[o + i] = checkQ(unzz(rawValue(residual, valueError, what, start, v)) + pred, what, start, v);
       }
     } else if (v > 0 && cmode !== PRED_NONE) {
-      for (let i = 0; i < D; i++) q[o + i] = checkQ(unzz(residual()) + q[o - D + i], what, start, v);
+      for (let i = 0; i < D; i++) q[o + i] = checkQ(unzz(rawValue(residual, valueError, what, start, v)) + q[o - D + i], what, start, v);
     } else {
-      for (let i = 0; i < D; i++) q[o + i] = checkQ(residual(), what, start, v);
+      for (let i = 0; i < D; i++) q[o + i] = checkQ(rawValue(residual, valueError, what, start, v), what, start, v);
     }
   }
   if (ar) {
@@ -810,6 +856,12 @@ function decodeArray(r, h, what, n, D, isInt, normals, tris, adj, q) {
     r.pos = end;
   }
   return { mode, faces, bytes: r.pos - start };
+}
+
+function rawValue(residual, code, what, offset, v) {
+  const u = residual();
+  if (u < 0) fail(code, `${what}: value`, offset, v);
+  return u;
 }
 
 function checkQ(x, what, offset, v) {
@@ -943,6 +995,7 @@ function cubeToSphere(a, b, face, out, o) {
  * Throws Sc3dmcError.
  */
 export function decode(bytes, limits = LIMITS_DEFAULT) {
+  limits = { ...LIMITS_DEFAULT, ...limits };
   const { h, r } = readHeader(bytes, limits);
   checkBytes(h, limits);
   const nv = h.ncoord;
@@ -995,7 +1048,7 @@ export function decode(bytes, limits = LIMITS_DEFAULT) {
   return {
     ncoord: nv, nnormal: h.nnormal, ntriangles: h.ntriangles, nfloat: h.nfloat, nint: h.nint,
     coords, normals,
-    triangles: order ? reorderTriangles(tris, order, h.connectivityOffset) : tris,
+    triangles: order ? reorderTriangles(tris, order) : tris,
     floats, ints,
     streamType: h.streamType, streamSize: h.streamSize, encodeMode: h.encodeMode,
     creaseAngle: h.creaseAngle, flags: h.flags, triangleOrderCoded: h.triangleOrderCoded,
