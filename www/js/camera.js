@@ -30,7 +30,7 @@ export class OrbitCamera {
     frame(min, max) {
         this.target = [0, 1, 2].map(i => (min[i] + max[i]) / 2);
         this.radius = Math.max(1e-6, Math.hypot(max[0] - min[0], max[1] - min[1], max[2] - min[2]) / 2);
-        this.distance = this.radius / Math.sin(this.fovy / 2) * 1.05;
+        this.distance = this.radius / Math.sin(this.fovy / 2) * 1.25;
         this.yaw = 0.55;
         this.pitch = 0.2;
         this.home = { target: [...this.target], distance: this.distance };

@@ -5,6 +5,11 @@
 // { name, frameCount, boneCount, fpsNum, fpsDen, locals } with locals the
 // local matrices L of every bone, frame after frame: the W3DS/W3DA
 // representations of docs/VBUF.md, whichever side decoded the streams.
+//
+// This is the viewer's own and not decoders/pose.js: it must work when no
+// decoder module loads (the server path), it starts from W3DA's matrices
+// rather than BBA fields, and skinVertices is the CPU twin of the vertex
+// shader, which the browser tests hold against `w3dc pose`.
 
 import { multiply, transformPoint } from './mat4.js';
 
