@@ -107,7 +107,7 @@ int w3dc_reply_buf(struct w3dc_reply *r, int status, const char *type,
 struct w3dc_entity {
     const char *type;
     const char *cache_control;
-    char etag[48];            /* quoted strong ETag */
+    char etag[64];            /* quoted strong ETag */
     time_t mtime;
     uint64_t size;
     struct w3dc_buf *buf, *gzip;

@@ -16,16 +16,18 @@
 #include "catalog.h"
 #include "log.h"
 #include "policy.h"
+#include "poster.h"
 #include "repr.h"
 
 #define MAX_FAILURES 64
+#define KEY_MAX 80  /* cache keys: 16 hex digits, '-', a variant */
 
 /* A decode job's inputs and result, shared by the job and every request
  * that waits for it (loop thread only, hence a plain count). */
 struct outcome {
     int refs;
     struct w3dc_site *site;
-    char key[64];
+    char key[KEY_MAX];
     /* inputs, copied so that the worker touches nothing shared */
     char *path, *skeleton_path, *cache_dir;
     uint64_t size, skeleton_size;
@@ -33,6 +35,8 @@ struct outcome {
     enum w3dc_kind kind;
     uint32_t nbones, nmaterials;
     struct w3dc_repr_limits limits;
+    int poster;                          /* a poster of the package at path */
+    struct w3dc_poster_params poster_params;
     /* results */
     int status;  /* 0 = ok, else the HTTP status of the failure */
     char message[256];
@@ -44,12 +48,12 @@ struct outcome {
 /* What a decoded form weighs, remembered after it left the memory cache so
  * that manifests and the catalog can give exact sizes. */
 struct known_size {
-    char key[64];
+    char key[KEY_MAX];
     uint64_t identity, gzip;
 };
 
 struct failure {
-    char key[64];
+    char key[KEY_MAX];
     int status;
     char message[256];
 };
@@ -193,12 +197,21 @@ static void decode_work(void *arg)
 {
     struct outcome *o = arg;
     double t0 = now_seconds();
-    char gz_key[80];
+    char gz_key[KEY_MAX + 4];
     snprintf(gz_key, sizeof gz_key, "%s.gz", o->key);
     if ((o->identity = w3dc_disk_cache_read(o->cache_dir, o->key))) {
         o->disk_hit = 1;
-        if (!(o->gzip = w3dc_disk_cache_read(o->cache_dir, gz_key)))
+        if (!o->poster && !(o->gzip = w3dc_disk_cache_read(o->cache_dir, gz_key)))
             o->gzip = w3dc_buf_gzip(o->identity);
+        o->seconds = now_seconds() - t0;
+        return;
+    }
+    if (o->poster) {
+        /* PNG does not shrink with gzip: no variant. */
+        o->status = w3dc_poster_render(o->path, &o->poster_params, &o->identity, o->message,
+                                       sizeof o->message);
+        if (o->status == 0 && o->cache_dir && w3dc_disk_cache_write(o->cache_dir, o->key, o->identity) == 0)
+            o->disk_written = 1;
         o->seconds = now_seconds() - t0;
         return;
     }
@@ -276,51 +289,77 @@ static void mesh_bounds(const struct w3dc_object *obj, int file, uint32_t *nbone
         }
 }
 
-/* Starts (or joins) the job that decodes f, and makes the request hold
- * its outcome; returns W3DC_PENDING, or an error status. */
-static int start_decode(struct w3dc_site *s, const struct w3dc_object *obj,
-                        const struct w3dc_file *f, struct w3dc_request_state *state,
-                        struct w3dc_reply *r, const struct w3dc_waiter *w)
+/* A new outcome for key (the request's and the job's references). */
+static struct outcome *outcome_new(struct w3dc_site *s, const char *key)
 {
-    char key[64];
-    decoded_key(key, sizeof key, obj, f);
+    struct outcome *o = calloc(1, sizeof *o);
+    if (!o)
+        return NULL;
+    o->refs = 2;
+    o->site = s;
+    snprintf(o->key, sizeof o->key, "%s", key);
+    o->cache_dir = s->cfg.cache_dir[0] ? strdup(s->cfg.cache_dir) : NULL;
+    o->limits.max_vertices = s->cfg.limits.decode_vertices;
+    o->limits.max_bytes = s->cfg.limits.decode_bytes;
+    return o;
+}
+
+/* Joins the job of key, or starts fresh (made by outcome_new, NULL when
+ * that failed) as that job; the request holds the outcome.  Returns
+ * W3DC_PENDING or an error status. */
+static int submit(struct w3dc_site *s, const char *key, struct outcome *fresh,
+                  struct w3dc_request_state *state, struct w3dc_reply *r,
+                  const struct w3dc_waiter *w)
+{
     struct outcome *o = w3dc_jobs_find(s->jobs, key);
-    struct w3dc_job_spec spec = {key, decode_work, decode_done, NULL};
+    struct w3dc_job_spec spec = {key, decode_work, decode_done, o ? o : fresh};
     if (o) {
+        if (fresh) {
+            fresh->refs = 1;
+            outcome_unref(fresh);
+        }
         if (w3dc_jobs_submit(s->jobs, &spec, w) < 0)  /* joins o's job */
             return w3dc_reply_error(r, 503, "server out of memory");
         o->refs++;
     } else {
-        if (!(o = calloc(1, sizeof *o)))
-            return w3dc_reply_error(r, 503, "server out of memory");
-        o->refs = 2;  /* the job's and the request's */
-        o->site = s;
-        snprintf(o->key, sizeof o->key, "%s", key);
-        o->path = strdup(f->path);
-        o->cache_dir = s->cfg.cache_dir[0] ? strdup(s->cfg.cache_dir) : NULL;
-        o->size = f->size;
-        o->mtime = f->mtime;
-        o->kind = f->kind;
-        mesh_bounds(obj, (int)(f - obj->files), &o->nbones, &o->nmaterials);
-        int sk = f->kind == W3DC_KIND_ANIMATION ? skeleton_of(obj, f) : -1;
-        if (sk >= 0) {
-            o->skeleton_path = strdup(obj->files[sk].path);
-            o->skeleton_size = obj->files[sk].size;
-            o->skeleton_mtime = obj->files[sk].mtime;
-        }
-        o->limits.max_vertices = s->cfg.limits.decode_vertices;
-        o->limits.max_bytes = s->cfg.limits.decode_bytes;
-        spec.arg = o;
-        if (!o->path || (s->cfg.cache_dir[0] && !o->cache_dir) || (sk >= 0 && !o->skeleton_path) ||
+        if (!fresh || !fresh->path || (s->cfg.cache_dir[0] && !fresh->cache_dir) ||
             w3dc_jobs_submit(s->jobs, &spec, w) < 0) {
-            o->refs = 1;
-            outcome_unref(o);
+            if (fresh) {
+                fresh->refs = 1;
+                outcome_unref(fresh);
+            }
             return w3dc_reply_error(r, 503, "server out of memory");
         }
+        o = fresh;
     }
     outcome_unref(state->held);
     state->held = o;
     return W3DC_PENDING;
+}
+
+/* The form stored under key: 0 with *identity and *gzip (references), the
+ * status of an error reply (name prefixes its message), or 1 when a job
+ * has to make it. */
+static int find_form(struct w3dc_site *s, const char *key, const char *name,
+                     const struct w3dc_request_state *state, struct w3dc_reply *r,
+                     struct w3dc_buf **identity, struct w3dc_buf **gzip)
+{
+    const struct outcome *held = state->held;
+    const struct failure *bad;
+    if (held && strcmp(held->key, key) == 0) {
+        /* The job this request waited for: its result, even when the
+         * memory cache could not keep it. */
+        if (held->status)
+            return w3dc_reply_error(r, held->status, "%s: %s", name, held->message);
+        *identity = w3dc_buf_ref(held->identity);
+        *gzip = w3dc_buf_ref(held->gzip);
+        return 0;
+    }
+    if (w3dc_cache_get(s->cache, key, identity, gzip) == 0)
+        return 0;
+    if ((bad = failed(s, key)))
+        return w3dc_reply_error(r, bad->status, "%s: %s", name, bad->message);
+    return 1;
 }
 
 /* The decoded form of f: 0 with *identity and *gzip (references), or the
@@ -330,24 +369,30 @@ static int decoded_form(struct w3dc_site *s, const struct w3dc_object *obj,
                         struct w3dc_reply *r, const struct w3dc_waiter *w,
                         struct w3dc_buf **identity, struct w3dc_buf **gzip)
 {
-    char key[64];
+    char key[KEY_MAX];
     decoded_key(key, sizeof key, obj, f);
-    const struct outcome *held = state->held;
-    const struct failure *bad;
-    if (held && strcmp(held->key, key) == 0) {
-        /* The job this request waited for: its result, even when the
-         * memory cache could not keep it. */
-        if (held->status)
-            return w3dc_reply_error(r, held->status, "%s: %s", f->name, held->message);
-        *identity = w3dc_buf_ref(held->identity);
-        *gzip = w3dc_buf_ref(held->gzip);
-        return 0;
+    int status = find_form(s, key, f->name, state, r, identity, gzip);
+    if (status != 1)
+        return status;
+    struct outcome *o = outcome_new(s, key);
+    if (o) {
+        o->path = strdup(f->path);
+        o->size = f->size;
+        o->mtime = f->mtime;
+        o->kind = f->kind;
+        mesh_bounds(obj, (int)(f - obj->files), &o->nbones, &o->nmaterials);
+        int sk = f->kind == W3DC_KIND_ANIMATION ? skeleton_of(obj, f) : -1;
+        if (sk >= 0) {
+            o->skeleton_path = strdup(obj->files[sk].path);
+            o->skeleton_size = obj->files[sk].size;
+            o->skeleton_mtime = obj->files[sk].mtime;
+            if (!o->skeleton_path) {
+                free(o->path);  /* submit treats a missing path as no memory */
+                o->path = NULL;
+            }
+        }
     }
-    if (w3dc_cache_get(s->cache, key, identity, gzip) == 0)
-        return 0;
-    if ((bad = failed(s, key)))
-        return w3dc_reply_error(r, bad->status, "%s: %s", f->name, bad->message);
-    return start_decode(s, obj, f, state, r, w);
+    return submit(s, key, o, state, r, w);
 }
 
 /* ---- handlers -------------------------------------------------------------- */
@@ -446,7 +491,7 @@ static double decoded_bytes(const struct w3dc_site *s, const struct w3dc_object 
     double total = 0;
     for (size_t i = 1; i < obj->nfiles; i++) {
         const struct w3dc_file *f = &obj->files[i];
-        char key[64];
+        char key[KEY_MAX];
         if (!w3dc_repr_available(f->kind)) {
             total += (double)f->size;  /* served as stored either way */
             continue;
@@ -540,7 +585,7 @@ static int add_resource(const struct w3dc_site *s, cJSON *parent, const char *ke
     char etag[48];
     snprintf(etag, sizeof etag, "%s", f->etag);
     if (decoded) {
-        char k[64];
+        char k[KEY_MAX];
         decoded_key(k, sizeof k, o, f);
         const struct known_size *ks = known(s, k);
         if (!ks)
@@ -719,6 +764,73 @@ static int serve_decoded(struct ctx *c, const struct w3dc_object *o, const struc
     return status;
 }
 
+/* A query argument that is an integer in lo..hi (def when absent);
+ * -1 with a 400 reply naming it otherwise. */
+static long arg_integer(struct ctx *c, const char *name, long def, long lo, long hi)
+{
+    const char *v = w3dc_request_arg(c->req, name);
+    if (!v)
+        return def;
+    char *end;
+    long n = strtol(v, &end, 10);
+    if (end == v || *end || n < lo || n > hi) {
+        w3dc_reply_error(c->r, 400, "%s: expected an integer in %ld..%ld", name, lo, hi);
+        return -1;
+    }
+    return n;
+}
+
+/* GET /objects/{id}/poster.png?w=&h=&t= : rendered by a job, then cached
+ * like the decoded forms.  t is in milliseconds of the first clip. */
+static int serve_poster(struct ctx *c, const struct w3dc_object *o)
+{
+    struct w3dc_site *s = c->s;
+    c->state->route = "poster";
+    long w = arg_integer(c, "w", 512, 16, s->cfg.limits.poster_max);
+    long h = w < 0 ? -1 : arg_integer(c, "h", w, 16, s->cfg.limits.poster_max);
+    long t = h < 0 ? -1 : arg_integer(c, "t", 0, 0, 86400000);
+    if (t < 0)
+        return c->r->status;
+    /* A poster depends on every file of the package. */
+    uint64_t hash = 0;
+    time_t mtime = 0;
+    for (size_t i = 0; i < o->nfiles; i++) {
+        hash = (hash ^ o->files[i].hash) * 0x100000001b3u;
+        if (o->files[i].mtime > mtime)
+            mtime = o->files[i].mtime;
+    }
+    char key[KEY_MAX], variant[48];
+    snprintf(variant, sizeof variant, "png1-%dx%d-%d", (int)w, (int)h, (int)t);
+    snprintf(key, sizeof key, "%016" PRIx64 "-%.40s", hash, variant);
+    struct w3dc_buf *png = NULL, *none = NULL;
+    int status = find_form(s, key, "poster.png", c->state, c->r, &png, &none);
+    if (status == 1) {
+        struct outcome *job = outcome_new(s, key);
+        if (job) {
+            job->poster = 1;
+            job->path = strdup(o->files[0].path);
+            job->poster_params.width = (uint32_t)w;
+            job->poster_params.height = (uint32_t)h;
+            job->poster_params.time = (double)t / 1000;
+            job->poster_params.max_vertices = s->cfg.limits.decode_vertices;
+        }
+        return submit(s, key, job, c->state, c->r, c->waiter);
+    }
+    if (status != 0)
+        return status;
+    struct w3dc_entity e = {.type = "image/png",
+                            .cache_control = s->cfg.cache_control.decoded,
+                            .mtime = mtime,
+                            .size = png->size,
+                            .buf = png,
+                            .fd = -1};
+    w3dc_http_etag(e.etag, sizeof e.etag, hash, png->size, variant);
+    status = w3dc_http_serve(c->req, &e, c->r);
+    w3dc_buf_unref(png);
+    w3dc_buf_unref(none);
+    return status;
+}
+
 /* rest = "{id}/{file}" */
 static int handle_object(struct ctx *c)
 {
@@ -732,6 +844,8 @@ static int handle_object(struct ctx *c)
     if (!o)
         return w3dc_reply_error(c->r, 404, "no object '%s'", id);
     const struct w3dc_file *f = w3dc_object_file(o, name);
+    if (!f && strcmp(name, "poster.png") == 0)
+        return serve_poster(c, o);
     if (!f)
         return w3dc_reply_error(c->r, 404, "object '%s' has no file '%.200s'", id, name);
     const char *repr = w3dc_request_arg(c->req, "repr");
@@ -942,6 +1056,7 @@ void w3dc_site_free(struct w3dc_site *s)
     w3dc_catalog_free(&s->catalog);
     w3dc_cache_free(s->cache);
     w3dc_jobs_free(s->jobs);
+    w3dc_poster_shutdown();
     free(s->sizes);
     free(s);
 }

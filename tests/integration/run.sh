@@ -289,6 +289,17 @@ wait $clients
 jobs_after=$(curl -s "$B/metrics" | awk '/^w3dc_decode_seconds_count/{print $2}')
 t_check "decoded: a known failure is not decoded again" test "$jobs_after" = "$jobs_before"
 
+# Posters: rendered on the pool, then cached like the decoded forms.
+fetch "$B/objects/cube/poster.png?w=64&h=48"
+t_check "poster: a PNG of the asked size" test "$code $(hdr Content-Type) $(python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(); print(d[:8] == b'\x89PNG\r\n\x1a\n', *struct.unpack('>II', d[16:24]))" "$tmp/b")" = "200 image/png True 64 48"
+petag=$(hdr ETag)
+fetch -H "If-None-Match: $petag" "$B/objects/cube/poster.png?w=64&h=48"
+t_check "poster: 304" test "$code" = 304
+fetch "$B/objects/cube/poster.png?w=5000"
+t_check "poster: sizes are bounded (400)" test "$code" = 400 -a "$(json "d['error']['message']")" = "w: expected an integer in 16..2048"
+fetch "$B/objects/cube/poster.png?w=64&h=48&t=abc"
+t_check "poster: a bad time is a 400" test "$code" = 400
+
 # ---- the capability choice ---------------------------------------------------------------
 
 manifest() {  # manifest OBJECT QUERY -> decode in $decision

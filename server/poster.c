@@ -1,0 +1,87 @@
+#include "poster.h"
+
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "render.h"
+
+/* Idle contexts; at most one per pool thread ever exists, since each job
+ * holds one while it renders. */
+#define POOL_MAX 128
+static pthread_mutex_t pool_lock = PTHREAD_MUTEX_INITIALIZER;
+static struct w3dc_render_context *pool[POOL_MAX];
+static size_t pool_count;
+
+static struct w3dc_render_context *take_context(struct w3dc_render_error *err)
+{
+    struct w3dc_render_context *ctx = NULL;
+    pthread_mutex_lock(&pool_lock);
+    if (pool_count)
+        ctx = pool[--pool_count];
+    pthread_mutex_unlock(&pool_lock);
+    if (!ctx && w3dc_render_context_create(&ctx, err) != 0)
+        ctx = NULL;
+    return ctx;
+}
+
+static void give_context(struct w3dc_render_context *ctx)
+{
+    pthread_mutex_lock(&pool_lock);
+    if (pool_count < POOL_MAX) {
+        pool[pool_count++] = ctx;
+        ctx = NULL;
+    }
+    pthread_mutex_unlock(&pool_lock);
+    w3dc_render_context_destroy(ctx);
+}
+
+void w3dc_poster_shutdown(void)
+{
+    pthread_mutex_lock(&pool_lock);
+    while (pool_count)
+        w3dc_render_context_destroy(pool[--pool_count]);
+    pthread_mutex_unlock(&pool_lock);
+}
+
+int w3dc_poster_render(const char *package_path, const struct w3dc_poster_params *p,
+                       struct w3dc_buf **out, char *msg, size_t msgsize)
+{
+    struct w3dc_render_error err = {0};
+    struct w3dc_render_scene *scene = NULL;
+    struct w3dc_sc3dmc_limits limits = W3DC_SC3DMC_LIMITS_DEFAULT;
+    limits.max_vertices = p->max_vertices;
+    struct w3dc_render_load_options opt = {NULL, NULL, &limits, 0};
+    *out = NULL;
+    if (w3dc_render_scene_load_file(package_path, &opt, &scene, &err) != 0) {
+        snprintf(msg, msgsize, "poster: %s", err.message[0] ? err.message : w3dc_render_strerror(err.result));
+        return 422;
+    }
+    struct w3dc_render_context *ctx = take_context(&err);
+    int status = 500;
+    if (!ctx) {
+        snprintf(msg, msgsize, "poster: %s", w3dc_render_strerror(err.result));
+        goto done;
+    }
+    struct w3dc_render_params params = W3DC_RENDER_PARAMS_DEFAULT;
+    params.width = p->width;
+    params.height = p->height;
+    params.time = p->time;
+    uint8_t *png = NULL;
+    size_t size = 0;
+    int rc = w3dc_render_poster(ctx, scene, &params, &png, &size, &err);
+    give_context(ctx);
+    if (rc != 0) {
+        snprintf(msg, msgsize, "poster: %s", w3dc_render_strerror(rc));
+        status = rc == W3DC_RENDER_BAD_SIZE || rc == W3DC_RENDER_BAD_PARAMS ? 400 : 500;
+        goto done;
+    }
+    *out = w3dc_buf_copy(png, size);
+    free(png);
+    status = *out ? 0 : 500;
+    if (status)
+        snprintf(msg, msgsize, "out of memory");
+done:
+    w3dc_render_scene_free(scene);
+    return status;
+}

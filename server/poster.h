@@ -1,0 +1,29 @@
+/* Posters: a package rendered off-screen (render/render.h, OSMesa) into a
+ * PNG, on a pool thread.  GL contexts are expensive to make (a second or
+ * two with llvmpipe's shader compiles), so finished contexts are kept in a
+ * pool and reused by the next poster job, whichever thread runs it; a
+ * context is used by one job at a time.  Thread safe. */
+#ifndef W3DC_POSTER_H
+#define W3DC_POSTER_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "buf.h"
+
+struct w3dc_poster_params {
+    uint32_t width, height;  /* pixels, checked by the caller */
+    double time;             /* seconds into the first clip */
+    uint32_t max_vertices;   /* decode limit of the scene's meshes */
+};
+
+/* Renders the package at package_path.  Returns 0 with *out (one
+ * reference), or the HTTP status of the failure (422: the package's
+ * content does not load; 500: no GL context or memory) with a message for
+ * the client in msg. */
+int w3dc_poster_render(const char *package_path, const struct w3dc_poster_params *p,
+                       struct w3dc_buf **out, char *msg, size_t msgsize);
+/* Destroys the pooled contexts (at exit, when no poster job runs). */
+void w3dc_poster_shutdown(void);
+
+#endif
