@@ -80,14 +80,36 @@ static int parse_uint(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
     return 0;
 }
 
-/* The default name: INPUT's base name without its extension. */
+/* A name is the prefix of every file of the package, so it must make plain
+ * file names and URLs (package.h, w3dc_package_url_problem). */
+static int name_char(char c)
+{
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+           c == '-' || c == '_' || c == '.';
+}
+
+static int name_ok(const char *name)
+{
+    if (!name[0] || name[0] == '.')
+        return 0;
+    for (const char *c = name; *c; c++)
+        if (!name_char(*c))
+            return 0;
+    return 1;
+}
+
+/* The default name: INPUT's base name without its extension, with any
+ * other character than [A-Za-z0-9._-] made '_'. */
 static char *default_name(const char *input)
 {
     const char *base = strrchr(input, '/') ? strrchr(input, '/') + 1 : input;
-    char *name = w3dc_pack_strdup(base[0] ? base : "object");
+    char *name = w3dc_pack_strdup(base[0] && base[0] != '.' ? base : "object");
     char *dot = name ? strrchr(name, '.') : NULL;
     if (dot && dot != name)
         *dot = 0;
+    for (char *c = name; c && *c; c++)
+        if (!name_char(*c))
+            *c = '_';
     return name;
 }
 
@@ -130,6 +152,11 @@ static int parse_args(int argc, char **argv, struct w3dc_pack_options *opt)
         fprintf(stderr, "w3dc pack: %s\n", opt->input ? "-o OUTDIR is required" : "no INPUT");
         return -1;
     }
+    if (opt->name && !name_ok(opt->name)) {
+        fprintf(stderr, "w3dc pack: --name '%s': use letters, digits, '-', '_' and '.' "
+                        "(not first)\n", opt->name);
+        return -1;
+    }
     if (opt->clip && opt->all_clips) {
         fputs("w3dc pack: --clip and --all-clips exclude each other\n", stderr);
         return -1;
@@ -157,8 +184,11 @@ static void report_limits(const struct w3dc_pack_scene *sc, struct w3dc_pack_log
         w3dc_pack_warn(log, "%u rigid meshes under bones merged into the animated mesh, "
                        "weighted 1 to their bone", st->rigid_merged);
     if (sc->nclips > 1)
-        w3dc_pack_warn(log, "%u clips, one BBA stream each (the seed allows one animation "
-                       "stream per file; choose one with --clip NAME)", sc->nclips);
+        w3dc_pack_warn(log, log->strict ? "%u clips, but the seed allows one animation stream "
+                                          "per file: choose one with --clip NAME"
+                                        : "%u clips, one BBA stream each (the seed allows one "
+                                          "animation stream per file; --clip NAME picks one)",
+                       sc->nclips);
     if (st->morph_meshes)
         w3dc_pack_warn(log, "morph targets of %u meshes left out", st->morph_meshes);
     if (st->morph_channels + st->mesh_channels)
