@@ -115,6 +115,9 @@ struct w3dc_buf *w3dc_metrics_render(const struct w3dc_metrics *m,
              "# HELP w3dc_invalid_objects Packages left out of the catalog.\n"
              "# TYPE w3dc_invalid_objects gauge\nw3dc_invalid_objects %zu\n",
          objects, invalid);
+    char extra[4096];
+    if (m->extra && m->extra(m->extra_arg, extra, sizeof extra) < sizeof extra)
+        emit(&o, "%s", extra);
     struct w3dc_buf *b = o.failed ? NULL : w3dc_buf_copy(o.p, o.n);
     free(o.p);
     return b;

@@ -380,6 +380,13 @@ int w3dc_cmd_live(int argc, char **argv)
             uint64_t due = start + (uint64_t)((double)(pass * cl.outputs + cl.shown[k]) * 1e9 / fps);
             if (due >= end)
                 goto finished;
+            uint64_t now = now_ns(CLOCK_MONOTONIC);
+            if (now > due + (uint64_t)(1e9 / fps)) {
+                /* Late by more than a frame (a slow server or machine):
+                 * the schedule moves on rather than send a burst. */
+                start += now - due;
+                due = now;
+            }
             sleep_until(due);
             if (stop_signal)
                 break;
