@@ -84,7 +84,11 @@ function diagonal(p) {
 async function testCatalog(context) {
     const { page, errors, state } = await open(context, '/');
     const cards = await page.locator('.card').count();
-    await page.waitForTimeout(500);
+    // Posters render on the server on first request: give them time to land
+    // (or to fail, leaving the monogram).
+    await page.waitForFunction(() => [...document.querySelectorAll('.thumb img')].every(i => i.complete),
+                               null, { timeout: READY_MS }).catch(() => {});
+    await page.waitForTimeout(500);  // the fade-in
     await page.screenshot({ path: join(SHOTS, 'catalog.png') });
     check('catalog lists the objects', state.ready && cards >= OBJECTS.length,
           `ready ${state.ready}, ${cards} cards for ${OBJECTS.length} objects, error ${JSON.stringify(state.error)}`);
