@@ -4,9 +4,10 @@ packed streams' dumps without assimp or any w3dc code.  Pure Python 3.
 
   reference.py facts MODEL.glb|.gltf|.obj   what the summary must say (JSON):
                                             triangles, joints, clips, weight sums
-  reference.py skin MODEL CLIP T            the skinned vertices of the skinned
-                                            primitives at time T (linear blend
-                                            skinning, glTF 2.0 §3.7.3), "x y z"
+  reference.py skin MODEL CLIP T            every vertex of the scene at time T of
+                                            CLIP: skinned primitives by linear blend
+                                            skinning (glTF 2.0 §3.7.3), the others
+                                            placed by their node, "x y z" a line
   reference.py sizes MODEL                  bytes of the source as published: the
                                             whole (glTF: with its buffers and images)
                                             and its images, "total images"
@@ -171,8 +172,16 @@ def globals_at(doc, buffers, clip, t):
 def skinned(doc, buffers, clip, t):
     g = globals_at(doc, buffers, clip, t)
     pts = []
-    for node in doc['nodes']:
-        if 'mesh' not in node or 'skin' not in node:
+    for index, node in enumerate(doc['nodes']):
+        if 'mesh' not in node:
+            continue
+        if 'skin' not in node:
+            # A rigid mesh: where its node puts it at time t.
+            m = g[index]
+            for prim in doc['meshes'][node['mesh']]['primitives']:
+                for p in accessor(doc, buffers, prim['attributes']['POSITION']):
+                    pts.append([m[r][0] * p[0] + m[r][1] * p[1] + m[r][2] * p[2] + m[r][3]
+                                for r in range(3)])
             continue
         skin = doc['skins'][node['skin']]
         ibm = [mat_from_gltf(m) for m in accessor(doc, buffers, skin['inverseBindMatrices'])]

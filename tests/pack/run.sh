@@ -165,29 +165,33 @@ pose_check() {
 }
 if have pose; then
     cm=$content/CesiumMan/glTF-Binary/CesiumMan.glb
-    for t in 0 0.5 1.03 1.7; do
-        if pose_check "pose CesiumMan t=$t" "$tmp/pkg/$(model_id CesiumMan/glTF-Binary/CesiumMan.glb)/CesiumMan.json" "$cm" clip0 "$t"; then
-            t_pass "pose CesiumMan t=$t: within $dist of the glTF source (size $diag)"
-        elif [ $? -eq 1 ]; then
-            t_fail "pose CesiumMan t=$t: $dist from the glTF source (size $diag; max 1/500)"
-        fi
-    done
     pose_check "pose CesiumMan" "$tmp/pkg/$(model_id CesiumMan/glTF-Binary/CesiumMan.glb)/CesiumMan.json" "$cm" clip0 0.5 1.03
     case $? in
     0) t_fail "pose CesiumMan: t=0.5 matches the source at t=1.03 ($dist): the comparison cannot fail" ;;
     1) t_pass "pose CesiumMan: t=0.5 differs from the source at t=1.03 by $dist" ;;
     esac
-    # w3dc pose plays bba_streams[0]: one package per clip.
-    for clip in Survey Walk Run; do
-        "$w3dc" pack "$fox" --clip "$clip" -o "$tmp/fox_$clip" >/dev/null 2>&1
-        for t in 0 0.3 0.61; do
-            if pose_check "pose Fox $clip t=$t" "$tmp/fox_$clip/Fox.json" "$fox" "$clip" "$t"; then
-                t_pass "pose Fox $clip t=$t: within $dist of the glTF source (size $diag)"
+    # w3dc pose plays bba_streams[0]: one package per clip.  Fox has 3
+    # clips; Wizard 5 rigid props merged under bones; girl 2 skins merged;
+    # RobotExpressive 2 skins, 15 rigid parts and morph targets (left out).
+    while read -r rel clip times <&3; do
+        name=$(model_name "$rel")
+        "$w3dc" pack "$content/$rel" --clip "$clip" -o "$tmp/pose_$name$clip" >/dev/null 2>&1
+        for t in $times; do
+            if pose_check "pose $name $clip t=$t" "$tmp/pose_$name$clip/$name.json" "$content/$rel" "$clip" "$t"; then
+                t_pass "pose $name $clip t=$t: within $dist of the glTF source (size $diag)"
             elif [ $? -eq 1 ]; then
-                t_fail "pose Fox $clip t=$t: $dist from the glTF source (size $diag; max 1/500)"
+                t_fail "pose $name $clip t=$t: $dist from the glTF source (size $diag; max 1/500)"
             fi
         done
-    done
+    done 3<<'EOF'
+CesiumMan/glTF-Binary/CesiumMan.glb clip0 0 0.5 1.03 1.7
+Fox/glTF-Binary/Fox.glb Survey 0 0.3 0.61 2.5
+Fox/glTF-Binary/Fox.glb Walk 0 0.3 0.61
+Fox/glTF-Binary/Fox.glb Run 0 0.3 0.61
+Quaternius_Wizard/Wizard.glb Walk 0 0.4 0.9
+girl/girl.glb RunTrack 0.2 0.7
+RobotExpressive/RobotExpressive.glb Wave 0.5 1.2
+EOF
 else
     t_skip "pose: w3dc pose is not built"
 fi
