@@ -41,13 +41,15 @@ void operator delete(void *ptr) noexcept
 
 void operator delete(void *ptr, size_t) noexcept { operator delete(ptr); }
 
-// Thread CPU time, as sc3dmc_bench measures.
-static double now_ms()
+// Thread CPU time and wall time, as sc3dmc_bench measures.
+static double clock_ms(clockid_t clock)
 {
     timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    clock_gettime(clock, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
 }
+
+static double now_ms() { return clock_ms(CLOCK_THREAD_CPUTIME_ID); }
 
 static double median(std::vector<double> v)
 {
@@ -86,7 +88,7 @@ int main(int argc, char **argv)
         mesh.AddFace(face);
     }
 
-    std::vector<double> enc, dec;
+    std::vector<double> enc, dec, wall;
     draco::EncoderBuffer buffer;
     for (int i = 0; i < runs; i++) {
         draco::Encoder encoder;
@@ -107,16 +109,17 @@ int main(int argc, char **argv)
             before = live_bytes;
             peak_bytes = live_bytes;
         }
-        double t0 = now_ms();
+        double t0 = now_ms(), w0 = clock_ms(CLOCK_MONOTONIC);
         auto res = decoder.DecodeMeshFromBuffer(&in);
         dec.push_back(now_ms() - t0);
+        wall.push_back(clock_ms(CLOCK_MONOTONIC) - w0);
         if (!res.ok())
             return 1;
     }
     double dms = median(dec);
     std::printf("vertices=%u triangles=%u bytes=%zu bpv=%.2f encode_ms=%.2f decode_ms=%.2f "
-                "mtri_per_s=%.2f peak_bytes=%zu\n",
+                "decode_wall_ms=%.2f mtri_per_s=%.2f peak_bytes=%zu\n",
                 hdr[0], hdr[1], buffer.size(), 8.0 * buffer.size() / hdr[0], median(enc), dms,
-                hdr[1] / dms / 1e3, peak_bytes - before);
+                median(wall), hdr[1] / dms / 1e3, peak_bytes - before);
     return 0;
 }

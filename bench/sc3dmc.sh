@@ -30,10 +30,13 @@ if ! c++ -std=c++17 -O2 "$here/draco_bench.cc" -ldraco -o "$out/draco_bench" 2>"
 fi
 
 field() { sed -E "s/.*[ ^]$1=([^ ]*).*/\1/" <<<" $2"; }
+# verdict VALUE OP TARGET (OP is >= or <=): whether the target is met.
+verdict() { [ "$(echo "$1 $2 $3" | bc -l)" = 1 ] && echo met || echo MISSED; }
 
-echo "SC3DMC (w3dc) vs Draco: median thread CPU time per encode/decode (the machine may be shared),"
-echo "peak = decode memory high-water mark, arrays = decoded positions + triangles"
-printf '%-8s %4s %9s %7s %9s %9s %9s %10s %9s  %s\n' model bits bytes bpv enc_ms dec_ms Mtri/s peak_MB arrays_MB codec
+echo "SC3DMC (w3dc) vs Draco: median per encode/decode of thread CPU time (cpu_ms; steady on a"
+echo "shared machine) and of wall time (wall_ms; includes waiting for the CPU and page faults);"
+echo "Mtri/s from CPU time; peak = decode memory high-water mark, arrays = decoded positions + triangles"
+printf '%-8s %4s %9s %7s %9s %11s %11s %8s %9s %9s  %s\n' model bits bytes bpv enc_ms dec_cpu_ms dec_wall_ms Mtri/s peak_MB arrays_MB codec
 for model in bunny dragon; do
     case $model in
     bunny) ply=$W3DC_SHARED/content/static/stanford_bunny/bun_zipper.ply runs=15 ;;
@@ -41,22 +44,27 @@ for model in bunny dragon; do
     esac
     for bits in 12 14; do
         ours=$("$out/sc3dmc_bench" "$ply" "$bits" "$runs" "$out/$model.raw") || { echo "sc3dmc_bench failed"; exit 1; }
-        printf '%-8s %4s %9s %7s %9s %9s %9s %10.2f %9.2f  %s\n' "$model" "$bits" \
+        printf '%-8s %4s %9s %7s %9s %11s %11s %8s %9.2f %9.2f  %s\n' "$model" "$bits" \
             "$(field bytes "$ours")" "$(field bpv "$ours")" "$(field encode_ms "$ours")" \
-            "$(field decode_ms "$ours")" "$(field mtri_per_s "$ours")" \
+            "$(field decode_ms "$ours")" "$(field decode_wall_ms "$ours")" "$(field mtri_per_s "$ours")" \
             "$(echo "$(field peak_bytes "$ours") / 1048576" | bc -l)" \
             "$(echo "$(field arrays_bytes "$ours") / 1048576" | bc -l)" "sc3dmc (w3dc)"
-        [ $have_draco = 1 ] || continue
-        draco=$("$out/draco_bench" "$out/$model.raw" "$bits" "$runs") || { echo "draco_bench failed"; continue; }
-        printf '%-8s %4s %9s %7s %9s %9s %9s %10.2f %9s  %s\n' "$model" "$bits" \
-            "$(field bytes "$draco")" "$(field bpv "$draco")" "$(field encode_ms "$draco")" \
-            "$(field decode_ms "$draco")" "$(field mtri_per_s "$draco")" \
-            "$(echo "$(field peak_bytes "$draco") / 1048576" | bc -l)" "" "draco (cl 7)"
-        printf '%-8s %4s   ratios: decode speed sc3dmc/draco %.2fx (target >= 1.5), size %.2fx, decode memory %.2fx the output arrays (target <= 1.25)\n' \
-            "$model" "$bits" \
-            "$(echo "$(field decode_ms "$draco") / $(field decode_ms "$ours")" | bc -l)" \
-            "$(echo "$(field bytes "$ours") / $(field bytes "$draco")" | bc -l)" \
-            "$(echo "$(field peak_bytes "$ours") / $(field arrays_bytes "$ours")" | bc -l)"
+        mem=$(echo "$(field peak_bytes "$ours") / $(field arrays_bytes "$ours")" | bc -l)
+        if [ $have_draco = 1 ] && draco=$("$out/draco_bench" "$out/$model.raw" "$bits" "$runs"); then
+            printf '%-8s %4s %9s %7s %9s %11s %11s %8s %9.2f %9s  %s\n' "$model" "$bits" \
+                "$(field bytes "$draco")" "$(field bpv "$draco")" "$(field encode_ms "$draco")" \
+                "$(field decode_ms "$draco")" "$(field decode_wall_ms "$draco")" "$(field mtri_per_s "$draco")" \
+                "$(echo "$(field peak_bytes "$draco") / 1048576" | bc -l)" "" "draco (cl 7)"
+            cpu=$(echo "$(field decode_ms "$draco") / $(field decode_ms "$ours")" | bc -l)
+            wall=$(echo "$(field decode_wall_ms "$draco") / $(field decode_wall_ms "$ours")" | bc -l)
+            printf '%-8s %4s   decode speed sc3dmc/draco: %.2fx CPU (%s), %.2fx wall (%s), target >= 1.5; size %.2fx\n' \
+                "$model" "$bits" "$cpu" "$(verdict "$cpu" ">=" 1.5)" "$wall" "$(verdict "$wall" ">=" 1.5)" \
+                "$(echo "$(field bytes "$ours") / $(field bytes "$draco")" | bc -l)"
+        else
+            echo "draco_bench failed or not built: no speed ratio"
+        fi
+        printf '%-8s %4s   decode memory: %.2fx the output arrays (%s), target <= 1.25\n' \
+            "$model" "$bits" "$mem" "$(verdict "$mem" "<=" 1.25)"
     done
 done
 rm -f "$out"/*.raw

@@ -3,8 +3,8 @@
  * Reads a triangle mesh (ASCII PLY, gzip or not), encodes it with the
  * reference parameters at QBITS position bits (parallelogram prediction,
  * binary), decodes it RUNS times, and prints one line of key=value figures:
- * median encode/decode ms (thread CPU time), bytes, bits per vertex, decoded triangles per
- * second, and the peak memory of one decode (output arrays + scratch, from a
+ * median encode/decode ms (thread CPU time), median decode wall time, bytes,
+ * bits per vertex, decoded triangles per second (CPU time), and the peak memory of one decode (output arrays + scratch, from a
  * counting allocator) against the output arrays alone.  RAW_OUT gets the
  * mesh as "n t" + float32 xyz + uint32 indices for the Draco side; S3D_OUT
  * the encoded stream (for profiling `w3dc decode --time`). */
@@ -17,12 +17,18 @@
 #include "sc3dmc.h"
 
 /* CPU time of this thread: the bench machine is shared, and CPU time is
- * far less disturbed by other processes than wall time. */
-static double now_ms(void)
+ * far less disturbed by other processes than wall time (also reported, as
+ * it includes what CPU time hides: waiting for page faults to be served). */
+static double clock_ms(clockid_t clock)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    clock_gettime(clock, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+
+static double now_ms(void)
+{
+    return clock_ms(CLOCK_THREAD_CPUTIME_ID);
 }
 
 static int cmp_double(const void *a, const void *b)
@@ -118,7 +124,7 @@ int main(int argc, char **argv)
     unsigned char *s = NULL;
     size_t size = 0, arrays;
     int runs;
-    double *enc, *dec;
+    double *enc, *dec, *wall;
     if (argc < 4 || read_ply(argv[1], &m) != 0) {
         fprintf(stderr, "usage: sc3dmc_bench MESH.ply[.gz] QBITS RUNS [RAW_OUT [S3D_OUT]]\n");
         return 2;
@@ -129,6 +135,7 @@ int main(int argc, char **argv)
         runs = 1;
     enc = malloc(sizeof *enc * (size_t)runs);
     dec = malloc(sizeof *dec * (size_t)runs);
+    wall = malloc(sizeof *wall * (size_t)runs);
     for (int i = 0; i < runs; i++) {
         double t0 = now_ms();
         free(s);
@@ -139,21 +146,22 @@ int main(int argc, char **argv)
         enc[i] = now_ms() - t0;
     }
     for (int i = 0; i < runs; i++) {
-        double t0 = now_ms();
+        double t0 = now_ms(), w0 = clock_ms(CLOCK_MONOTONIC);
         if (w3dc_sc3dmc_decode(s, size, NULL, i == 0 ? &al : NULL, &d, &err) != 0) {
             fprintf(stderr, "decode: %s\n", err.message);
             return 1;
         }
         dec[i] = now_ms() - t0;
+        wall[i] = clock_ms(CLOCK_MONOTONIC) - w0;
         w3dc_sc3dmc_mesh_free(&d);
     }
     arrays = 12 * (size_t)m.ncoord + 12 * (size_t)m.ntriangles;
     {
         double dms = median(dec, runs);
         printf("vertices=%u triangles=%u bytes=%zu bpv=%.2f encode_ms=%.2f decode_ms=%.2f "
-               "mtri_per_s=%.2f peak_bytes=%zu arrays_bytes=%zu\n",
+               "decode_wall_ms=%.2f mtri_per_s=%.2f peak_bytes=%zu arrays_bytes=%zu\n",
                (unsigned)m.ncoord, (unsigned)m.ntriangles, size, 8.0 * (double)size / m.ncoord,
-               median(enc, runs), dms, m.ntriangles / dms / 1e3, cnt.peak, arrays);
+               median(enc, runs), dms, median(wall, runs), m.ntriangles / dms / 1e3, cnt.peak, arrays);
     }
     if (argc > 4) {
         FILE *f = fopen(argv[4], "wb");
@@ -171,6 +179,7 @@ int main(int argc, char **argv)
     free(s);
     free(enc);
     free(dec);
+    free(wall);
     free(m.coords);
     free(m.triangles);
     return 0;
