@@ -2,6 +2,7 @@
  * the reconstruction of vertices and triangles (§6.2).  Every symbol block
  * is read lazily by its own reader, so no symbol is buffered; every count,
  * index and list position is checked before use. */
+#include <assert.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -81,32 +82,42 @@ static int syms_open(struct syms *s, struct w3dc__in *in, const uint8_t *base,
     return 0;
 }
 
-/* The next entry of a block. */
-static int syms_next(struct syms *s, int64_t *value, struct w3dc_sc3dmc_error *err)
+/* The next entry of an ASCII block (s->used already counts it). */
+static int syms_next_ascii(struct syms *s, int64_t *value, struct w3dc_sc3dmc_error *err)
+{
+    uint32_t x;
+    if (s->kind == SYM_BIT) {
+        if (s->nbits == 0) {
+            if (w3dc__in_u8(&s->in, &s->bits) != 0)
+                return block_error(err, W3DC_SC3DMC_TRUNCATED, s, "entries");
+            s->nbits = 7;
+        }
+        *value = s->bits & 1;
+        s->bits >>= 1;
+        s->nbits--;
+        return 0;
+    }
+    if (w3dc__in_uv(&s->in, &x) != 0)
+        return block_error(err, W3DC_SC3DMC_TRUNCATED, s, "entries");
+    *value = s->is_signed ? w3dc__unzz(x) : (int64_t)x;
+    return 0;
+}
+
+/* The next entry of a block of the given kind (s->kind).  This is the inner
+ * loop of the connectivity decoder: forced inline with the kind a constant
+ * of the caller, each call site keeps only its own arithmetic decoder and no
+ * dispatch; the ASCII form stays out of line. */
+static inline __attribute__((always_inline)) int
+syms_next(struct syms *s, enum sym_kind kind, int64_t *value, struct w3dc_sc3dmc_error *err)
 {
     int64_t u;
+    assert(kind == s->kind);
     if (s->used == s->count)
         return block_error(err, W3DC_SC3DMC_BAD_CONNECTIVITY, s, "more entries used than coded");
     s->used++;
-    if (s->ascii) {
-        uint32_t x;
-        if (s->kind == SYM_BIT) {
-            if (s->nbits == 0) {
-                if (w3dc__in_u8(&s->in, &s->bits) != 0)
-                    return block_error(err, W3DC_SC3DMC_TRUNCATED, s, "entries");
-                s->nbits = 7;
-            }
-            *value = s->bits & 1;
-            s->bits >>= 1;
-            s->nbits--;
-            return 0;
-        }
-        if (w3dc__in_uv(&s->in, &x) != 0)
-            return block_error(err, W3DC_SC3DMC_TRUNCATED, s, "entries");
-        *value = s->is_signed ? w3dc__unzz(x) : (int64_t)x;
-        return 0;
-    }
-    switch (s->kind) {
+    if (s->ascii)
+        return syms_next_ascii(s, value, err);
+    switch (kind) {
     case SYM_BIT:
         *value = w3dc__ac_dec_bit(&s->ac, &s->bm);
         return 0;
@@ -173,10 +184,10 @@ static int new_vertex(struct rec *r, uint32_t *w)
 static int coded_vertex(struct rec *r, uint32_t *w)
 {
     int64_t op, i;
-    int rc = syms_next(r->ops, &op, r->err);
+    int rc = syms_next(r->ops, SYM_BIT, &op, r->err);
     if (rc || op == 0)
         return rc ? rc : new_vertex(r, w);
-    if ((rc = syms_next(r->ind, &i, r->err)) != 0)
+    if ((rc = syms_next(r->ind, SYM_ESCAPE, &i, r->err)) != 0)
         return rc;
     if (i < 0) {
         if (-i - 1 >= (int64_t)r->nvis)
@@ -349,14 +360,14 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
         if (r.focus == r.next)
             r.next++;
         if ((rc = build_visited(&r, valence, &conquered)) != 0 ||
-            (rc = syms_next(&numfans, &nf, err)) != 0)
+            (rc = syms_next(&numfans, SYM_ESCAPE, &nf, err)) != 0)
             return rc;
         if (nf < 0 || nf > (int64_t)c->ntri)
             return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan count");
         for (int64_t k = 0; k < nf; k++) {
             int64_t deg, config;
-            if ((rc = syms_next(&degrees, &deg, err)) != 0 ||
-                (rc = syms_next(&configs, &config, err)) != 0)
+            if ((rc = syms_next(&degrees, SYM_ESCAPE, &deg, err)) != 0 ||
+                (rc = syms_next(&configs, SYM_PLAIN, &config, err)) != 0)
                 return rc;
             deg += 2 - (int64_t)conquered;
             if (config < 0 || config > 9)
@@ -395,7 +406,7 @@ int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *e
     memset(done, 0, (size_t)c->ntri * sizeof *done);  /* here: positions taken */
     for (uint32_t i = 0; i < c->ntri; i++) {
         int64_t u, t;
-        if ((rc = syms_next(&order, &u, err)) != 0)
+        if ((rc = syms_next(&order, SYM_ESCAPE, &u, err)) != 0)
             return rc;
         if (u < 0)
             return block_error(err, W3DC_SC3DMC_BAD_VALUE, &order, "negative entry");
