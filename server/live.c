@@ -8,6 +8,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
@@ -17,6 +18,10 @@
 #include "log.h"
 
 #define NAME_MAX_LEN 64  /* an id or clip name, with its NUL */
+/* A viewer's socket send buffer.  The kernel would otherwise grow it to
+ * megabytes (loopback's 64 KiB segments), a per-viewer buffer that hides a
+ * slow viewer from the window. */
+#define VIEWER_SNDBUF (32 << 10)
 
 /* One frame as published: stored once, shared by the window and the
  * viewers sending it. */
@@ -400,6 +405,10 @@ static enum MHD_Result handle_get(struct w3dc_live *lv, struct MHD_Connection *c
     v->st = stream_ref(st);
     v->conn = conn;
     v->need_i = 1;  /* late joiners start at the latest I-frame */
+    const union MHD_ConnectionInfo *ci = MHD_get_connection_info(conn, MHD_CONNECTION_INFO_CONNECTION_FD);
+    int sndbuf = VIEWER_SNDBUF;
+    if (ci)  /* a failure leaves the kernel's size, which still works */
+        setsockopt(ci->connect_fd, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf);
     v->next = st->viewers;
     if (st->viewers)
         st->viewers->prev = v;

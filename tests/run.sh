@@ -16,7 +16,7 @@ logs=$root/build/test-logs
 mkdir -p "$logs"
 
 suites=("$@")
-[ ${#suites[@]} -gt 0 ] || suites=(unit conformance pack check anim js render integration nginx browser fuzz)
+[ ${#suites[@]} -gt 0 ] || suites=(unit conformance pack check anim js render integration load faults live nginx browser fuzz)
 
 run_suite() {
     case $1 in

@@ -1,0 +1,180 @@
+#!/usr/bin/env bash
+# The live suite: /live/{id}/{clip} on the real w3dc-server (docs/HTTP.md
+# "Streaming"), with CesiumMan packed by `w3dc pack` from ../shared.
+#
+#   - publisher token: none or a wrong one is 401, and nothing starts;
+#   - frame by frame with curl: a malformed frame is 400 and the stream goes
+#     on (the next P-frame is taken); a viewer from the start receives the
+#     whole clip, a late joiner the header and the frames from the latest
+#     I-frame; the recording after DELETE is the header and every frame;
+#   - `w3dc live` for ~8 s with 50 viewers joining while it runs and one
+#     that stalls: every capture is the header then runs of consecutive
+#     frames, each run starting at an I-frame (bba_frames.py check) and
+#     nine of them and the stalled one decode with the C decoder (w3dc
+#     decode: the slowest part on a busy machine); the stalled viewer was
+#     skipped forward; the publisher's end finishes every response;
+#   - /metrics has the live series; SIGTERM ends a live stream's viewers.
+#
+#   W3DC_SERVER=path/to/w3dc-server overrides the server binary (sanitizers).
+set -u
+here=$(cd "$(dirname "$0")" && pwd)
+. "$here/../lib.sh"
+SERVER=${W3DC_SERVER:-$W3DC_BIN/w3dc-server}
+W3DC=$W3DC_BIN/w3dc
+frames_py="python3 $here/bba_frames.py"
+gltf=${W3DC_SHARED:-}/content/CesiumMan/glTF/CesiumMan.gltf
+
+if ! t_have_shared || [ ! -f "$gltf" ]; then
+    t_skip "live: ../shared/content/CesiumMan is absent"
+    t_summary live
+    exit
+fi
+if ! command -v python3 >/dev/null || ! command -v curl >/dev/null; then
+    t_skip "live: needs python3 and curl"
+    t_summary live
+    exit
+fi
+
+tmp=$(mktemp -d)
+server_pid=
+cleanup() {
+    [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
+    rm -rf "$tmp"
+}
+trap cleanup EXIT
+
+mkdir -p "$tmp/content" "$tmp/f"
+if ! "$W3DC" pack "$gltf" -o "$tmp/content/CesiumMan" --name CesiumMan >"$tmp/pack.log" 2>&1; then
+    t_fail "live: w3dc pack CesiumMan ($(tail -n 1 "$tmp/pack.log"))"
+    t_summary live
+    exit 1
+fi
+pkg=$tmp/content/CesiumMan/CesiumMan.json
+clip=$(ls "$tmp"/content/CesiumMan/*.bba | head -n 1)
+iframes=$($frames_py split "$clip" "$tmp/f")
+nframes=$(ls "$tmp/f" | grep -c '^[0-9]')
+clipname=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["object"]["shapes"][0]["animation"]["bba_streams"][0]["name"])' "$pkg")
+
+port=$(t_free_port)
+B=http://127.0.0.1:$port
+L=$B/live/CesiumMan/$clipname
+TOKEN=live-suite-token
+# A small window, so that the stalled viewer falls out of it quickly (its
+# socket buffers hold a few hundred frames first), and frames fast enough.
+W3DC_LIVE_TOKEN=$TOKEN W3DC_LIVE_WINDOW=16 W3DC_LIVE_FPS=1000 "$SERVER" --content "$tmp/content" \
+    --listen "127.0.0.1:$port" >"$tmp/server.log" 2>&1 &
+server_pid=$!
+for _ in $(seq 100); do curl -sf "$B/healthz" >/dev/null 2>&1 && break; sleep 0.05; done
+
+# post BODY_FILE [TOKEN]: prints the status of a POST to the stream.
+post() { curl -s -o "$tmp/answer" -w '%{http_code}' -X POST --data-binary "@$1" \
+             ${2:+-H "Authorization: Bearer $2"} "$L"; }
+listing() { curl -s "$B/live/"; }
+viewers_are() { listing | grep -q "\"viewers\": $1"; }
+decodes() { "$W3DC" decode "$1" >/dev/null 2>&1; }
+
+# ---- tokens
+t_check "401 without a token" test "$(post "$tmp/f/header")" = 401
+t_check "401 with a wrong token" test "$(post "$tmp/f/header" wrong-token)" = 401
+t_check "nothing started without the token" test "$(listing)" = '{"streams": []}'
+t_check "404 for a viewer of a stream that is not live" \
+    test "$(curl -s -o /dev/null -w '%{http_code}' "$L")" = 404
+
+# ---- frame by frame
+t_check "201 for the header" test "$(post "$tmp/f/header" $TOKEN)" = 201
+curl -sN -o "$tmp/early.bba" "$L" & early=$!
+for _ in $(seq 100); do viewers_are 1 && break; sleep 0.05; done
+last_i=$(tr ' ' '\n' <<<"$iframes" | tail -n 1)
+half=$((last_i + 3))  # a few frames past the last I-frame
+[ "$half" -lt "$nframes" ] || half=$((nframes - 1))
+ok=1
+for i in $(seq 0 $((half - 1))); do [ "$(post "$tmp/f/$(printf %03d "$i")" $TOKEN)" = 204 ] || ok=0; done
+t_check "204 for each of the first $half frames" test $ok = 1
+next=$tmp/f/$(printf %03d "$half")
+# numUpdatedBones (bytes 7-8, BBA.md §5.3) far over the bone count.
+python3 -c 'import sys; b=bytearray(open(sys.argv[1],"rb").read()); b[7:9]=b"\xff\xff"; open(sys.argv[2],"wb").write(b)' \
+    "$next" "$tmp/bad"
+t_check "400 for a malformed frame" test "$(post "$tmp/bad" $TOKEN)" = 400
+head -c 3 "$next" >"$tmp/cut"
+t_check "400 for a cut frame" test "$(post "$tmp/cut" $TOKEN)" = 400
+t_check "409 for a second header while live" test "$(post "$tmp/f/header" $TOKEN)" = 409
+t_check "the stream goes on: the next P-frame is taken" test "$(post "$next" $TOKEN)" = 204
+curl -sN -o "$tmp/late.bba" "$L" & late=$!
+for _ in $(seq 100); do viewers_are 2 && break; sleep 0.05; done
+ok=1
+for i in $(seq $((half + 1)) $((nframes - 1))); do [ "$(post "$tmp/f/$(printf %03d "$i")" $TOKEN)" = 204 ] || ok=0; done
+t_check "204 for the rest of the clip" test $ok = 1
+code=$(curl -s -o "$tmp/answer" -w '%{http_code}' -X DELETE -H "Authorization: Bearer $TOKEN" "$L")
+t_check "DELETE ends the stream (200)" test "$code" = 200
+wait "$early" && wait "$late"
+t_check "the viewers' responses ended cleanly" test $? = 0
+cat "$tmp/f/header" "$tmp"/f/[0-9]* >"$tmp/whole"
+t_check "a viewer from the start received the whole clip" cmp -s "$tmp/early.bba" "$tmp/whole"
+cat "$tmp/f/header" $(for i in $(seq "$last_i" $((nframes - 1))); do echo "$tmp/f/$(printf %03d "$i")"; done) >"$tmp/from_i"
+t_check "a late joiner starts at the latest I-frame ($last_i)" cmp -s "$tmp/late.bba" "$tmp/from_i"
+rec=$tmp/content/CesiumMan/$clipname-live.bba
+t_check "the recording is the header and every frame" cmp -s "$rec" "$tmp/whole"
+t_check "the recording decodes" decodes "$rec"
+t_check "no temporary file is left" test -z "$(ls -A "$tmp/content/CesiumMan" | grep '\.tmp$')"
+
+# ---- the publisher, 50 viewers and a stalled one
+"$W3DC" live "$pkg" --clip "$clipname" --url "$B" --token $TOKEN --loop --seconds 120 --fps 250 \
+    2>"$tmp/publisher.log" & publisher=$!
+for _ in $(seq 100); do listing | grep -q "\"$clipname\"" && break; sleep 0.05; done
+python3 "$here/bba_frames.py" stall 127.0.0.1 "$port" "/live/CesiumMan/$clipname" 8 "$tmp/stalled.bba" &
+stalled=$!
+pids=()
+for v in $(seq 50); do
+    curl -sN -o "$tmp/v$v.bba" "$L" & pids+=($!)
+done
+for _ in $(seq 300); do viewers_are 51 && break; sleep 0.1; done
+t_check "51 viewers joined while the publisher runs" viewers_are 51
+sleep 9  # the stalled viewer's 8 s, while frames keep coming
+kill -TERM "$publisher"  # it ends the stream (DELETE) and exits
+wait "$publisher"
+rc=$?
+t_check "w3dc live: every frame taken ($(tail -n 1 "$tmp/publisher.log"))" test $rc = 0
+ok=1
+for p in "${pids[@]}"; do wait "$p" || ok=0; done
+t_check "the publisher's end finished the 50 responses" test $ok = 1
+wait "$stalled"
+rc=$?
+t_check "the stalled viewer's response finished" test $rc = 0
+if $frames_py check "$clip" "$tmp"/v*.bba "$tmp/stalled.bba" >"$tmp/check.log"; then
+    t_pass "every viewer received the header and frames in order, from an I-frame on"
+else
+    t_fail "viewers' frames: $(grep -v frames= "$tmp/check.log" | head -n 3)"
+fi
+ok=1
+for f in "$tmp"/v[0-9].bba "$tmp/stalled.bba"; do decodes "$f" || ok=0; done
+t_check "nine captures and the stalled one decode with the C decoder" test $ok = 1
+runs=$(grep stalled.bba "$tmp/check.log" | grep -oE 'runs=[0-9]+' | cut -d= -f2)
+t_check "the stalled viewer was skipped to an I-frame (runs=${runs:-?})" test "${runs:-0}" -ge 2
+sent=$(grep -oE '[0-9]+ frames sent' "$tmp/publisher.log" | cut -d' ' -f1)
+mkdir -p "$tmp/r"; recorded=$($frames_py split "$rec" "$tmp/r" >/dev/null && ls "$tmp/r" | grep -c "^[0-9]")
+t_check "the recording holds the $sent frames sent" test "${recorded:-0}" = "${sent:-x}"
+
+metrics=$(curl -s "$B/metrics")
+drops=$(grep -E '^w3dc_live_drops_total ' <<<"$metrics" | cut -d' ' -f2)
+t_check "/metrics: live frames, viewers and drops ($(grep -E '^w3dc_live_(viewers|drops_total) ' <<<"$metrics" | tr '\n' ' '))" \
+    test -n "$(grep -E '^w3dc_live_frames_total [1-9]' <<<"$metrics")" -a \
+         -n "$(grep -E '^w3dc_live_viewers 0$' <<<"$metrics")" -a "${drops:-0}" -ge 1
+
+# ---- SIGTERM while live
+t_check "201 for a new header" test "$(post "$tmp/f/header" $TOKEN)" = 201
+post "$tmp/f/000" $TOKEN >/dev/null
+curl -sN -o "$tmp/term.bba" "$L" & viewer=$!
+for _ in $(seq 100); do viewers_are 1 && break; sleep 0.05; done
+kill -TERM "$server_pid"
+wait "$server_pid"
+rc=$?
+server_pid=
+t_check "SIGTERM: the server stops (exit $rc)" test "$rc" = 0
+wait "$viewer"
+t_check "SIGTERM: the live viewer's response ended cleanly" \
+    cmp -s "$tmp/term.bba" <(cat "$tmp/f/header" "$tmp/f/000")
+if grep -E 'ERROR|Sanitizer|runtime error' "$tmp/server.log" >/dev/null; then
+    t_fail "server log: $(grep -E 'ERROR|Sanitizer|runtime error' "$tmp/server.log" | head -n 2)"
+fi
+
+t_summary live
