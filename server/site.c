@@ -1001,6 +1001,25 @@ int w3dc_site_rescan(struct w3dc_site *s, char *err, size_t errsize)
     return 0;
 }
 
+/* mkdir -p */
+static int make_folders(const char *path)
+{
+    char p[PATH_MAX];
+    if (snprintf(p, sizeof p, "%s", path) >= (int)sizeof p) {
+        errno = ENAMETOOLONG;
+        return -1;
+    }
+    for (char *slash = strchr(p + 1, '/');; slash = strchr(slash + 1, '/')) {
+        if (slash)
+            *slash = '\0';
+        if (mkdir(p, 0755) != 0 && errno != EEXIST)
+            return -1;
+        if (!slash)
+            return 0;
+        *slash = '/';
+    }
+}
+
 struct w3dc_site *w3dc_site_new(const struct w3dc_config *cfg, struct uv_loop_s *loop,
                                 char *err, size_t errsize)
 {
@@ -1015,7 +1034,7 @@ struct w3dc_site *w3dc_site_new(const struct w3dc_config *cfg, struct uv_loop_s 
         snprintf(err, errsize, "out of memory");
         goto fail;
     }
-    if (cfg->cache_dir[0] && mkdir(cfg->cache_dir, 0755) != 0 && errno != EEXIST) {
+    if (cfg->cache_dir[0] && make_folders(cfg->cache_dir) != 0) {
         snprintf(err, errsize, "cache_dir %s: %s", cfg->cache_dir, strerror(errno));
         goto fail;
     }

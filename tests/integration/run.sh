@@ -9,6 +9,9 @@ set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$(dirname "$here")")
 . "$root/tests/lib.sh"
+# Under the sanitizer build: Mesa (the poster renderer) keeps a few records
+# until exit, which are not our leaks (tests/render/lsan.supp says which).
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/render/lsan.supp}
 : "${W3DC_BIN:=$root/build/bin}"
 SERVER=${W3DC_SERVER:-$W3DC_BIN/w3dc-server}
 W3DC=$W3DC_BIN/w3dc
@@ -466,5 +469,10 @@ t_check "unix socket: serves" test "$code" = 200
 stop
 t_check "unix socket: removed on exit" test ! -e "$sock"
 
-t_check "server log has no sanitizer report" bash -c "! grep -q 'runtime error\|AddressSanitizer\|LeakSanitizer' '$tmp/server.err'"
+if grep -q 'runtime error\|AddressSanitizer\|LeakSanitizer' "$tmp/server.err"; then
+    t_fail "server log has no sanitizer report"
+    grep -A 40 -m 1 'runtime error\|AddressSanitizer\|LeakSanitizer' "$tmp/server.err"
+else
+    t_pass "server log has no sanitizer report"
+fi
 t_summary integration

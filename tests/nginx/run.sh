@@ -7,6 +7,9 @@ set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$(dirname "$here")")
 . "$root/tests/lib.sh"
+# Under the sanitizer build: Mesa (the poster renderer) keeps a few records
+# until exit, which are not our leaks (tests/render/lsan.supp says which).
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/tests/render/lsan.supp}
 : "${W3DC_BIN:=$root/build/bin}"
 SERVER=${W3DC_SERVER:-$W3DC_BIN/w3dc-server}
 W3DC=$W3DC_BIN/w3dc
