@@ -129,3 +129,9 @@ clean:
 	rm -rf build
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)
+
+# The long load runs (about 9 minutes): 1000 keep-alive connections for 60 s
+# per route, 500 slow-loris connections, a 5-minute RSS soak.
+.PHONY: soak
+soak: all
+	@W3DC_BIN=$(abspath $(BIN)) tests/load/soak.sh
