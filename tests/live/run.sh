@@ -7,7 +7,9 @@
 #     on (the next P-frame is taken); a viewer from the start receives the
 #     whole clip, a late joiner the header and the frames from the latest
 #     I-frame; the recording after DELETE is the header and every frame;
-#   - `w3dc live` for ~8 s with 50 viewers joining while it runs and one
+#   - www/js/live.js in Node decodes the frames from the fetch body's
+#     ReadableStream as they come;
+#   - `w3dc live` with 50 viewers joining while it runs (then ~9 s) and one
 #     that stalls: every capture is the header then runs of consecutive
 #     frames, each run starting at an I-frame (bba_frames.py check) and
 #     nine of them and the stalled one decode with the C decoder (w3dc
@@ -83,7 +85,11 @@ t_check "404 for a viewer of a stream that is not live" \
 # ---- frame by frame
 t_check "201 for the header" test "$(post "$tmp/f/header" $TOKEN)" = 201
 curl -sN -o "$tmp/early.bba" "$L" & early=$!
-for _ in $(seq 100); do viewers_are 1 && break; sleep 0.05; done
+js=
+if command -v node >/dev/null; then
+    node "$here/js_viewer.mjs" "$L" >"$tmp/js.log" 2>&1 & js=$!
+fi
+for _ in $(seq 100); do viewers_are "$([ -n "$js" ] && echo 2 || echo 1)" && break; sleep 0.05; done
 last_i=$(tr ' ' '\n' <<<"$iframes" | tail -n 1)
 half=$((last_i + 3))  # a few frames past the last I-frame
 [ "$half" -lt "$nframes" ] || half=$((nframes - 1))
@@ -100,7 +106,7 @@ t_check "400 for a cut frame" test "$(post "$tmp/cut" $TOKEN)" = 400
 t_check "409 for a second header while live" test "$(post "$tmp/f/header" $TOKEN)" = 409
 t_check "the stream goes on: the next P-frame is taken" test "$(post "$next" $TOKEN)" = 204
 curl -sN -o "$tmp/late.bba" "$L" & late=$!
-for _ in $(seq 100); do viewers_are 2 && break; sleep 0.05; done
+for _ in $(seq 100); do viewers_are "$([ -n "$js" ] && echo 3 || echo 2)" && break; sleep 0.05; done
 ok=1
 for i in $(seq $((half + 1)) $((nframes - 1))); do [ "$(post "$tmp/f/$(printf %03d "$i")" $TOKEN)" = 204 ] || ok=0; done
 t_check "204 for the rest of the clip" test $ok = 1
@@ -110,6 +116,13 @@ wait "$early" && wait "$late"
 t_check "the viewers' responses ended cleanly" test $? = 0
 cat "$tmp/f/header" "$tmp"/f/[0-9]* >"$tmp/whole"
 t_check "a viewer from the start received the whole clip" cmp -s "$tmp/early.bba" "$tmp/whole"
+if [ -n "$js" ]; then
+    wait "$js"
+    t_check "www/js/live.js decoded the $nframes frames as they came ($(cat "$tmp/js.log"))" \
+        test "$(cat "$tmp/js.log")" = "frames=$nframes first=I"
+else
+    t_skip "www/js/live.js: node is absent"
+fi
 cat "$tmp/f/header" $(for i in $(seq "$last_i" $((nframes - 1))); do echo "$tmp/f/$(printf %03d "$i")"; done) >"$tmp/from_i"
 t_check "a late joiner starts at the latest I-frame ($last_i)" cmp -s "$tmp/late.bba" "$tmp/from_i"
 rec=$tmp/content/CesiumMan/$clipname-live.bba
