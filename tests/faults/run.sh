@@ -1,0 +1,281 @@
+#!/usr/bin/env bash
+# Faults suite: the real w3dc-server on a free loopback port, with content
+# made by `w3dc encode` in a temporary folder, under the faults a server
+# meets in production: files changed while they are served, a disk cache
+# that is full or not writable, kill -9 in the middle of a cache write,
+# clients that vanish, decode bombs, hostile requests.  Each case says what
+# the server must do; figures go to docs/RELIABILITY.md.
+#
+#   W3DC_BIN=build/mine/bin tests/faults/run.sh
+#   W3DC_SERVER=path/to/w3dc-server overrides the server (sanitizers).
+set -u
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(dirname "$(dirname "$here")")
+. "$root/tests/lib.sh"
+. "$root/tests/load/serve.sh"
+
+if ! why=$(srv_have); then
+    t_skip "faults: $why"
+    t_summary faults
+    exit 0
+fi
+
+# ---- content: a grid to decode, a large file to be caught in flight, bombs ----
+srv_content
+mkdir -p "$tmp/content/big" "$tmp/content/bombs" "$tmp/content/large"
+srv_grid 250 "$tmp/content/large/large.s3d"  # 63001 vertices: a decode that takes a while
+srv_package "$tmp/content/large" large large.s3d
+head -c $((24 << 20)) /dev/urandom >"$tmp/big.bin"
+cp "$tmp/big.bin" "$tmp/content/big/big.png"
+cp "$tmp/content/grid/grid.s3d" "$tmp/content/big/big.s3d"
+cat >"$tmp/content/big/big.json" <<'JSON'
+{"object": {"name": "big", "shapes": [{"filename": "big.s3d",
+  "transform": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1],
+  "materials": [{"texture": "big.png"}]}]}}
+JSON
+# Decode bombs: tiny streams whose header claims work that the data cannot
+# hold (SC3DMC.md §4: ncoord at byte 14, nFloatAttr at 22, ntriangles at 30).
+python3 - "$tmp/content/grid/grid.s3d" "$tmp/content/bombs" <<'PY'
+import struct, sys
+d = open(sys.argv[1], "rb").read()
+for name, fields in [("vertices", {14: 0x7fffffff}), ("triangles", {30: 0x7fffffff}),
+                     ("attributes", {22: 256}), ("in-limits", {14: 19999, 30: 39000})]:
+    b = bytearray(d)
+    for off, val in fields.items():
+        struct.pack_into("<I", b, off, val)
+    open("%s/%s.s3d" % (sys.argv[2], name), "wb").write(b)
+PY
+for b in vertices triangles attributes in-limits; do
+    mkdir -p "$tmp/content/bomb-$b"
+    mv "$tmp/content/bombs/$b.s3d" "$tmp/content/bomb-$b/"
+    srv_package "$tmp/content/bomb-$b" "bomb-$b" "$b.s3d"
+done
+rmdir "$tmp/content/bombs"
+
+srv_config '"limits": {"decode_vertices": 70000, "timeout_s": 5}'
+srv_start || { t_fail "server starts"; t_summary faults; exit 1; }
+t_pass "server starts"
+
+# fetch [CURL-ARGS...] URL: status in $code, headers in $tmp/h, body in $tmp/b.
+fetch() {
+    rm -f "$tmp/b"
+    code=$(curl -s -m 20 -o "$tmp/b" -D "$tmp/h" -w '%{http_code}' "$@")
+    touch "$tmp/b"
+}
+hdr() { grep -i "^$1:" "$tmp/h" | head -n 1 | cut -d' ' -f2- | tr -d '\r'; }
+wait_for() { for _ in $(seq 50); do "$@" && return 0; sleep 0.1; done; return 1; }
+# Every error body seen, checked at the end for paths and internals.
+errors=$tmp/error-bodies
+: >"$errors"
+keep_error() { [ "$code" -ge 400 ] && { cat "$tmp/b"; echo; } >>"$errors"; return 0; }
+
+fetch "$B/objects/grid/grid.s3d?repr=decoded"
+cp "$tmp/b" "$tmp/grid.w3dv"
+t_check "decoded reference fetched" test "$code" = 200 -a -s "$tmp/grid.w3dv"
+
+# ---- files changed while served ---------------------------------------------
+# inflight NAME ACTION...: a 24 MiB download at 3 MiB/s; ACTION one second
+# in.  The download must end (no stuck connection) with the old bytes, or
+# fail cleanly with a prefix of them (curl 18: the server closed early).
+# A download that met the catalog while it re-read a replaced file gets
+# 503 "being replaced; retry" at once, before any ACTION: it retries.
+inflight() {
+    local name=$1 rc got try; shift
+    for try in 1 2 3; do
+        curl -s -m 30 --limit-rate 3M -o "$tmp/inflight" "$B/objects/big/big.png" &
+        local cpid=$!
+        sleep 1
+        if ! kill -0 "$cpid" 2>/dev/null; then wait "$cpid"; sleep 1; continue; fi
+        "$@"
+        wait "$cpid"
+        rc=$?
+        break
+    done
+    got=$(wc -c <"$tmp/inflight")
+    echo "     $name: curl exit ${rc:-none} after $got of $(wc -c <"$tmp/big.bin") bytes"
+    t_check "in flight, $name: old bytes whole, or a clean early close with a prefix of them" \
+        bash -c "{ [ '${rc:-}' = 0 ] && cmp -s '$tmp/inflight' '$tmp/big.bin'; } || { [ '${rc:-}' = 18 ] && cmp -s -n $got '$tmp/inflight' '$tmp/big.bin'; }"
+}
+# restore_big: the large file back, atomically, and served whole again.
+restore_big() {
+    cp "$tmp/big.bin" "$tmp/content/big/.new" && mv "$tmp/content/big/.new" "$tmp/content/big/big.png"
+    wait_for bash -c "curl -s -m 10 '$B/objects/big/big.png' | cmp -s - '$tmp/big.bin'"
+}
+
+inflight "file replaced (rename over it)" bash -c "head -c 1000 /dev/urandom >'$tmp/new.bin' && cp '$tmp/new.bin' '$tmp/content/big/.new' && mv '$tmp/content/big/.new' '$tmp/content/big/big.png'"
+t_check "after the replacement: the new bytes" wait_for bash -c "[ \"\$(curl -s -m 5 '$B/objects/big/big.png' | cmp - '$tmp/new.bin' && echo same)\" = same ]"
+restore_big
+
+inflight "file truncated in place" truncate -s 1000 "$tmp/content/big/big.png"
+t_check "after the truncation: 1000 bytes, the file's" wait_for bash -c "[ \"\$(curl -s -m 5 '$B/objects/big/big.png' | cmp - <(head -c 1000 '$tmp/big.bin') && echo same)\" = same ]"
+restore_big
+
+inflight "file deleted" rm "$tmp/content/big/big.png"
+t_check "after the deletion: not served" wait_for bash -c "[ \"\$(curl -s -m 5 -o /dev/null -w '%{http_code}' '$B/objects/big/big.png')\" -ge 400 ]"
+
+# ---- clients that vanish --------------------------------------------------------
+# 40 downloads of the decoded mesh and of a large file cut after a moment;
+# then the connection gauge must come back down and the server answer.
+restore_big
+clients=()
+for i in $(seq 20); do
+    curl -s -m 0.3 --limit-rate 100K -o /dev/null "$B/objects/big/big.png" &
+    clients+=($!)
+    curl -s -m 0.3 --limit-rate 10K -o /dev/null "$B/objects/grid/grid.s3d?repr=decoded" &
+    clients+=($!)
+done
+wait "${clients[@]}"
+gauge() { curl -s -m 5 "$B/metrics" | awk '$1 == "w3dc_connections"{print $2}'; }
+t_check "files changed in flight: server still up" srv_alive
+t_check "clients gone mid-response: connections back to 1 (this one)" wait_for test "$(gauge)" = 1
+t_check "clients gone mid-response: still serving" curl -sf -m 5 -o /dev/null "$B/healthz"
+
+# ---- decode bombs ------------------------------------------------------------------
+hwm() { awk '/^VmHWM:/{print $2}' "/proc/$pid/status"; }
+hwm0=$(hwm)
+for b in vertices triangles attributes in-limits; do
+    fetch "$B/objects/bomb-$b/$b.s3d?repr=decoded"
+    keep_error
+    msg=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['error']['message'])" "$tmp/b" 2>/dev/null)
+    echo "     bomb $b: $code $msg"
+    t_check "bomb $b: refused with a reason (422, or 404 when the catalog refused the package)" \
+        bash -c "[ '$code' = 422 -o '$code' = 404 ] && [ -n '$msg' ]"
+done
+# Deep nesting and a huge array in a package, added while the server runs
+# (after the in-flight cases: see finding F4): refused by the parser's caps.
+mkdir -p "$tmp/spare/deep" "$tmp/spare/wide"
+python3 -c "print('{\"object\": ' + '[' * 100000 + ']' * 100000 + '}')" >"$tmp/spare/deep/deep.json"
+python3 -c "print('{\"object\": {\"name\": \"w\", \"shapes\": [' + ','.join(['{}'] * 200000) + ']}}')" >"$tmp/spare/wide/wide.json"
+mv "$tmp/spare/deep" "$tmp/spare/wide" "$tmp/content/"
+for p in deep wide; do
+    t_check "package bomb $p: listed invalid" wait_for bash -c "curl -s -m 10 '$B/api/objects?all=1' | grep -q '\"$p\"'"
+done
+echo "     peak RSS ${hwm0} KiB before the bombs, $(hwm) KiB after"
+t_check "bombs: peak RSS grew by less than 64 MiB" test $(($(hwm) - hwm0)) -lt 65536
+
+# ---- hostile requests (raw sockets) ------------------------------------------------------
+# raw REQUEST-BYTES-AS-PYTHON: the status line of the answer ("" if none).
+raw() {
+    python3 - "$port" "$1" <<'PY'
+import socket, sys
+s = socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=10)
+data = b""
+try:
+    s.sendall(eval(sys.argv[2]))
+except OSError:
+    pass  # the server may answer and close before the request is all sent
+try:
+    while b"\r\n" not in data:
+        chunk = s.recv(65536)
+        if not chunk:
+            break
+        data += chunk
+except OSError:
+    pass
+print(data.split(b"\r\n", 1)[0].decode("latin-1"))
+PY
+}
+status_of() { set -- $1; echo "${2:-none}"; }
+for c in \
+    "414|b'GET /' + b'a' * 100000 + b' HTTP/1.1\r\nHost: x\r\n\r\n'" \
+    "431|b'GET /healthz HTTP/1.1\r\nHost: x\r\n' + b''.join(b'X-%d: %s\r\n' % (i, b'v' * 50) for i in range(1000)) + b'\r\n'" \
+    "431|b'GET /healthz HTTP/1.1\r\nHost: x\r\nX-Big: ' + b'b' * 200000 + b'\r\n\r\n'" \
+    "close|b'\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03' + bytes(range(256)) * 4" \
+    "400|b'GET /he\x00lthz HTTP/1.1\r\nHost: x\r\n\r\n'" \
+    "505|b'GET /healthz HTTP/9.9\r\nHost: x\r\n\r\n'" \
+    "400|b'GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n'" \
+    "400|b'GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: 99999999999999999999\r\n\r\n'"; do
+    want=${c%%|*} req=${c#*|}
+    line=$(raw "$req")
+    got=$(status_of "$line")
+    # 400 stands for any 4xx; "close" for a 4xx or no answer (not HTTP).
+    t_check "hostile request answered $want, got '${line:0:40}': ${req:0:60}" \
+        bash -c "[ '$got' = '$want' ] || { [ '$want' != 414 -a '$want' != 431 -a '$want' != 505 ] && [ '$got' -ge 400 ] 2>/dev/null && [ '$got' -lt 500 ]; } || [ '$want/$got' = close/none ]"
+done
+t_check "hostile requests: still serving" curl -sf -m 5 -o /dev/null "$B/healthz"
+
+for m in TRACE CONNECT PROPFIND PUT DELETE FOO; do
+    fetch -X "$m" "$B/objects/grid/grid.s3d"
+    keep_error
+    t_check "method $m: 405 with Allow" test "$code" = 405 -a -n "$(hdr Allow)"
+done
+fetch -X OPTIONS "$B/objects/grid/grid.s3d"
+t_check "method OPTIONS: answered without a server error ($code)" test "$code" -gt 0 -a "$code" -lt 500
+for p in /www/ /objects/ /objects/grid/ /api/ /objects/grid/.; do
+    fetch --path-as-is "$B$p"
+    keep_error
+    t_check "no listing: $p ($code)" bash -c "[ '$code' -ge 300 ] || { [ '$code' = 200 ] && ! grep -q grid.s3d '$tmp/b'; }"
+done
+
+fetch "$B/"
+csp=$(hdr Content-Security-Policy)
+t_check "viewer: CSP without unsafe-eval or blob:" bash -c "[ -n \"\$1\" ] && [[ \$1 != *unsafe-eval* && \$1 != *blob:* ]]" _ "$csp"
+t_check "viewer: X-Content-Type-Options nosniff" test "$(hdr X-Content-Type-Options)" = nosniff
+t_check "viewer: Referrer-Policy" test -n "$(hdr Referrer-Policy)"
+fetch "$B/objects/nothing/x.s3d"
+keep_error
+t_check "error answers: nosniff too" test "$(hdr X-Content-Type-Options)" = nosniff
+t_check "error bodies: no paths, no traces" \
+    bash -c "[ -s '$errors' ] && ! grep -qE '$tmp|/work/|/home/|/tmp/|\\.c:[0-9]|0x[0-9a-f]{6}|Traceback|#[0-9]+ ' '$errors'"
+
+# ---- the disk cache: full, not a folder, killed mid-write ------------------------------------
+srv_stop
+t_check "server stops cleanly" test "$stop_rc" = 0
+decoded_twice() {  # the decoded grid, twice: equal to the reference both times
+    local ok=0 n
+    for n in 1 2; do
+        fetch "$B/objects/grid/grid.s3d?repr=decoded"
+        [ "$code" = 200 ] && cmp -s "$tmp/b" "$tmp/grid.w3dv" && ok=$((ok + 1))
+    done
+    [ "$ok" = 2 ]
+}
+cache_lines() { grep -ci cache "$tmp/server.err"; }
+
+mkdir -p "$tmp/cache-full"
+if mount -t tmpfs -o size=64k tmpfs "$tmp/cache-full" 2>/dev/null; then
+    head -c 60000 /dev/zero >"$tmp/cache-full/filler" 2>/dev/null
+    : >"$tmp/server.err"
+    srv_start "$tmp/cache-full" || t_fail "server starts on a full cache folder"
+    t_check "cache folder full: decoded form served from memory" decoded_twice
+    t_check "cache folder full: logged at most once ($(cache_lines) lines)" test "$(cache_lines)" -le 1
+    srv_stop
+    umount "$tmp/cache-full"
+else
+    t_skip "cache folder full: cannot mount a tmpfs here"
+fi
+
+: >"$tmp/cache-file"
+: >"$tmp/server.err"
+if srv_start "$tmp/cache-file"; then
+    t_check "cache path is a file: decoded form served from memory" decoded_twice
+    t_check "cache path is a file: logged at most once ($(cache_lines) lines)" test "$(cache_lines)" -le 1
+    srv_stop
+else
+    t_check "cache path is a file: refused at start with a message" grep -qi cache "$tmp/server.err"
+fi
+
+# kill -9 while the large mesh is decoded and written to the cache, at
+# several moments; after each restart the decoded form must be whole.
+mkdir -p "$tmp/cache-kill" "$tmp/cache-clean"
+srv_start "$tmp/cache-clean" || t_fail "server starts (clean cache)"
+fetch "$B/objects/large/large.s3d?repr=decoded"
+cp "$tmp/b" "$tmp/large.w3dv"
+srv_stop
+t_check "large decoded reference fetched" test "$code" = 200 -a -s "$tmp/large.w3dv"
+whole=0 tries=0
+for delay in 0.05 0.1 0.2 0.3 0.5 0.8; do
+    srv_start "$tmp/cache-kill" || break
+    curl -s -m 10 -o /dev/null "$B/objects/large/large.s3d?repr=decoded" &
+    cpid=$!
+    sleep "$delay"
+    kill -9 "$pid"; wait "$pid" 2>/dev/null; pid=""
+    wait "$cpid"
+    srv_start "$tmp/cache-kill" || break
+    fetch "$B/objects/large/large.s3d?repr=decoded"
+    tries=$((tries + 1))
+    [ "$code" = 200 ] && cmp -s "$tmp/b" "$tmp/large.w3dv" && whole=$((whole + 1))
+    srv_stop
+done
+t_check "kill -9 during cache writes: $whole of 6 restarts served the whole decoded form" test "$whole" = 6 -a "$tries" = 6
+
+t_summary faults
