@@ -282,15 +282,19 @@ t_check "still serving after the bad streams" test "$code" = 200
 
 # Concurrent requests for one representation share one job: fetch a fresh
 # one from 8 clients at once and count the decode jobs.
-jobs_before=$(curl -s "$B/metrics" | awk '/^w3dc_decode_seconds_count/{print $2}')
+jobs() { curl -s "$B/metrics" | awk '/^w3dc_decode_seconds_count/{print $2}'; }
+jobs_before=$(jobs)
 clients=""
 for i in 1 2 3 4 5 6 7 8; do
-    curl -s -o "$tmp/par$i" "$B/objects/corrupt/corrupt.s3d?repr=decoded&n=$i" &
+    curl -s -o "$tmp/par$i" "$B/objects/grid/grid.s3d?repr=decoded&n=$i" &
     clients="$clients $!"
 done
 wait $clients
-jobs_after=$(curl -s "$B/metrics" | awk '/^w3dc_decode_seconds_count/{print $2}')
-t_check "decoded: a known failure is not decoded again" test "$jobs_after" = "$jobs_before"
+t_check "decoded: 8 concurrent requests, one decode job" test "$(jobs)" = $((jobs_before + 1))
+t_check "decoded: and 8 equal answers" bash -c "for i in 2 3 4 5 6 7 8; do cmp -s '$tmp/par1' '$tmp/par'\$i || exit 1; done; head -c 4 '$tmp/par1' | grep -q W3DV"
+jobs_before=$(jobs)
+fetch "$B/objects/corrupt/corrupt.s3d?repr=decoded"
+t_check "decoded: a known failure is not decoded again" test "$code" = 422 -a "$(jobs)" = "$jobs_before"
 
 # Posters: rendered on the pool, then cached like the decoded forms.
 fetch "$B/objects/cube/poster.png?w=64&h=48"
