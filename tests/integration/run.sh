@@ -411,7 +411,7 @@ fi
 
 # ---- SIGHUP ------------------------------------------------------------------------------------
 
-config '"cors": {"origins": ["https://viewer.example"]}'
+config '"cors": {"origins": ["https://viewer.example"]}, "trusted_proxies": []'
 hup_pid=$pid
 kill -HUP "$pid"
 t_check "SIGHUP: CORS switched on, same process" wait_for bash -c "curl -sI -H 'Origin: https://viewer.example' $B/objects/cube/cube.s3d | grep -qi '^access-control-allow-origin: https://viewer.example'"
@@ -420,6 +420,9 @@ fetch -H "Origin: https://viewer.example" "$B/objects/cube/cube.s3d"
 t_check "CORS: Vary: Origin" bash -c "grep -qi '^vary: origin' '$tmp/h'"
 fetch -H "Origin: https://evil.example" "$B/objects/cube/cube.s3d"
 t_check "CORS: other origins get no grant" bash -c "! grep -qi '^access-control-allow-origin' '$tmp/h' && grep -qi '^vary: origin' '$tmp/h'"
+curl -s -H "X-Forwarded-For: 203.0.113.10" -o /dev/null "$B/healthz?untrusted"
+sleep 0.2
+t_check "access log: X-Forwarded-For ignored from an untrusted peer" grep -q '^127\.0\.0\.1 - - .*"GET /healthz?untrusted ' "$tmp/access.log"
 echo '{"limits": {"connections": "many"}}' >"$tmp/w3dc.json"
 kill -HUP "$pid"
 sleep 0.3
