@@ -4,6 +4,8 @@
 #include <errno.h>
 #include <inttypes.h>
 #include <limits.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,7 +22,9 @@
 #define NAME_MAX_LEN 64  /* an id or clip name, with its NUL */
 /* A viewer's socket send buffer.  The kernel would otherwise grow it to
  * megabytes (loopback's 64 KiB segments), a per-viewer buffer that hides a
- * slow viewer from the window. */
+ * slow viewer from the window.  Viewer sockets also get TCP_NODELAY: a
+ * frame is a small write, which Nagle would hold until the previous one is
+ * acknowledged, and the viewer delays its ACKs (40 ms on Linux). */
 #define VIEWER_SNDBUF (32 << 10)
 
 /* One frame as published: stored once, shared by the window and the
@@ -406,9 +410,11 @@ static enum MHD_Result handle_get(struct w3dc_live *lv, struct MHD_Connection *c
     v->conn = conn;
     v->need_i = 1;  /* late joiners start at the latest I-frame */
     const union MHD_ConnectionInfo *ci = MHD_get_connection_info(conn, MHD_CONNECTION_INFO_CONNECTION_FD);
-    int sndbuf = VIEWER_SNDBUF;
-    if (ci)  /* a failure leaves the kernel's size, which still works */
+    int sndbuf = VIEWER_SNDBUF, one = 1;
+    if (ci) {  /* a failure leaves the kernel's behaviour, which still works */
         setsockopt(ci->connect_fd, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf);
+        setsockopt(ci->connect_fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    }
     v->next = st->viewers;
     if (st->viewers)
         st->viewers->prev = v;

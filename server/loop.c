@@ -48,6 +48,7 @@ struct server {
     const struct w3dc_config_flags *flags;
     char unix_path[108];
     size_t inflight;      /* requests begun and not completed */
+    int rerun;            /* connections were resumed inside MHD_run */
     int stopping;
 };
 
@@ -98,7 +99,10 @@ static void drive(struct server *s)
         return;
     MHD_run(s->mhd);
     MHD_UNSIGNED_LONG_LONG ms;
-    if (s->mhd && MHD_get_timeout(s->mhd, &ms) == MHD_YES)
+    if (s->rerun) {  /* MHD takes resumed connections up in its next run */
+        s->rerun = 0;
+        uv_timer_start(&s->timer, on_timer, 0, 0);
+    } else if (s->mhd && MHD_get_timeout(s->mhd, &ms) == MHD_YES)
         uv_timer_start(&s->timer, on_timer, ms, 0);
     else
         uv_timer_stop(&s->timer);
@@ -461,10 +465,13 @@ static size_t live_metrics(const void *live, char *out, size_t size)
     return w3dc_live_metrics(live, out, size);
 }
 
-/* Resumed live viewers: MHD picks them up in its next MHD_run. */
+/* Resumed live viewers: MHD picks them up in its next MHD_run, which must
+ * come now, not at MHD's next timeout (drive() would set that after the
+ * MHD_run this is called from). */
 static void kick(void *arg)
 {
     struct server *s = arg;
+    s->rerun = 1;
     uv_timer_start(&s->timer, on_timer, 0, 0);
 }
 
