@@ -7,8 +7,9 @@
  * A request whose answer needs a job is suspended (MHD_suspend_connection)
  * and resumed from the job's completion, which libuv runs on this thread
  * (uv_queue_work's after-work callback, delivered by the loop's own
- * uv_async); resuming writes to MHD's inter-thread channel, which wakes the
- * epoll descriptor, so the next MHD_run dispatches the request again.
+ * uv_async).  In this external-epoll mode the resume does not make MHD's
+ * epoll descriptor readable, so the wake also schedules an MHD_run (a
+ * zero timeout), which dispatches the request again.
  *
  * Shutdown: SIGTERM/SIGINT quiesce MHD (the listening socket is closed,
  * connections stay), and the loop waits until no request is in flight and
