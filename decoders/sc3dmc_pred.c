@@ -10,52 +10,55 @@
 /* The two lists of SC3DMC.md §8.3 kept apart: every parallelogram key
  * (-c-1, b, a) ranks before every neighbour key (w, -1, -1).  Parallelograms
  * rank by larger c, then smaller b = max(a, b), then smaller a; neighbours
- * by smaller w.  Each list keeps its 2 best distinct entries. */
+ * by smaller w.  Each list keeps its 2 best distinct entries; empty slots
+ * hold a key that ranks after every real one and equals none (vertex
+ * indices are below UINT32_MAX), so inserting needs no count. */
 struct para {
     uint32_t c, b, a;
 };
+
+#define PARA_EMPTY ((struct para){0, UINT32_MAX, UINT32_MAX})
 
 static inline int para_before(struct para x, struct para y)
 {
     return x.c != y.c ? x.c > y.c : x.b != y.b ? x.b < y.b : x.a < y.a;
 }
 
-static inline void para_insert(struct para *list, unsigned *n, struct para k)
+static inline int para_same(struct para x, struct para y)
 {
-    if (*n > 0 && list[0].c == k.c && list[0].b == k.b && list[0].a == k.a)
+    return x.c == y.c && x.b == y.b && x.a == y.a;
+}
+
+static inline void para_insert(struct para list[2], struct para k)
+{
+    if (para_same(k, list[0]) || para_same(k, list[1]))
         return;
-    if (*n > 1 && list[1].c == k.c && list[1].b == k.b && list[1].a == k.a)
-        return;
-    if (*n == 0 || para_before(k, list[0])) {
+    if (para_before(k, list[0])) {
         list[1] = list[0];
         list[0] = k;
-        *n += *n < 2;
-    } else if (*n == 1 || para_before(k, list[1])) {
+    } else if (para_before(k, list[1])) {
         list[1] = k;
-        *n = 2;
     }
 }
 
-static inline void neighbour_insert(uint32_t *list, unsigned *n, uint32_t w)
+static inline void neighbour_insert(uint32_t list[2], uint32_t w)
 {
-    if ((*n > 0 && list[0] == w) || (*n > 1 && list[1] == w))
+    if (w == list[0] || w == list[1])
         return;
-    if (*n == 0 || w < list[0]) {
+    if (w < list[0]) {
         list[1] = list[0];
         list[0] = w;
-        *n += *n < 2;
-    } else if (*n == 1 || w < list[1]) {
+    } else if (w < list[1]) {
         list[1] = w;
-        *n = 2;
     }
 }
 
 unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t,
                           struct w3dc__cand out[2])
 {
-    struct para para[2];
-    uint32_t nb[2];
-    unsigned np = 0, nn = 0, n = 0;
+    struct para para[2] = {PARA_EMPTY, PARA_EMPTY};
+    uint32_t nb[2] = {UINT32_MAX, UINT32_MAX};
+    unsigned n = 0;
     if (mode == W3DC_SC3DMC_PRED_NONE)
         return 0;
     /* Triangles with v first have no vertex below v: only the listed
@@ -63,10 +66,10 @@ unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t
     for (uint32_t c = v2t->head[v]; c != W3DC__NONE; c = v2t->next[c]) {
         const uint32_t *t = v2t->tris + 3 * (size_t)(c >> 1);
         uint32_t a = t[0], b = t[2 - (c & 1)];  /* the other two; a < v */
-        neighbour_insert(nb, &nn, a);
+        neighbour_insert(nb, a);
         if (b > v)
             continue;
-        neighbour_insert(nb, &nn, b);
+        neighbour_insert(nb, b);
         if (mode != W3DC_SC3DMC_PRED_PARALLELOGRAM)
             continue;
         /* Triangles across edge (a, b): a < b, so b is never their first
@@ -81,12 +84,12 @@ unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t
             else
                 continue;
             if (third < v)
-                para_insert(para, &np, (struct para){third, b, a});
+                para_insert(para, (struct para){third, b, a});
         }
     }
-    for (unsigned i = 0; i < np; i++, n++)
+    for (unsigned i = 0; i < 2 && para[i].b != UINT32_MAX; i++, n++)
         out[n] = (struct w3dc__cand){-(int64_t)para[i].c - 1, para[i].b, para[i].a};
-    for (unsigned i = 0; i < nn && n < 2; i++, n++)
+    for (unsigned i = 0; i < 2 && nb[i] != UINT32_MAX && n < 2; i++, n++)
         out[n] = (struct w3dc__cand){nb[i], -1, -1};
     return n;
 }
