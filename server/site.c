@@ -661,7 +661,10 @@ static cJSON *build_manifest(const struct w3dc_site *s, const struct w3dc_object
         cJSON *clips = cJSON_AddArrayToObject(js, "clips");
         for (size_t k = 0; k < sh->nclips; k++) {
             size_t before = (size_t)cJSON_GetArraySize(clips);
-            add_resource(s, clips, NULL, o, sh->clips[k].file, decoded, &total);
+            if (add_resource(s, clips, NULL, o, sh->clips[k].file, decoded, &total)) {
+                *missing = sh->clips[k].file;
+                break;
+            }
             cJSON *jc = cJSON_GetArrayItem(clips, (int)before);
             cJSON_AddStringToObject(jc, "name", sh->clips[k].name);
         }
