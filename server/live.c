@@ -60,6 +60,7 @@ struct stream {
     struct frame **ring;          /* window: frames [first_seq, next_seq) */
     uint64_t first_seq, next_seq, last_i;
     int have_i, ended;
+    int lost;                     /* resync failed (memory): frames refused */
     struct viewer *viewers;
     unsigned nviewers;
     FILE *rec;                    /* the recording, or NULL when it failed */
@@ -155,9 +156,10 @@ static void resync(struct stream *st)
         for (uint64_t q = st->last_i; q < st->next_seq && rc == W3DC_BBA_OK; q++)
             rc = w3dc_bba_decode_frame(&st->dec, window_at(st, q)->data, window_at(st, q)->size,
                                        &used, &fr);
-    if (rc != W3DC_BBA_OK)  /* it decoded these bytes before: memory is out */
-        w3dc_log(W3DC_LOG_ERROR, "live %s/%s: resync: %s", st->id, st->clip,
-                 w3dc_bba_strerror(rc));
+    st->lost = rc != W3DC_BBA_OK;  /* it took these bytes before: memory is out */
+    if (st->lost)
+        w3dc_log(W3DC_LOG_ERROR, "live %s/%s: resync: %s (frames are refused until DELETE)",
+                 st->id, st->clip, w3dc_bba_strerror(rc));
 }
 
 static void resume_viewers(struct stream *st)
@@ -517,6 +519,8 @@ static enum MHD_Result add_frames(struct w3dc_live *lv, struct MHD_Connection *c
     unsigned count = 0;
     if (size >= 4 && memcmp(b, "BBA1", 4) == 0)
         return answer(conn, status, 409, "the stream is live: DELETE it before a new header");
+    if (st->lost)
+        return answer(conn, status, 503, "the stream lost its decoder state: DELETE it");
     /* Split by frameSize first: the rate check comes before the decoder
      * changes state. */
     for (size_t off = 0; off < size; count++) {
