@@ -5,6 +5,8 @@
 # per vertex, peak decode memory; ratios at the end of each line.
 # Targets (issue 3): decode throughput >= 1.5x Draco's; decode memory <= output
 # arrays (positions + triangles) + 25%.
+# SC3DMC_BENCH_INSTR=1 also counts the instructions of one decode of each
+# codec under callgrind (minutes, but immune to the load of a shared machine).
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$here")
@@ -30,6 +32,13 @@ if ! c++ -std=c++17 -O2 "$here/draco_bench.cc" -ldraco -o "$out/draco_bench" 2>"
 fi
 
 field() { sed -E "s/.*[ ^]$1=([^ ]*).*/\1/" <<<" $2"; }
+# instructions FUNCTION PROGRAM ARGS...: instructions executed inside FUNCTION.
+instructions() {
+    local fn=$1
+    shift
+    valgrind --tool=callgrind --callgrind-out-file=/dev/null --collect-atstart=no \
+        --toggle-collect="$fn" "$@" 2>&1 >/dev/null | sed -n 's/.*Collected : \([0-9]*\).*/\1/p'
+}
 # verdict VALUE OP TARGET (OP is >= or <=): whether the target is met.
 verdict() { [ "$(echo "$1 $2 $3" | bc -l)" = 1 ] && echo met || echo MISSED; }
 
@@ -62,6 +71,17 @@ for model in bunny dragon; do
                 "$(echo "$(field bytes "$ours") / $(field bytes "$draco")" | bc -l)"
         else
             echo "draco_bench failed or not built: no speed ratio"
+        fi
+        if [ "${SC3DMC_BENCH_INSTR:-0}" = 1 ]; then
+            ci=$(instructions w3dc_sc3dmc_decode "$out/sc3dmc_bench" "$ply" "$bits" 1)
+            di=$(instructions '*DecodeMeshFromBuffer*' "$out/draco_bench" "$out/$model.raw" "$bits" 1)
+            if [ -n "$ci" ] && [ -n "$di" ]; then
+                r=$(echo "$di / $ci" | bc -l)
+                printf '%-8s %4s   decode instructions: sc3dmc %s, draco %s, draco/sc3dmc %.2fx (%s), target >= 1.5\n' \
+                    "$model" "$bits" "$ci" "$di" "$r" "$(verdict "$r" ">=" 1.5)"
+            else
+                echo "instruction count failed (valgrind missing?)"
+            fi
         fi
         printf '%-8s %4s   decode memory: %.2fx the output arrays (%s), target <= 1.25\n' \
             "$model" "$bits" "$mem" "$(verdict "$mem" "<=" 1.25)"
