@@ -233,6 +233,7 @@ cache_lines() { grep -ci cache "$tmp/server.err"; }
 
 mkdir -p "$tmp/cache-full"
 if mount -t tmpfs -o size=64k tmpfs "$tmp/cache-full" 2>/dev/null; then
+    trap 'umount "$tmp/cache-full" 2>/dev/null; srv_cleanup' EXIT
     head -c 60000 /dev/zero >"$tmp/cache-full/filler" 2>/dev/null
     : >"$tmp/server.err"
     srv_start "$tmp/cache-full" || t_fail "server starts on a full cache folder"
