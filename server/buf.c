@@ -1,8 +1,10 @@
 #include "buf.h"
 
+#include <errno.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include <zlib.h>
 
 struct w3dc_buf *w3dc_buf_new(size_t size)
@@ -62,4 +64,19 @@ fail:
     deflateEnd(&z);
     w3dc_buf_unref(out);
     return NULL;
+}
+
+int w3dc_read_full(int fd, void *p, size_t n)
+{
+    unsigned char *at = p;
+    while (n) {
+        ssize_t got = read(fd, at, n);
+        if (got < 0 && errno == EINTR)
+            continue;
+        if (got <= 0)
+            return -1;
+        at += got;
+        n -= (size_t)got;
+    }
+    return 0;
 }

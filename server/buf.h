@@ -29,4 +29,8 @@ void w3dc_buf_unref(struct w3dc_buf *b);
  * or the result is not smaller than b (then the identity is served). */
 struct w3dc_buf *w3dc_buf_gzip(const struct w3dc_buf *b);
 
+/* Reads exactly n bytes from fd into p, retrying on EINTR: 0, or -1 on a
+ * read error or an early end of file. */
+int w3dc_read_full(int fd, void *p, size_t n);
+
 #endif

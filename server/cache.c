@@ -177,20 +177,6 @@ static int key_path(char *out, size_t size, const char *dir, const char *key, co
     return n > 0 && (size_t)n < size ? 0 : -1;
 }
 
-static int read_all(int fd, unsigned char *p, size_t n)
-{
-    while (n) {
-        ssize_t got = read(fd, p, n);
-        if (got < 0 && errno == EINTR)
-            continue;
-        if (got <= 0)
-            return -1;
-        p += got;
-        n -= (size_t)got;
-    }
-    return 0;
-}
-
 struct w3dc_buf *w3dc_disk_cache_read(const char *dir, const char *key)
 {
     char path[2048];
@@ -202,14 +188,14 @@ struct w3dc_buf *w3dc_disk_cache_read(const char *dir, const char *key)
     struct w3dc_buf *b = NULL;
     unsigned char h[DISK_HEADER];
     struct stat st;
-    if (fstat(fd, &st) != 0 || read_all(fd, h, sizeof h) != 0 ||
+    if (fstat(fd, &st) != 0 || w3dc_read_full(fd, h, sizeof h) != 0 ||
         memcmp(h, DISK_MAGIC, 8) != 0 || get32(h + 8) != 1 ||
         get32(h + 24) != crc(h, 24))
         goto corrupt;
     uint64_t size = (uint64_t)get32(h + 12) | (uint64_t)get32(h + 16) << 32;
     if ((uint64_t)st.st_size != size + DISK_HEADER || size > SIZE_MAX)
         goto corrupt;
-    if (!(b = w3dc_buf_new((size_t)size)) || read_all(fd, b->data, b->size) != 0 ||
+    if (!(b = w3dc_buf_new((size_t)size)) || w3dc_read_full(fd, b->data, b->size) != 0 ||
         crc(b->data, b->size) != get32(h + 20))
         goto corrupt;
     close(fd);

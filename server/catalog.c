@@ -65,20 +65,6 @@ static int fail(struct loader *l, const char *fmt, ...)
     return -1;
 }
 
-static int read_whole(int fd, unsigned char *p, size_t n)
-{
-    while (n) {
-        ssize_t got = read(fd, p, n);
-        if (got < 0 && errno == EINTR)
-            continue;
-        if (got <= 0)
-            return -1;
-        p += got;
-        n -= (size_t)got;
-    }
-    return 0;
-}
-
 /* Probes a stream's header: counts for the catalog, a clear error for a
  * stream that is not what its name says. */
 static int probe(struct loader *l, struct w3dc_file *f, const unsigned char *data)
@@ -194,7 +180,7 @@ static int add_file(struct loader *l, const char *name, enum w3dc_kind kind)
         struct w3dc_buf *b = w3dc_buf_new((size_t)f->size);
         if (!b)
             rc = fail(l, "%s: out of memory", name);
-        else if (read_whole(fd, b->data, b->size) != 0)
+        else if (w3dc_read_full(fd, b->data, b->size) != 0)
             rc = fail(l, "%s: read error", name);
         else
             rc = probe(l, f, b->data);
