@@ -19,6 +19,7 @@ const DECODED_FORMATS = { mesh: 'w3dv', skeleton: 'w3ds', clip: 'w3da' };
 // The test hook (tests/browser): state plus a few controls.
 const hook = window.__w3dc = {
     ready: false, path: null, frame: 0, time: 0, clip: null, stats: null, error: null, caps: null,
+    live: null,  // ?live=CLIP: { clip, frames received, connects }
 };
 
 export async function showObject(id, params) {
@@ -53,6 +54,8 @@ class Viewer {
         this.noJsDecoders = params.get('nojsdecoders') === '1';
         this.wantWebGL = params.has('webgl') ? Number(params.get('webgl')) : 2;
         this.palette = params.get('palette') || 'auto';
+        this.liveClip = params.get('live');
+        this.live = null;
         this.canvas = $('canvas');
         this.stats = new Stats($('stats-list'));
         hook.stats = this.stats.values;
@@ -222,6 +225,29 @@ class Viewer {
         setTimeout(() => $('hint').classList.add('faded'), 4000);
         this.last = performance.now();
         requestAnimationFrame(t => this.tick(t));
+        if (this.liveClip) await this.startLive(shapes);
+    }
+
+    // ?live=CLIP: the pose of the skinned shapes follows the live stream
+    // (liveplay.js) instead of the packaged clips, from its first frame on.
+    async startLive(shapes) {
+        const withSkeleton = shapes.find(s => s.skeleton);
+        if (!withSkeleton) throw new LoadError('live clip', 'this object has no skeleton to animate', 'Open it without ?live=.');
+        const { LivePlayer } = await import('./liveplay.js');
+        const url = `/live/${encodeURIComponent(this.id)}/${encodeURIComponent(this.liveClip)}`;
+        const live = new LivePlayer(url, withSkeleton.skeleton.url, () => {
+            hook.live.frames = live.frames;
+            hook.live.connects = live.connects;
+            $('clock').textContent = `LIVE · ${live.frames}`;
+            this.dirty = true;
+        });
+        this.live = live;
+        hook.live = { clip: this.liveClip, frames: 0, connects: 0 };
+        $('controls').hidden = false;
+        $('scrub').hidden = true;
+        $('clip').replaceChildren(new Option(`${this.liveClip} (live)`, ''));
+        $('clock').textContent = 'LIVE';
+        await live.run();
     }
 
     // Decodes one shape's streams: in the Worker when there is one (either
@@ -323,6 +349,8 @@ class Viewer {
         let frame = 0;
         this.palettes = shapes.map(s => {
             if (!s.skin) return null;
+            if (this.live && this.live.locals && this.live.boneCount === s.skin.boneCount)
+                return s.skin.pose(this.live.locals, 0);
             const clip = this.clipOf(s);
             const at = clip ? clipPosition(clip, this.time) : { frame: 0, alpha: 0 };
             if (clip) frame = at.frame;
@@ -346,7 +374,7 @@ class Viewer {
             this.time = (this.time + dt * this.speed) % d;
             this.dirty = true;
         }
-        if (d > 0) {
+        if (d > 0 && !this.live) {
             $('scrub').value = String(Math.round((this.time / d) * 1000));
             $('clock').textContent = `${this.time.toFixed(2)} s`;
         }

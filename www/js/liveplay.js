@@ -1,0 +1,72 @@
+// Plays a live clip (docs/HTTP.md "Streaming") on an object's skeleton:
+// each frame from liveFrames goes through a decoders/pose.js Clip, and the
+// latest key pose becomes local matrices in the layout the viewer's Skin
+// takes (skin.js), so the palette is made as for a packaged clip.
+//
+// BBA frames address bones by boneID and start from the ANM fields, so
+// the raw ANM skeleton is fetched here even when the viewer got it decoded
+// (W3DS); its bone order is the W3DS one (both are the ANM file order).
+import { liveFrames } from './live.js';
+import { parse } from './decoders/anm.js';
+import { FRAME_I } from './decoders/bba.js';
+import { skeleton, Clip, localMatrix, POSE_STRIDE } from './decoders/pose.js';
+import { fetchBytes } from './fetch.js';
+
+const RETRY_MIN_MS = 250, RETRY_MAX_MS = 4000;
+
+export class LivePlayer {
+    /**
+     * url: the live stream; skeletonUrl: the object's ANM (a ?repr=decoded
+     * suffix is dropped); onFrame() is called after each frame is applied.
+     * Call run() to start; it returns when stop() is called.
+     */
+    constructor(url, skeletonUrl, onFrame) {
+        this.url = url;
+        this.skeletonUrl = skeletonUrl.replace(/[?&]repr=decoded$/, '');
+        this.onFrame = onFrame;
+        this.frames = 0;        // frames received over every connection
+        this.connects = 0;
+        this.locals = null;     // Float32Array, 16 per bone: the latest pose
+        this.abort = new AbortController();
+    }
+
+    async run() {
+        const got = await fetchBytes(this.skeletonUrl, 0, () => {}, 'live skeleton');
+        this.skel = skeleton(parse(new Uint8Array(got.buffer)));
+        this.boneCount = this.skel.boneCount;
+        const pose = new Float64Array(this.boneCount * POSE_STRIDE);
+        let retry = RETRY_MIN_MS;
+        while (!this.abort.signal.aborted) {
+            // A connection (re)starts at the server's latest I-frame, which
+            // resets the pose (BBA.md §5.4): a fresh Clip per I-frame keeps
+            // only the keys since it, not the whole broadcast.
+            let clip = null;
+            try {
+                this.connects++;
+                for await (const { header, frame } of liveFrames(this.url, { signal: this.abort.signal })) {
+                    if (frame.skipped) continue;
+                    if (!clip || frame.type === FRAME_I) clip = new Clip(this.skel, header);
+                    clip.addFrame(frame);
+                    clip.sample(clip.numFrames - 1, pose);
+                    const locals = new Float32Array(16 * this.boneCount);
+                    for (let b = 0; b < this.boneCount; b++) localMatrix(pose, b, locals.subarray(16 * b, 16 * b + 16));
+                    this.locals = locals;
+                    this.frames++;
+                    retry = RETRY_MIN_MS;
+                    this.onFrame();
+                }
+            } catch (e) {
+                if (this.abort.signal.aborted) break;
+                console.warn('w3dc: live stream', this.url, 'dropped:', e.message);
+            }
+            // Ended or dropped: the stream may come back (a publisher
+            // restarting), so keep asking, less and less often.
+            await new Promise(r => setTimeout(r, retry));
+            retry = Math.min(RETRY_MAX_MS, 2 * retry);
+        }
+    }
+
+    stop() {
+        this.abort.abort();
+    }
+}
