@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Suite "browser": the viewer in headless Chromium (SwiftShader GPU) against
 # the real w3dc-server, with packages built by `w3dc pack` from
-# ../shared/content in a temporary folder.  Cases: tests/browser/viewer.mjs.
+# ../shared/content in a temporary folder.  Cases: tests/browser/viewer.mjs,
+# and live clips (a `w3dc live` publisher): tests/browser/live.mjs.
 # Screenshots go to build/test-logs/browser/.
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
@@ -52,7 +53,8 @@ fi
 [ -n "$objects" ] || finish
 
 port=$(t_free_port)
-(cd "$root" && exec "$W3DC_BIN/w3dc-server" --listen "127.0.0.1:$port" --content "$work/content" \
+live_token=browser-live-token
+(cd "$root" && W3DC_LIVE_TOKEN=$live_token exec "$W3DC_BIN/w3dc-server" --listen "127.0.0.1:$port" --content "$work/content" \
     --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
 server_pid=$!
 for _ in $(seq 1 100); do
@@ -72,15 +74,26 @@ if "$W3DC_BIN/w3dc" pose --help >/dev/null 2>&1; then
     pose="\"$W3DC_BIN/w3dc\" pose \"$work/content/\$1/\$1.json\" --time \"\$2\""
 fi
 
-out=$work/viewer.out
-W3DC_URL="http://127.0.0.1:$port" W3DC_SHOTS=$shots W3DC_OBJECTS=$objects W3DC_POSE=$pose \
-    node "$here/viewer.mjs" 2>&1 | tee "$out"
-rc=${PIPESTATUS[0]}
-t__p=$((t__p + $(grep -c '^ok ' "$out")))
-t__f=$((t__f + $(grep -c '^FAIL ' "$out")))
-t__s=$((t__s + $(grep -c '^skip ' "$out")))
-if [ "$rc" -ne 0 ] && ! grep -q '^FAIL ' "$out"; then
-    t_fail "browser: viewer.mjs exited abnormally"
+# cases SCRIPT [ENV=VALUE...]: runs node SCRIPT and counts its ok/FAIL/skip lines.
+cases() {
+    local script=$1 out=$work/$1.out rc
+    shift
+    env "$@" node "$here/$script" 2>&1 | tee "$out"
+    rc=${PIPESTATUS[0]}
+    t__p=$((t__p + $(grep -c '^ok ' "$out")))
+    t__f=$((t__f + $(grep -c '^FAIL ' "$out")))
+    t__s=$((t__s + $(grep -c '^skip ' "$out")))
+    if [ "$rc" -ne 0 ] && ! grep -q '^FAIL ' "$out"; then
+        t_fail "browser: $script exited abnormally"
+    fi
+}
+cases viewer.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_SHOTS="$shots" W3DC_OBJECTS="$objects" W3DC_POSE="$pose"
+# Live clips (live.mjs): a `w3dc live` publisher on this server.
+if [ -f "$work/content/CesiumMan/CesiumMan.json" ]; then
+    cases live.mjs W3DC_URL="http://127.0.0.1:$port" W3DC="$W3DC_BIN/w3dc" W3DC_LIVE_TOKEN=$live_token \
+        W3DC_PACKAGE="$work/content/CesiumMan/CesiumMan.json"
+else
+    t_skip "browser live: no CesiumMan package"
 fi
 if grep -qiE 'AddressSanitizer|runtime error' "$work/server.log"; then
     t_fail "browser: the server log shows a sanitizer report"
