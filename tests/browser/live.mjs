@@ -22,7 +22,10 @@ const FLAGS = ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-s
                '--no-first-run', '--disable-quic'];
 
 const out = line => process.stdout.write(line + '\n');
-const check = (name, cond, why) => out(cond ? `ok   ${name}` : `FAIL ${name}: ${why}`);
+const check = (name, cond, why) => {
+    out(cond ? `ok   ${name}` : `FAIL ${name}: ${why}`);
+    if (!cond) process.exitCode = 1;
+};
 const sleep = ms => new Promise(r => setTimeout(r, ms));
 
 // Polls fn (async, returning a value or null) until it gives a value.

@@ -18,7 +18,8 @@ export class LivePlayer {
     /**
      * url: the live stream; skeletonUrl: the object's ANM (a ?repr=decoded
      * suffix is dropped); onFrame() is called after each frame is applied.
-     * Call run() to start; it returns when stop() is called.
+     * run() plays for the page's lifetime; it throws only when the skeleton
+     * does not load or parse (AnmError).
      */
     constructor(url, skeletonUrl, onFrame) {
         this.url = url;
@@ -27,7 +28,6 @@ export class LivePlayer {
         this.frames = 0;        // frames received over every connection
         this.connects = 0;
         this.locals = null;     // Float32Array, 16 per bone: the latest pose
-        this.abort = new AbortController();
     }
 
     async run() {
@@ -35,20 +35,20 @@ export class LivePlayer {
         this.skel = skeleton(parse(new Uint8Array(got.buffer)));
         this.boneCount = this.skel.boneCount;
         const pose = new Float64Array(this.boneCount * POSE_STRIDE);
+        const locals = new Float32Array(16 * this.boneCount);
         let retry = RETRY_MIN_MS;
-        while (!this.abort.signal.aborted) {
+        for (;;) {
             // A connection (re)starts at the server's latest I-frame, which
             // resets the pose (BBA.md §5.4): a fresh Clip per I-frame keeps
             // only the keys since it, not the whole broadcast.
             let clip = null;
             try {
                 this.connects++;
-                for await (const { header, frame } of liveFrames(this.url, { signal: this.abort.signal })) {
+                for await (const { header, frame } of liveFrames(this.url)) {
                     if (frame.skipped) continue;
                     if (!clip || frame.type === FRAME_I) clip = new Clip(this.skel, header);
                     clip.addFrame(frame);
                     clip.sample(clip.numFrames - 1, pose);
-                    const locals = new Float32Array(16 * this.boneCount);
                     for (let b = 0; b < this.boneCount; b++) localMatrix(pose, b, locals.subarray(16 * b, 16 * b + 16));
                     this.locals = locals;
                     this.frames++;
@@ -56,7 +56,6 @@ export class LivePlayer {
                     this.onFrame();
                 }
             } catch (e) {
-                if (this.abort.signal.aborted) break;
                 console.warn('w3dc: live stream', this.url, 'dropped:', e.message);
             }
             // Ended or dropped: the stream may come back (a publisher
@@ -64,9 +63,5 @@ export class LivePlayer {
             await new Promise(r => setTimeout(r, retry));
             retry = Math.min(RETRY_MAX_MS, 2 * retry);
         }
-    }
-
-    stop() {
-        this.abort.abort();
     }
 }
