@@ -30,6 +30,14 @@ line=$(printf 'GET /healthz HTTP/1.1\r\n\r\n' | timeout 5 curl -s telnet://127.0
 t_check "F5: HTTP/1.1 without Host refused with 400 (got '$line')" test "${line:9:3}" = 400
 srv_stop
 
+# F6: an SC3DMC integer attribute array with the surface-normal
+# prediction (mode 6) gets its cube-face symbols written into the third
+# slot of each element, past the end of an array of dimension < 3
+# (decoders/sc3dmc_decode.c, decode_array).  Seen by ASan: run this with
+# a sanitize build's W3DC_BIN (a release replay may pass silently).
+t_check "F6: the mode-6 integer attribute stream replays clean" \
+    "$W3DC_BIN/replay_sc3dmc" "$here/inputs/f6_surf_normals_int_attribute.s3d"
+
 t_summary findings
     exit 0
 fi
@@ -51,6 +59,14 @@ srv_start
 line=$(printf 'GET /healthz HTTP/1.1\r\n\r\n' | timeout 5 curl -s telnet://127.0.0.1:$port 2>/dev/null | head -n 1 | tr -d '\r')
 t_check "F5: HTTP/1.1 without Host refused with 400 (got '$line')" test "${line:9:3}" = 400
 srv_stop
+
+# F6: an SC3DMC integer attribute array with the surface-normal
+# prediction (mode 6) gets its cube-face symbols written into the third
+# slot of each element, past the end of an array of dimension < 3
+# (decoders/sc3dmc_decode.c, decode_array).  Seen by ASan: run this with
+# a sanitize build's W3DC_BIN (a release replay may pass silently).
+t_check "F6: the mode-6 integer attribute stream replays clean" \
+    "$W3DC_BIN/replay_sc3dmc" "$here/inputs/f6_surf_normals_int_attribute.s3d"
 
 t_summary findings; exit 1; }
 
@@ -91,5 +107,13 @@ srv_start
 line=$(printf 'GET /healthz HTTP/1.1\r\n\r\n' | timeout 5 curl -s telnet://127.0.0.1:$port 2>/dev/null | head -n 1 | tr -d '\r')
 t_check "F5: HTTP/1.1 without Host refused with 400 (got '$line')" test "${line:9:3}" = 400
 srv_stop
+
+# F6: an SC3DMC integer attribute array with the surface-normal
+# prediction (mode 6) gets its cube-face symbols written into the third
+# slot of each element, past the end of an array of dimension < 3
+# (decoders/sc3dmc_decode.c, decode_array).  Seen by ASan: run this with
+# a sanitize build's W3DC_BIN (a release replay may pass silently).
+t_check "F6: the mode-6 integer attribute stream replays clean" \
+    "$W3DC_BIN/replay_sc3dmc" "$here/inputs/f6_surf_normals_int_attribute.s3d"
 
 t_summary findings
