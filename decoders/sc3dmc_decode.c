@@ -410,7 +410,7 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
         w3dc__data_model_init(s.vals, s.M + 2);
         w3dc__data_model_init(s.pred, 3);
     }
-    if (mode == W3DC_SC3DMC_PRED_SURF_NORMALS) {
+    if (a->is_normal && mode == W3DC_SC3DMC_PRED_SURF_NORMALS) {
         /* Cube-face symbols, stored in the third slot of each normal. */
         struct w3dc__data_model *faces = &d->conn.models[2];
         if (!s.ascii)

@@ -105,6 +105,11 @@ enum w3dc_target_result w3dc_http_parse_target(struct w3dc_request *req,
         if (stop > p) {
             if (req->nargs == W3DC_HTTP_MAX_ARGS)
                 return W3DC_TARGET_TOO_MANY_ARGS;
+            /* A name and a value take at most the argument's bytes and two
+             * NULs (decoding only shrinks): an argument without '=' gains a
+             * byte, so many of them could outgrow the buffer. */
+            if ((size_t)(req->query + sizeof req->query - out) < (size_t)(stop - p) + 2)
+                return W3DC_TARGET_TOO_LONG;
             const char *eq = memchr(p, '=', (size_t)(stop - p));
             char *name = out;
             if ((r = decode(p, eq ? eq : stop, name, 0)) != W3DC_TARGET_OK)

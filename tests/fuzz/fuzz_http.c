@@ -41,7 +41,7 @@ static void check_etag(const char *header, const char *etag)
     /* An ETag as the server makes it: quoted, no separator inside. */
     if (n < 2 || n > 64 || etag[0] != '"' || etag[n - 1] != '"' || strpbrk(etag + 1, "\", ") != etag + n - 1)
         return;
-    char list[256];
+    char list[1200]; /* "W/" or a header under 128 bytes, ", ", an ETag of 64 */
     if (!w3dc_http_etag_match(etag, etag))
         abort();
     snprintf(list, sizeof list, "W/%s", etag);
