@@ -178,6 +178,7 @@ PY
 status_of() { set -- $1; echo "${2:-none}"; }
 for c in \
     "414|b'GET /' + b'a' * 100000 + b' HTTP/1.1\r\nHost: x\r\n\r\n'" \
+    "414|b'GET /?' + b'&'.join([b'a' * 63] * 15 + [b'a' * 61]) + b' HTTP/1.1\r\nHost: x\r\n\r\n'" \
     "431|b'GET /healthz HTTP/1.1\r\nHost: x\r\n' + b''.join(b'X-%d: %s\r\n' % (i, b'v' * 50) for i in range(1000)) + b'\r\n'" \
     "431|b'GET /healthz HTTP/1.1\r\nHost: x\r\nX-Big: ' + b'b' * 200000 + b'\r\n\r\n'" \
     "close|b'\x16\x03\x01\x02\x00\x01\x00\x01\xfc\x03\x03' + bytes(range(256)) * 4" \
