@@ -1,4 +1,4 @@
-# Small synthetic content for the server suites (integration, nginx):
+# Small synthetic content for the server suites (integration, nginx, load, faults):
 # meshes as SC3DMC-RAW text for `w3dc encode`, and packages that name them.
 # Source it; W3DC must be the w3dc binary.
 

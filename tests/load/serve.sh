@@ -5,6 +5,7 @@
 : "${W3DC_BIN:=$root/build/bin}"
 SERVER=${W3DC_SERVER:-$W3DC_BIN/w3dc-server}
 W3DC=$W3DC_BIN/w3dc
+. "$root/tests/integration/content.sh"
 
 # True when the binaries and tools are there; else says what is missing.
 srv_have() {
@@ -23,21 +24,7 @@ trap srv_cleanup EXIT
 
 # srv_grid N OUT.s3d: an N x N grid of quads ((N+1)^2 vertices), encoded.
 srv_grid() {
-    python3 - "$1" >"$tmp/grid.raw.txt" <<'PY'
-import sys
-n = int(sys.argv[1]); v = n + 1
-print("SC3DMC-RAW 1\nncoord %d\nnnormal 0\nntri %d\nnfloat 0\nnint 0\nindexbuffer 0\ncoords" % (v * v, 2 * n * n))
-for j in range(v):
-    for i in range(v):
-        print("%d %d %g" % (i, j, ((i * 7 + j * 13) % 17) / 4.0))
-print("triangles")
-for j in range(n):
-    for i in range(n):
-        a = j * v + i
-        print(a, a + 1, a + v + 1)
-        print(a, a + v + 1, a + v)
-print("end")
-PY
+    grid_raw "$1" >"$tmp/grid.raw.txt"
     "$W3DC" encode "$tmp/grid.raw.txt" -o "$2" >/dev/null
 }
 
