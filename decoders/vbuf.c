@@ -231,7 +231,7 @@ static int mesh_read_attr(const unsigned char *p, size_t size, const unsigned ch
     uint32_t offset = get_u32(e + 4), length = get_u32(e + 8);
     uint64_t unit = type == W3DC_VBUF_GL_FLOAT ? 4 : type == W3DC_VBUF_GL_UNSIGNED_SHORT ? 2 : 1;
     const void *at = p + offset;
-    if (sem <= *last || sem >= SEM_COUNT || e[1] != components[sem])
+    if (sem <= *last || sem >= SEM_COUNT || e[1] != components[sem] || get_u32(e + 12) != 0)
         return W3DC_VBUF_BAD_FIELD;
     if ((sem == SEM_JOINTS) != (type != W3DC_VBUF_GL_FLOAT) ||
         (sem == SEM_JOINTS && type != W3DC_VBUF_GL_UNSIGNED_BYTE &&
@@ -294,7 +294,8 @@ int w3dc_vbuf_mesh_read(const void *data, size_t size, struct w3dc_vbuf_mesh *m)
     m->submeshes = (const void *)(p + sub_at);
     for (uint32_t i = 0; i < m->submesh_count; i++) {
         const struct w3dc_vbuf_submesh *s = &m->submeshes[i];
-        if (s->first_index > m->index_count || s->index_count > m->index_count - s->first_index)
+        if (s->first_index > m->index_count || s->index_count > m->index_count - s->first_index ||
+            s->reserved != 0)
             return W3DC_VBUF_BAD_FIELD;
     }
     if (m->index_size == 2)

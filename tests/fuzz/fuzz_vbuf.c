@@ -37,17 +37,6 @@ static void *room(size_t size)
     return out;
 }
 
-/* The sub-mesh tables without their reserved words: the reader hands a
- * nonzero one through, the writer writes 0 (docs/RELIABILITY.md, V1). */
-static int same_submeshes(const struct w3dc_vbuf_mesh *a, const struct w3dc_vbuf_mesh *b)
-{
-    for (uint32_t i = 0; i < a->submesh_count; i++)
-        if (a->submeshes[i].material != b->submeshes[i].material ||
-            a->submeshes[i].first_index != b->submeshes[i].first_index ||
-            a->submeshes[i].index_count != b->submeshes[i].index_count)
-            return 0;
-    return 1;
-}
 
 static void check_mesh(const void *data, size_t size)
 {
@@ -83,7 +72,7 @@ static void check_mesh(const void *data, size_t size)
         !same(m.joints16, m2.joints16, m.joints16 ? nv : 0, 8) ||
         !same(isz == 2 ? (const void *)m.indices16 : (const void *)m.indices32,
               isz == 2 ? (const void *)m2.indices16 : (const void *)m2.indices32, ni, isz) ||
-        !same_submeshes(&m, &m2))
+        !same(m.submeshes, m2.submeshes, m.submesh_count, sizeof *m.submeshes))
         abort();
     free(out);
 }

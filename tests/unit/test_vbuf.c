@@ -140,8 +140,17 @@ TEST(vbuf_mesh_damage)
     buf[20] = 3; /* index size */
     ASSERT_EQ_INT(w3dc_vbuf_mesh_read(buf, size, &r), W3DC_VBUF_BAD_FIELD);
     buf[20] = 2;
+    unsigned char offset = buf[64 + 4];
     buf[64 + 4] = 8; /* the position array's offset, misaligned */
     ASSERT_EQ_INT(w3dc_vbuf_mesh_read(buf, size, &r), W3DC_VBUF_BAD_LAYOUT);
+    buf[64 + 4] = offset;
+    ASSERT_EQ_INT(w3dc_vbuf_mesh_read(buf, size, &r), W3DC_VBUF_OK);
+    buf[64 + 12] = 1; /* the position entry's reserved word */
+    ASSERT_EQ_INT(w3dc_vbuf_mesh_read(buf, size, &r), W3DC_VBUF_BAD_FIELD);
+    buf[64 + 12] = 0;
+    buf[64 + 16 * 5 + 12] = 1; /* the first sub-mesh's reserved word (docs/RELIABILITY.md, V1) */
+    ASSERT_EQ_INT(w3dc_vbuf_mesh_read(buf, size, &r), W3DC_VBUF_BAD_FIELD);
+    buf[64 + 16 * 5 + 12] = 0;
     for (size_t i = 0; i < 64 + 16 * 7; i++)
         for (int bit = 0; bit < 8; bit++) {
             unsigned char *copy = malloc(size);

@@ -119,6 +119,7 @@ export function readMesh(input) {
         (sem === JOINTS_0 && type !== GL_UNSIGNED_BYTE && type !== GL_UNSIGNED_SHORT))
       fail('BAD_FIELD', `attribute ${i}: component type 0x${type.toString(16)}`);
     if (length !== m.vertexCount * comps * unit) fail('BAD_FIELD', `attribute ${i}: length ${length}`);
+    if (dv.getUint32(e + 12, true) !== 0) fail('BAD_FIELD', `attribute ${i}: reserved word is not 0`);
     if (!regionOk(size, offset, length)) fail('BAD_LAYOUT', `attribute ${i} at ${offset}`);
     last = sem;
     const count = m.vertexCount * comps;
@@ -137,6 +138,7 @@ export function readMesh(input) {
     const s = { material: dv.getUint32(e, true), firstIndex: dv.getUint32(e + 4, true), indexCount: dv.getUint32(e + 8, true) };
     if (s.firstIndex > m.indexCount || s.indexCount > m.indexCount - s.firstIndex)
       fail('BAD_FIELD', `sub-mesh ${i}: indices ${s.firstIndex}+${s.indexCount}`);
+    if (dv.getUint32(e + 12, true) !== 0) fail('BAD_FIELD', `sub-mesh ${i}: reserved word is not 0`);
     m.submeshes.push(s);
   }
   m.indices = view(m.indexSize === 2 ? Uint16Array : Uint32Array, bytes, idxAt, m.indexCount);
