@@ -5,8 +5,9 @@
 #     the values bba_ref.py decodes (both coding modes);
 #   - `w3dc decode` refuses corrupt streams with exit 1, a message and no dump;
 #   - CesiumMan end to end: `w3dc pack` -> .s3d/.anm/.bba -> `w3dc pose`
-#     matches an independent glTF skinning of the source (gltf_skin.py) at
-#     several times, looping included; a wrong time must not match.
+#     matches an independent glTF skinning of the source (the pack suite's
+#     tests/pack/reference.py) at several times, looping included; a wrong
+#     time must not match.
 # The C-level cross-checks (bit-exact values, both directions) are the unit
 # tests bba_python_cross and pose_cesium_man_end_to_end.
 set -u
@@ -78,10 +79,17 @@ read -r fps_num fps_den < <(sed -n 's/^frame_rate //p' "$tmp/cm.dump")
 # 12-bit positions over the 1.8 m figure: 0.4 mm per axis; the animation
 # adds well under 1 mm (pose_cesium_man_end_to_end bounds it).
 tol=0.002
-pose_matches() { # NAME TIME GLTF_TIME [OPTIONS...]
-    local name=$1 t=$2 ref=$3; shift 3
+reference=$here/../pack/reference.py
+# pose_matches NAME TIME GLTF_TIME [OPTIONS...]: `w3dc pose` at TIME and the
+# glTF's first clip at GLTF_TIME are the same point set within tol (both ways:
+# the orders differ); NAME.cmp says the largest distance.
+pose_matches() {
+    local name=$1 t=$2 ref=$3 worst diag; shift 3
     "$w3dc" pose "$pkg" --time "$t" "$@" >"$tmp/$name.txt" 2>"$tmp/$name.err" &&
-        python3 "$here/gltf_skin.py" compare "$gltf" "$ref" "$tmp/$name.txt" "$tol" >"$tmp/$name.cmp"
+        python3 "$reference" skin "$gltf" clip0 "$ref" >"$tmp/$name.ref" &&
+        read -r worst diag < <(python3 "$reference" distance "$tmp/$name.txt" "$tmp/$name.ref") || return 2
+    echo "$(wc -l <"$tmp/$name.txt") vertices, largest distance $worst (tolerance $tol)" >"$tmp/$name.cmp"
+    python3 -c "import sys; sys.exit(0 if $worst <= $tol else 1)"
 }
 for t in 0 0.5 1.3 2.0; do
     if pose_matches "t$t" "$t" "$t" --clamp; then
