@@ -2,22 +2,24 @@
 
 #include <inttypes.h>
 #include <stdarg.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <string.h>
 #include <time.h>
 
-static enum w3dc_log_level threshold = W3DC_LOG_INFO;
+/* Atomic: pool threads log (poster warnings) while a reload may set it. */
+static atomic_int threshold = W3DC_LOG_INFO;
 static FILE *access_file;
 
 void w3dc_log_set_level(enum w3dc_log_level level)
 {
-    threshold = level;
+    atomic_store(&threshold, (int)level);
 }
 
 void w3dc_log(enum w3dc_log_level level, const char *fmt, ...)
 {
     static const char *const names[] = {"error", "warn", "info", "debug"};
-    if (level > threshold)
+    if ((int)level > atomic_load(&threshold))
         return;
     char stamp[32];
     time_t now = time(NULL);

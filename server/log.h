@@ -3,7 +3,8 @@
  *
  *   ADDR - - [14/Dec/2026:05:00:00 +0000] "GET /x HTTP/1.1" 200 123 "REF" "UA" 0.001
  *
- * Loop thread only (the access log is line-buffered stdio). */
+ * w3dc_log is safe on any thread (one fprintf per line); the access log is
+ * loop thread only (line-buffered stdio). */
 #ifndef W3DC_LOG_H
 #define W3DC_LOG_H
 

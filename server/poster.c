@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "log.h"
 #include "render.h"
 
 /* Idle contexts; at most one per pool thread ever exists, since each job
@@ -44,6 +45,13 @@ void w3dc_poster_shutdown(void)
     pthread_mutex_unlock(&pool_lock);
 }
 
+/* A scene loader warning (a texture that does not decode, ...): the poster
+ * is still drawn, without what failed, and the operator learns why. */
+static void warn_poster(void *package_path, const char *message)
+{
+    w3dc_log(W3DC_LOG_WARN, "poster of %s: %s", (const char *)package_path, message);
+}
+
 int w3dc_poster_render(const char *package_path, const struct w3dc_poster_params *p,
                        struct w3dc_buf **out, char *msg, size_t msgsize)
 {
@@ -51,7 +59,7 @@ int w3dc_poster_render(const char *package_path, const struct w3dc_poster_params
     struct w3dc_render_scene *scene = NULL;
     struct w3dc_sc3dmc_limits limits = W3DC_SC3DMC_LIMITS_DEFAULT;
     limits.max_vertices = p->max_vertices;
-    struct w3dc_render_load_options opt = {NULL, NULL, &limits, 0};
+    struct w3dc_render_load_options opt = {warn_poster, (void *)package_path, &limits, 0};
     *out = NULL;
     if (w3dc_render_scene_load_file(package_path, &opt, &scene, &err) != 0) {
         snprintf(msg, msgsize, "poster: %s", err.message[0] ? err.message : w3dc_render_strerror(err.result));

@@ -306,6 +306,17 @@ fetch "$B/objects/cube/poster.png?w=5000"
 t_check "poster: sizes are bounded (400)" test "$code" = 400 -a "$(json "d['error']['message']")" = "w: expected an integer in 16..2048"
 fetch "$B/objects/cube/poster.png?w=64&h=48&t=abc"
 t_check "poster: a bad time is a 400" test "$code" = 400
+# The cube names skin.png, which is random bytes: the poster above was drawn
+# without it, and the server says why.
+t_check "poster: a corrupt texture is a logged warning, not a failure" \
+    grep -q "warn: poster of .*cube.json: texture skin.png: .*drawn without it" "$tmp/server.err"
+# 16 posters of 16 sizes at once, with /healthz and a raw file answered
+# meanwhile (tests/integration/posters.py; it prints the latencies).
+python3 "$here/posters.py" "$B" grid grid.s3d >"$tmp/posters.out" 2>&1
+posters_rc=$?
+sed 's/^/    /' "$tmp/posters.out"
+t_check "poster: 16 at once, each a PNG of its size, /healthz and a raw file answered meanwhile" \
+    test "$posters_rc" = 0
 
 # ---- the capability choice ---------------------------------------------------------------
 
