@@ -5,7 +5,7 @@
 // C printf("%.9g") for a float32 value (exact decimal digits, ties to even,
 // %g's choice between fixed and exponent notation, trailing zeros removed).
 export function g9(x) {
-  if (Number.isNaN(x)) return 'nan';
+  if (Number.isNaN(x)) return nanText(x);
   if (x === Infinity) return 'inf';
   if (x === -Infinity) return '-inf';
   if (x === 0) return Object.is(x, -0) ? '-0' : '0';
@@ -28,13 +28,20 @@ export function g9(x) {
     s = `${m}e${e < 0 ? '-' : '+'}${String(Math.abs(e)).padStart(2, '0')}`;
   } else if (e >= 0) {
     s = digits.slice(0, e + 1) + '.' + digits.slice(e + 1);
-    s = s.replace(/\.?0+$/, '');
-    if (s === '') s = '0';
+    s = s.replace(/0+$/, '').replace(/\.$/, '');
   } else {
     s = '0.' + '0'.repeat(-e - 1) + digits;
     s = s.replace(/0+$/, '');
   }
   return neg ? '-' + s : s;
+}
+
+// glibc prints a NaN whose sign bit is set as -nan; JS keeps that bit
+// through Float32Array reads and arithmetic, so the dump can say it too.
+const signBits = new DataView(new ArrayBuffer(8));
+function nanText(x) {
+  signBits.setFloat64(0, x);
+  return signBits.getUint8(0) & 0x80 ? '-nan' : 'nan';
 }
 
 // True when a is exactly halfway between two 9-digit decimals: its exact
