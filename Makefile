@@ -95,7 +95,10 @@ $(UNIT_TESTS): $(call obj,$(UNIT_SRC)) $(ALL_LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
-# Corpus replay (make test): each fuzz target with a plain main.
+# Corpus replay (make test): each fuzz target with a plain main.  The
+# targets' objects are reached only through these pattern rules; keep them,
+# or every make would rebuild the replays.
+.SECONDARY: $(patsubst %,$(BUILD)/obj/tests/fuzz/fuzz_%.o,$(FUZZ_NAMES)) $(call obj,tests/fuzz/replay.c)
 $(BIN)/replay_%: $(BUILD)/obj/tests/fuzz/fuzz_%.o $(call obj,tests/fuzz/replay.c) $(ALL_LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
