@@ -28,6 +28,7 @@ enum w3dc_method { W3DC_METHOD_GET, W3DC_METHOD_HEAD, W3DC_METHOD_OTHER };
 struct w3dc_request {
     enum w3dc_method method;
     const char *method_name;
+    int lacks_host;  /* HTTP/1.1 (or later) without a Host header */
     char path[W3DC_HTTP_MAX_PATH];  /* percent-decoded, checked */
     size_t nargs;
     struct { char *name, *value; } args[W3DC_HTTP_MAX_ARGS];

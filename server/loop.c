@@ -212,7 +212,10 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     struct request *rq = *req_cls;
     if (!rq)
         return MHD_NO;
-    if (w3dc_live_owns(rq->target)) {
+    /* HTTP/1.0 needs no Host; later versions do (RFC 9112 §3.2), and the
+     * site refuses them without one, live routes included. */
+    rq->req.lacks_host = strcmp(version, MHD_HTTP_VERSION_1_0) != 0 && !header(conn, "Host");
+    if (w3dc_live_owns(rq->target) && !rq->req.lacks_host) {
         rq->req.method_name = method;
         rq->version = version;
         rq->state.route = "live";

@@ -939,7 +939,10 @@ int w3dc_site_dispatch(struct w3dc_site *s, struct w3dc_request *req, const char
     const struct route *route = NULL;
     int status;
     enum w3dc_target_result t = w3dc_http_parse_target(req, target);
-    if (t != W3DC_TARGET_OK)
+    if (req->lacks_host) {  /* RFC 9112 §3.2: a server MUST answer 400 */
+        status = w3dc_reply_error(r, 400, "an HTTP/1.1 request needs a Host header");
+        w3dc_reply_header(r, "Connection", "close");  /* a client that broken gets no more */
+    } else if (t != W3DC_TARGET_OK)
         status = w3dc_reply_error(r, w3dc_target_status(t), "%s", w3dc_target_strerror(t));
     else if (!(route = find_route(req->path, &c.rest)))
         status = w3dc_reply_error(r, 404, "no such resource");

@@ -194,6 +194,14 @@ for c in \
         bash -c "[ '$got' = '$want' ] || { [ '$want' != 414 -a '$want' != 431 -a '$want' != 505 ] && [ '$got' -ge 400 ] 2>/dev/null && [ '$got' -lt 500 ]; } || [ '$want/$got' = close/none ]"
 done
 t_check "hostile requests: still serving" curl -sf -m 5 -o /dev/null "$B/healthz"
+# RFC 9112 §3.2: an HTTP/1.1 request without Host is a 400, on every route;
+# HTTP/1.0 has no Host requirement.
+for t in /healthz /live/grid/clip; do
+    line=$(raw "b'GET $t HTTP/1.1\r\n\r\n'")
+    t_check "HTTP/1.1 without Host: 400 on $t, got '$line'" test "$(status_of "$line")" = 400
+done
+line=$(raw "b'GET /healthz HTTP/1.0\r\n\r\n'")
+t_check "HTTP/1.0 without Host: served, got '$line'" test "$(status_of "$line")" = 200
 
 for m in TRACE CONNECT PROPFIND PUT DELETE FOO; do
     fetch -X "$m" "$B/objects/grid/grid.s3d"
