@@ -66,3 +66,37 @@ export function throwsCode(assert, fn, what) {
   assert.equal(typeof err.code, 'string', `${what}: error without code: ${err && err.stack}`);
   return err;
 }
+
+// Same-width unsigned integers over a typed array's bytes: elements
+// compare by their bits (a float's -0, NaN payloads).
+function bitsOf(a) {
+  const U = { 1: Uint8Array, 2: Uint16Array, 4: Uint32Array, 8: BigUint64Array }[a.BYTES_PER_ELEMENT];
+  return new U(a.buffer, a.byteOffset, a.length);
+}
+
+function showElement(a, i) {
+  if (i >= a.length) return '(none: past the end)';
+  if (!(a instanceof Float32Array || a instanceof Float64Array)) return String(a[i]);
+  const hex = bitsOf(a)[i].toString(16).padStart(2 * a.BYTES_PER_ELEMENT, '0');
+  return `${a[i]} (0x${hex})`;
+}
+
+/** Asserts that typed arrays a (the JS path) and b (the server path) are
+ * the same type, length and bits; null only together.  A difference names
+ * what, the first differing index, both values and how many differ. */
+export function sameBits(assert, a, b, what) {
+  if (!a || !b) return assert.equal(a, b, `${what}: present on one path only`);
+  assert.equal(a.constructor.name, b.constructor.name, `${what}: element type`);
+  const x = bitsOf(a), y = bitsOf(b), n = Math.min(a.length, b.length);
+  let first = -1, count = 0;
+  for (let i = 0; i < n; i++) {
+    if (x[i] !== y[i]) {
+      if (first < 0) first = i;
+      count++;
+    }
+  }
+  if (first < 0 && a.length === b.length) return;
+  if (first < 0) first = n;
+  assert.fail(`${what}: ${count} of ${n} elements differ${a.length !== b.length ? `, lengths ${a.length} vs ${b.length}` : ''}; ` +
+              `first at index ${first}: JS ${showElement(a, first)}, server ${showElement(b, first)}`);
+}
