@@ -426,7 +426,9 @@ int w3dc_vbuf_animation_read(const void *data, size_t size, struct w3dc_vbuf_ani
     at = get_u32(p + 28);
     if (a->fps_num == 0 || a->fps_den == 0)
         return W3DC_VBUF_BAD_FIELD;
-    if (!region_ok(size, at, (uint64_t)a->frame_count * a->bone_count * 64))
+    /* Two u32 counts: their product fits in 64 bits, times 64 it may not. */
+    uint64_t matrices = (uint64_t)a->frame_count * a->bone_count;
+    if (matrices > size / 64 || !region_ok(size, at, matrices * 64))
         return W3DC_VBUF_BAD_LAYOUT;
     a->local = (const void *)(p + at);
     return W3DC_VBUF_OK;

@@ -210,5 +210,9 @@ TEST(vbuf_animation_round_trip)
                   W3DC_VBUF_BAD_MAGIC);
     memcpy(buf + 16, &(uint32_t){1000}, 4); /* more bones than the data holds */
     ASSERT_EQ_INT(w3dc_vbuf_animation_read(buf, size, &r), W3DC_VBUF_BAD_LAYOUT);
+    /* frames x bones x 64 bytes is 2^70: it wrapped to 0 and passed (fuzz_vbuf) */
+    memcpy(buf + 12, &(uint32_t){0xa0000000u}, 4);
+    memcpy(buf + 16, &(uint32_t){0xa0000000u}, 4);
+    ASSERT_EQ_INT(w3dc_vbuf_animation_read(buf, size, &r), W3DC_VBUF_BAD_LAYOUT);
     free(buf);
 }
