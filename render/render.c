@@ -83,9 +83,9 @@ static const char model_vs[] =
  * ambientIntensity * diffuse * ambient light + per light (diffuse * N.L +
  * specular * (N.H)^(shininess * 128)); an RGB texture replaces the diffuse
  * colour (§4.14.3); alpha = 1 - transparency, times the texture's.  Lit in
- * linear space with a key and a fill light that follow the camera and a
- * sky/ground hemisphere as the ambient light, then a filmic curve and the
- * sRGB gamma.  Unlike the viewer, back faces are told by their winding (the
+ * linear space with a key and a fill light that follow the camera, a
+ * sky/ground hemisphere as the ambient light and the viewer's faint rim of
+ * sky light, then a filmic curve and the sRGB gamma.  Unlike the viewer, back faces are told by their winding (the
  * packer keeps glTF's counter-clockwise fronts), not by the normal, so a
  * reversed normal shows. */
 static const char model_fs[] =
@@ -126,8 +126,10 @@ static const char model_fs[] =
     "    }\n"
     "    if (alpha < 0.01) discard;\n"
     "    vec3 hemi = mix(GROUND, SKY, 0.5 + 0.5 * n.y);\n"
+    "    float rim = pow(1.0 - max(dot(n, v), 0.0), 3.0) * 0.35;\n"
     "    vec3 c = linear(u_emissive) + kd * hemi * max(u_ambient, 0.05)\n"
-    "           + light(n, v, u_key_dir, KEY, kd) + light(n, v, u_fill_dir, FILL, kd);\n"
+    "           + light(n, v, u_key_dir, KEY, kd) + light(n, v, u_fill_dir, FILL, kd)\n"
+    "           + SKY * rim * (0.25 + 0.75 * kd);\n"
     "    gl_FragColor = vec4(tonemap(c), alpha);\n"
     "}\n";
 
@@ -151,7 +153,9 @@ static const char backdrop_fs[] =
     "}\n";
 
 /* The ground under the model: a disc at the bottom of the box, fading out,
- * with a soft contact shadow the size of the model's footprint. */
+ * with a soft contact shadow the size of the model's footprint and the
+ * viewer's grid, its lines one output pixel wide (u_samples samples a
+ * pixel side), premultiplied: shadow darkens, lines lighten. */
 static const char ground_vs[] =
     "#version 120\n"
     "attribute vec2 a_corner;\n"
@@ -166,13 +170,16 @@ static const char ground_vs[] =
     "}\n";
 static const char ground_fs[] =
     "#version 120\n"
-    "uniform float u_extent;\n"
+    "uniform float u_extent, u_cell, u_samples;\n"
     "uniform vec2 u_shadow;\n"
     "varying vec2 v_plane;\n"
     "void main() {\n"
     "    float fade = 1.0 - smoothstep(0.25, 1.0, length(v_plane) / u_extent);\n"
     "    vec2 q = v_plane / max(u_shadow * 1.35, vec2(1e-6));\n"
-    "    gl_FragColor = vec4(0.0, 0.0, 0.0, exp(-2.2 * dot(q, q)) * 0.55 * fade);\n"
+    "    float shadow = exp(-2.2 * dot(q, q)) * 0.55;\n"
+    "    vec2 g = abs(fract(v_plane / u_cell - 0.5) - 0.5) / (fwidth(v_plane / u_cell) * u_samples);\n"
+    "    float a = (1.0 - clamp(min(g.x, g.y), 0.0, 1.0)) * 0.10 * fade;\n"
+    "    gl_FragColor = vec4(vec3(0.62, 0.70, 0.85) * a, clamp(a + shadow * fade, 0.0, 1.0));\n"
     "}\n";
 
 enum { ATTR_POSITION, ATTR_NORMAL, ATTR_TEXCOORD };
@@ -189,7 +196,7 @@ struct backdrop_program {
 };
 struct ground_program {
     GLuint id;
-    GLint view_projection, centre, extent, shadow;
+    GLint view_projection, centre, extent, shadow, cell, samples;
 };
 
 struct w3dc_render_context {
@@ -297,6 +304,8 @@ static int build_programs(struct w3dc_render_context *ctx, char *msg, size_t msg
     LOCATE(&ctx->ground, centre, "u_centre");
     LOCATE(&ctx->ground, extent, "u_extent");
     LOCATE(&ctx->ground, shadow, "u_shadow");
+    LOCATE(&ctx->ground, cell, "u_cell");
+    LOCATE(&ctx->ground, samples, "u_samples");
 #undef LOCATE
     return 0;
 }
@@ -475,7 +484,9 @@ static void cross3(const float a[3], const float b[3], float out[3])
 
 /* A perspective camera orbiting the box centre (vertical field of view 30°)
  * at the nearest distance where all eight corners of the box fit in the
- * image with a 12% margin: a product shot, not a bounding-sphere fit. */
+ * image with a 12% margin: a product shot, not a bounding-sphere fit.  The
+ * viewer frames its home view the same way (www/js/camera.js
+ * posterDistance; tests/browser/viewer.mjs compares the two pictures). */
 static struct camera frame(const float lo[3], const float hi[3], float yaw_deg, float pitch_deg,
                            float aspect)
 {
@@ -550,9 +561,11 @@ static void draw_backdrop(const struct backdrop_program *p, float aspect)
 }
 
 /* The ground at the bottom of the posed box, 2.5 times the model's largest
- * side across; blended over the backdrop, under the model, without depth. */
+ * side across, grid cells of the power of ten nearest an eighth of that
+ * (www/js/renderer.js drawGround); blended over the backdrop, under the
+ * model, without depth. */
 static void draw_ground(const struct ground_program *p, const struct camera *cam,
-                        const float lo[3], const float hi[3])
+                        const float lo[3], const float hi[3], uint32_t samples)
 {
     float size[3] = {hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]};
     float extent = 2.5f * fmaxf(size[0], fmaxf(size[1], size[2]));
@@ -561,8 +574,10 @@ static void draw_ground(const struct ground_program *p, const struct camera *cam
     glUniform3f(p->centre, (lo[0] + hi[0]) / 2, lo[1], (lo[2] + hi[2]) / 2);
     glUniform1f(p->extent, extent);
     glUniform2f(p->shadow, size[0] / 2, size[2] / 2);
+    glUniform1f(p->cell, powf(10.0f, roundf(log10f(extent / 8))));
+    glUniform1f(p->samples, (float)samples);
     glEnable(GL_BLEND);
-    glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+    glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
     glVertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 0, quad);
     glEnableVertexAttribArray(0);
     glDrawArrays(GL_TRIANGLE_STRIP, 0, 4);
@@ -745,7 +760,7 @@ int w3dc_render_pixels(struct w3dc_render_context *ctx, const struct w3dc_render
     glViewport(0, 0, (GLsizei)sw, (GLsizei)sh);
     glClear(GL_DEPTH_BUFFER_BIT);
     draw_backdrop(&ctx->backdrop, (float)params->width / (float)params->height);
-    draw_ground(&ctx->ground, &cam, lo, hi);
+    draw_ground(&ctx->ground, &cam, lo, hi, ss);
 
     glEnable(GL_DEPTH_TEST);
     glUseProgram(ctx->model.id);

@@ -18,15 +18,16 @@
  * clip's first frame, the clip loops), placed by each shape's transform,
  * seen by a perspective camera that orbits the centre of the posed bounding
  * box at yaw/pitch (the viewer's convention) from where the box's corners
- * just fit; lit like the viewer (www/js/shaders.js: key and fill lights that
- * follow the camera, a sky/ground hemisphere as ambient light, a filmic
+ * just fit (the viewer's home view: www/js/camera.js); lit like the viewer
+ * (www/js/shaders.js: key and fill lights that follow the camera, a
+ * sky/ground hemisphere as ambient light, a rim of sky light, a filmic
  * curve) with the VRML material of each sub-mesh (ISO/IEC 14772-1 §4.14:
  * diffuse, emissive, specular, ambientIntensity, shininess, transparency;
  * an RGB texture replaces the diffuse colour), transparent sub-meshes
  * blended after the opaque ones; over the viewer's gradient backdrop with a
- * soft contact shadow; 3x3 supersampled up to 512 px, 2x2 above, then
- * box-filtered.  Deterministic: the same scene and params give the same
- * pixels on the same Mesa build.
+ * soft contact shadow and its ground grid; 3x3 supersampled up to 512 px,
+ * 2x2 above, then box-filtered.  Deterministic: the same scene and params
+ * give the same pixels on the same Mesa build.
  *
  * Server use (a libuv thread pool):
  *   at startup or first use       w3dc_render_scene_load_file() per object
@@ -80,6 +81,11 @@ struct w3dc_render_error {
     int result;
     char message[256];
 };
+
+/* The version of the pictures: bumped whenever the same scene and params
+ * give other pixels, since the server's poster cache key holds it
+ * (server/site.c).  2: the viewer's rim light and ground grid. */
+#define W3DC_RENDER_VERSION 2
 
 /* Image sizes, each side (pixels). */
 #define W3DC_RENDER_MIN_SIZE 16

@@ -17,6 +17,7 @@
 #include "log.h"
 #include "policy.h"
 #include "poster.h"
+#include "render.h"
 #include "repr.h"
 
 #define MAX_FAILURES 64
@@ -803,7 +804,7 @@ static int serve_poster(struct ctx *c, const struct w3dc_object *o)
             mtime = o->files[i].mtime;
     }
     char key[KEY_MAX], variant[48];
-    snprintf(variant, sizeof variant, "png1-%dx%d-%d", (int)w, (int)h, (int)t);
+    snprintf(variant, sizeof variant, "png%d-%dx%d-%d", W3DC_RENDER_VERSION, (int)w, (int)h, (int)t);
     snprintf(key, sizeof key, "%016" PRIx64 "-%.40s", hash, variant);
     struct w3dc_buf *png = NULL, *none = NULL;
     int status = find_form(s, key, "poster.png", c->state, c->r, &png, &none);

@@ -1,7 +1,8 @@
 // A minimal PNG reader for the screenshots Chromium writes (8-bit RGB or
-// RGBA, not interlaced): { width, height, data: RGBA Uint8Array }.
+// RGBA, not interlaced): { width, height, data: RGBA Uint8Array }; a
+// writer of such images, and the comparisons the browser cases use.
 
-import { inflateSync } from 'node:zlib';
+import { crc32, deflateSync, inflateSync } from 'node:zlib';
 
 export function readPng(buf) {
     if (buf.readUInt32BE(0) !== 0x89504e47) throw new Error('not a PNG');
@@ -65,4 +66,77 @@ export function diffImages(a, b, threshold = 48) {
         if (d > threshold) differing++;
     }
     return { fraction: differing / n, mean: sum / (3 * n) };
+}
+
+// An RGBA image as an 8-bit RGBA PNG.
+export function writePng({ width, height, data }) {
+    const chunk = (name, body) => {
+        const head = Buffer.alloc(8);
+        head.writeUInt32BE(body.length, 0);
+        head.write(name, 4, 'latin1');
+        const crc = Buffer.alloc(4);
+        crc.writeUInt32BE(crc32(Buffer.concat([head.subarray(4), body])), 0);
+        return Buffer.concat([head, body, crc]);
+    };
+    const ihdr = Buffer.alloc(13);
+    ihdr.writeUInt32BE(width, 0);
+    ihdr.writeUInt32BE(height, 4);
+    ihdr[8] = 8;  // bit depth
+    ihdr[9] = 6;  // RGBA
+    const raw = Buffer.alloc((width * 4 + 1) * height);
+    for (let y = 0; y < height; y++)
+        Buffer.from(data.buffer, data.byteOffset + y * width * 4, width * 4).copy(raw, y * (width * 4 + 1) + 1);
+    return Buffer.concat([Buffer.from([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a]), chunk('IHDR', ihdr),
+                          chunk('IDAT', deflateSync(raw)), chunk('IEND', Buffer.alloc(0))]);
+}
+
+// Composites a pixel's RGB over an opaque background (both images are
+// compared as what they show on it).
+const over = (d, i, c, bg) => (d[4 * i + c] * d[4 * i + 3] + bg[c] * (255 - d[4 * i + 3])) / 255;
+
+// Compares two images of the same size on RGB after compositing over bg:
+// the mean absolute difference per channel (0..255); the fraction of pixels
+// whose largest channel difference exceeds `tolerance`; and the worst
+// block: the largest mean difference over the block x block squares (laid
+// every block / 2 pixels), which a missing or misplaced part shows even
+// when it is small in the whole image.  With `sheet`, also returns a
+// comparison image: a, b and their difference side by side (the difference
+// amplified 4x, red where over the tolerance).
+export function compareImages(a, b, tolerance, { sheet = false, bg = [0, 0, 0], block = 16 } = {}) {
+    if (a.width !== b.width || a.height !== b.height) throw new Error('images differ in size');
+    const { width, height } = a, n = width * height;
+    const out = sheet ? new Uint8Array(n * 3 * 4) : null;
+    const pixel = new Float64Array(n);  // summed channel difference
+    let sum = 0, exceeding = 0;
+    for (let i = 0; i < n; i++) {
+        let worst = 0;
+        const x = i % width, y = (i - x) / width, row = y * width * 3;
+        for (let c = 0; c < 3; c++) {
+            const pa = over(a.data, i, c, bg), pb = over(b.data, i, c, bg), d = Math.abs(pa - pb);
+            pixel[i] += d;
+            worst = Math.max(worst, d);
+            if (out) {
+                out[4 * (row + x) + c] = pa;
+                out[4 * (row + width + x) + c] = pb;
+                out[4 * (row + 2 * width + x) + c] = Math.min(255, 4 * d);
+            }
+        }
+        sum += pixel[i];
+        if (worst > tolerance) {
+            exceeding++;
+            if (out) out.set([255, 0, 0], 4 * (row + 2 * width + x));
+        }
+        if (out) for (const k of [0, 1, 2]) out[4 * (row + k * width + x) + 3] = 255;
+    }
+    let worstBlock = 0;
+    const step = Math.max(1, block >> 1);
+    for (let by = 0; by + block <= height; by += step)
+        for (let bx = 0; bx + block <= width; bx += step) {
+            let s = 0;
+            for (let y = by; y < by + block; y++)
+                for (let x = bx; x < bx + block; x++) s += pixel[y * width + x];
+            worstBlock = Math.max(worstBlock, s / (3 * block * block));
+        }
+    return { mean: sum / (3 * n), fraction: exceeding / n, worstBlock,
+             sheet: out && { width: width * 3, height, data: out } };
 }

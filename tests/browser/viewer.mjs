@@ -12,7 +12,7 @@ import { writeFileSync, mkdtempSync, rmSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { readPng, diffImages } from './png.mjs';
+import { readPng, writePng, diffImages, compareImages } from './png.mjs';
 
 const BASE = process.env.W3DC_URL;
 const SHOTS = process.env.W3DC_SHOTS;
@@ -277,6 +277,86 @@ async function testFallbacks(context) {
     }
 }
 
+// The viewer put at the poster's camera (__w3dc.posterView: the pose at t,
+// framed by its box with the framing www/js/camera.js shares with
+// render/render.c) against GET poster.png of the same size and time,
+// compared on RGB (both are opaque).  What still differs is what the two
+// renderers do differently: 3x3 supersampling against SwiftShader's 4x
+// MSAA at edges, texture filtering, two-sided lighting by winding against
+// by normal.  The bounds (docs/HTTP.md "poster.png" gives the measured
+// figures): the mean difference, the pixels off by more than
+// POSTER_TOLERANCE in a channel, and the worst 16 x 16 block (a missing
+// part: the truck without its two wheel shapes measured 26.6 there against
+// at most 10.8 for a right view).  Negative controls from the same page:
+// the viewer at another time (skinned) or yaw (static) than the poster must
+// fail the same bounds.
+const POSTER_SIZE = { width: 320, height: 240 };
+const POSTER_TOLERANCE = 32, POSTER_MAX_MEAN = 1.5, POSTER_MAX_OFF = 0.01, POSTER_MAX_BLOCK = 16;
+async function testPosterMatch(context) {
+    const skinned = OBJECTS.find(o => o.kind === 'skinned'), still = OBJECTS.find(o => o.kind === 'static');
+    const { width, height } = POSTER_SIZE;
+    const verdict = (a, b) => {
+        const d = compareImages(a, b, POSTER_TOLERANCE, { sheet: true });
+        d.passes = d.mean <= POSTER_MAX_MEAN && d.fraction <= POSTER_MAX_OFF && d.worstBlock <= POSTER_MAX_BLOCK;
+        d.text = `mean ${d.mean.toFixed(2)}, ${(100 * d.fraction).toFixed(2)}% of pixels off by > ${POSTER_TOLERANCE}, ` +
+                 `worst 16x16 block ${d.worstBlock.toFixed(1)} ` +
+                 `(bounds ${POSTER_MAX_MEAN}, ${100 * POSTER_MAX_OFF}%, ${POSTER_MAX_BLOCK})`;
+        return d;
+    };
+    const keep = (name, d) => {
+        const path = join(SHOTS, `${name}.png`);
+        writeFileSync(path, writePng(d.sheet));
+        return path;
+    };
+    for (const [o, cases, kind] of [[skinned, [[0, 30], [1, 30]], 'skinned'], [still, [[0, 30], [0, 40]], 'static']]) {
+        if (!o) {
+            skip(`the viewer at the poster camera draws the poster (${kind})`, `no ${kind} object was packed`);
+            continue;
+        }
+        const { page, state } = await open(context, `/?object=${encodeURIComponent(o.id)}&decode=client`);
+        if (!state.ready) {
+            fail(`${o.id}: viewer at the poster camera`, `not ready: ${JSON.stringify(state.error)}`);
+            await page.close();
+            continue;
+        }
+        await page.evaluate(({ width, height }) => {
+            const c = document.getElementById('canvas');
+            c.style.setProperty('width', `${width}px`, 'important');
+            c.style.setProperty('height', `${height}px`, 'important');
+        }, POSTER_SIZE);
+        const views = [], posters = [];
+        for (const [t, yaw] of cases) {
+            await page.evaluate(([t, yaw]) => __w3dc.posterView(t, yaw), [t, yaw]);
+            views.push(await canvasShot(page, `${o.id}-posterview-t${t}-yaw${yaw}`));
+            const res = await fetch(`${BASE}/objects/${encodeURIComponent(o.id)}/poster.png?w=${width}&h=${height}&t=${t * 1000}`);
+            const png = Buffer.from(await res.arrayBuffer());
+            writeFileSync(join(SHOTS, `${o.id}-poster-t${t}.png`), png);
+            posters.push(res.status === 200 ? readPng(png) : null);
+        }
+        for (let i = 0; i < cases.length; i++) {
+            const [t, yaw] = cases[i], name = `${o.id}: the viewer at the poster camera (t ${t} s, yaw ${yaw}°) draws the poster`;
+            if (yaw !== 30) continue;  // the server's posters are at yaw 30: the off-yaw view is a control
+            const v = views[i], p = posters[i];
+            if (!p || v.width !== width || v.height !== height) {
+                fail(name, `poster ${p ? 'read' : 'not 200'}, canvas ${v.width}x${v.height} for ${width}x${height}`);
+                continue;
+            }
+            const d = verdict(v, p);
+            if (d.passes) pass(`${name}: ${d.text}`);
+            else fail(name, `${d.text}; comparison (viewer | poster | difference): ${keep(`${o.id}-poster-compare-t${t}`, d)}`);
+        }
+        // The control: the second view against the first poster (another
+        // time for the skinned object, another yaw for the static one).
+        if (views[1] && posters[0] && views[1].width === width && views[1].height === height) {
+            const [t, yaw] = cases[1], d = verdict(views[1], posters[0]);
+            const name = `${o.id}: negative control: the viewer at t ${t} s, yaw ${yaw}° does not pass as the poster at t ${cases[0][0]} s, yaw ${cases[0][1]}°`;
+            if (!d.passes) pass(`${name}: ${d.text}`);
+            else fail(name, `${d.text}; comparison: ${keep(`${o.id}-poster-control`, d)}`);
+        }
+        await page.close();
+    }
+}
+
 async function testPoster() {
     const skinned = OBJECTS.find(o => o.kind === 'skinned') || OBJECTS[0];
     const poster = await fetch(`${BASE}/objects/${encodeURIComponent(skinned.id)}/poster.png?w=64&h=64`, { method: 'HEAD' });
@@ -303,6 +383,7 @@ try {
     await testCatalog(b.context);
     await testPaths(b.context);
     await testFallbacks(b.context);
+    await testPosterMatch(b.context);
 } catch (e) {
     fail('browser run', e.stack || e.message);
 } finally {

@@ -6,6 +6,38 @@
 import { lookAt, perspective } from './mat4.js';
 
 const MIN_PITCH = -1.5, MAX_PITCH = 1.5;
+const DEG = Math.PI / 180;
+
+// The framing the viewer shares with the poster renderer (render/render.c
+// frame(), docs/HTTP.md "poster.png"): a vertical field of view of 30°, the
+// camera orbiting the centre of the box at yaw (about +Y, from +Z towards
+// +X) and pitch (elevation), at the nearest distance where all eight
+// corners of the box fit the image of this aspect with a 12% margin, and
+// no nearer than 1.01 box radii.  The home view is the poster's default
+// (yaw 30°, pitch 12°, render.h W3DC_RENDER_PARAMS_DEFAULT), so the poster
+// shown while loading and the first frame drawn agree.
+export const POSTER_FOVY = 30 * DEG, POSTER_YAW = 30 * DEG, POSTER_PITCH = 12 * DEG;
+const POSTER_MARGIN = 1.12;
+
+export function posterDistance(min, max, yaw, pitch, fovy, aspect) {
+    const ty = Math.tan(fovy / 2), tx = ty * aspect;
+    const centre = [0, 1, 2].map(i => (min[i] + max[i]) / 2);
+    const radius = Math.hypot(max[0] - min[0], max[1] - min[1], max[2] - min[2]) / 2 || 1;
+    const back = [Math.cos(pitch) * Math.sin(yaw), Math.sin(pitch), Math.cos(pitch) * Math.cos(yaw)];
+    const r = Math.hypot(back[2], back[0]) || 1;
+    const right = [back[2] / r, 0, -back[0] / r];  // up × back, normalised
+    const up = [back[1] * right[2] - back[2] * right[1], back[2] * right[0] - back[0] * right[2],
+                back[0] * right[1] - back[1] * right[0]];  // back × right
+    let dist = 0;
+    for (let i = 0; i < 8; i++) {
+        const p = [0, 1, 2].map(c => ((i >> c) & 1 ? max[c] : min[c]) - centre[c]);
+        const dot = a => p[0] * a[0] + p[1] * a[1] + p[2] * a[2];
+        const z = dot(back);
+        dist = Math.max(dist, z + POSTER_MARGIN * Math.abs(dot(right)) / tx,
+                        z + POSTER_MARGIN * Math.abs(dot(up)) / ty);
+    }
+    return Math.max(dist, 1.01 * radius);
+}
 
 export class OrbitCamera {
     constructor(element, onChange) {
@@ -16,8 +48,11 @@ export class OrbitCamera {
         this.pitch = 0.25;
         this.distance = 3;
         this.radius = 1;
-        this.fovy = 40 * Math.PI / 180;
+        this.fovy = POSTER_FOVY;
         this.home = null;
+        this.box = null;
+        this.fitted = false;  // at the home distance, refitted when the aspect changes
+        this.aspect = 1;
         this.view = new Float32Array(16);
         this.proj = new Float32Array(16);
         this.eye = [0, 0, 0];
@@ -25,34 +60,40 @@ export class OrbitCamera {
         this.listen();
     }
 
-    // Frames a bounding box: target at its centre, distance such that the
-    // bounding sphere fits the narrower field of view with a margin.
-    frame(min, max) {
-        this.target = [0, 1, 2].map(i => (min[i] + max[i]) / 2);
+    // Frames a bounding box as the poster does (posterDistance), from yaw
+    // and pitch (radians; the poster's defaults unless given): the home view.
+    frame(min, max, yaw = POSTER_YAW, pitch = POSTER_PITCH) {
+        this.box = { min: [...min], max: [...max] };
         this.radius = Math.max(1e-6, Math.hypot(max[0] - min[0], max[1] - min[1], max[2] - min[2]) / 2);
-        this.distance = this.radius / Math.sin(this.fovy / 2) * 1.25;
-        this.yaw = 0.55;
-        this.pitch = 0.2;
-        this.home = { target: [...this.target], distance: this.distance };
-        this.changed();
+        this.home = { target: [0, 1, 2].map(i => (min[i] + max[i]) / 2), yaw, pitch };
+        const h = this.element.clientHeight;
+        if (h) this.aspect = this.element.clientWidth / h;
+        this.reset();
     }
 
     reset() {
         if (!this.home) return;
         this.target = [...this.home.target];
-        this.distance = this.home.distance;
-        this.yaw = 0.55;
-        this.pitch = 0.2;
+        this.yaw = this.home.yaw;
+        this.pitch = this.home.pitch;
+        this.fit(this.aspect);
         this.changed();
+    }
+
+    fit(aspect) {
+        this.aspect = aspect;
+        this.distance = posterDistance(this.box.min, this.box.max, this.yaw, this.pitch, this.fovy, aspect);
+        this.fitted = true;
     }
 
     // Computes view and projection for a viewport of aspect w/h; the near
     // and far planes follow the distance so depth precision stays good.
     update(aspect) {
-        // A portrait viewport narrows the horizontal field: widen the
-        // distance so the model still fits across.
-        const fit = aspect < 1 ? 1 / aspect : 1;
-        const d = this.distance * fit;
+        // Untouched since framed: the home distance follows the viewport's
+        // aspect (a portrait one narrows the horizontal field).
+        if (this.fitted && aspect !== this.aspect) this.fit(aspect);
+        this.aspect = aspect;
+        const d = this.distance;
         const cp = Math.cos(this.pitch);
         this.eye = [
             this.target[0] + d * cp * Math.sin(this.yaw),
@@ -69,6 +110,7 @@ export class OrbitCamera {
     }
 
     orbit(dx, dy) {
+        this.fitted = false;
         const h = this.element.clientHeight || 1;
         this.yaw -= dx / h * Math.PI;
         this.pitch = Math.min(MAX_PITCH, Math.max(MIN_PITCH, this.pitch + dy / h * Math.PI));
@@ -77,6 +119,7 @@ export class OrbitCamera {
 
     // Moves the target in the view plane by a screen-space delta.
     pan(dx, dy) {
+        this.fitted = false;
         const h = this.element.clientHeight || 1;
         const s = 2 * this.distance * Math.tan(this.fovy / 2) / h;
         const v = this.view;  // rows of the rotation: camera right and up
@@ -86,6 +129,7 @@ export class OrbitCamera {
     }
 
     zoom(factor) {
+        this.fitted = false;
         const r = this.radius;
         this.distance = Math.min(r * 40, Math.max(r * 0.05, this.distance * factor));
         this.changed();

@@ -35,6 +35,23 @@ export async function showObject(id, params) {
         return { frame: hook.frame, time: hook.time };
     };
     hook.play = () => view.setPlaying(true);
+    // Pauses and draws what GET /objects/{id}/poster.png?t= shows (render.h):
+    // the pose at t seconds, framed and grounded by the box of that pose, at
+    // yaw and pitch (degrees; the poster's 30 and 12 by default).
+    hook.posterView = (t, yaw = 30, pitch = 12) => {
+        hook.seek(t);
+        const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity];
+        view.scene.shapes.forEach((s, i) => {
+            const p = view.skinnedPositions(i);
+            for (let v = 0; v < p.length; v++) {
+                min[v % 3] = Math.min(min[v % 3], p[v]);
+                max[v % 3] = Math.max(max[v % 3], p[v]);
+            }
+        });
+        view.scene.bounds = { min, max };
+        view.camera.frame(min, max, yaw * Math.PI / 180, pitch * Math.PI / 180);
+        view.renderFrame();
+    };
     // Draws without the model (background and ground only) or with it.
     hook.setModelVisible = on => {
         view.scene.hidden = !on;
