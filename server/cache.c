@@ -213,8 +213,11 @@ static int write_all(int fd, const unsigned char *p, size_t n)
         ssize_t put = write(fd, p, n);
         if (put < 0 && errno == EINTR)
             continue;
-        if (put <= 0)
+        if (put <= 0) {
+            if (put == 0)
+                errno = EIO;  /* write(2) gave no reason */
             return -1;
+        }
         p += put;
         n -= (size_t)put;
     }
@@ -224,15 +227,19 @@ static int write_all(int fd, const unsigned char *p, size_t n)
 int w3dc_disk_cache_write(const char *dir, const char *key, const struct w3dc_buf *b)
 {
     char path[2048], tmp[2100];
-    if (!dir || !*dir || key_path(path, sizeof path, dir, key, ""))
+    if (!dir || !*dir || key_path(path, sizeof path, dir, key, "")) {
+        errno = ENAMETOOLONG;
         return -1;
+    }
     /* The temporary name is unique per process and thread so that two
      * instances sharing the folder never write the same file. */
     static _Atomic unsigned counter;
     char suffix[64];
     snprintf(suffix, sizeof suffix, ".tmp.%ld.%u", (long)getpid(), counter++);
-    if (key_path(tmp, sizeof tmp, dir, key, suffix))
+    if (key_path(tmp, sizeof tmp, dir, key, suffix)) {
+        errno = ENAMETOOLONG;
         return -1;
+    }
     unsigned char h[DISK_HEADER] = DISK_MAGIC;
     put32(h + 8, 1);
     put32(h + 12, (uint32_t)b->size);
@@ -242,10 +249,18 @@ int w3dc_disk_cache_write(const char *dir, const char *key, const struct w3dc_bu
     int fd = open(tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
     if (fd < 0)
         return -1;
-    int rc = write_all(fd, h, sizeof h) | write_all(fd, b->data, b->size);
-    rc |= close(fd);
-    if (rc == 0 && rename(tmp, path) == 0)
+    int ok = write_all(fd, h, sizeof h) == 0 && write_all(fd, b->data, b->size) == 0;
+    if (ok)
+        ok = close(fd) == 0 && rename(tmp, path) == 0;
+    else {
+        int write_errno = errno;
+        close(fd);
+        errno = write_errno;
+    }
+    if (ok)
         return 0;
+    int why = errno;
     unlink(tmp);
+    errno = why;  /* the reason of the write, close or rename (ENOSPC, EROFS...) */
     return -1;
 }

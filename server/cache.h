@@ -48,7 +48,8 @@ void w3dc_cache_stats(const struct w3dc_cache *c, struct w3dc_cache_stats *out);
 /* The payload stored under key in dir, or NULL when there is none or the
  * file fails its check (then the file is removed). */
 struct w3dc_buf *w3dc_disk_cache_read(const char *dir, const char *key);
-/* Writes b under key (temporary file, fsync-free rename).  Returns 0 or -1. */
+/* Writes b under key (temporary file, fsync-free rename).  Returns 0, or -1
+ * with errno set to the reason. */
 int w3dc_disk_cache_write(const char *dir, const char *key, const struct w3dc_buf *b);
 
 #endif

@@ -44,6 +44,7 @@ struct outcome {
     struct w3dc_buf *identity, *gzip;
     double seconds;
     int disk_hit, disk_written;
+    int disk_error;  /* errno of a failed disk cache write, else 0 */
 };
 
 /* What a decoded form weighs, remembered after it left the memory cache so
@@ -71,6 +72,7 @@ struct w3dc_site {
     size_t nsizes;
     struct failure failures[MAX_FAILURES];
     size_t nfailures;
+    int disk_error_logged;  /* the last disk cache write error logged */
     /* /api/objects without and with ?all=1; rebuilt when stale */
     struct w3dc_buf *listing[2], *listing_gz[2];
     char listing_etag[2][48];
@@ -193,6 +195,16 @@ static struct w3dc_buf *read_file(const char *path, uint64_t size, time_t mtime)
     return b;
 }
 
+/* On a pool thread: b into the disk cache under key.  A failure's errno is
+ * kept for decode_done, which logs it. */
+static int disk_store(struct outcome *o, const char *key, const struct w3dc_buf *b)
+{
+    if (w3dc_disk_cache_write(o->cache_dir, key, b) == 0)
+        return 0;
+    o->disk_error = errno ? errno : EIO;
+    return -1;
+}
+
 /* On a pool thread: the disk cache, else read, decode, compress, store. */
 static void decode_work(void *arg)
 {
@@ -211,7 +223,7 @@ static void decode_work(void *arg)
         /* PNG does not shrink with gzip: no variant. */
         o->status = w3dc_poster_render(o->path, &o->poster_params, &o->identity, o->message,
                                        sizeof o->message);
-        if (o->status == 0 && o->cache_dir && w3dc_disk_cache_write(o->cache_dir, o->key, o->identity) == 0)
+        if (o->status == 0 && o->cache_dir && disk_store(o, o->key, o->identity) == 0)
             o->disk_written = 1;
         o->seconds = now_seconds() - t0;
         return;
@@ -233,8 +245,8 @@ static void decode_work(void *arg)
     w3dc_buf_unref(skeleton);
     if (o->status == 0) {
         o->gzip = w3dc_buf_gzip(o->identity);
-        if (o->cache_dir && w3dc_disk_cache_write(o->cache_dir, o->key, o->identity) == 0 &&
-            (!o->gzip || w3dc_disk_cache_write(o->cache_dir, gz_key, o->gzip) == 0))
+        if (o->cache_dir && disk_store(o, o->key, o->identity) == 0 &&
+            (!o->gzip || disk_store(o, gz_key, o->gzip) == 0))
             o->disk_written = 1;
     }
     o->seconds = now_seconds() - t0;
@@ -248,6 +260,15 @@ static void decode_done(void *arg)
     w3dc_metrics_job(&s->metrics, o->seconds, o->status != 0);
     s->metrics.disk_hits += (uint64_t)o->disk_hit;
     s->metrics.disk_writes += (uint64_t)o->disk_written;
+    /* Once per distinct error, not per request: every write fails alike
+     * while the folder is full or unwritable. */
+    if (o->disk_error && o->disk_error != s->disk_error_logged) {
+        s->disk_error_logged = o->disk_error;
+        w3dc_log(W3DC_LOG_WARN,
+                 "disk cache %s: cannot write (%s); decoded forms and posters are kept in "
+                 "memory only and made again after a restart",
+                 o->cache_dir, strerror(o->disk_error));
+    }
     if (o->status == 0) {
         w3dc_cache_put(s->cache, o->key, o->identity, o->gzip);
         if (!known(s, o->key)) {

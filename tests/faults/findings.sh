@@ -20,17 +20,6 @@ srv_content
 srv_config '"limits": {"timeout_s": 3}'
 srv_start || { t_fail "server starts"; t_summary findings; exit 1; }
 
-# F2: a disk cache that cannot be written is not logged: the operator
-# never learns that every restart decodes everything again.
-srv_stop
-: >"$tmp/cache-file"
-: >"$tmp/server.err"
-srv_start "$tmp/cache-file"
-curl -s -m 10 -o /dev/null "$B/objects/grid/grid.s3d?repr=decoded"
-curl -s -m 10 -o /dev/null "$B/objects/grid/grid.s3d?repr=decoded&again=1"
-t_check "F2: a cache write that fails is logged once" test "$(grep -ci cache "$tmp/server.err")" = 1
-srv_stop
-
 # F3: the idle timeout restarts with every byte, so a client that sends
 # its headers a byte a second holds its connection as long as it likes;
 # 1024 of them (limits.connections) lock everyone else out.

@@ -239,6 +239,16 @@ decoded_twice() {  # the decoded grid, twice: equal to the reference both times
     [ "$ok" = 2 ]
 }
 cache_lines() { grep -ci cache "$tmp/server.err"; }
+# unwritable_cache WHAT REASON: with the server on a cache folder that
+# cannot be written, the decoded form (twice) and two posters (two more
+# writes) are served from memory, and the failure is logged once, with
+# strerror's REASON.
+unwritable_cache() {
+    t_check "cache folder $1: decoded form served from memory" decoded_twice
+    t_check "cache folder $1: two posters served" bash -c "for w in 32 48; do [ \"\$(curl -s -m 30 -o /dev/null -w '%{http_code}' '$B/objects/grid/poster.png?w='\$w)\" = 200 ] || exit 1; done"
+    t_check "cache folder $1: logged once with the reason ($(cache_lines) lines: $(grep -i cache "$tmp/server.err" | head -n 1 | cut -c1-160))" \
+        test "$(cache_lines)" = 1 -a "$(grep -ci "cache.*$2" "$tmp/server.err")" = 1
+}
 
 mkdir -p "$tmp/cache-full"
 if mount -t tmpfs -o size=64k tmpfs "$tmp/cache-full" 2>/dev/null; then
@@ -246,19 +256,22 @@ if mount -t tmpfs -o size=64k tmpfs "$tmp/cache-full" 2>/dev/null; then
     head -c 60000 /dev/zero >"$tmp/cache-full/filler" 2>/dev/null
     : >"$tmp/server.err"
     srv_start "$tmp/cache-full" || t_fail "server starts on a full cache folder"
-    t_check "cache folder full: decoded form served from memory" decoded_twice
-    t_check "cache folder full: logged at most once ($(cache_lines) lines)" test "$(cache_lines)" -le 1
+    unwritable_cache full "No space left on device"
+    srv_stop
+    mount -o remount,ro "$tmp/cache-full"
+    : >"$tmp/server.err"
+    srv_start "$tmp/cache-full" || t_fail "server starts on a read-only cache folder"
+    unwritable_cache read-only "Read-only file system"
     srv_stop
     umount "$tmp/cache-full"
 else
-    t_skip "cache folder full: cannot mount a tmpfs here"
+    t_skip "cache folder full or read-only: cannot mount a tmpfs here"
 fi
 
 : >"$tmp/cache-file"
 : >"$tmp/server.err"
 if srv_start "$tmp/cache-file"; then
-    t_check "cache path is a file: decoded form served from memory" decoded_twice
-    t_check "cache path is a file: logged at most once ($(cache_lines) lines)" test "$(cache_lines)" -le 1
+    unwritable_cache "is a file" "Not a directory"
     srv_stop
 else
     t_check "cache path is a file: refused at start with a message" grep -qi cache "$tmp/server.err"
