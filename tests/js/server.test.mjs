@@ -198,8 +198,10 @@ for (const c of cases) {
             const shape = pkg.shapes[i];
             const clips = shape.animation ? shape.animation.streams.length : 0;
             await t.test(`${c.name} shape ${i} (${shape.filename}${shape.animation ? `, skeleton, ${clips} clips` : ''})`, async () => {
-                assert.equal(client.shapes[i].mesh.format, 'sc3dmc');
-                assert.equal(server_.shapes[i].mesh.format, 'w3dv');
+                // Raw streams on one side, the C decoders' containers on the other.
+                const formats = (m) => [m.mesh.format, m.skeleton ? m.skeleton.format : null, ...(m.clips || []).map((r) => r.format)];
+                assert.deepEqual(formats(client.shapes[i]), ['sc3dmc', shape.animation ? 'anm' : null, ...Array(clips).fill('bba')]);
+                assert.deepEqual(formats(server_.shapes[i]), ['w3dv', shape.animation ? 'w3ds' : null, ...Array(clips).fill('w3da')]);
                 const a = await decodeShape(await job(client.shapes[i]));
                 const b = await decodeShape(await job(server_.shapes[i]));
                 compareShape(a, b, shape, `${c.id} shape ${i}`);
