@@ -44,6 +44,7 @@ static const struct option options[] = {
     STR("access_log", access_log),
     NUM("limits.connections", OPT_UINT, limits.connections, 1, 1000000),
     NUM("limits.timeout_s", OPT_UINT, limits.timeout_s, 1, 86400),
+    NUM("limits.header_timeout_s", OPT_UINT, limits.header_timeout_s, 1, 86400),
     NUM("limits.header_bytes", OPT_U64, limits.header_bytes, 1024, 1 << 20),
     NUM("limits.file_bytes", OPT_U64, limits.file_bytes, 1024, 68719476736.0),
     NUM("limits.decode_vertices", OPT_UINT, limits.decode_vertices, 1, 1 << 28),
@@ -76,6 +77,7 @@ void w3dc_config_defaults(struct w3dc_config *c)
     snprintf(c->access_log, sizeof c->access_log, "-");
     c->limits.connections = 1024;
     c->limits.timeout_s = 30;
+    c->limits.header_timeout_s = 10;
     c->limits.header_bytes = 16384;
     c->limits.file_bytes = (uint64_t)1 << 30;
     c->limits.decode_vertices = 4u << 20;

@@ -30,6 +30,7 @@ struct w3dc_config {
     struct {
         unsigned connections;
         unsigned timeout_s;          /* idle time of a connection */
+        unsigned header_timeout_s;   /* to receive a request's line and headers */
         size_t header_bytes;         /* request line + headers */
         uint64_t file_bytes;         /* largest file a package may name */
         uint32_t decode_vertices;    /* per mesh */

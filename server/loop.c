@@ -49,8 +49,22 @@ struct server {
     const struct w3dc_config_flags *flags;
     char unix_path[108];
     size_t inflight;      /* requests begun and not completed */
-    int rerun;            /* connections were resumed inside MHD_run */
+    int rerun;            /* connections were resumed or closed inside MHD_run */
     int stopping;
+    struct connection *connections;  /* every open one, for the header deadline */
+    uv_timer_t deadlines;            /* checks them once a second */
+    unsigned idle_s;                 /* MHD's idle timeout, set at start */
+};
+
+/* A client connection, from accept to close.  Its request line and headers
+ * must be in by `deadline`, else it is shut down: MHD's idle timeout
+ * restarts with every byte, so it cannot end a client that dribbles them
+ * (slow loris). */
+struct connection {
+    struct connection *prev, *next;
+    MHD_socket fd;
+    uint64_t deadline;  /* uv_hrtime(); 0 while a request is answered */
+    int timed_out;
 };
 
 /* One request, from its first line to its completion. */
@@ -69,6 +83,17 @@ struct request {
     uint64_t bytes;
     uint64_t start_ns;
 };
+
+static uint64_t header_ns(const struct server *s)
+{
+    return w3dc_site_config(s->site)->limits.header_timeout_s * (uint64_t)1000000000;
+}
+
+static struct connection *connection_of(struct MHD_Connection *c)
+{
+    const union MHD_ConnectionInfo *info = MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return info ? info->socket_context : NULL;
+}
 
 static void request_free(struct request *rq)
 {
@@ -109,6 +134,24 @@ static void drive(struct server *s)
         uv_timer_stop(&s->timer);
 }
 
+/* Shuts down the connections whose headers are late: MHD then reads their
+ * end of stream and closes them (and reports their request as ended). */
+static void on_deadlines(uv_timer_t *t)
+{
+    struct server *s = t->data;
+    uint64_t now = uv_hrtime();
+    int closed = 0;
+    for (struct connection *k = s->connections; k; k = k->next)
+        if (k->deadline && now >= k->deadline && !k->timed_out) {
+            k->timed_out = 1;
+            shutdown(k->fd, SHUT_RDWR);
+            w3dc_site_metrics(s->site)->header_timeouts++;
+            closed = 1;
+        }
+    if (closed && s->mhd)
+        uv_timer_start(&s->timer, on_timer, 0, 0);
+}
+
 /* ---- requests --------------------------------------------------------------- */
 
 /* The first callback of a request: it sees the raw target, before MHD
@@ -126,6 +169,12 @@ static void *on_uri(void *cls, const char *uri, struct MHD_Connection *conn)
     rq->start_ns = uv_hrtime();
     rq->status = 500;
     s->inflight++;
+    /* The request line is in: its headers have header_timeout_s from now
+     * (a keep-alive connection's next request may have less, see
+     * on_completed). */
+    struct connection *k = connection_of(conn);
+    if (k && k->deadline > rq->start_ns + header_ns(s))
+        k->deadline = rq->start_ns + header_ns(s);
     return rq;
 }
 
@@ -212,6 +261,9 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     struct request *rq = *req_cls;
     if (!rq)
         return MHD_NO;
+    struct connection *k = connection_of(conn);
+    if (k)
+        k->deadline = 0;  /* the headers are in: no deadline while it is answered */
     /* HTTP/1.0 needs no Host; later versions do (RFC 9112 §3.2), and the
      * site refuses them without one, live routes included. */
     rq->req.lacks_host = strcmp(version, MHD_HTTP_VERSION_1_0) != 0 && !header(conn, "Host");
@@ -293,8 +345,15 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
     if (!rq)
         return;
     *req_cls = NULL;
-    if (toe != MHD_REQUEST_TERMINATED_COMPLETED_OK && rq->status < 400)
+    struct connection *k = connection_of(conn);
+    if (k && k->timed_out)
+        rq->status = 408;  /* as nginx logs a client_header_timeout */
+    else if (toe != MHD_REQUEST_TERMINATED_COMPLETED_OK && rq->status < 400)
         rq->status = 499;  /* nginx's code for a client that went away */
+    /* A keep-alive connection may idle for MHD's timeout, then has the
+     * header time for its next request. */
+    if (k)
+        k->deadline = uv_hrtime() + s->idle_s * (uint64_t)1000000000 + header_ns(s);
     char addr[INET6_ADDRSTRLEN + 8];
     client_address(s, conn, addr, sizeof addr);
     struct w3dc_access a = {
@@ -323,10 +382,36 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
 static void on_connection(void *cls, struct MHD_Connection *c, void **socket_ctx,
                           enum MHD_ConnectionNotificationCode code)
 {
-    (void)c;
-    (void)socket_ctx;
     struct server *s = cls;
     w3dc_site_metrics(s->site)->connections += code == MHD_CONNECTION_NOTIFY_STARTED ? 1 : -1;
+    struct connection *k = *socket_ctx;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        const union MHD_ConnectionInfo *info = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+        if (!info || !(k = calloc(1, sizeof *k)))
+            return;  /* out of memory: this one goes without a deadline */
+        k->fd = info->connect_fd;
+        k->deadline = uv_hrtime() + header_ns(s);
+        k->next = s->connections;
+        if (k->next)
+            k->next->prev = k;
+        s->connections = k;
+        *socket_ctx = k;
+        return;
+    }
+    /* MHD takes its listening socket out of its epoll set at the connection
+     * or descriptor limit, and puts it back only at the start of a run: one
+     * must follow, or with no connection left nothing would wake MHD. */
+    s->rerun = 1;
+    if (k) {
+        if (k->prev)
+            k->prev->next = k->next;
+        else
+            s->connections = k->next;
+        if (k->next)
+            k->next->prev = k->prev;
+        free(k);
+        *socket_ctx = NULL;
+    }
 }
 
 /* ---- the listening socket ---------------------------------------------------- */
@@ -549,6 +634,10 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
         goto done;
     }
     rewatch(&s);
+    s.idle_s = cfg->limits.timeout_s;
+    uv_timer_init(&s.loop, &s.deadlines);
+    s.deadlines.data = &s;
+    uv_timer_start(&s.deadlines, on_deadlines, 1000, 1000);
     w3dc_log(W3DC_LOG_INFO, "listening on %s (%u pool threads, %u decode jobs)", cfg->listen,
              cfg->threads, cfg->decode_jobs);
     drive(&s);

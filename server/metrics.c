@@ -83,6 +83,10 @@ struct w3dc_buf *w3dc_metrics_render(const struct w3dc_metrics *m,
              "w3dc_response_bytes_total %" PRIu64 "\n", m->bytes_out);
     emit(&o, "# HELP w3dc_connections Open client connections.\n"
              "# TYPE w3dc_connections gauge\nw3dc_connections %" PRId64 "\n", m->connections);
+    emit(&o, "# HELP w3dc_header_timeouts_total Connections closed for not sending a request's "
+             "headers in time.\n"
+             "# TYPE w3dc_header_timeouts_total counter\nw3dc_header_timeouts_total %" PRIu64 "\n",
+         m->header_timeouts);
     emit(&o, "# HELP w3dc_decode_seconds Decode and poster jobs and their duration.\n"
              "# TYPE w3dc_decode_seconds histogram\n");
     for (int i = 0; i < W3DC_METRICS_BUCKETS; i++)

@@ -22,6 +22,7 @@ struct w3dc_metrics {
     uint64_t decode_buckets[W3DC_METRICS_BUCKETS]; /* cumulative counts at bounds */
     uint64_t disk_hits, disk_writes;
     int64_t connections;
+    uint64_t header_timeouts;  /* connections closed by limits.header_timeout_s */
     /* More series that another module keeps (the live streams, live.h):
      * extra writes them to out[0..size) and returns the length they need,
      * like snprintf.  NULL: none. */

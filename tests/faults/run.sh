@@ -52,7 +52,9 @@ for b in vertices triangles attributes in-limits; do
 done
 rmdir "$tmp/content/bombs"
 
-srv_config '"limits": {"decode_vertices": 70000, "timeout_s": 5}'
+# header_timeout_s 2: well under the idle timeout and the 8 s downloads.
+srv_config '"limits": {"decode_vertices": 70000, "timeout_s": 5, "header_timeout_s": 2}'
+export W3DC_LIVE_TOKEN=faults-token
 srv_start || { t_fail "server starts"; t_summary faults; exit 1; }
 t_pass "server starts"
 
@@ -129,6 +131,45 @@ gauge() { curl -s -m 5 "$B/metrics" | awk '$1 == "w3dc_connections"{print $2}'; 
 t_check "files changed in flight: server still up" srv_alive
 t_check "clients gone mid-response: connections back to 1 (this one)" wait_for test "$(gauge)" = 1
 t_check "clients gone mid-response: still serving" curl -sf -m 5 -o /dev/null "$B/healthz"
+
+# ---- slow clients ---------------------------------------------------------------
+# Slow loris: headers dribbled a byte a second, on fresh connections and on
+# keep-alive ones after a whole request.  The server must end them (by
+# limits.header_timeout_s; the next request of a keep-alive connection has
+# timeout_s + header_timeout_s from the previous answer), well before the
+# client would finish its 4 KiB of headers, and serve a normal client
+# meanwhile.  Downloads and live streams that outlast the deadline are not
+# touched by it.
+metric() { curl -s -m 5 "$B/metrics" | awk -v m="$1" '$1 == m {print $2}'; }
+field() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$out" "$1"; }
+for mode in fresh after-request; do
+    out=$(python3 "$root/tests/load/slowclient.py" --port "$port" --slow 20 --interval 1 \
+        --seconds $([ $mode = fresh ] && echo 6 || echo 12) $([ $mode = fresh ] || echo --after-request))
+    echo "     slow clients, $mode: $out"
+    t_check "slow loris ($mode connections): the server ended all 20" test "$(field closed_by_server)" = 20
+    t_check "slow loris ($mode connections): a normal client served meanwhile, no error" \
+        test "$(field normal)" -gt 0 -a "$(field normal_errors)" = 0
+done
+t_check "slow loris: w3dc_header_timeouts_total counts the 40" test "$(metric w3dc_header_timeouts_total)" = 40
+t_check "slow loris: connections back to 1 (this one)" wait_for test "$(gauge)" = 1
+curl -s -m 30 --limit-rate 3M -o "$tmp/slow-download" "$B/objects/big/big.png"
+t_check "a download slower than the header deadline (24 MiB at 3 MiB/s) completes" cmp -s "$tmp/slow-download" "$tmp/big.bin"
+# A live viewer of a stream without frames yet waits past the deadline; the
+# publisher's DELETE ends its response.  Header: BBA.md §5.2, codingMode 0,
+# 25/1 fps, numOutputFrames 0 (live), one bone.
+python3 -c "import struct,sys; sys.stdout.buffer.write(struct.pack('>4sBBHIIIHHB', b'BBA1', 1, 0, 0, 25, 1, 0, 1, 0, 0))" >"$tmp/live-header"
+auth="Authorization: Bearer $W3DC_LIVE_TOKEN"
+fetch -X POST -H "$auth" --data-binary "@$tmp/live-header" "$B/live/grid/wait"
+t_check "live stream started ($code)" test "$code" = 201
+curl -s -m 30 -o "$tmp/live-view" "$B/live/grid/wait" &
+viewer=$!
+sleep 4
+t_check "live viewer still connected after twice the header deadline" kill -0 "$viewer"
+fetch -X DELETE -H "$auth" "$B/live/grid/wait"
+wait "$viewer"
+vrc=$?
+t_check "live viewer: its response ended whole with the stream (curl exit $vrc)" \
+    bash -c "[ $vrc = 0 ] && cmp -s '$tmp/live-view' '$tmp/live-header'"
 
 # ---- decode bombs ------------------------------------------------------------------
 hwm() { awk '/^VmHWM:/{print $2}' "/proc/$pid/status"; }
@@ -300,5 +341,21 @@ for delay in 0.05 0.1 0.2 0.3 0.5 0.8; do
     srv_stop
 done
 t_check "kill -9 during cache writes: $whole of 6 restarts served the whole decoded form" test "$whole" = 6 -a "$tries" = 6
+
+# ---- the connection limit ------------------------------------------------------------------
+# Slow clients fill every slot; once the header deadline ends them, new
+# clients must be served again (MHD re-arms its listening socket only at
+# the start of a run, which must follow those closes: server/loop.c).
+srv_config '"limits": {"connections": 10, "timeout_s": 5, "header_timeout_s": 2}'
+if srv_start; then
+    out=$(python3 "$root/tests/load/slowclient.py" --port "$port" --slow 30 --seconds 6 --interval 1)
+    echo "     30 slow clients on 10 slots: $out"
+    t_check "connection limit: slow clients ended by the server ($(field closed_by_server) of 30)" \
+        test "$(field closed_by_server)" -ge 10
+    t_check "connection limit: served again once they are gone" curl -sf -m 5 -o /dev/null "$B/healthz"
+    srv_stop
+else
+    t_fail "server starts with limits.connections 10"
+fi
 
 t_summary faults

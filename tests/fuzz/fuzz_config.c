@@ -37,6 +37,7 @@ static void check_ranges(const struct w3dc_config *c)
         c->log_level > W3DC_LOG_DEBUG || c->policy.mode > W3DC_POLICY_SERVER)
         abort();
     if (c->limits.connections < 1 || c->limits.connections > 1000000 || c->limits.timeout_s < 1 ||
+        c->limits.header_timeout_s < 1 ||
         c->limits.header_bytes < 1024 || c->limits.header_bytes > (1 << 20) ||
         c->limits.decode_vertices < 1 || c->limits.poster_max < 16 || c->limits.poster_max > 4096)
         abort();

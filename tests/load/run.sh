@@ -8,7 +8,9 @@
 #   tests/load/soak.sh                  the long one (make soak)
 # Sizes: LOAD_CONNS (1000), LOAD_SECONDS per route (10), SLOW_N (100),
 # SLOW_SECONDS (15), SLOW_TIMEOUT_S (the server's idle timeout, 5),
-# SOAK_SECONDS (0: no RSS soak).
+# SLOW_HEADER_S (its header_timeout_s, 10 as by default; under
+# SLOW_SECONDS - 2 so that the slow clients meet it), SOAK_SECONDS (0: no
+# RSS soak).
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$(dirname "$here")")
@@ -20,6 +22,7 @@ LOAD_SECONDS=${LOAD_SECONDS:-10}
 SLOW_N=${SLOW_N:-100}
 SLOW_SECONDS=${SLOW_SECONDS:-15}
 SLOW_TIMEOUT_S=${SLOW_TIMEOUT_S:-5}
+SLOW_HEADER_S=${SLOW_HEADER_S:-10}
 SOAK_SECONDS=${SOAK_SECONDS:-0}
 
 if ! why=$(srv_have wrk); then
@@ -35,7 +38,7 @@ if [ "$(ulimit -n)" != unlimited ] && [ "$(ulimit -n)" -lt $((LOAD_CONNS + 64)) 
 fi
 
 srv_content
-srv_config "\"limits\": {\"connections\": $((LOAD_CONNS + SLOW_N + 64)), \"timeout_s\": $SLOW_TIMEOUT_S}"
+srv_config "\"limits\": {\"connections\": $((LOAD_CONNS + SLOW_N + 64)), \"timeout_s\": $SLOW_TIMEOUT_S, \"header_timeout_s\": $SLOW_HEADER_S}"
 srv_start || { t_fail "server starts"; t_summary load; exit 1; }
 t_pass "server starts"
 
@@ -64,14 +67,15 @@ echo "     RSS: ${rss0} KiB before the load, $(srv_rss_kb) KiB after"
 
 # Slow loris: SLOW_N connections dribble headers a byte a second while a
 # normal client fetches /healthz on fresh connections.  The normal client
-# must be served without error.  (That the server ends the slow ones is
-# finding F3 of docs/RELIABILITY.md, tests/faults/findings.sh: it does
-# not; the count is printed.)
+# must be served without error, and the server must end every slow one
+# (their headers are not in after SLOW_HEADER_S).
 out=$(python3 "$here/slowclient.py" --port "$port" --slow "$SLOW_N" --seconds "$SLOW_SECONDS" --interval 1)
 echo "     slow clients: $out"
 field() { python3 -c "import json,sys; print(json.loads(sys.argv[1])['$1'])" "$out"; }
 t_check "slow loris: normal clients served, none failed" \
     test "$(field normal)" -gt 0 -a "$(field normal_errors)" = 0
+t_check "slow loris: the server ended all $SLOW_N (header_timeout_s $SLOW_HEADER_S)" \
+    test "$(field closed_by_server)" = "$SLOW_N"
 t_check "slow loris: server up and answering" curl -sf -o /dev/null "$B/healthz"
 
 # The soak: one keep-alive load for SOAK_SECONDS; RSS sampled every 10 s

@@ -3,7 +3,9 @@
 
 Opens N connections that dribble a request's headers one byte every
 INTERVAL seconds (slow loris), and meanwhile times ordinary GET requests on
-fresh connections.  Prints one JSON line:
+fresh connections.  With --after-request, each slow connection first makes
+one whole request and reads its answer, then dribbles its next request
+(keep-alive).  Prints one JSON line:
   {"slow": N, "closed_by_server": K, "refused": R, "closed_after_max_s": T,
    "normal": M, "normal_errors": E, "normal_p50_ms": .., "normal_p99_ms": ..,
    "normal_max_ms": .., "seconds": S}
@@ -19,15 +21,27 @@ import statistics
 import time
 
 
-async def slow_client(host, port, interval, deadline, closed, refused):
-    start = time.monotonic()
+async def whole_request(reader, writer):
+    writer.write(b"GET /healthz HTTP/1.1\r\nHost: slow\r\n\r\n")
+    await writer.drain()
+    head = await reader.readuntil(b"\r\n\r\n")
+    length = [int(line.split(b":", 1)[1]) for line in head.split(b"\r\n")
+              if line.lower().startswith(b"content-length:")]
+    await reader.readexactly(length[0] if length else 0)
+
+
+async def slow_client(host, port, interval, deadline, after_request, closed, refused):
     try:
         reader, writer = await asyncio.open_connection(host, port)
     except OSError:
         refused.append(1)
         return
     request = b"GET /healthz HTTP/1.1\r\nHost: slow\r\nX-Slow: " + b"a" * 4096
+    start = time.monotonic()
     try:
+        if after_request:
+            await whole_request(reader, writer)
+        start = time.monotonic()
         for byte in request:
             if time.monotonic() > deadline:
                 break
@@ -41,7 +55,7 @@ async def slow_client(host, port, interval, deadline, closed, refused):
                     return
             except asyncio.TimeoutError:
                 pass
-    except (ConnectionError, OSError):
+    except (ConnectionError, OSError, asyncio.IncompleteReadError):
         closed.append(time.monotonic() - start)
         return
     finally:
@@ -75,12 +89,15 @@ async def main():
     ap.add_argument("--interval", type=float, default=1.0)
     ap.add_argument("--seconds", type=float, default=20)
     ap.add_argument("--path", default="/healthz")
+    ap.add_argument("--after-request", action="store_true",
+                    help="each slow connection first makes one whole request")
     args = ap.parse_args()
     if not ipaddress.ip_address(args.host).is_loopback:
         raise SystemExit("slowclient: only loopback targets")
     deadline = time.monotonic() + min(args.seconds, 600)
     closed, refused, latencies, errors = [], [], [], []
-    slow = [slow_client(args.host, args.port, args.interval, deadline, closed, refused)
+    slow = [slow_client(args.host, args.port, args.interval, deadline, args.after_request,
+                        closed, refused)
             for _ in range(args.slow)]
     await asyncio.sleep(0)
     normal = normal_client(args.host, args.port, args.path, deadline, latencies, errors)
