@@ -9,24 +9,13 @@
 // (the w3dc binary), W3DC_LIVE_TOKEN, W3DC_PACKAGE (a skinned package's
 // JSON, its folder name being the object id), CHROMIUM.
 
-import { chromium } from 'playwright-core';
-import { readFileSync, mkdtempSync, rmSync } from 'node:fs';
+import { readFileSync } from 'node:fs';
 import { spawn } from 'node:child_process';
-import { tmpdir } from 'node:os';
-import { basename, dirname, join } from 'node:path';
+import { basename, dirname } from 'node:path';
+import { check, launch, out, sleep } from './harness.mjs';
 
 const BASE = process.env.W3DC_URL, PKG = process.env.W3DC_PACKAGE;
 const READY_MS = 90000;  // SwiftShader on a loaded machine compiles slowly
-const FLAGS = ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-sandbox',
-               '--disable-background-networking', '--disable-component-update', '--disable-sync',
-               '--no-first-run', '--disable-quic'];
-
-const out = line => process.stdout.write(line + '\n');
-const check = (name, cond, why) => {
-    out(cond ? `ok   ${name}` : `FAIL ${name}: ${why}`);
-    if (!cond) process.exitCode = 1;
-};
-const sleep = ms => new Promise(r => setTimeout(r, ms));
 
 // Polls fn (async, returning a value or null) until it gives a value.
 async function until(fn, ms) {
@@ -54,8 +43,7 @@ const publish = () => {
 };
 let publisher = publish();
 
-const profile = mkdtempSync(join(tmpdir(), 'w3dc-chromium-'));
-let context = null;
+let browser = null;
 try {
     const listed = await until(async () => {
         const r = await fetch(`${BASE}/live/`).then(a => a.json()).catch(() => null);
@@ -63,11 +51,8 @@ try {
     }, 20000);
     check('live: the publisher is listed in /live/', listed, publisherLog.trim() || 'not listed after 20 s');
 
-    context = await chromium.launchPersistentContext(profile, {
-        executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
-        headless: true, args: FLAGS, viewport: { width: 640, height: 480 },
-    });
-    const page = await context.newPage();
+    browser = await launch();
+    const page = await browser.context.newPage();
     const errors = [];
     page.on('console', m => { if (m.type() === 'error') errors.push(m.text()); });
     page.on('pageerror', e => errors.push(e.message));
@@ -110,7 +95,6 @@ try {
 } catch (e) {
     check('live: the cases ran', false, e.message.split('\n')[0]);
 } finally {
-    if (context) await context.close();
-    rmSync(profile, { recursive: true, force: true });
+    if (browser) await browser.close();
     publisher.kill('SIGTERM');
 }

@@ -2,7 +2,8 @@
 # Suite "browser": the viewer in headless Chromium (SwiftShader GPU) against
 # the real w3dc-server, with packages built by `w3dc pack` from
 # ../shared/content in a temporary folder.  Cases: tests/browser/viewer.mjs,
-# and live clips (a `w3dc live` publisher): tests/browser/live.mjs.
+# live clips (a `w3dc live` publisher): tests/browser/live.mjs, and
+# progressive playback of a large clip: tests/browser/progressive.mjs.
 # Screenshots go to build/test-logs/browser/.
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
@@ -51,6 +52,16 @@ else
     t_skip "browser objects: no 'w3dc pack' in $W3DC_BIN"
 fi
 [ -n "$objects" ] || finish
+# A large packaged animation for progressive.mjs: CesiumMan's clip 100 times
+# over (4900 frames, 421 KiB).
+long=
+if [ -f "$work/content/CesiumMan/CesiumMan.json" ]; then
+    if node "$here/longclip.mjs" "$work/content/CesiumMan" "$work/content/CesiumManLong" 100 >"$work/longclip.log" 2>&1; then
+        long=CesiumManLong
+    else
+        t_fail "browser: longclip.mjs: $(tail -n 1 "$work/longclip.log")"
+    fi
+fi
 
 port=$(t_free_port)
 live_token=browser-live-token
@@ -94,6 +105,12 @@ if [ -f "$work/content/CesiumMan/CesiumMan.json" ]; then
         W3DC_PACKAGE="$work/content/CesiumMan/CesiumMan.json"
 else
     t_skip "browser live: no CesiumMan package"
+fi
+# Progressive playback (progressive.mjs): the long clip through a slow proxy.
+if [ -n "$long" ]; then
+    cases progressive.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_OBJECT=$long
+else
+    t_skip "browser progressive: no CesiumMan package"
 fi
 if grep -qiE 'AddressSanitizer|runtime error' "$work/server.log"; then
     t_fail "browser: the server log shows a sanitizer report"

@@ -101,7 +101,7 @@ async function decodeMesh(r, nbones, nmaterials) {
     };
 }
 
-async function decodeSkeleton(r) {
+export async function decodeSkeleton(r) {
     if (r.format === 'w3ds') {
         const s = (await need('vbuf')).readSkeleton(new Uint8Array(r.buffer));
         return { boneCount: s.boneCount, parents: s.parents, bindLocal: s.bindLocal, inverseBind: s.inverseBind };
@@ -114,33 +114,100 @@ async function decodeSkeleton(r) {
              inverseBind: skel.inverseBind, skel };
 }
 
-async function decodeClip(r, skeleton) {
-    let a;
-    if (r.format === 'w3da') {
-        a = (await need('vbuf')).readAnimation(new Uint8Array(r.buffer));
-    } else if (r.format === 'bba') {
-        // The output frames of the stream (key frames and the frames
-        // interpolated between them), as local matrices like W3DA's.
-        // BBA addresses bones by boneID and starts from the ANM fields, which
-        // a decoded (W3DS) skeleton does not carry.
-        if (!skeleton.skel) throw new Error('a raw BBA clip needs the raw ANM skeleton, but the skeleton came decoded (w3ds)');
-        const pose = await need('pose');
-        const clip = pose.clipDecode(skeleton.skel, new Uint8Array(r.buffer));
-        const B = skeleton.boneCount, F = clip ? clip.numFrames : 0, local = new Float32Array(F * 16 * B);
-        const at = new Float64Array(B * pose.POSE_STRIDE);
-        for (let j = 0; j < F; j++) {
-            clip.sample(j, at);
-            for (let b = 0; b < B; b++) pose.localMatrix(at, b, local.subarray(16 * (j * B + b), 16 * (j * B + b + 1)));
-        }
-        a = { frameCount: F, boneCount: B, fpsNum: clip ? clip.fpsNum : 1, fpsDen: clip ? clip.fpsDen : 1, local };
-    } else {
-        throw new Error(`unknown animation format "${r.format}"`);
+// A raw BBA clip decoded as its bytes arrive (the viewer feeds it the fetch
+// body chunk by chunk; decodeClip gives it a whole file): the local
+// matrices of output frame j are made as soon as the key frame at or after
+// j is in (frames between keys are interpolated, BBA.md §5.6).  `clip` is
+// the viewer's clip, valid from its first frame on: framesReady frames of
+// frameCount (numOutputFrames; `sized` false and the frames so far when the
+// header says 0, as a live recording's does), complete once finish()
+// checked the end of the stream.
+export class BbaClip {
+    static async create(name) {
+        const [bba, pose] = await Promise.all([need('bba'), need('pose')]);
+        return new BbaClip(name, bba, pose);
     }
+
+    constructor(name, bba, pose) {
+        this.pose = pose;
+        this.decoder = new bba.Decoder();
+        this.skeleton = null;
+        this.keys = null;  // the pose.js Clip, from the first frame on
+        this.clip = { name, frameCount: 0, framesReady: 0, sized: false, complete: false, boneCount: 0,
+                      fpsNum: 1, fpsDen: 1, locals: new Float32Array(0) };
+        this.firstFrame = new Promise(resolve => { this.onFirstFrame = resolve; });
+    }
+
+    // skeleton: decodeSkeleton's, with the raw ANM state: BBA addresses bones
+    // by boneID and starts from the ANM fields, which a decoded (W3DS)
+    // skeleton does not carry.  Frames decode from then on.
+    attach(skeleton) {
+        if (!skeleton.skel) throw new Error('a raw BBA clip needs the raw ANM skeleton, but the skeleton came decoded (w3ds)');
+        this.skeleton = skeleton;
+        this.drain();
+    }
+
+    // Takes the next bytes of the stream (copied); throws BbaError.
+    push(bytes) {
+        this.decoder.push(bytes);
+        if (this.skeleton) this.drain();
+    }
+
+    // The end of the stream (after attach); returns the complete clip.
+    finish() {
+        this.drain();
+        this.decoder.finish();
+        const c = this.clip;
+        c.frameCount = c.framesReady;
+        c.locals = c.locals.subarray(0, c.frameCount * 16 * c.boneCount);
+        c.complete = true;
+        return c;
+    }
+
+    drain() {
+        const { pose, decoder, clip: c } = this;
+        for (let f; (f = decoder.next());) {
+            if (!this.keys) {
+                const h = decoder.header;
+                this.keys = new pose.Clip(this.skeleton.skel, h, decoder.limits.maxOutputFrames);
+                Object.assign(c, { boneCount: this.skeleton.boneCount, fpsNum: h.fpsNum, fpsDen: h.fpsDen,
+                                   frameCount: h.numOutputFrames, sized: h.numOutputFrames > 0 });
+            }
+            this.keys.addFrame(f);
+        }
+        const keys = this.keys, ready = keys ? keys.numFrames : 0;
+        if (ready <= c.framesReady) return;
+        const B = c.boneCount, per = 16 * B;
+        if (ready * per > c.locals.length) {
+            const grown = new Float32Array(Math.max(ready, c.frameCount, 2 * c.framesReady) * per);
+            grown.set(c.locals);
+            c.locals = grown;
+        }
+        const at = this.at ??= new Float64Array(B * pose.POSE_STRIDE);
+        for (let j = c.framesReady; j < ready; j++) {
+            keys.sample(j, at);
+            for (let b = 0; b < B; b++) pose.localMatrix(at, b, c.locals.subarray(j * per + 16 * b, j * per + 16 * b + 16));
+        }
+        if (!c.framesReady) this.onFirstFrame();
+        c.framesReady = ready;
+        if (c.frameCount < ready) c.frameCount = ready;  // numOutputFrames 0: unknown until the end
+    }
+}
+
+async function decodeClip(r, skeleton) {
+    if (r.format === 'bba') {
+        const stream = await BbaClip.create(r.name);
+        stream.attach(skeleton);
+        stream.push(new Uint8Array(r.buffer));
+        return stream.finish();
+    }
+    if (r.format !== 'w3da') throw new Error(`unknown animation format "${r.format}"`);
+    const a = (await need('vbuf')).readAnimation(new Uint8Array(r.buffer));
     if (a.boneCount !== skeleton.boneCount)
         throw new Error(`the clip animates ${a.boneCount} bones, the skeleton has ${skeleton.boneCount}`);
     if (!a.frameCount) throw new Error('the clip has no frames');
-    return { name: r.name, frameCount: a.frameCount, boneCount: a.boneCount, fpsNum: a.fpsNum, fpsDen: a.fpsDen,
-             locals: a.local };
+    return { name: r.name, frameCount: a.frameCount, framesReady: a.frameCount, complete: true,
+             boneCount: a.boneCount, fpsNum: a.fpsNum, fpsDen: a.fpsDen, locals: a.local };
 }
 
 // job: { mesh, skeleton | null, clips: [], materials }, resources as

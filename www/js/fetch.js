@@ -45,8 +45,8 @@ export async function fetchJSON(url, what) {
 
 // Fetches url into an ArrayBuffer.  expected: the manifest's byte size (0 or
 // undefined: unknown, then Content-Length or growth; onLength(n) is then
-// told the Content-Length, when there is one).  onBytes(n) is called with
-// every chunk's length.  Returns { buffer, response }.
+// told the Content-Length, when there is one).  onBytes(n, chunk) is called
+// with every chunk (a Uint8Array) as it arrives.  Returns { buffer, response }.
 export async function fetchBytes(url, expected, onBytes, what, onLength = () => {}) {
     let res;
     try {
@@ -77,7 +77,7 @@ export async function fetchBytes(url, expected, onBytes, what, onLength = () => 
         }
         buf.set(c, length);
         length += c.length;
-        onBytes(c.length);
+        onBytes(c.length, c);
     }
     if (expected && length !== expected)
         throw new LoadError(what, `got ${length} bytes where the manifest announced ${expected}`,

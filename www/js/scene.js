@@ -59,28 +59,29 @@ function dropUnknownJoints(mesh, boneCount) {
     return dropped;
 }
 
-// decoded: per manifest shape, { mesh, skeleton | null, clips: [...] }.
-// images: per shape, per material, an ImageBitmap or null.
-export function buildScene(manifest, decoded, images) {
-    const warnings = [];
-    const shapes = manifest.shapes.map((s, i) => {
-        const d = decoded[i], mesh = d.mesh;
-        if (!mesh.normals) mesh.normals = computeNormals(mesh.positions, mesh.indices, mesh.vertexCount);
-        const transform = new Float32Array(Array.isArray(s.transform) && s.transform.length === 16
-            ? s.transform : [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
-        const materials = (s.materials && s.materials.length ? s.materials : [{}])
-            .map((m, k) => material(m, images[i] && images[i][k]));
-        let skin = null;
-        if (mesh.joints && mesh.weights && d.skeleton) {
-            const dropped = dropUnknownJoints(mesh, d.skeleton.boneCount);
-            if (dropped) warnings.push(`shape ${i}: ${dropped} weights name bones the skeleton lacks; ignored`);
-            skin = new Skin(d.skeleton);
-        }
-        return { index: i, transform, mesh, materials, skin, clips: skin ? d.clips : [] };
-    });
-    // Bounds of what is shown at t = 0: a skinned shape's bind pose may be
-    // far from its animation (a T-pose, or a skin bound in another space),
-    // so it is measured posed at frame 0 of its first clip.
+// One manifest shape s (index i) from its decoded resources { mesh,
+// skeleton | null, clips: [...] } and images (per material, an
+// ImageBitmap or null); what it could not use goes to warnings.
+export function buildShape(s, i, d, images, warnings) {
+    const mesh = d.mesh;
+    if (!mesh.normals) mesh.normals = computeNormals(mesh.positions, mesh.indices, mesh.vertexCount);
+    const transform = new Float32Array(Array.isArray(s.transform) && s.transform.length === 16
+        ? s.transform : [1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+    const materials = (s.materials && s.materials.length ? s.materials : [{}])
+        .map((m, k) => material(m, images && images[k]));
+    let skin = null;
+    if (mesh.joints && mesh.weights && d.skeleton) {
+        const dropped = dropUnknownJoints(mesh, d.skeleton.boneCount);
+        if (dropped) warnings.push(`shape ${i}: ${dropped} weights name bones the skeleton lacks; ignored`);
+        skin = new Skin(d.skeleton);
+    }
+    return { index: i, transform, mesh, materials, skin, clips: skin ? d.clips : [] };
+}
+
+// The world bounds of shapes as shown at t = 0: a skinned shape's bind pose
+// may be far from its animation (a T-pose, or a skin bound in another
+// space), so it is measured posed at frame 0 of its first clip.
+export function sceneBounds(shapes) {
     const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity], p = [0, 0, 0];
     for (const s of shapes) {
         const P = s.skin ? skinVertices(s.mesh, s.skin.poseAt(s.clips[0] || null, { frame: 0, alpha: 0 }),
@@ -97,6 +98,10 @@ export function buildScene(manifest, decoded, images) {
         min.fill(-1);
         max.fill(1);
     }
-    const clipNames = [...new Set(shapes.flatMap(s => s.clips.map(c => c.name)))];
-    return { shapes, bounds: { min, max }, clipNames, warnings };
+    return { min, max };
+}
+
+// The names of the clips the shapes play, in order of first use.
+export function clipNames(shapes) {
+    return [...new Set(shapes.flatMap(s => s.clips.map(c => c.name)))];
 }

@@ -2,8 +2,9 @@
 //
 // A skeleton is { boneCount, parents: Int32Array, bindLocal, inverseBind }
 // (matrices f32x16 column-major, bone after bone) and a clip is
-// { name, frameCount, boneCount, fpsNum, fpsDen, locals } with locals the
-// local matrices L of every bone, frame after frame: the W3DS/W3DA
+// { name, frameCount, framesReady, complete, boneCount, fpsNum, fpsDen,
+// locals } with locals the local matrices L of every bone, frame after
+// frame (the first framesReady of them while the clip arrives): the W3DS/W3DA
 // representations of docs/VBUF.md, whichever side decoded the streams.
 //
 // This is the viewer's own and not decoders/pose.js: it must work when no
@@ -35,12 +36,14 @@ export function boneOrder(parents) {
 // j·den/num s (BBA.md §5.6), so the position is t·num/den, wrapped from the
 // last frame back to frame 0.  Returns { frame, alpha }: between frame and
 // frame + 1 by alpha; the last frame holds until the wrap (no blend back to
-// frame 0), as in decoders/pose.h.
+// frame 0), as in decoders/pose.h.  A clip still arriving (framesReady <
+// frameCount) holds its last frame received.
 export function clipPosition(clip, t) {
-    const x = t * clip.fpsNum / clip.fpsDen, n = clip.frameCount;
+    const x = t * clip.fpsNum / clip.fpsDen, n = clip.frameCount, last = clip.framesReady - 1;
     const j = Math.floor(x);
     const frame = ((j % n) + n) % n;
-    return { frame, alpha: frame === n - 1 ? 0 : x - j };
+    if (frame >= last) return { frame: last, alpha: 0 };
+    return { frame, alpha: x - j };
 }
 
 export function clipDuration(clip) {

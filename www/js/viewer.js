@@ -6,20 +6,26 @@ import { startWorker, profileQuery, deviceHints } from './caps.js';
 import { fetchJSON, fetchBytes, serverTiming, formatBytes, LoadError } from './fetch.js';
 import { createContext, Renderer } from './renderer.js';
 import { OrbitCamera } from './camera.js';
-import { buildScene } from './scene.js';
+import { buildShape, sceneBounds, clipNames } from './scene.js';
 import { transformPoint } from './mat4.js';
 import { clipPosition, clipDuration, skinVertices } from './skin.js';
 import { Stats } from './stats.js';
-import { decodeShape } from './decode.js';
+import { decodeShape, decodeSkeleton, BbaClip } from './decode.js';
 
 const $ = id => document.getElementById(id);
 const RAW_FORMATS = { mesh: 'sc3dmc', skeleton: 'anm', clip: 'bba' };
 const DECODED_FORMATS = { mesh: 'w3dv', skeleton: 'w3ds', clip: 'w3da' };
+// Seconds of a clip received before it starts playing while it arrives.
+const BUFFER_S = 0.5;
 
 // The test hook (tests/browser): state plus a few controls.
 const hook = window.__w3dc = {
     ready: false, path: null, frame: 0, time: 0, clip: null, stats: null, error: null, caps: null,
     live: null,  // ?live=CLIP: { clip, frames received, connects }
+    // Progressive load: shapes drawn; performance.now() of the first shape
+    // drawn, of the first animated frame drawn in play, of every clip
+    // whole; framesReady: frames received of the clip `frame` is from.
+    shapes: 0, firstShapeAt: null, animatedAt: null, clipsCompleteAt: null, framesReady: 0,
 };
 
 export async function showObject(id, params) {
@@ -142,11 +148,12 @@ class Viewer {
 
         // Downloads, all at once, each URL once (shapes may share a texture
         // or, as instances, a mesh); the bar counts body bytes against the
-        // manifest's sizes.
+        // manifest's sizes.  A raw BBA clip is decoded here as its bytes
+        // arrive (decode.js BbaClip), so that it plays before its body ends.
         const files = new Map();
         const file = (r, what) => {
             if (!r || !r.url) return null;
-            if (!files.has(r.url)) files.set(r.url, { url: r.url, bytes: r.bytes || 0, format: r.format, what, uses: 0 });
+            if (!files.has(r.url)) files.set(r.url, { url: r.url, bytes: r.bytes || 0, format: r.format, what, uses: 0, sinks: [] });
             const f = files.get(r.url);
             f.uses++;
             return f;
@@ -158,43 +165,95 @@ class Viewer {
             textures: s.materials.map((m, k) => file(m && m.texture, `texture of material ${k} of shape ${i}`)),
             materials: s.materials.length,
         }));
+        // One BbaClip per clip and skeleton (instances share it).
+        const streams = new Map();
+        for (const j of jobs) {
+            if (!j.skeleton || j.skeleton.format !== 'anm') continue;
+            for (const c of j.clips) {
+                if (!c.file || c.file.format !== 'bba') continue;
+                const key = `${j.skeleton.url} ${c.file.url} ${c.name}`;
+                if (!streams.has(key)) {
+                    const s = { clip: c.file, skeleton: j.skeleton, bba: await BbaClip.create(c.name) };
+                    c.file.sinks.push(s.bba);
+                    streams.set(key, s);
+                }
+                c.stream = streams.get(key);
+            }
+            // The skeleton is read here too (for the streams): not transferred.
+            if (j.clips.some(c => c.stream)) j.skeleton.uses++;
+        }
         let total = [...files.values()].reduce((n, f) => n + f.bytes, 0), done = 0;
         this.progress(0, total);
         this.step(`Downloading ${files.size} file${files.size > 1 ? 's' : ''}`);
         const t0 = performance.now();
-        const downloads = Promise.all([...files.values()].map(async f => {
-            const got = await fetchBytes(f.url, f.bytes, n => { done += n; this.progress(done, total); }, f.what,
-                                         n => { total += n; });
-            f.buffer = got.buffer;
-            f.serverMs = serverTiming(got.response);
-        }));
+        for (const f of files.values()) {
+            f.done = fetchBytes(f.url, f.bytes, (n, chunk) => {
+                done += n;
+                this.progress(done, total);
+                for (const sink of f.sinks) sink.push(chunk);
+            }, f.what, n => { total += n; }).then(got => {
+                f.buffer = got.buffer;
+                f.serverMs = serverTiming(got.response);
+            }, e => {
+                throw e instanceof LoadError ? e : new LoadError(f.what, e.message, 'Re-pack the model or try the server decode path.');
+            });
+        }
+        const downloads = Promise.all([...files.values()].map(f => f.done)).then(() => {
+            this.stats.set('download', `${(performance.now() - t0).toFixed(0)} ms`);
+            $('topline-fill').classList.add('done');
+        });
+        downloads.catch(() => {});  // awaited below, after the shapes
+        // A stream's clip is complete when its body has ended and its
+        // skeleton is in.
+        for (const s of streams.values()) {
+            s.finished = Promise.all([s.clip.done, s.skeleton.done.then(async () => {
+                s.bba.attach(await decodeSkeleton(s.skeleton));
+            })]).then(() => s.bba.finish()).catch(e => {
+                throw e instanceof LoadError ? e : new LoadError(s.clip.what, e.message, 'Re-pack the model or try the server decode path.');
+            });
+            s.finished.catch(() => {});  // awaited below; failing first is not unhandled
+        }
         // Shaders compile while the bytes arrive (slow on software GPUs).
         this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
         this.renderer.warm(shapes.some(s => s.skeleton));
-        await downloads;
-        this.stats.set('download', `${(performance.now() - t0).toFixed(0)} ms`);
-        $('topline-fill').classList.add('done');
 
-        this.step(path === 'client' ? (this.worker ? 'Decoding in a Worker' : 'Decoding') : 'Reading decoded buffers');
         const td = performance.now();
         const bitmaps = new Map();
         const image = f => {
             if (!bitmaps.has(f)) {
-                bitmaps.set(f, createImageBitmap(new Blob([f.buffer]), { colorSpaceConversion: 'none', premultiplyAlpha: 'none' })
-                    .catch(e => { throw new LoadError(f.what, `the image does not decode (${e.message})`,
+                bitmaps.set(f, f.done.then(() => createImageBitmap(new Blob([f.buffer]), { colorSpaceConversion: 'none', premultiplyAlpha: 'none' }))
+                    .catch(e => { throw e instanceof LoadError ? e : new LoadError(f.what, `the image does not decode (${e.message})`,
                                                       'The texture file is damaged; re-pack the model.'); }));
             }
             return bitmaps.get(f);
         };
-        const imagesReady = Promise.all(jobs.map(j => Promise.all(j.textures.map(f => f && image(f)))));
-        // Shapes with the same streams (instances) share one decode.
+        // Each shape decodes once its own files are in; shapes with the same
+        // streams (instances) share one decode.
         const decodes = new Map();
-        const decoded = await Promise.all(jobs.map(j => {
+        const decodeOf = j => {
             const key = [j.mesh, j.skeleton, ...j.clips.map(c => c.file)].map(f => f && f.url).join(' ');
-            if (!decodes.has(key)) decodes.set(key, this.decode(j));
+            if (!decodes.has(key)) {
+                const needed = [j.mesh, j.skeleton, ...j.clips.filter(c => !c.stream).map(c => c.file)].filter(Boolean);
+                decodes.set(key, Promise.all(needed.map(f => f.done)).then(() => this.decode(j)));
+            }
             return decodes.get(key);
-        }));
-        const images = await imagesReady;
+        };
+        const pending = jobs.map(j => Promise.all([decodeOf(j), Promise.all(j.textures.map(f => f && image(f)))]));
+        pending.forEach(p => p.catch(() => {}));  // awaited in order below
+        // Shapes appear in package order, each as soon as it is decoded and
+        // its streamed clips have their first frame (the bounds and the pose
+        // at t = 0 need it); the animation waits for a short buffer (tick).
+        this.scene = { shapes: [], bounds: sceneBounds([]), clipNames: [], warnings: [], hidden: false };
+        for (let i = 0; i < jobs.length; i++) {
+            const [d, images] = await pending[i];
+            const waiting = jobs[i].clips.filter(c => c.stream).map(c => c.stream);
+            await Promise.all(waiting.map(s => Promise.race([s.bba.firstFrame, s.finished])));
+            const decodedClips = [...d.clips];
+            const clips = jobs[i].clips.map(c => c.stream ? c.stream.bba.clip : decodedClips.shift());
+            this.addShape(buildShape(manifest.shapes[i], i, { ...d, clips }, images, this.scene.warnings));
+        }
+        await Promise.all([downloads, ...[...streams.values()].map(s => s.finished)]);
+        hook.clipsCompleteAt = performance.now();
         const uniqueDecodes = await Promise.all(decodes.values());
         const clientMs = uniqueDecodes.reduce((n, d) => n + d.ms, 0);
         const serverMs = [...files.values()].reduce((n, f) => n + (f.serverMs || 0), 0);
@@ -211,38 +270,55 @@ class Viewer {
         this.stats.set('decode', !decodedThere ? `${clientMs.toFixed(1)} ms · ${here}` :
             raw ? `${serverText} + ${clientMs.toFixed(1)} ms · ${here}` : serverText);
         this.stats.set('prepare', `${(performance.now() - td).toFixed(0)} ms`);
-
-        this.step('Uploading to the GPU');
-        this.scene = buildScene(manifest, decoded, images);
         for (const w of this.scene.warnings) console.warn('w3dc:', w);
-        for (const s of this.scene.shapes) this.renderer.addShape(s);
-        const tris = this.scene.shapes.reduce((n, s) => n + s.mesh.indices.length / 3, 0);
-        const verts = this.scene.shapes.reduce((n, s) => n + s.mesh.vertexCount, 0);
-        const skinned = this.scene.shapes.find(s => s.skin);
+        // Ready: every shape drawn, every clip whole (the tests seek in it).
+        hook.ready = true;
+        if (this.liveClip) await this.startLive(shapes);
+    }
+
+    // Adds one built shape to the scene and the GPU; the first one starts
+    // the view (camera, controls, the frame loop).  The camera frames the
+    // shapes so far until the user moves it.
+    addShape(shape) {
+        const scene = this.scene, first = !scene.shapes.length;
+        scene.shapes.push(shape);
+        this.renderer.addShape(shape);
+        scene.draws = null;  // the renderer's draw list (renderer.js) is made again with this shape
+        scene.bounds = sceneBounds(scene.shapes);
+        const tris = scene.shapes.reduce((n, s) => n + s.mesh.indices.length / 3, 0);
+        const verts = scene.shapes.reduce((n, s) => n + s.mesh.vertexCount, 0);
+        const skinned = scene.shapes.find(s => s.skin);
         this.stats.set('triangles', tris.toLocaleString('en-US'));
         this.stats.set('vertices', verts.toLocaleString('en-US'));
-        this.stats.set('draws', String(this.scene.shapes.reduce((n, s) => n + s.mesh.submeshes.length, 0)));
+        this.stats.set('draws', String(scene.shapes.reduce((n, s) => n + s.mesh.submeshes.length, 0)));
         this.stats.set('skinning', skinned ? `${
             { uniform: 'GPU uniforms', texture: 'GPU texture', cpu: 'CPU' }[skinned.gpu.mode]} · ${skinned.skin.boneCount} bones` : 'none (static)');
         this.stats.values.paletteMode = skinned ? skinned.gpu.mode : 'static';
-
-        this.camera = new OrbitCamera(this.canvas, () => { this.dirty = true; });
-        this.camera.frame(this.scene.bounds.min, this.scene.bounds.max);
-        this.setupControls();
-        this.canvas.addEventListener('webglcontextlost', e => {
-            e.preventDefault();
-            this.fail(new LoadError('rendering', 'the WebGL context was lost', 'Reload the page; close other GPU-heavy tabs.'));
-        });
-        window.addEventListener('resize', () => { this.dirty = true; });
-
+        hook.shapes = scene.shapes.length;
+        const names = clipNames(scene.shapes);
+        if (names.length !== scene.clipNames.length) {
+            scene.clipNames = names;
+            this.setupControls();
+        }
+        if (first) {
+            this.camera = new OrbitCamera(this.canvas, () => { this.dirty = true; });
+            for (const e of ['pointerdown', 'wheel']) this.canvas.addEventListener(e, () => { this.userMoved = true; }, { once: true });
+            this.canvas.addEventListener('webglcontextlost', e => {
+                e.preventDefault();
+                this.fail(new LoadError('rendering', 'the WebGL context was lost', 'Reload the page; close other GPU-heavy tabs.'));
+            });
+            window.addEventListener('resize', () => { this.dirty = true; });
+        }
+        if (!this.userMoved) this.camera.frame(scene.bounds.min, scene.bounds.max);
         this.renderFrame();
-        this.stats.firstFrame(performance.now());
-        $('loading').hidden = true;
-        hook.ready = true;
-        setTimeout(() => $('hint').classList.add('faded'), 4000);
-        this.last = performance.now();
-        requestAnimationFrame(t => this.tick(t));
-        if (this.liveClip) await this.startLive(shapes);
+        if (first) {
+            this.stats.firstFrame(performance.now());
+            hook.firstShapeAt = performance.now();
+            $('loading').hidden = true;
+            setTimeout(() => $('hint').classList.add('faded'), 4000);
+            this.last = performance.now();
+            requestAnimationFrame(t => this.tick(t));
+        }
     }
 
     // ?live=CLIP: the pose of the skinned shapes follows the live stream
@@ -268,13 +344,15 @@ class Viewer {
     }
 
     // Decodes one shape's streams: in the Worker when there is one (either
-    // path: the server path only wraps the containers), else here.  A
-    // buffer only this job uses is transferred, a shared one copied.
+    // path: the server path only wraps the containers), else here; its
+    // clips but the streamed ones.  A buffer only this job uses is
+    // transferred, a shared one copied.
     async decode(job) {
         const part = f => f && { format: f.format, buffer: f.buffer, what: f.what };
+        const clips = job.clips.filter(c => !c.stream);  // the streamed ones decode here as they arrive
         const message = {
             mesh: part(job.mesh), skeleton: part(job.skeleton), materials: job.materials,
-            clips: job.clips.map(c => ({ ...part(c.file), name: c.name })),
+            clips: clips.map(c => ({ ...part(c.file), name: c.name })),
         };
         if (!this.worker) {
             const t = performance.now();
@@ -282,7 +360,7 @@ class Viewer {
             return { ...result, ms: performance.now() - t };
         }
         const id = ++this.jobs;
-        const transfer = [job.mesh, job.skeleton, ...job.clips.map(c => c.file)]
+        const transfer = [job.mesh, job.skeleton, ...clips.map(c => c.file)]
             .filter(f => f && f.uses === 1).map(f => f.buffer);
         return new Promise((resolve, reject) => {
             const onMessage = e => {
@@ -333,12 +411,18 @@ class Viewer {
         return durations.length ? Math.max(...durations) : 0;
     }
 
+    // The clip menu, again whenever a shape brings new clip names; the
+    // first call installs the controls.
     setupControls() {
         const names = this.scene.clipNames;
         if (!names.length) return;
-        this.clipName = names[0];
         const select = $('clip');
         select.replaceChildren(...names.map(n => new Option(n, n)));
+        if (this.clipName) {
+            select.value = this.clipName;
+            return;
+        }
+        this.clipName = names[0];
         select.addEventListener('change', () => { this.clipName = select.value; this.time = 0; this.dirty = true; });
         $('speed').addEventListener('change', e => { this.speed = Number(e.target.value) || 1; });
         $('play').addEventListener('click', () => this.setPlaying(!this.playing));
@@ -354,6 +438,22 @@ class Viewer {
         $('controls').hidden = false;
     }
 
+    // How far playback may go (seconds) in the clips still arriving: not
+    // past their last frame received, and not at all before a clip has
+    // BUFFER_S of frames (or all of a shorter one).  Infinity when every
+    // clip played is whole.
+    playableUntil() {
+        let until = Infinity;
+        for (const s of this.scene.shapes) {
+            const c = this.clipOf(s);
+            if (!c || c.complete) continue;
+            const fps = c.fpsNum / c.fpsDen, want = Math.ceil(BUFFER_S * fps);
+            c.buffered ||= c.framesReady >= (c.sized ? Math.min(c.frameCount, want) : want);
+            until = Math.min(until, c.buffered ? (c.framesReady - 1) / fps : 0);
+        }
+        return until;
+    }
+
     setPlaying(on) {
         this.playing = on;
         $('play-icon').setAttribute('href', on ? '#i-pause' : '#i-play');
@@ -363,19 +463,23 @@ class Viewer {
     // Poses every skinned shape at this.time and draws.
     renderFrame() {
         const shapes = this.scene.shapes;
-        let frame = 0;
+        let frame = 0, ready = 0;
         this.palettes = shapes.map(s => {
             if (!s.skin) return null;
             if (this.live && this.live.locals && this.live.boneCount === s.skin.boneCount)
                 return s.skin.pose(this.live.locals, 0);
             const clip = this.clipOf(s);
             const at = clip ? clipPosition(clip, this.time) : { frame: 0, alpha: 0 };
-            if (clip) frame = at.frame;
+            if (clip) [frame, ready] = [at.frame, clip.framesReady];
             return s.skin.poseAt(clip, at);
         });
         this.renderer.draw(this.canvas, this.camera, this.scene, this.palettes,
                            (shape, positions, normals) => skinVertices(shape.mesh, this.palettes[shape.index], positions, normals));
+        // The first frame of an animation drawn in play (the browser tests
+        // compare it with the clip body's end).
+        if (frame > 0 && this.playing && !hook.animatedAt) hook.animatedAt = performance.now();
         hook.frame = frame;
+        hook.framesReady = ready;
         hook.time = this.time;
         hook.clip = this.clipName;
         this.dirty = false;
@@ -388,7 +492,8 @@ class Viewer {
         this.last = now;
         const d = this.duration();
         if (this.playing && d > 0) {
-            this.time = (this.time + dt * this.speed) % d;
+            const until = this.playableUntil(), t = this.time + dt * this.speed;
+            this.time = until === Infinity ? t % d : Math.max(this.time, Math.min(t, until));
             this.dirty = true;
         }
         if (d > 0 && !this.live) {

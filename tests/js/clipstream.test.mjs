@@ -1,0 +1,71 @@
+// The viewer's streamed clip (www/js/decode.js BbaClip): a raw BBA fed in
+// pieces makes the same local matrices as the whole file, each output frame
+// as soon as the key frame at or after it is in (BBA.md §5.6), and a cut
+// stream fails at its end.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { BbaClip, decodeSkeleton } from '../../www/js/decode.js';
+import { xformIdentity } from '../../www/js/decoders/xform.js';
+import { writeAnm, writeBba } from './writers.mjs';
+
+const bone = (id, parent, translation) => ({ id, parent, xform: { ...xformIdentity(), translation } });
+const anm = writeAnm([[bone(0, -1, [0, 1, 0]), bone(1, 0, [0, 1, 0])]]);
+// Keys at output frames 0, 4, 5 and 8 (3 and 2 frames interpolated).
+const bba = writeBba([[0, 0], [1, 0]], [
+  [0, 0, [[0, { 0: 1 }]]],
+  [1, 3, [[0, { 0: 5 }], [1, { 5: Math.PI / 2 }]]],
+  [0, 0, [[1, { 1: 3 }]]],
+  [1, 2, [[0, { 2: -4 }]]],
+]);
+
+async function streamed() {
+  const s = await BbaClip.create('walk');
+  s.attach(await decodeSkeleton({ format: 'anm', buffer: anm.slice().buffer }));
+  return s;
+}
+
+test('clip stream: byte by byte equals the whole file, frames ready as their key arrives', async () => {
+  const whole = await streamed();
+  whole.push(bba);
+  const all = whole.finish();
+  assert.equal(all.frameCount, 9);
+  assert.equal(all.complete, true);
+  assert.equal(all.locals.length, 9 * 2 * 16);
+
+  const s = await streamed();
+  const seen = [];
+  for (let i = 0; i < bba.length; i++) {
+    s.push(bba.subarray(i, i + 1));
+    const c = s.clip;
+    if (seen[seen.length - 1] !== c.framesReady) seen.push(c.framesReady);
+    assert.equal(c.complete, false);
+    // What is ready is final: the same matrices as the whole decode.
+    assert.deepEqual(c.locals.subarray(0, c.framesReady * 32), all.locals.subarray(0, c.framesReady * 32));
+  }
+  assert.deepEqual(seen, [0, 1, 5, 6, 9], 'frames ready after each key');
+  assert.equal(s.clip.frameCount, 9, 'numOutputFrames is known from the header');
+  const done = s.finish();
+  assert.equal(done.complete, true);
+  assert.deepEqual(done.locals, all.locals);
+});
+
+test('clip stream: bytes before the skeleton wait for it; a cut stream fails at its end', async () => {
+  const s = await BbaClip.create('walk');
+  s.push(bba.subarray(0, bba.length - 3));
+  assert.equal(s.clip.framesReady, 0, 'nothing decodes without the skeleton');
+  s.attach(await decodeSkeleton({ format: 'anm', buffer: anm.slice().buffer }));
+  assert.equal(s.clip.framesReady, 6);
+  assert.throws(() => s.finish(), e => e.code === 'TRUNCATED');
+});
+
+test('clip stream: a header with numOutputFrames 0 (a live recording) grows to the frames received', async () => {
+  const unsized = bba.slice();
+  new DataView(unsized.buffer).setUint32(16, 0);   // BBA.md §5.2: 0 = unknown
+  const s = await streamed();
+  for (let i = 0; i < unsized.length; i += 5) {
+    s.push(unsized.subarray(i, i + 5));
+    assert.equal(s.clip.frameCount, s.clip.framesReady);
+    assert.equal(s.clip.sized, false);
+  }
+  assert.equal(s.finish().frameCount, 9);
+});
