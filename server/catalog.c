@@ -14,6 +14,7 @@
 #include "anm.h"
 #include "bba.h"
 #include "http.h"
+#include "log.h"
 #include "package.h"
 #include "sc3dmc.h"
 
@@ -271,6 +272,58 @@ static int read_package(struct loader *l, const struct w3dc_buf *json)
     return rc;
 }
 
+/* ---- recordings of live streams ----------------------------------------- */
+
+#define RECORDING_SUFFIX "-live.bba"  /* live.h: {clip}-live.bba */
+
+static int is_recording(const struct dirent *e)
+{
+    size_t n = strlen(e->d_name), k = sizeof RECORDING_SUFFIX - 1;
+    return e->d_name[0] != '.' && n > k && strcmp(e->d_name + n - k, RECORDING_SUFFIX) == 0;
+}
+
+/* The recordings live streams left in the folder are clips of the first
+ * shape with a skeleton (the one a live stream animates), named after the
+ * file without ".bba" ("{clip}-live"), unless the package names the file
+ * itself.  A recording that does not load (over the size limit, damaged)
+ * is left out with a warning: the author's package stays valid. */
+static int add_recordings(struct loader *l)
+{
+    struct w3dc_object *o = l->obj;
+    struct w3dc_shape *s = NULL;
+    for (size_t i = 0; i < o->nshapes && !s; i++)
+        if (o->shapes[i].skeleton >= 0)
+            s = &o->shapes[i];
+    struct dirent **names;
+    int n = s ? scandir(l->folder, &names, is_recording, alphasort) : -1;
+    int rc = 0;
+    for (int i = 0; i < n; i++) {
+        const char *name = names[i]->d_name;
+        struct w3dc_clip *grown = NULL;
+        size_t had = o->nfiles;
+        if (rc == 0 && !w3dc_object_file(o, name) &&
+            !(grown = realloc(s->clips, (s->nclips + 1) * sizeof *grown)))
+            rc = fail(l, "out of memory");
+        if (grown) {
+            s->clips = grown;
+            int f = add_file(l, name, W3DC_KIND_ANIMATION);
+            if (f >= 0) {
+                struct w3dc_clip *c = &s->clips[s->nclips++];
+                snprintf(c->name, sizeof c->name, "%.*s", (int)(strlen(name) - 4), name);
+                c->file = f;
+            } else {
+                w3dc_log(W3DC_LOG_WARN, "%s: %s (a live recording: left out)", o->id, l->err);
+                while (o->nfiles > had)  /* the entry add_file appended */
+                    free(o->files[--o->nfiles].path);
+            }
+        }
+        free(names[i]);
+    }
+    if (n >= 0)
+        free(names);
+    return rc;
+}
+
 static void object_free(struct w3dc_object *o)
 {
     for (size_t i = 0; i < o->nfiles; i++) {
@@ -302,6 +355,8 @@ static int load_object(const char *folder, const char *id,
     int rc = add_file(&l, package, W3DC_KIND_PACKAGE);
     if (rc == 0)
         rc = read_package(&l, o->files[0].body);
+    if (rc == 0)
+        rc = add_recordings(&l);
     if (rc < 0) {
         /* add_file's messages already start with the file's name. */
         if (strncmp(msg, package, strlen(package)) == 0)

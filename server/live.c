@@ -67,6 +67,7 @@ struct stream {
     char rec_tmp[PATH_MAX], rec_path[PATH_MAX];
     time_t rate_second;
     unsigned rate_count;
+    struct timespec heard;        /* the publisher's last request (CLOCK_MONOTONIC) */
 };
 
 struct w3dc_live {
@@ -79,6 +80,7 @@ struct w3dc_live {
     unsigned nstreams;
     unsigned viewers;
     uint64_t frames, drops, joins, refused;
+    uint64_t changes;             /* streams started and ended */
 };
 
 struct w3dc_live_call {
@@ -220,6 +222,7 @@ static void end_stream(struct stream *st)
             break;
         }
     st->ended = 1;
+    lv->changes++;
     if (st->rec) {
         int bad = fflush(st->rec) != 0 || fsync(fileno(st->rec)) != 0;
         bad |= fclose(st->rec) != 0;
@@ -499,7 +502,9 @@ static enum MHD_Result start_stream(struct w3dc_live *lv, struct MHD_Connection 
         stream_unref(st);
         return answer(conn, status, 500, "cannot record the stream");
     }
+    clock_gettime(CLOCK_MONOTONIC, &st->heard);
     lv->streams[lv->nstreams++] = st;
+    lv->changes++;
     w3dc_log(W3DC_LOG_INFO, "live %s/%s: started (%u bones)", id, clip, st->dec.header.num_bones);
     return answer(conn, status, 201, "{\"url\": \"/live/%s/%s\"}", id, clip);
 }
@@ -576,6 +581,29 @@ static enum MHD_Result handle_delete(struct MHD_Connection *conn, struct stream 
     return answer(conn, status, 200, "{\"frames\": %" PRIu64 ", \"file\": %s}", frames, file);
 }
 
+uint64_t w3dc_live_clips(const struct w3dc_live *lv, const char *id,
+                         void (*each)(void *arg, const char *clip), void *arg)
+{
+    for (unsigned i = 0; id && i < lv->nstreams; i++)
+        if (strcmp(lv->streams[i]->id, id) == 0)
+            each(arg, lv->streams[i]->clip);
+    return lv->changes;
+}
+
+void w3dc_live_expire(struct w3dc_live *lv)
+{
+    struct timespec now;
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    for (unsigned i = lv->nstreams; i-- > 0;) {
+        struct stream *st = lv->streams[i];
+        if (now.tv_sec - st->heard.tv_sec < (time_t)lv->lim.idle_s)
+            continue;
+        w3dc_log(W3DC_LOG_WARN, "live %s/%s: no request from the publisher for %u s: ended after %" PRIu64
+                 " frames", st->id, st->clip, lv->lim.idle_s, st->next_seq);
+        end_stream(st);
+    }
+}
+
 /* ---- the access handler ------------------------------------------------------------- */
 
 int w3dc_live_owns(const char *target)
@@ -635,6 +663,8 @@ enum MHD_Result w3dc_live_request(struct w3dc_live *lv, struct MHD_Connection *c
     }
     if (del)
         return handle_delete(conn, st, status);
+    if (st)
+        clock_gettime(CLOCK_MONOTONIC, &st->heard);  /* taken or not, the publisher is there */
     if (c->too_big)
         return answer(conn, status, 413, "the body is over %zu bytes", lv->lim.body_bytes);
     return st ? add_frames(lv, conn, st, c, status) : start_stream(lv, conn, id, clip, c, status);
@@ -664,6 +694,7 @@ void w3dc_live_limits_from_env(struct w3dc_live_limits *l)
     env_limit("W3DC_LIVE_VIEWERS", &l->viewers);
     env_limit("W3DC_LIVE_FPS", &l->fps);
     env_limit("W3DC_LIVE_WINDOW", &l->window);
+    env_limit("W3DC_LIVE_IDLE", &l->idle_s);
     env_limit("W3DC_LIVE_FRAME_BYTES", &frame);
     l->frame_bytes = frame < 5 ? 5 : frame;  /* frameSize field and frameType */
     if (l->body_bytes < l->frame_bytes)

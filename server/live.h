@@ -31,13 +31,15 @@ struct w3dc_live_limits {
     size_t body_bytes;     /* one POST body (one or more whole frames) */
     unsigned fps;          /* frames accepted per stream per second */
     unsigned window;       /* frames kept per stream for viewers */
+    unsigned idle_s;       /* a publisher silent this long has gone: its stream ends */
 };
 /* 16 streams, 1000 viewers each, 256 KiB frames (a raw frame of 1024
- * bones is < 70 KiB, bba.h), 1 MiB bodies, 240 frames/s, 256 frames. */
-#define W3DC_LIVE_LIMITS_DEFAULT { 16, 1000, 256u << 10, 1u << 20, 240, 256 }
+ * bones is < 70 KiB, bba.h), 1 MiB bodies, 240 frames/s, 256 frames,
+ * 10 s of silence. */
+#define W3DC_LIVE_LIMITS_DEFAULT { 16, 1000, 256u << 10, 1u << 20, 240, 256, 10 }
 
 /* Overrides limits from the environment: W3DC_LIVE_VIEWERS, _FPS,
- * _FRAME_BYTES, _WINDOW (positive integers; others are ignored). */
+ * _FRAME_BYTES, _WINDOW, _IDLE (positive integers; others are ignored). */
 void w3dc_live_limits_from_env(struct w3dc_live_limits *l);
 
 struct w3dc_live;
@@ -66,6 +68,18 @@ enum MHD_Result w3dc_live_request(struct w3dc_live *lv, struct MHD_Connection *c
                                   const char *upload_data, size_t *upload_size,
                                   struct w3dc_live_call **call, int *status);
 void w3dc_live_call_free(struct w3dc_live_call *call);
+
+/* Calls each(arg, clip) for every live stream of object id (none when id
+ * is NULL); returns how many streams have started and ended so far, which
+ * changes whenever the set of live streams does (w3dc_site_set_live). */
+uint64_t w3dc_live_clips(const struct w3dc_live *lv, const char *id,
+                         void (*each)(void *arg, const char *clip), void *arg);
+
+/* Ends, as DELETE does, every stream whose publisher has sent no request
+ * for idle_s seconds (it went away: its connection dropped, or it hangs):
+ * viewers get the end of their responses, the recording its place.  Call
+ * about once a second. */
+void w3dc_live_expire(struct w3dc_live *lv);
 
 /* Appends the live series (Prometheus text) to out; returns the length it
  * needs, like snprintf. */

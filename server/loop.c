@@ -41,6 +41,7 @@ struct server {
     uv_poll_t poll;
     uv_timer_t timer;     /* MHD's next timeout */
     uv_timer_t stop;      /* the shutdown deadline, and the final check */
+    uv_timer_t live_idle; /* ends silent publishers' streams, once a second */
     uv_signal_t hup, term, intr;
     struct MHD_Daemon *mhd;
     struct w3dc_site *site;
@@ -554,6 +555,12 @@ static size_t live_metrics(const void *live, char *out, size_t size)
     return w3dc_live_metrics(live, out, size);
 }
 
+static uint64_t live_clips(const void *live, const char *id, void (*each)(void *, const char *),
+                           void *arg)
+{
+    return w3dc_live_clips(live, id, each, arg);
+}
+
 /* Resumed live viewers: MHD picks them up in its next MHD_run, which must
  * come now, not at MHD's next timeout (drive() would set that after the
  * MHD_run this is called from). */
@@ -562,6 +569,12 @@ static void kick(void *arg)
     struct server *s = arg;
     s->rerun = 1;
     uv_timer_start(&s->timer, on_timer, 0, 0);
+}
+
+static void on_live_idle(uv_timer_t *t)
+{
+    struct server *s = t->data;
+    w3dc_live_expire(s->live);
 }
 
 /* ---- run ------------------------------------------------------------------------- */
@@ -595,6 +608,7 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
     }
     w3dc_site_metrics(s.site)->extra = live_metrics;
     w3dc_site_metrics(s.site)->extra_arg = s.live;
+    w3dc_site_set_live(s.site, live_clips, s.live);
     if ((fd = listen_on(&s, cfg->listen)) < 0)
         goto done;
     s.mhd = MHD_start_daemon(
@@ -621,7 +635,9 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
     uv_poll_start(&s.poll, UV_READABLE, on_poll);
     uv_timer_init(&s.loop, &s.timer);
     uv_timer_init(&s.loop, &s.stop);
-    s.poll.data = s.timer.data = s.stop.data = &s;
+    uv_timer_init(&s.loop, &s.live_idle);
+    s.poll.data = s.timer.data = s.stop.data = s.live_idle.data = &s;
+    uv_timer_start(&s.live_idle, on_live_idle, 1000, 1000);
     uv_signal_init(&s.loop, &s.hup);
     uv_signal_init(&s.loop, &s.term);
     uv_signal_init(&s.loop, &s.intr);

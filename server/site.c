@@ -76,6 +76,9 @@ struct w3dc_site {
     /* /api/objects without and with ?all=1; rebuilt when stale */
     struct w3dc_buf *listing[2], *listing_gz[2];
     char listing_etag[2][48];
+    w3dc_site_live_clips live_clips;  /* NULL: no live streams */
+    const void *live;
+    uint64_t listing_live;            /* live_clips' count the listings show */
 };
 
 /* ---- small helpers -------------------------------------------------------- */
@@ -527,6 +530,20 @@ static double decoded_bytes(const struct w3dc_site *s, const struct w3dc_object 
     return total;
 }
 
+static void add_live_name(void *array, const char *clip)
+{
+    cJSON_AddItemToArray(array, cJSON_CreateString(clip));
+}
+
+/* "live": the clips of object o being published now (docs/HTTP.md
+ * "Streaming"), played from /live/{id}/{clip}. */
+static void add_live(const struct w3dc_site *s, cJSON *j, const struct w3dc_object *o)
+{
+    cJSON *names = cJSON_AddArrayToObject(j, "live");
+    if (s->live_clips)
+        s->live_clips(s->live, o->id, add_live_name, names);
+}
+
 static struct w3dc_buf *build_listing(const struct w3dc_site *s, int all)
 {
     cJSON *doc = cJSON_CreateObject(), *list = cJSON_AddArrayToObject(doc, "objects");
@@ -546,6 +563,7 @@ static struct w3dc_buf *build_listing(const struct w3dc_site *s, int all)
         for (size_t k = 0; k < o->nshapes; k++)
             for (size_t m = 0; m < o->shapes[k].nclips; m++)
                 cJSON_AddItemToArray(clips, cJSON_CreateString(o->shapes[k].clips[m].name));
+        add_live(s, j, o);
         cJSON_AddNumberToObject(j, "raw_bytes", (double)o->raw_bytes);
         double d = decoded_bytes(s, o);
         if (d < 0)
@@ -584,6 +602,11 @@ static int handle_catalog(struct ctx *c)
     struct w3dc_site *s = c->s;
     const char *all_arg = w3dc_request_arg(c->req, "all");
     int all = all_arg && strcmp(all_arg, "1") == 0;
+    uint64_t live = s->live_clips ? s->live_clips(s->live, NULL, NULL, NULL) : 0;
+    if (live != s->listing_live) {  /* a live stream started or ended */
+        drop_listings(s);
+        s->listing_live = live;
+    }
     if (!s->listing[all]) {
         if (!(s->listing[all] = build_listing(s, all)))
             return w3dc_reply_error(c->r, 503, "server out of memory");
@@ -646,6 +669,7 @@ static cJSON *build_manifest(const struct w3dc_site *s, const struct w3dc_object
     cJSON_AddStringToObject(doc, "name", o->name);
     cJSON_AddStringToObject(doc, "decode", w3dc_decision_name(d));
     cJSON_AddStringToObject(doc, "reason", reason);
+    add_live(s, doc, o);
     cJSON *poster = cJSON_AddObjectToObject(doc, "poster");
     add_url(poster, "url", o->id, "poster.png", "?w=512&h=512");
     cJSON_AddStringToObject(poster, "type", "image/png");
@@ -1122,6 +1146,12 @@ const struct w3dc_config *w3dc_site_config(const struct w3dc_site *s)
 struct w3dc_metrics *w3dc_site_metrics(struct w3dc_site *s)
 {
     return &s->metrics;
+}
+
+void w3dc_site_set_live(struct w3dc_site *s, w3dc_site_live_clips clips, const void *live)
+{
+    s->live_clips = clips;
+    s->live = live;
 }
 
 size_t w3dc_site_busy(const struct w3dc_site *s)

@@ -15,6 +15,7 @@
 #define W3DC_SITE_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "config.h"
 #include "http.h"
@@ -45,6 +46,13 @@ const struct w3dc_config *w3dc_site_config(const struct w3dc_site *s);
 struct w3dc_metrics *w3dc_site_metrics(struct w3dc_site *s);
 /* Jobs queued or running. */
 size_t w3dc_site_busy(const struct w3dc_site *s);
+/* The live clips the catalog and the manifests list (live.h):
+ * clips(live, id, each, arg) calls each(arg, clip) for every live stream
+ * of object id (none when id is NULL) and returns a count that changes
+ * whenever a stream starts or ends. */
+typedef uint64_t (*w3dc_site_live_clips)(const void *live, const char *id,
+                                         void (*each)(void *arg, const char *clip), void *arg);
+void w3dc_site_set_live(struct w3dc_site *s, w3dc_site_live_clips clips, const void *live);
 
 /* Per-request state that the site keeps between two dispatches of one
  * request; zero it before the first dispatch, release it when the request

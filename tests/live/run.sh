@@ -15,6 +15,11 @@
 #     nine of them and the stalled one decode with the C decoder (w3dc
 #     decode: the slowest part on a busy machine); the stalled viewer was
 #     skipped forward; the publisher's end finishes every response;
+#   - while live, the clip is in the catalog's and the manifest's "live";
+#   - the recording becomes clip {clip}-live of the package (catalog,
+#     manifest, raw file);
+#   - a publisher that sends nothing for W3DC_LIVE_IDLE (10 s) has its
+#     stream ended: its viewer's response finishes, the recording is kept;
 #   - /metrics has the live series; SIGTERM ends a live stream's viewers.
 #
 #   W3DC_SERVER=path/to/w3dc-server overrides the server binary (sanitizers).
@@ -68,9 +73,10 @@ W3DC_LIVE_TOKEN=$TOKEN W3DC_LIVE_WINDOW=16 W3DC_LIVE_FPS=1000 "$SERVER" --conten
 server_pid=$!
 for _ in $(seq 100); do curl -sf "$B/healthz" >/dev/null 2>&1 && break; sleep 0.05; done
 
-# post BODY_FILE [TOKEN]: prints the status of a POST to the stream.
+# post BODY_FILE [TOKEN [URL]]: prints the status of a POST to the stream
+# (URL: $L).
 post() { curl -s -o "$tmp/answer" -w '%{http_code}' -X POST --data-binary "@$1" \
-             ${2:+-H "Authorization: Bearer $2"} "$L"; }
+             ${2:+-H "Authorization: Bearer $2"} "${3:-$L}"; }
 listing() { curl -s "$B/live/"; }
 viewers_are() { listing | grep -q "\"viewers\": $1"; }
 decodes() { "$W3DC" decode "$1" >/dev/null 2>&1; }
@@ -82,8 +88,21 @@ t_check "nothing started without the token" test "$(listing)" = '{"streams": []}
 t_check "404 for a viewer of a stream that is not live" \
     test "$(curl -s -o /dev/null -w '%{http_code}' "$L")" = 404
 
+# live_in DOC: the "live" clips of CesiumMan in the catalog (DOC=catalog)
+# or its manifest (DOC=manifest), one per line.
+live_in() {
+    if [ "$1" = catalog ]; then
+        curl -s "$B/api/objects" | python3 -c 'import json,sys; print("\n".join(*[o["live"] for o in json.load(sys.stdin)["objects"] if o["id"]=="CesiumMan"]))'
+    else
+        curl -s "$B/api/objects/CesiumMan/manifest?decoders=sc3dmc,anm,bba&webgl=2" | python3 -c 'import json,sys; print("\n".join(json.load(sys.stdin)["live"]))'
+    fi
+}
+
 # ---- frame by frame
+t_check "not live: the catalog and the manifest list no live clip" test -z "$(live_in catalog)$(live_in manifest)"
 t_check "201 for the header" test "$(post "$tmp/f/header" $TOKEN)" = 201
+t_check "live: the catalog lists the clip" test "$(live_in catalog)" = "$clipname"
+t_check "live: the manifest lists the clip" test "$(live_in manifest)" = "$clipname"
 curl -sN -o "$tmp/early.bba" "$L" & early=$!
 js=
 if command -v node >/dev/null; then
@@ -112,6 +131,7 @@ for i in $(seq $((half + 1)) $((nframes - 1))); do [ "$(post "$tmp/f/$(printf %0
 t_check "204 for the rest of the clip" test $ok = 1
 code=$(curl -s -o "$tmp/answer" -w '%{http_code}' -X DELETE -H "Authorization: Bearer $TOKEN" "$L")
 t_check "DELETE ends the stream (200)" test "$code" = 200
+t_check "ended: the catalog and the manifest list no live clip" test -z "$(live_in catalog)$(live_in manifest)"
 wait "$early" && wait "$late"
 t_check "the viewers' responses ended cleanly" test $? = 0
 cat "$tmp/f/header" "$tmp"/f/[0-9]* >"$tmp/whole"
@@ -129,6 +149,23 @@ rec=$tmp/content/CesiumMan/$clipname-live.bba
 t_check "the recording is the header and every frame" cmp -s "$rec" "$tmp/whole"
 t_check "the recording decodes" decodes "$rec"
 t_check "no temporary file is left" test -z "$(ls -A "$tmp/content/CesiumMan" | grep '\.tmp$')"
+# The recording is a clip of the package from then on (the folder watch
+# rebuilds the catalog): "{clip}-live" in the catalog and the manifest.
+recorded_clip() { curl -s "$B/api/objects" | python3 -c 'import json,sys; o=[o for o in json.load(sys.stdin)["objects"] if o["id"]=="CesiumMan"][0]; sys.exit(sys.argv[1] not in o["clips"])' "$1"; }
+for _ in $(seq 100); do recorded_clip "$clipname-live" && break; sleep 0.1; done
+t_check "the recording is listed in the catalog as clip $clipname-live" recorded_clip "$clipname-live"
+url=$(curl -s "$B/api/objects/CesiumMan/manifest?decoders=sc3dmc,anm,bba&webgl=2" | python3 -c '
+import json, sys
+clips = json.load(sys.stdin)["shapes"][0]["clips"]
+print(" ".join(c["url"] for c in clips if c["name"] == sys.argv[1]))' "$clipname-live")
+t_check "... and in the manifest (${url:-absent}), served as recorded" cmp -s <(curl -s "$B${url:-/none}") "$rec"
+
+# ---- a publisher that goes silent (checked after the next part, which
+# lasts longer than W3DC_LIVE_IDLE's 10 s): its stream ends as by DELETE
+S=$B/live/CesiumMan/silent
+t_check "201 for the header of a stream whose publisher will vanish" test "$(post "$tmp/f/header" $TOKEN "$S")" = 201
+curl -sN -o "$tmp/silent.bba" "$S" & silent=$!
+for i in 0 1 2; do post "$tmp/f/$(printf %03d $i)" $TOKEN "$S" >/dev/null; done
 
 # ---- the publisher, 50 viewers and a stalled one
 "$W3DC" live "$pkg" --clip "$clipname" --url "$B" --token $TOKEN --loop --seconds 120 --fps 250 \
@@ -166,6 +203,15 @@ t_check "the stalled viewer was skipped to an I-frame (runs=${runs:-?})" test "$
 sent=$(grep -oE '[0-9]+ frames sent' "$tmp/publisher.log" | cut -d' ' -f1)
 mkdir -p "$tmp/r"; recorded=$($frames_py split "$rec" "$tmp/r" >/dev/null && ls "$tmp/r" | grep -c "^[0-9]")
 t_check "the recording holds the $sent frames sent" test "${recorded:-0}" = "${sent:-x}"
+
+for _ in $(seq 150); do kill -0 "$silent" 2>/dev/null || break; sleep 0.1; done
+kill "$silent" 2>/dev/null  # still open 15 s on: the stream did not end
+wait "$silent"
+t_check "a silent publisher's stream ends: the viewer's response finished cleanly" test $? = 0
+t_check "... after the header and the frames it sent" \
+    cmp -s "$tmp/silent.bba" <(cat "$tmp/f/header" "$tmp/f/000" "$tmp/f/001" "$tmp/f/002")
+t_check "... it is no longer listed" test -z "$(listing | grep '"silent"')"
+t_check "... and its recording is in place" cmp -s "$tmp/content/CesiumMan/silent-live.bba" "$tmp/silent.bba"
 
 metrics=$(curl -s "$B/metrics")
 drops=$(grep -E '^w3dc_live_drops_total ' <<<"$metrics" | cut -d' ' -f2)
