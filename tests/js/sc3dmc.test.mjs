@@ -162,6 +162,22 @@ test('sc3dmc: hostile headers', () => {
   assert.throws(() => decode([1, 2, 3]), TypeError);
 });
 
+// The header's min/max floats are the stream's bits, NaNs included (the C
+// copies them; a Number may quieten a signalling NaN or drop its payload).
+test('sc3dmc: header min/max keep their bits, NaN payloads too', { skip: shared ? false : NO_SHARED }, () => {
+  const bytes = readBytes(cases.find((c) => c.name === 'sc3dmc-real/cm1_cesiumman_skin8').s3d);
+  const dv = new DataView(bytes.buffer, bytes.byteOffset);
+  const COORD_MIN0 = 34, COORD_MAX1 = 46;   // §4: 30 bytes of fields, then (min, max) per axis
+  dv.setUint32(COORD_MIN0, 0x7f800001, true);   // signalling NaN
+  dv.setUint32(COORD_MAX1, 0xffc12345, true);   // negative quiet NaN with a payload
+  for (let i = 0; i < 3; i++) {                  // cold and optimised reads alike
+    const m = decode(bytes);
+    const bits = (f) => Array.from(new Uint32Array(f.buffer, f.byteOffset, f.length), (x) => x.toString(16));
+    assert.equal(bits(m.coordMin)[0], '7f800001');
+    assert.equal(bits(m.coordMax)[1], 'ffc12345');
+  }
+});
+
 test('sc3dmc: limits are honoured', { skip: shared ? false : NO_SHARED }, () => {
   const bytes = readBytes(sharedPath('vectors', 'sc3dmc', 'b1_bunny', 'b1_bunny.s3d'));
   const limits = { maxVertices: 1000, maxTriangles: 1 << 20, maxAttributes: 8, maxBytes: 1 << 30 };

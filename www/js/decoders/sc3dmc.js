@@ -307,7 +307,9 @@ class ArithDecoder {
     let r = 0;
     while (k-- > 0) r = r * 2 + this.bitStatic();
     v += r;
-    return v > 0xffffffff ? -1 : v;
+    // >>> 0 makes it a small integer again (2 ** k gave a double), so the
+    // fields it sizes (DataModel.n) keep one representation.
+    return v > 0xffffffff ? -1 : v >>> 0;
   }
 }
 
@@ -333,9 +335,12 @@ function isStartPrefix(bytes) {
 
 function readMinMax(r, dim, what) {
   const min = new Float32Array(dim), max = new Float32Array(dim);
+  // Copied as bits: a NaN keeps its payload, as in the C (through a Number
+  // it could be quietened or not, depending on how V8 compiled the read).
+  const minBits = new Uint32Array(min.buffer), maxBits = new Uint32Array(max.buffer);
   for (let d = 0; d < dim; d++) {
-    min[d] = r.f32(what);
-    max[d] = r.f32(what);
+    minBits[d] = r.u32(what);
+    maxBits[d] = r.u32(what);
   }
   return { min, max };
 }
@@ -429,12 +434,13 @@ function outputBytes(h) {
 
 function checkBytes(h, limits) {
   const bytes = outputBytes(h);
-  // Scratch: fan-order triangles, adjacency (3 per triangle, 2 per vertex)
-  // and the quantised values of the widest array.
+  // Scratch: fan-order triangles, adjacency (3 per triangle, 2 per vertex),
+  // the quantised values of the widest array and the two candidate tables
+  // (Predictors: CAND ints and a count byte per vertex each).
   let widest = 3;
   for (const fa of h.floats) widest = Math.max(widest, fa.dim);
   for (const ia of h.ints) widest = Math.max(widest, ia.dim);
-  const scratch = 4 * (3 * h.ntriangles * 3 + 6 * h.ncoord + widest * h.ncoord);
+  const scratch = 4 * (3 * h.ntriangles * 3 + 6 * h.ncoord + widest * h.ncoord) + 2 * (4 * CAND + 1) * h.ncoord;
   if (bytes + scratch > limits.maxBytes) fail('OVER_LIMIT', `${bytes + scratch} bytes`, 0);
   return { bytes, scratch };
 }
@@ -476,6 +482,15 @@ class Syms {
     this.offset = start;
     this.used = 0;
     this.ascii = r.ascii;
+    // Every field set in one order, whatever the kind: one object shape for
+    // all blocks, so next() stays monomorphic.
+    this.in = null;
+    this.bits = 0;
+    this.nbits = 0;
+    this.minv = 0;
+    this.ac = null;
+    this.bm = null;
+    this.dm = null;
     if (r.end - r.pos < 2 * (r.ascii ? 5 : 4)) this.fail('TRUNCATED', 'header');
     const size = r.u32(name), count = r.u32(name);
     this.count = count;
@@ -483,12 +498,9 @@ class Syms {
     const end = start + size;
     if (r.ascii) {
       this.in = new Reader(r.b, r.pos, end, true);
-      this.bits = 0;
-      this.nbits = 0;
     } else if (count === 0) {
       if (size !== head) this.fail('BAD_SECTION_SIZE', 'empty block size');
     } else {
-      this.minv = 0;
       if (kind !== BITS) {
         if (end - r.pos < 4) this.fail('BAD_SECTION_SIZE', 'no minimum');
         const stored = r.u32(name);
@@ -723,29 +735,30 @@ function reorderTriangles(tris, order) {
 // ---------------------------------------------------------------------------
 // Attribute arrays (§8)
 
-// Keeps the NEIGH smallest distinct keys (c, b, a), sorted, in cand (3 ints
-// each); returns the new count.
-function insertCandidate(cand, n, k0, k1, k2) {
+// Keeps the NEIGH smallest distinct keys (c, b, a), sorted, in
+// cand[o, o + 3·NEIGH) (3 ints each); returns the new count.
+function insertCandidate(cand, o, n, k0, k1, k2) {
   for (let j = 0; j < n; j++) {
-    const o = 3 * j, c0 = cand[o], c1 = cand[o + 1], c2 = cand[o + 2];
+    const at = o + 3 * j, c0 = cand[at], c1 = cand[at + 1], c2 = cand[at + 2];
     if (c0 === k0 && c1 === k1 && c2 === k2) return n;
     if (k0 < c0 || (k0 === c0 && (k1 < c1 || (k1 === c1 && k2 < c2)))) {
-      if (j === 0) { cand[3] = c0; cand[4] = c1; cand[5] = c2; }   // NEIGH = 2
-      cand[o] = k0; cand[o + 1] = k1; cand[o + 2] = k2;
+      if (j === 0) { cand[o + 3] = c0; cand[o + 4] = c1; cand[o + 5] = c2; }   // NEIGH = 2
+      cand[at] = k0; cand[at + 1] = k1; cand[at + 2] = k2;
       return n < NEIGH ? n + 1 : n;
     }
   }
   if (n === NEIGH) return n;
-  cand[3 * n] = k0; cand[3 * n + 1] = k1; cand[3 * n + 2] = k2;
+  const at = o + 3 * n;
+  cand[at] = k0; cand[at + 1] = k1; cand[at + 2] = k2;
   return n + 1;
 }
 
-// Prediction candidates of vertex v (§8.3).  A key with c < 0 is the
-// parallelogram a + b - (-c - 1), any other the neighbour c.  Because only
-// the smallest keys are kept, the visiting order does not matter.
-function candidates(v, mode, parallelogram, tris, adj, cand) {
+// Prediction candidates of vertex v (§8.3) into cand from offset o; returns
+// their count.  A key with c < 0 is the parallelogram a + b - (-c - 1), any
+// other the neighbour c.  Because only the smallest keys are kept, the
+// visiting order does not matter.
+function candidates(v, parallelogram, tris, adj, cand, o) {
   let n = 0;
-  if (mode === PRED_NONE) return 0;
   const { start, list } = adj;
   for (let i = start[v], e = start[v + 1]; i < e; i++) {
     const t3 = 3 * list[i];
@@ -762,21 +775,45 @@ function candidates(v, mode, parallelogram, tris, adj, cand) {
             if (x === b) hasB = true;
             if (x < v && x !== a && x !== b) c = x;
           }
-          if (c !== -1 && hasB) n = insertCandidate(cand, n, -c - 1, Math.max(a, b), Math.min(a, b));
+          // -1 - c rather than -c - 1: no -0 on the way (c = 0), which
+          // throws V8's integer-only code away.
+          if (c !== -1 && hasB) n = insertCandidate(cand, o, n, -1 - c, Math.max(a, b), Math.min(a, b));
         }
       }
     }
-    if (t0 < v) n = insertCandidate(cand, n, t0, -1, -1);
-    if (t1 < v) n = insertCandidate(cand, n, t1, -1, -1);
-    if (t2 < v) n = insertCandidate(cand, n, t2, -1, -1);
+    if (t0 < v) n = insertCandidate(cand, o, n, t0, -1, -1);
+    if (t1 < v) n = insertCandidate(cand, o, n, t1, -1, -1);
+    if (t2 < v) n = insertCandidate(cand, o, n, t2, -1, -1);
   }
   return n;
+}
+
+// The candidates of every vertex, made once per kind (neighbours only, or
+// with parallelograms) and shared by the arrays of that kind: they depend
+// on the connectivity only, and a mesh has up to 2 + nFloatAttr + nIntAttr
+// arrays.  Vertex v's are keys[CAND·v, CAND·v + 3·count[v]).
+const CAND = 3 * NEIGH;
+class Predictors {
+  constructor(tris, adj, nv) {
+    this.tris = tris;
+    this.adj = adj;
+    this.nv = nv;
+    this.kinds = [null, null];
+  }
+
+  get(parallelogram) {
+    const kind = parallelogram ? 1 : 0;
+    if (this.kinds[kind]) return this.kinds[kind];
+    const nv = this.nv, keys = new Int32Array(CAND * nv), count = new Uint8Array(nv);
+    for (let v = 0; v < nv; v++) count[v] = candidates(v, parallelogram, this.tris, this.adj, keys, CAND * v);
+    return (this.kinds[kind] = { keys, count });
+  }
 }
 
 // Reads the quantised values of one array into q (n × D, Int32Array; D = 2
 // for mode-6 normals, which also return their cube-face offsets).  Returns
 // {mode, faces, bytes}.
-function decodeArray(r, h, what, n, D, isInt, normals, tris, adj, q) {
+function decodeArray(r, h, what, n, D, isInt, normals, predictors, q) {
   const start = r.pos;
   const size = r.u32(`${what} size`);
   const mask = r.u8(`${what} mask`);
@@ -824,28 +861,25 @@ function decodeArray(r, h, what, n, D, isInt, normals, tris, adj, q) {
       faces[v] = unzz(u);
     }
   }
-  // The next raw value: -1 when corrupt (binary) or cut (ASCII).
-  const residual = ac ? () => escaped(ac, mvals, M, expK, b1) : () => readUv(ar);
-  const valueError = ac ? 'BAD_VALUE' : 'TRUNCATED';
 
-  const cand = new Int32Array(3 * NEIGH);
+  const { keys, count } = cmode === PRED_NONE ? { keys: null, count: null } : predictors.get(parallelogram);
+  const choiceWhat = `${what} predictor choices`;
   for (let v = 0; v < n; v++) {
     const o = v * D;
-    const nc = candidates(v, cmode, parallelogram, tris, adj, cand);
-    if (nc >= 2) {
-      const p = ac ? ac.symbol(mpred) : pr.u8(`${what} predictor choices`);
+    if (count && count[v] >= 2) {
+      const p = ac ? ac.symbol(mpred) : pr.u8(choiceWhat);
       if (p >= NEIGH) fail('BAD_VALUE', `${what}: predictor choice ${p}`, start, v);
-      const k0 = cand[3 * p];
+      const c = CAND * v + 3 * p, k0 = keys[c];
       for (let i = 0; i < D; i++) {
         const pred = k0 < 0
-          ? q[cand[3 * p + 1] * D + i] + q[cand[3 * p + 2] * D + i] - q[(-k0 - 1) * D + i]
+          ? q[keys[c + 1] * D + i] + q[keys[c + 2] * D + i] - q[(-k0 - 1) * D + i]
           : q[k0 * D + i];
-        q[o + i] = checkQ(unzz(rawValue(residual, valueError, what, start, v)) + pred, what, start, v);
+        q[o + i] = checkQ(unzz(rawValue(ac, mvals, M, expK, b1, ar, what, start, v)) + pred, what, start, v);
       }
     } else if (v > 0 && cmode !== PRED_NONE) {
-      for (let i = 0; i < D; i++) q[o + i] = checkQ(unzz(rawValue(residual, valueError, what, start, v)) + q[o - D + i], what, start, v);
+      for (let i = 0; i < D; i++) q[o + i] = checkQ(unzz(rawValue(ac, mvals, M, expK, b1, ar, what, start, v)) + q[o - D + i], what, start, v);
     } else {
-      for (let i = 0; i < D; i++) q[o + i] = checkQ(rawValue(residual, valueError, what, start, v), what, start, v);
+      for (let i = 0; i < D; i++) q[o + i] = checkQ(rawValue(ac, mvals, M, expK, b1, ar, what, start, v), what, start, v);
     }
   }
   if (ar) {
@@ -858,9 +892,12 @@ function decodeArray(r, h, what, n, D, isInt, normals, tris, adj, q) {
   return { mode, faces, bytes: r.pos - start };
 }
 
-function rawValue(residual, code, what, offset, v) {
-  const u = residual();
-  if (u < 0) fail(code, `${what}: value`, offset, v);
+// The next raw value of an array: escape coded (binary, §8.1) or a
+// var-uint (ASCII).  A plain function, not a closure per array, so its
+// optimised code serves every array.
+function rawValue(ac, dm, M, expK, b1, ar, what, offset, v) {
+  const u = ac ? escaped(ac, dm, M, expK, b1) : readUv(ar);
+  if (u < 0) fail(ac ? 'BAD_VALUE' : 'TRUNCATED', `${what}: value`, offset, v);
   return u;
 }
 
@@ -1003,7 +1040,8 @@ export function decode(bytes, limits = LIMITS_DEFAULT) {
   const adj = adjacency(tris, nv);
 
   const coordQ = new Int32Array(3 * nv);
-  const cr = decodeArray(r, h, 'coordinates', nv, 3, false, false, tris, adj, coordQ);
+  const predictors = new Predictors(tris, adj, nv);
+  const cr = decodeArray(r, h, 'coordinates', nv, 3, false, false, predictors, coordQ);
   const coords = new Float32Array(3 * nv);
   dequantize(coordQ, nv, 3, h.coordMin, h.coordMax, h.coordQbits, coords);
 
@@ -1011,7 +1049,7 @@ export function decode(bytes, limits = LIMITS_DEFAULT) {
   if (h.nnormal > 0) {
     normals = new Float32Array(3 * nv);
     const nq = new Int32Array(3 * nv);   // mode 6 uses 2 per vertex
-    nr = decodeArray(r, h, 'normals', nv, 3, false, true, tris, adj, nq);
+    nr = decodeArray(r, h, 'normals', nv, 3, false, true, predictors, nq);
     if (nr.faces) decodeNormals(nq, nr.faces, h.normalQbits, coordQ, tris, adj, normals);
     else dequantize(nq, nv, 3, h.normalMin, h.normalMax, h.normalQbits, normals);
   }
@@ -1022,7 +1060,7 @@ export function decode(bytes, limits = LIMITS_DEFAULT) {
     const out = { dim: fa.dim, type: fa.type, qbits: fa.qbits, pred: 0, min: fa.min, max: fa.max, sectionBytes: 0, data: null };
     if (fa.n > 0) {
       const q = new Int32Array(nv * fa.dim);
-      const res = decodeArray(r, h, `float attribute ${a}`, nv, fa.dim, false, false, tris, adj, q);
+      const res = decodeArray(r, h, `float attribute ${a}`, nv, fa.dim, false, false, predictors, q);
       out.pred = res.mode;
       out.sectionBytes = res.bytes;
       out.data = new Float32Array(nv * fa.dim);
@@ -1037,7 +1075,7 @@ export function decode(bytes, limits = LIMITS_DEFAULT) {
     const ia = h.ints[a];
     const out = { dim: ia.dim, type: ia.type, pred: 0, sectionBytes: 0, data: new Int32Array(ia.n * ia.dim) };
     if (ia.n > 0) {
-      const res = decodeArray(r, h, `int attribute ${a}`, nv, ia.dim, true, false, tris, adj, out.data);
+      const res = decodeArray(r, h, `int attribute ${a}`, nv, ia.dim, true, false, predictors, out.data);
       out.pred = res.mode;
       out.sectionBytes = res.bytes;
     }
