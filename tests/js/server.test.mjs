@@ -117,14 +117,17 @@ before(async () => {
     // Its own decode cache: the decoded forms come from this build's C decoders.
     child = spawn(server, ['--listen', `127.0.0.1:${port}`, '--content', content, '--cache', join(work, 'cache'),
                            '--log-level', 'error', '--config', join(root, 'config', 'w3dc.json')],
-                  { cwd: root, stdio: ['ignore', 'ignore', 'inherit'] });
-    for (let i = 0; i < 100; i++) {
+                  { cwd: root, stdio: ['ignore', 'ignore', 'pipe'] });
+    let stderr = '', exited = null;
+    child.stderr.on('data', (d) => { stderr += d; });
+    child.on('exit', (code, signal) => { exited = signal || `exit ${code}`; });
+    for (let i = 0; i < 100 && !exited; i++) {
         try {
             if ((await fetch(`${base}/healthz`)).ok) return;
         } catch { /* not listening yet */ }
         await new Promise(r => setTimeout(r, 100));
     }
-    throw new Error('w3dc-server did not answer /healthz');
+    throw new Error(`w3dc-server ${exited ? `stopped (${exited})` : 'did not answer /healthz'}: ${stderr.trim()}`);
 });
 
 after(() => {
