@@ -18,7 +18,7 @@
 
 #include "buf.h"
 
-enum w3dc_method { W3DC_METHOD_GET, W3DC_METHOD_HEAD, W3DC_METHOD_OTHER };
+enum w3dc_method { W3DC_METHOD_GET, W3DC_METHOD_HEAD, W3DC_METHOD_OPTIONS, W3DC_METHOD_OTHER };
 
 #define W3DC_HTTP_MAX_ARGS 16
 #define W3DC_HTTP_MAX_PATH 1024 /* longer targets are refused with 414 */

@@ -323,6 +323,23 @@ static void viewer_free(void *cls)
 static enum MHD_Result answer(struct MHD_Connection *conn, int *status, int code,
                               const char *fmt, ...) __attribute__((format(printf, 4, 5)));
 
+#define LIST_METHODS "GET, HEAD, OPTIONS"                  /* /live/ */
+#define STREAM_METHODS "GET, HEAD, POST, DELETE, OPTIONS" /* /live/{id}/{clip} */
+
+/* OPTIONS: 204 with Allow, no body (RFC 9110 §9.3.7). */
+static enum MHD_Result answer_options(struct MHD_Connection *conn, int *status, const char *allow)
+{
+    struct MHD_Response *resp = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
+    if (!resp)
+        return MHD_NO;
+    MHD_add_response_header(resp, "Allow", allow);
+    MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
+    *status = 204;
+    enum MHD_Result ok = MHD_queue_response(conn, 204, resp);
+    MHD_destroy_response(resp);
+    return ok;
+}
+
 /* A JSON answer: {"error": ...} for the 4xx/5xx, the caller's object else. */
 static enum MHD_Result answer(struct MHD_Connection *conn, int *status, int code,
                               const char *fmt, ...)
@@ -345,7 +362,7 @@ static enum MHD_Result answer(struct MHD_Connection *conn, int *status, int code
     if (code == 401)
         MHD_add_response_header(resp, "WWW-Authenticate", "Bearer realm=\"w3dc-live\"");
     if (code == 405)
-        MHD_add_response_header(resp, "Allow", "GET, HEAD, POST, DELETE");
+        MHD_add_response_header(resp, "Allow", STREAM_METHODS);
     *status = code;
     enum MHD_Result ok = MHD_queue_response(conn, (unsigned)code, resp);
     MHD_destroy_response(resp);
@@ -644,14 +661,17 @@ enum MHD_Result w3dc_live_request(struct w3dc_live *lv, struct MHD_Connection *c
     }
     int get = strcmp(method, "GET") == 0 || strcmp(method, "HEAD") == 0;
     int post = strcmp(method, "POST") == 0, del = strcmp(method, "DELETE") == 0;
+    int options = strcmp(method, "OPTIONS") == 0;
     char id[NAME_MAX_LEN], clip[NAME_MAX_LEN];
     const char *p = target + 6;
-    if (!get && !post && !del)
+    if (!get && !post && !del && !options)
         return answer(conn, status, 405, "method %.20s not allowed", method);
-    if ((*p == '\0' || *p == '?') && get)
-        return handle_list(lv, conn, status);
+    if ((*p == '\0' || *p == '?') && (get || options))
+        return get ? handle_list(lv, conn, status) : answer_options(conn, status, LIST_METHODS);
     if (take_name(&p, id) || *p++ != '/' || take_name(&p, clip) || (*p && *p != '?'))
         return answer(conn, status, 404, "live streams are /live/{id}/{clip}");
+    if (options)
+        return answer_options(conn, status, STREAM_METHODS);
     struct stream *st = find(lv, id, clip);
     if (get)
         return handle_get(lv, conn, st, status);

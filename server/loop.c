@@ -287,9 +287,10 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     struct w3dc_request *req = &rq->req;
     req->method_name = method;
     rq->version = version;
-    req->method = strcmp(method, "GET") == 0    ? W3DC_METHOD_GET
-                  : strcmp(method, "HEAD") == 0 ? W3DC_METHOD_HEAD
-                                                : W3DC_METHOD_OTHER;
+    req->method = strcmp(method, "GET") == 0       ? W3DC_METHOD_GET
+                  : strcmp(method, "HEAD") == 0    ? W3DC_METHOD_HEAD
+                  : strcmp(method, "OPTIONS") == 0 ? W3DC_METHOD_OPTIONS
+                                                   : W3DC_METHOD_OTHER;
     req->if_none_match = header(conn, "If-None-Match");
     req->if_modified_since = header(conn, "If-Modified-Since");
     req->if_range = header(conn, "If-Range");

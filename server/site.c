@@ -947,6 +947,19 @@ static const struct route *find_route(const char *path, const char **rest)
     return NULL;
 }
 
+/* What every route takes (the live routes, live.c, take more). */
+#define SITE_METHODS "GET, HEAD, OPTIONS"
+
+/* OPTIONS on a route or on the server ("*"): 204 with Allow, no body
+ * (RFC 9110 §9.3.7). */
+static int answer_options(struct w3dc_reply *r)
+{
+    r->status = 204;
+    if (w3dc_reply_header(r, "Allow", SITE_METHODS))
+        return w3dc_reply_error(r, 500, "internal error (reply headers)");
+    return 204;
+}
+
 static int origin_allowed(const struct w3dc_config *cfg, const char *origin)
 {
     for (size_t i = 0; i < cfg->cors.norigins; i++)
@@ -969,10 +982,16 @@ static int finish_headers(const struct w3dc_site *s, const struct route *route,
                w3dc_reply_header(r, "Referrer-Policy", "no-referrer");
     if (s->cfg.cors.norigins) {
         bad |= w3dc_reply_header(r, "Vary", "Origin");
-        if (req->origin && origin_allowed(&s->cfg, req->origin))
+        if (req->origin && origin_allowed(&s->cfg, req->origin)) {
             bad |= w3dc_reply_header(r, "Access-Control-Allow-Origin", "%s", req->origin) |
                    w3dc_reply_header(r, "Access-Control-Expose-Headers",
                                      "ETag, Content-Length, Content-Range, Accept-Ranges");
+            /* A preflight: the methods and the request headers the server reads. */
+            if (req->method == W3DC_METHOD_OPTIONS)
+                bad |= w3dc_reply_header(r, "Access-Control-Allow-Methods", "GET, HEAD") |
+                       w3dc_reply_header(r, "Access-Control-Allow-Headers",
+                                         "Range, If-Range, If-None-Match, If-Modified-Since");
+        }
     }
     return bad;
 }
@@ -984,17 +1003,24 @@ int w3dc_site_dispatch(struct w3dc_site *s, struct w3dc_request *req, const char
     struct ctx c = {s, req, state, r, waiter, ""};
     const struct route *route = NULL;
     int status;
-    enum w3dc_target_result t = w3dc_http_parse_target(req, target);
+    /* "*" is a target of OPTIONS only (RFC 9112 §3.2.4). */
+    int server_wide = req->method == W3DC_METHOD_OPTIONS && strcmp(target, "*") == 0;
+    enum w3dc_target_result t = server_wide ? W3DC_TARGET_OK : w3dc_http_parse_target(req, target);
     if (req->lacks_host) {  /* RFC 9112 §3.2: a server MUST answer 400 */
         status = w3dc_reply_error(r, 400, "an HTTP/1.1 request needs a Host header");
         w3dc_reply_header(r, "Connection", "close");  /* a client that broken gets no more */
-    } else if (t != W3DC_TARGET_OK)
+    } else if (server_wide)
+        status = answer_options(r);
+    else if (t != W3DC_TARGET_OK)
         status = w3dc_reply_error(r, w3dc_target_status(t), "%s", w3dc_target_strerror(t));
     else if (!(route = find_route(req->path, &c.rest)))
         status = w3dc_reply_error(r, 404, "no such resource");
     else if (req->method == W3DC_METHOD_OTHER) {
         status = w3dc_reply_error(r, 405, "method %.20s not allowed", req->method_name);
-        w3dc_reply_header(r, "Allow", "GET, HEAD");
+        w3dc_reply_header(r, "Allow", SITE_METHODS);
+    } else if (req->method == W3DC_METHOD_OPTIONS) {
+        state->route = route->name;
+        status = answer_options(r);
     } else {
         state->route = route->name;
         status = route->handle(&c);

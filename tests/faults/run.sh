@@ -249,8 +249,17 @@ for m in TRACE CONNECT PROPFIND PUT DELETE FOO; do
     keep_error
     t_check "method $m: 405 with Allow" test "$code" = 405 -a -n "$(hdr Allow)"
 done
-fetch -X OPTIONS "$B/objects/grid/grid.s3d"
-t_check "method OPTIONS: answered without a server error ($code)" test "$code" -gt 0 -a "$code" -lt 500
+# OPTIONS (RFC 9110 §9.3.7): 204, what the resource takes in Allow, no body.
+for c in "/objects/grid/grid.s3d|GET, HEAD, OPTIONS" "/api/objects|GET, HEAD, OPTIONS" \
+         "/live/|GET, HEAD, OPTIONS" "/live/grid/clip|GET, HEAD, POST, DELETE, OPTIONS"; do
+    fetch -X OPTIONS "$B${c%%|*}"
+    t_check "method OPTIONS ${c%%|*}: 204, Allow '$(hdr Allow)', no body" \
+        test "$code" = 204 -a "$(hdr Allow)" = "${c#*|}" -a ! -s "$tmp/b"
+done
+line=$(raw "b'OPTIONS * HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n'")
+t_check "method OPTIONS *: 204, got '$line'" test "$(status_of "$line")" = 204
+fetch -X OPTIONS "$B/nothing"
+t_check "method OPTIONS on no route: 404 ($code)" test "$code" = 404
 for p in /www/ /objects/ /objects/grid/ /api/ /objects/grid/.; do
     fetch --path-as-is "$B$p"
     keep_error

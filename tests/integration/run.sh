@@ -193,7 +193,7 @@ t_check "gzip: q=0 refuses it" test "$(size "$tmp/b")" = "$ident" -a -z "$(hdr C
 
 for m in POST PUT DELETE PATCH; do
     fetch -X $m "$B/objects/cube/cube.s3d"
-    t_check "405: $m with Allow" test "$code" = 405 -a "$(hdr Allow)" = "GET, HEAD"
+    t_check "405: $m with Allow" test "$code" = 405 -a "$(hdr Allow)" = "GET, HEAD, OPTIONS"
 done
 fetch "$B/objects/nothing/a.s3d"
 t_check "404: unknown object, JSON message" test "$code" = 404 -a "$(json "d['error']['message']")" = "no object 'nothing'"
@@ -431,6 +431,12 @@ fetch -H "Origin: https://viewer.example" "$B/objects/cube/cube.s3d"
 t_check "CORS: Vary: Origin" bash -c "grep -qi '^vary: origin' '$tmp/h'"
 fetch -H "Origin: https://evil.example" "$B/objects/cube/cube.s3d"
 t_check "CORS: other origins get no grant" bash -c "! grep -qi '^access-control-allow-origin' '$tmp/h' && grep -qi '^vary: origin' '$tmp/h'"
+fetch -X OPTIONS -H "Origin: https://viewer.example" -H "Access-Control-Request-Headers: range" "$B/objects/cube/cube.s3d"
+t_check "CORS preflight: 204 granting GET, HEAD and Range" \
+    test "$code" = 204 -a "$(hdr Access-Control-Allow-Methods)" = "GET, HEAD" -a -n "$(hdr Access-Control-Allow-Headers | grep -w Range)"
+fetch -X OPTIONS -H "Origin: https://evil.example" "$B/objects/cube/cube.s3d"
+t_check "CORS preflight from another origin: 204 without a grant" \
+    bash -c "[ $code = 204 ] && ! grep -qi '^access-control-allow' '$tmp/h'"
 curl -s -H "X-Forwarded-For: 203.0.113.10" -o /dev/null "$B/healthz?untrusted"
 sleep 0.2
 t_check "access log: X-Forwarded-For ignored from an untrusted peer" grep -q '^127\.0\.0\.1 - - .*"GET /healthz?untrusted ' "$tmp/access.log"

@@ -108,7 +108,7 @@ t_check "raw: 416 passes through" test "$code" = 416
 fetch --head "$B/objects/cube/cube.s3d"
 t_check "raw: HEAD" test "$code" = 200 -a "$(hdr Content-Length)" = "$len"
 fetch -X POST "$B/objects/cube/cube.s3d"
-t_check "405 with Allow through nginx" test "$code" = 405 -a "$(hdr Allow)" = "GET, HEAD"
+t_check "405 with Allow through nginx" test "$code" = 405 -a "$(hdr Allow)" = "GET, HEAD, OPTIONS"
 fetch "$B/objects/none/x.s3d"
 t_check "404 JSON through nginx" bash -c "[ $code = 404 ] && grep -q \"no object 'none'\" '$tmp/b'"
 fetch --path-as-is "$B/objects/cube/%2e%2e/%2e%2e/etc/passwd"
