@@ -2,8 +2,8 @@
 // large (run.sh makes it with longclip.mjs) is opened through a proxy that
 // relays everything at once but the clip: of its body, the proxy sends a
 // few seconds of frames and then nothing until the test releases the rest.
-// The viewer must draw the shape and play the animation from that part
-// alone, hold at the last frame received (never show one it has not got),
+// The viewer must show the poster until it draws the shape, then play the
+// animation from that part alone, hold at the last frame received (never show one it has not got),
 // and go on when the rest arrives.  Prints ok/FAIL/skip lines and the
 // times (page clock) of the first shape, the first animated frame and the
 // clip body's end.
@@ -58,14 +58,16 @@ try {
     await page.goto(`${via}/?object=${encodeURIComponent(ID)}&decode=client`);
     // Samples the hook every 50 ms until done(state) or ms pass; every
     // sample with a clip shown must show a frame received.
-    const overruns = [];
+    const overruns = [], postered = { before: 0, after: 0 };
     let samples = 0;
     const watch = async (done, ms) => {
         for (const end = Date.now() + ms; Date.now() < end; await sleep(50)) {
             const s = await page.evaluate(() => window.__w3dc && {
                 ready: __w3dc.ready, error: __w3dc.error, shapes: __w3dc.shapes, frame: __w3dc.frame,
                 got: __w3dc.framesReady, time: __w3dc.time, animated: __w3dc.animatedAt,
+                poster: !document.getElementById('poster').hidden,
             });
+            if (s && s.poster) postered[s.shapes ? 'after' : 'before']++;
             if (s && s.shapes && s.got) {
                 samples++;
                 if (s.frame > s.got - 1) overruns.push(`frame ${s.frame} of ${s.got} received`);
@@ -91,6 +93,8 @@ try {
     const ready = await watch(s => s.ready, READY_MS);
     check('progressive: the rest arrives, the clip is whole and plays on', ready && !ready.error && held &&
           ready.got > held.got, JSON.stringify({ held, ready }));
+    check('progressive: the poster stands in until the first shape is drawn', postered.before > 0 && !postered.after,
+          `samples with the poster shown: ${postered.before} before the first shape, ${postered.after} after`);
     check('progressive: no frame drawn before it was received', samples > 0 && !overruns.length,
           samples ? overruns.slice(0, 3).join('; ') : 'no sample with a clip');
     const t = await page.evaluate(() => {

@@ -145,6 +145,7 @@ class Viewer {
         badge.hidden = false;
         badge.textContent = path === 'client' ? 'decoded here' : 'decoded on server';
         badge.classList.toggle('badge-server', path === 'server');
+        this.showPlaceholder(manifest);
 
         // Downloads, all at once, each URL once (shapes may share a texture
         // or, as instances, a mesh); the bar counts body bytes against the
@@ -315,6 +316,7 @@ class Viewer {
             this.stats.firstFrame(performance.now());
             hook.firstShapeAt = performance.now();
             $('loading').hidden = true;
+            $('poster').hidden = true;
             setTimeout(() => $('hint').classList.add('faded'), 4000);
             this.last = performance.now();
             requestAnimationFrame(t => this.tick(t));
@@ -373,6 +375,18 @@ class Viewer {
             this.worker.addEventListener('message', onMessage);
             this.worker.postMessage({ op: 'decode', id, job: message }, transfer);
         });
+    }
+
+    // The server's poster (the same framing as the view, camera.js) stands
+    // in until the first shape is drawn; it is only a picture: without one
+    // the stage stays empty.
+    showPlaceholder(manifest) {
+        if (!manifest.poster || !manifest.poster.url) return;
+        const img = $('poster');
+        img.alt = `Poster of ${manifest.name || this.id}`;
+        img.addEventListener('error', () => { img.hidden = true; }, { once: true });
+        img.src = manifest.poster.url;
+        img.hidden = false;
     }
 
     showPoster(manifest, reason) {
