@@ -256,7 +256,8 @@ TEST(render_scene_loads_from_memory)
 /* Left quad red (its diffuse colour), right quad blue (the texture replaces
  * the diffuse colour), the corner is the backdrop; without the texture the
  * right quad takes the default diffuse grey; with reversed normals the lit
- * quads get darker. */
+ * quads face away: they lose the key light and take the rim's sky colour
+ * (here red 235 -> 198, blue 0 -> 103). */
 TEST(render_draws_materials_and_texture)
 {
     struct fixture fx;
@@ -287,7 +288,8 @@ TEST(render_draws_materials_and_texture)
     ASSERT(corner[0] < 80 && corner[1] < 80 && corner[2] < 90);  /* dark backdrop */
     grey = pixel(plain, 3 * SIDE / 4, SIDE / 2);
     ASSERT(grey[0] > 100 && abs(grey[0] - grey[2]) < 30 && abs(grey[1] - grey[2]) < 30);
-    ASSERT(pixel(flipped, SIDE / 4, SIDE / 2)[0] + 40 < left[0]);
+    const uint8_t *away = pixel(flipped, SIDE / 4, SIDE / 2);
+    ASSERT(away[0] + 20 < left[0] && away[2] > left[2] + 60);
 }
 
 /* A texture that does not decode: a warning naming it, and the sub-mesh
