@@ -28,7 +28,8 @@ trap '[ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null; rm -rf "$tmp"' EXI
 pkg=$tmp/content/CesiumMan/CesiumMan.json
 clipname=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["object"]["shapes"][0]["animation"]["bba_streams"][0]["name"])' "$pkg")
 port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')
-W3DC_LIVE_TOKEN=bench "$W3DC_BIN/w3dc-server" --content "$tmp/content" --listen "127.0.0.1:$port" \
+echo '{"live": {"token": "bench"}}' >"$tmp/w3dc.json"
+"$W3DC_BIN/w3dc-server" --config "$tmp/w3dc.json" --content "$tmp/content" --listen "127.0.0.1:$port" \
     --log-level error >/dev/null 2>&1 &
 server_pid=$!
 for _ in $(seq 100); do curl -sf "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break; sleep 0.05; done

@@ -61,6 +61,13 @@ static const struct option options[] = {
     NUM("policy.large_triangles", OPT_UINT, policy.large_triangles, 0, 4294967295.0),
     NUM("policy.weak_cores", OPT_UINT, policy.weak_cores, 0, 1024),
     NUM("policy.weak_memory_gb", OPT_DOUBLE, policy.weak_memory_gb, 0, 1024),
+    STR("live.token", live.token),
+    NUM("live.streams", OPT_UINT, live.streams, 1, 1024),
+    NUM("live.viewers", OPT_UINT, live.viewers, 1, 1000000),
+    NUM("live.frame_bytes", OPT_UINT, live.frame_bytes, 5, 16 << 20),
+    NUM("live.fps", OPT_UINT, live.fps, 1, 10000),
+    NUM("live.window", OPT_UINT, live.window, 1, 65536),
+    NUM("live.idle_s", OPT_UINT, live.idle_s, 1, 86400),
     LIST("trusted_proxies", proxies, nproxies),
     NUM("watch_debounce_ms", OPT_UINT, watch_debounce_ms, 0, 10000),
 };
@@ -97,6 +104,13 @@ void w3dc_config_defaults(struct w3dc_config *c)
     c->policy.weak_memory_gb = 2;
     c->nproxies = 1;
     snprintf(c->proxies[0], sizeof c->proxies[0], "127.0.0.1");
+    /* 256 KiB frames: a raw frame of 1024 bones is < 70 KiB (bba.h). */
+    c->live.streams = 16;
+    c->live.viewers = 1000;
+    c->live.frame_bytes = 256u << 10;
+    c->live.fps = 240;
+    c->live.window = 256;
+    c->live.idle_s = 10;
     c->watch_debounce_ms = 100;
 }
 

@@ -56,6 +56,16 @@ struct w3dc_config {
         double weak_memory_gb;       /* memory <= this is a weak client */
     } policy;
 
+    struct w3dc_live_config {
+        char token[256];             /* publishers' bearer token; "" = publishing is off */
+        unsigned streams;            /* live streams at a time */
+        unsigned viewers;            /* viewers per stream */
+        unsigned frame_bytes;        /* one frame (4 + frameSize) */
+        unsigned fps;                /* frames accepted per stream per second */
+        unsigned window;             /* frames kept per stream for viewers */
+        unsigned idle_s;             /* a publisher silent this long has gone */
+    } live;
+
     size_t nproxies;                 /* peers whose X-Forwarded-For we trust */
     char proxies[W3DC_CONFIG_MAX_PROXIES][64];
     unsigned watch_debounce_ms;

@@ -70,10 +70,14 @@ struct stream {
     struct timespec heard;        /* the publisher's last request (CLOCK_MONOTONIC) */
 };
 
+/* A POST body's least limit: a publisher may batch frames (1 MiB). */
+#define BODY_BYTES ((size_t)1 << 20)
+
 struct w3dc_live {
     char content[PATH_MAX];
     char token[256];
-    struct w3dc_live_limits lim;
+    struct w3dc_live_config lim;
+    size_t body_bytes;            /* one POST body */
     void (*kick)(void *);
     void *arg;
     struct stream **streams;      /* lim.streams slots */
@@ -641,7 +645,7 @@ enum MHD_Result w3dc_live_request(struct w3dc_live *lv, struct MHD_Connection *c
     if (*upload_size) {
         size_t n = *upload_size;
         *upload_size = 0;
-        if (c->too_big || n > lv->lim.body_bytes - c->size) {
+        if (c->too_big || n > lv->body_bytes - c->size) {
             c->too_big = 1;
             return MHD_YES;
         }
@@ -686,7 +690,7 @@ enum MHD_Result w3dc_live_request(struct w3dc_live *lv, struct MHD_Connection *c
     if (st)
         clock_gettime(CLOCK_MONOTONIC, &st->heard);  /* taken or not, the publisher is there */
     if (c->too_big)
-        return answer(conn, status, 413, "the body is over %zu bytes", lv->lim.body_bytes);
+        return answer(conn, status, 413, "the body is over %zu bytes", lv->body_bytes);
     return st ? add_frames(lv, conn, st, c, status) : start_stream(lv, conn, id, clip, c, status);
 }
 
@@ -699,43 +703,26 @@ void w3dc_live_call_free(struct w3dc_live_call *call)
 
 /* ---- life cycle ------------------------------------------------------------------------- */
 
-static void env_limit(const char *name, unsigned *out)
-{
-    const char *v = getenv(name);
-    char *end;
-    unsigned long n = v ? strtoul(v, &end, 10) : 0;
-    if (v && *v && !*end && n > 0 && n <= 1000000)
-        *out = (unsigned)n;
-}
-
-void w3dc_live_limits_from_env(struct w3dc_live_limits *l)
-{
-    unsigned frame = l->frame_bytes;
-    env_limit("W3DC_LIVE_VIEWERS", &l->viewers);
-    env_limit("W3DC_LIVE_FPS", &l->fps);
-    env_limit("W3DC_LIVE_WINDOW", &l->window);
-    env_limit("W3DC_LIVE_IDLE", &l->idle_s);
-    env_limit("W3DC_LIVE_FRAME_BYTES", &frame);
-    l->frame_bytes = frame < 5 ? 5 : frame;  /* frameSize field and frameType */
-    if (l->body_bytes < l->frame_bytes)
-        l->body_bytes = l->frame_bytes;
-}
-
-struct w3dc_live *w3dc_live_new(const char *content, const char *token,
-                                const struct w3dc_live_limits *limits,
-                                void (*kick)(void *), void *arg)
+struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg, void (*kick)(void *), void *arg)
 {
     struct w3dc_live *lv = calloc(1, sizeof *lv);
-    if (!lv || !(lv->streams = calloc(limits->streams ? limits->streams : 1, sizeof *lv->streams))) {
+    if (!lv || !(lv->streams = calloc(cfg->live.streams, sizeof *lv->streams))) {
         free(lv);
         return NULL;
     }
-    snprintf(lv->content, sizeof lv->content, "%s", content);
-    snprintf(lv->token, sizeof lv->token, "%s", token ? token : "");
-    lv->lim = *limits;
+    snprintf(lv->content, sizeof lv->content, "%s", cfg->content);
+    lv->lim = cfg->live;
+    /* A POST body carries one or more whole frames. */
+    lv->body_bytes = cfg->live.frame_bytes > BODY_BYTES ? cfg->live.frame_bytes : BODY_BYTES;
+    w3dc_live_configure(lv, cfg);
     lv->kick = kick;
     lv->arg = arg;
     return lv;
+}
+
+void w3dc_live_configure(struct w3dc_live *lv, const struct w3dc_config *cfg)
+{
+    snprintf(lv->token, sizeof lv->token, "%s", cfg->live.token);
 }
 
 void w3dc_live_stop(struct w3dc_live *lv)

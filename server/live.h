@@ -24,33 +24,19 @@
 #include <stdint.h>
 #include <microhttpd.h>
 
-struct w3dc_live_limits {
-    unsigned streams;      /* live streams at a time */
-    unsigned viewers;      /* viewers per stream */
-    uint32_t frame_bytes;  /* one frame (4 + frameSize) */
-    size_t body_bytes;     /* one POST body (one or more whole frames) */
-    unsigned fps;          /* frames accepted per stream per second */
-    unsigned window;       /* frames kept per stream for viewers */
-    unsigned idle_s;       /* a publisher silent this long has gone: its stream ends */
-};
-/* 16 streams, 1000 viewers each, 256 KiB frames (a raw frame of 1024
- * bones is < 70 KiB, bba.h), 1 MiB bodies, 240 frames/s, 256 frames,
- * 10 s of silence. */
-#define W3DC_LIVE_LIMITS_DEFAULT { 16, 1000, 256u << 10, 1u << 20, 240, 256, 10 }
-
-/* Overrides limits from the environment: W3DC_LIVE_VIEWERS, _FPS,
- * _FRAME_BYTES, _WINDOW, _IDLE (positive integers; others are ignored). */
-void w3dc_live_limits_from_env(struct w3dc_live_limits *l);
+#include "config.h"
 
 struct w3dc_live;
 struct w3dc_live_call;  /* the state of one /live/ request */
 
-/* A live service writing recordings under content.  token NULL or "" =
- * publishing is off (POST/DELETE answer 403).  kick(arg) is called when
- * suspended connections were resumed.  NULL when memory is out. */
-struct w3dc_live *w3dc_live_new(const char *content, const char *token,
-                                const struct w3dc_live_limits *limits,
-                                void (*kick)(void *), void *arg);
+/* A live service writing recordings under cfg->content, with cfg->live's
+ * token and limits.  An empty token = publishing is off (POST/DELETE
+ * answer 403).  kick(arg) is called when suspended connections were
+ * resumed.  NULL when memory is out. */
+struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg, void (*kick)(void *), void *arg);
+/* A reloaded configuration (SIGHUP): its token applies from now on; the
+ * limits stay those of the start (streams and their windows are sized). */
+void w3dc_live_configure(struct w3dc_live *lv, const struct w3dc_config *cfg);
 /* Ends every stream (as DELETE does) so that no viewer stays suspended:
  * call before MHD_stop_daemon. */
 void w3dc_live_stop(struct w3dc_live *lv);

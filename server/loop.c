@@ -544,6 +544,7 @@ static void on_hup(uv_signal_t *sig, int signum)
     }
     if (w3dc_site_configure(s->site, &cfg, err, sizeof err) != 0)
         w3dc_log(W3DC_LOG_ERROR, "SIGHUP: %s", err);
+    w3dc_live_configure(s->live, &cfg);
     w3dc_log_set_level(cfg.log_level);
     if (w3dc_access_open(cfg.access_log) != 0)
         w3dc_log(W3DC_LOG_ERROR, "access_log %s: %s", cfg.access_log, strerror(errno));
@@ -601,9 +602,7 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
         w3dc_log(W3DC_LOG_ERROR, "%s", err);
         goto done;
     }
-    struct w3dc_live_limits live_limits = W3DC_LIVE_LIMITS_DEFAULT;
-    w3dc_live_limits_from_env(&live_limits);
-    if (!(s.live = w3dc_live_new(cfg->content, getenv("W3DC_LIVE_TOKEN"), &live_limits, kick, &s))) {
+    if (!(s.live = w3dc_live_new(cfg, kick, &s))) {
         w3dc_log(W3DC_LOG_ERROR, "out of memory");
         goto done;
     }

@@ -5,7 +5,7 @@
 // nothing is logged as an error.  Prints ok/FAIL/skip lines; run.sh counts
 // them.
 //
-// Environment: W3DC_URL (the server, started with W3DC_LIVE_TOKEN), W3DC
+// Environment: W3DC_URL (the server, its live.token W3DC_LIVE_TOKEN), W3DC
 // (the w3dc binary), W3DC_LIVE_TOKEN, W3DC_PACKAGE (a skinned package's
 // JSON, its folder name being the object id), CHROMIUM.
 

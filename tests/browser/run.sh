@@ -65,7 +65,8 @@ fi
 
 port=$(t_free_port)
 live_token=browser-live-token
-(cd "$root" && W3DC_LIVE_TOKEN=$live_token exec "$W3DC_BIN/w3dc-server" --listen "127.0.0.1:$port" --content "$work/content" \
+echo "{\"live\": {\"token\": \"$live_token\"}}" >"$work/w3dc.json"
+(cd "$root" && exec "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" --listen "127.0.0.1:$port" --content "$work/content" \
     --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
 server_pid=$!
 for _ in $(seq 1 100); do

@@ -53,8 +53,8 @@ done
 rmdir "$tmp/content/bombs"
 
 # header_timeout_s 2: well under the idle timeout and the 8 s downloads.
-srv_config '"limits": {"decode_vertices": 70000, "timeout_s": 5, "header_timeout_s": 2}'
-export W3DC_LIVE_TOKEN=faults-token
+live_token=faults-token
+srv_config '"limits": {"decode_vertices": 70000, "timeout_s": 5, "header_timeout_s": 2}, "live": {"token": "'$live_token'"}'
 srv_start || { t_fail "server starts"; t_summary faults; exit 1; }
 t_pass "server starts"
 
@@ -158,7 +158,7 @@ t_check "a download slower than the header deadline (24 MiB at 3 MiB/s) complete
 # publisher's DELETE ends its response.  Header: BBA.md §5.2, codingMode 0,
 # 25/1 fps, numOutputFrames 0 (live), one bone.
 python3 -c "import struct,sys; sys.stdout.buffer.write(struct.pack('>4sBBHIIIHHB', b'BBA1', 1, 0, 0, 25, 1, 0, 1, 0, 0))" >"$tmp/live-header"
-auth="Authorization: Bearer $W3DC_LIVE_TOKEN"
+auth="Authorization: Bearer $live_token"
 fetch -X POST -H "$auth" --data-binary "@$tmp/live-header" "$B/live/grid/wait"
 t_check "live stream started ($code)" test "$code" = 201
 curl -s -m 30 -o "$tmp/live-view" "$B/live/grid/wait" &

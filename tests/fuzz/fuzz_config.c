@@ -31,7 +31,8 @@ static void check_ranges(const struct w3dc_config *c)
         !terminated(c->cache_control.raw, sizeof c->cache_control.raw) ||
         !terminated(c->cache_control.decoded, sizeof c->cache_control.decoded) ||
         !terminated(c->cache_control.api, sizeof c->cache_control.api) ||
-        !terminated(c->cache_control.www, sizeof c->cache_control.www))
+        !terminated(c->cache_control.www, sizeof c->cache_control.www) ||
+        !terminated(c->live.token, sizeof c->live.token))
         abort();
     if (c->threads < 2 || c->threads > 128 || c->decode_jobs < 1 || c->decode_jobs >= c->threads ||
         c->log_level > W3DC_LOG_DEBUG || c->policy.mode > W3DC_POLICY_SERVER)
@@ -50,6 +51,10 @@ static void check_ranges(const struct w3dc_config *c)
         if (!terminated(c->proxies[i], sizeof c->proxies[i]))
             abort();
     if (!(c->policy.weak_memory_gb >= 0 && c->policy.weak_memory_gb <= 1024))
+        abort();
+    if (c->live.streams < 1 || c->live.streams > 1024 || c->live.viewers < 1 ||
+        c->live.frame_bytes < 5 || c->live.frame_bytes > (16u << 20) || c->live.fps < 1 ||
+        c->live.window < 1 || c->live.idle_s < 1)
         abort();
 }
 

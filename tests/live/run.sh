@@ -18,8 +18,9 @@
 #   - while live, the clip is in the catalog's and the manifest's "live";
 #   - the recording becomes clip {clip}-live of the package (catalog,
 #     manifest, raw file);
-#   - a publisher that sends nothing for W3DC_LIVE_IDLE (10 s) has its
+#   - a publisher that sends nothing for live.idle_s (10 s) has its
 #     stream ended: its viewer's response finishes, the recording is kept;
+#   - SIGHUP applies a new live.token;
 #   - /metrics has the live series; SIGTERM ends a live stream's viewers.
 #
 #   W3DC_SERVER=path/to/w3dc-server overrides the server binary (sanitizers).
@@ -68,7 +69,8 @@ L=$B/live/CesiumMan/$clipname
 TOKEN=live-suite-token
 # A small window, so that the stalled viewer falls out of it quickly (its
 # socket buffers hold a few hundred frames first), and frames fast enough.
-W3DC_LIVE_TOKEN=$TOKEN W3DC_LIVE_WINDOW=16 W3DC_LIVE_FPS=1000 "$SERVER" --content "$tmp/content" \
+echo "{\"live\": {\"token\": \"$TOKEN\", \"window\": 16, \"fps\": 1000}}" >"$tmp/w3dc.json"
+"$SERVER" --config "$tmp/w3dc.json" --content "$tmp/content" \
     --listen "127.0.0.1:$port" >"$tmp/server.log" 2>&1 &
 server_pid=$!
 for _ in $(seq 100); do curl -sf "$B/healthz" >/dev/null 2>&1 && break; sleep 0.05; done
@@ -161,7 +163,7 @@ print(" ".join(c["url"] for c in clips if c["name"] == sys.argv[1]))' "$clipname
 t_check "... and in the manifest (${url:-absent}), served as recorded" cmp -s <(curl -s "$B${url:-/none}") "$rec"
 
 # ---- a publisher that goes silent (checked after the next part, which
-# lasts longer than W3DC_LIVE_IDLE's 10 s): its stream ends as by DELETE
+# lasts longer than live.idle_s's 10 s): its stream ends as by DELETE
 S=$B/live/CesiumMan/silent
 t_check "201 for the header of a stream whose publisher will vanish" test "$(post "$tmp/f/header" $TOKEN "$S")" = 201
 curl -sN -o "$tmp/silent.bba" "$S" & silent=$!
@@ -219,8 +221,15 @@ t_check "/metrics: live frames, viewers and drops ($(grep -E '^w3dc_live_(viewer
     test -n "$(grep -E '^w3dc_live_frames_total [1-9]' <<<"$metrics")" -a \
          -n "$(grep -E '^w3dc_live_viewers 0$' <<<"$metrics")" -a "${drops:-0}" -ge 1
 
+# ---- a new token on SIGHUP (live.token of the reloaded configuration)
+sed -i "s/$TOKEN/rotated-$TOKEN/" "$tmp/w3dc.json"
+kill -HUP "$server_pid"
+for _ in $(seq 100); do grep -q 'SIGHUP: configuration' "$tmp/server.log" && break; sleep 0.05; done
+t_check "SIGHUP: the old token is 401" test "$(post "$tmp/f/header" $TOKEN)" = 401
+TOKEN=rotated-$TOKEN
+
 # ---- SIGTERM while live
-t_check "201 for a new header" test "$(post "$tmp/f/header" $TOKEN)" = 201
+t_check "SIGHUP: the new token starts a stream (201)" test "$(post "$tmp/f/header" $TOKEN)" = 201
 post "$tmp/f/000" $TOKEN >/dev/null
 curl -sN -o "$tmp/term.bba" "$L" & viewer=$!
 for _ in $(seq 100); do viewers_are 1 && break; sleep 0.05; done
