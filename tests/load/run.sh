@@ -62,7 +62,7 @@ rss0=$(srv_rss_kb)
 wrk_case raw /objects/grid/grid.s3d "$LOAD_SECONDS"
 wrk_case decoded "/objects/grid/grid.s3d?repr=decoded" "$LOAD_SECONDS"
 wrk_case api /api/objects "$LOAD_SECONDS"
-t_check "load: server up and answering after the load" curl -sf -o /dev/null "$B/healthz"
+t_check "load: server up and answering after the load" curl -sf -m 10 -o /dev/null "$B/healthz"
 echo "     RSS: ${rss0} KiB before the load, $(srv_rss_kb) KiB after"
 
 # Slow loris: SLOW_N connections dribble headers a byte a second while a
@@ -76,7 +76,7 @@ t_check "slow loris: normal clients served, none failed" \
     test "$(field normal)" -gt 0 -a "$(field normal_errors)" = 0
 t_check "slow loris: the server ended all $SLOW_N (header_timeout_s $SLOW_HEADER_S)" \
     test "$(field closed_by_server)" = "$SLOW_N"
-t_check "slow loris: server up and answering" curl -sf -o /dev/null "$B/healthz"
+t_check "slow loris: server up and answering" curl -sf -m 10 -o /dev/null "$B/healthz"
 
 # The soak: one keep-alive load for SOAK_SECONDS; RSS sampled every 10 s
 # after a 30 s warm-up must stay within 10% of its first sample.
