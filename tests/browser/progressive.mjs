@@ -97,20 +97,38 @@ try {
           `samples with the poster shown: ${postered.before} before the first shape, ${postered.after} after`);
     check('progressive: no frame drawn before it was received', samples > 0 && !overruns.length,
           samples ? overruns.slice(0, 3).join('; ') : 'no sample with a clip');
+    // The clip is fetched and decoded in the decode Worker (its resource
+    // timing is the Worker's, not the page's): the hook says where, and when
+    // its body ended, on the page clock.
     const t = await page.evaluate(() => {
-        const clip = performance.getEntriesByType('resource').find(e => /\.bba(\?|$)/.test(e.name));
+        const clip = __w3dc.streams && __w3dc.streams[0];
         return { firstShape: __w3dc.firstShapeAt, animated: __w3dc.animatedAt, complete: __w3dc.clipsCompleteAt,
-                 start: clip && clip.responseStart, end: clip && clip.responseEnd, bytes: clip && clip.encodedBodySize,
+                 end: clip && clip.bodyEnd, where: clip && clip.where, decodeMs: clip && clip.ms,
+                 decodeWhere: __w3dc.stats.decodeWhere, onPage: performance.getEntriesByType('resource').some(e => /\.bba(\?|$)/.test(e.name)),
                  frames: __w3dc.viewer.scene.shapes[0].clips[0].frameCount };
     });
+    check('progressive: the clip was fetched and decoded in the decode Worker', ready && t.where === 'client Worker' &&
+          t.decodeWhere === 'client Worker' && !t.onPage && t.decodeMs > 0, JSON.stringify(t));
     if (ready && t.end && t.animated !== null) {
-        out(`progressive: clip ${t.bytes} B, ${t.frames} frames; body from ${t.start.toFixed(0)} to ${t.end.toFixed(0)} ms;` +
+        out(`progressive: clip of ${t.frames} frames, decoded in ${t.decodeMs.toFixed(0)} ms (${t.where}); body end at ${t.end.toFixed(0)} ms;` +
             ` first shape drawn at ${t.firstShape.toFixed(0)} ms, first animated frame at ${t.animated.toFixed(0)} ms,` +
             ` clip whole at ${t.complete.toFixed(0)} ms (page clock)`);
         check('progressive: the animation started before the clip body ended', t.animated < t.end,
               `first animated frame at ${t.animated}, body end at ${t.end}`);
     }
     check('progressive: no console errors', errors.length === 0, errors.join(' | '));
+    // Without Workers the same streamed decode runs on the page.
+    const bare = await browser.context.newPage();
+    const bareErrors = [];
+    bare.on('console', m => { if (m.type() === 'error') bareErrors.push(m.text()); });
+    bare.on('pageerror', e => bareErrors.push(e.message));
+    await bare.addInitScript(() => { delete window.Worker; });
+    await bare.goto(`${via}/?object=${encodeURIComponent(ID)}&decode=client`);
+    await bare.waitForFunction(() => window.__w3dc && (__w3dc.ready || __w3dc.error), null, { timeout: READY_MS });
+    const b = await bare.evaluate(() => ({ error: __w3dc.error, where: __w3dc.streams && __w3dc.streams[0] && __w3dc.streams[0].where,
+                                           frames: __w3dc.viewer.scene.shapes[0].clips[0].frameCount }));
+    check('progressive: without Workers the clip streams on the main thread', !b.error && b.where === 'client main thread' &&
+          b.frames === t.frames && !bareErrors.length, JSON.stringify({ ...b, errors: bareErrors }));
 } catch (e) {
     check('progressive: the cases ran', false, e.message.split('\n')[0]);
 } finally {

@@ -256,6 +256,27 @@ async function testFallbacks(context) {
         await page.close();
     }
     if (skinned.kind === 'skinned') {
+        // A clip published live (the manifest's "live", here added to the
+        // server's answer) is offered in the clip menu after the packaged
+        // ones; choosing it opens the ?live= page in the same decode path.
+        const manifest = `**/api/objects/${encodeURIComponent(skinned.id)}/manifest*`;
+        await context.route(manifest, async route => {
+            const res = await route.fetch();
+            await route.fulfill({ response: res, json: { ...(await res.json()), live: ['onair'] } });
+        });
+        const { page, state } = await open(context, `/?object=${encodeURIComponent(skinned.id)}&decode=client`);
+        await context.unroute(manifest);
+        const options = await page.evaluate(() => [...document.getElementById('clip').options].map(o => o.textContent));
+        let opened = null;
+        if (state.ready && options.includes('onair (live)')) {
+            await Promise.all([page.waitForURL(/[?&]live=onair(&|$)/, { timeout: READY_MS }).catch(() => {}),
+                               page.selectOption('#clip', { label: 'onair (live)' })]);
+            opened = new URL(page.url()).searchParams;
+        }
+        check('the clip menu offers a live clip of the manifest and opens it', opened && opened.get('live') === 'onair' &&
+              opened.get('decode') === 'client' && options.indexOf('onair (live)') === options.length - 1,
+              `ready ${state.ready}, options ${JSON.stringify(options)}, opened ${opened}`);
+        await page.close();
         // The float-texture bone palette and CPU skinning must draw what the
         // uniform palette does.
         const shots = {}, modes = {};

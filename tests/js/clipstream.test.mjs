@@ -4,7 +4,7 @@
 // stream fails at its end.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { BbaClip, decodeSkeleton } from '../../www/js/decode.js';
+import { BbaClip, decodeSkeleton, streamClip, newClip, appendFrames } from '../../www/js/decode.js';
 import { xformIdentity } from '../../www/js/decoders/xform.js';
 import { writeAnm, writeBba } from './writers.mjs';
 
@@ -68,4 +68,52 @@ test('clip stream: a header with numOutputFrames 0 (a live recording) grows to t
     assert.equal(s.clip.sized, false);
   }
   assert.equal(s.finish().frameCount, 9);
+});
+
+// streamClip, as the decode Worker (or the page without one) runs it: the
+// clip fetched from a server that sends it in pieces, the skeleton given
+// after the first pieces; the batches it reports make the whole clip.
+async function serve(body, pieces) {
+  const { createServer } = await import('node:http');
+  const server = createServer(async (req, res) => {
+    res.writeHead(200, { 'Content-Type': 'application/octet-stream', 'Content-Length': String(body.length) });
+    const step = Math.ceil(body.length / pieces);
+    for (let at = 0; at < body.length; at += step) {
+      res.write(body.subarray(at, at + step));
+      await new Promise(r => setTimeout(r, 5));
+    }
+    res.end();
+  });
+  await new Promise(r => server.listen(0, '127.0.0.1', r));
+  return { server, url: `http://127.0.0.1:${server.address().port}/walk.bba` };
+}
+
+test('clip stream: streamClip fetches in pieces, its batches append to the whole clip', async () => {
+  const whole = await streamed();
+  whole.push(bba);
+  const all = whole.finish();
+  const { server, url } = await serve(bba, 8);
+  try {
+    const clip = newClip('walk');
+    let bytes = 0, giveSkeleton, batches = 0;
+    const skeleton = new Promise(r => { giveSkeleton = r; });
+    const done = await streamClip({ url, bytes: bba.length, name: 'walk', what: 'clip' }, skeleton, p => {
+      bytes += p.bytes;
+      batches += p.batches.length;
+      for (const b of p.batches) appendFrames(clip, b);
+      if (bytes >= bba.length / 2) giveSkeleton(anm.slice().buffer);
+    });
+    assert.equal(bytes, bba.length, 'every byte counted');
+    assert.ok(batches >= 2, `frames came in more than one batch (${batches})`);
+    assert.equal(clip.complete, true);
+    assert.equal(clip.frameCount, 9);
+    assert.deepEqual(clip.locals, all.locals);
+    assert.ok(done.ms >= 0 && done.bodyEnd > performance.timeOrigin, JSON.stringify(done));
+    // A body longer than the size announced fails as a LoadError of the clip.
+    await assert.rejects(streamClip({ url, bytes: bba.length - 1, name: 'walk', what: 'clip "walk"' },
+                                    Promise.resolve(anm.slice().buffer), () => {}),
+                         e => e.what === 'clip "walk"' && /more than/.test(e.message));
+  } finally {
+    server.close();
+  }
 });

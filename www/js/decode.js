@@ -114,28 +114,60 @@ export async function decodeSkeleton(r) {
              inverseBind: skel.inverseBind, skel };
 }
 
-// A raw BBA clip decoded as its bytes arrive (the viewer feeds it the fetch
+// The viewer's clip before its first frame: framesReady frames of frameCount
+// (numOutputFrames; `sized` false and the frames so far when the header says
+// 0, as a live recording's does), complete once the end of the stream was
+// checked.  appendFrames grows it.
+export function newClip(name) {
+    return { name, frameCount: 0, framesReady: 0, sized: false, complete: false, boneCount: 0,
+             fpsNum: 1, fpsDen: 1, locals: new Float32Array(0) };
+}
+
+// Adds a BbaClip batch (the next `count` frames' local matrices, or the end
+// of the stream) to a clip: the page's, growing as the batches arrive.
+export function appendFrames(c, batch) {
+    if (batch.count) {
+        if (!c.framesReady) {
+            const { boneCount, fpsNum, fpsDen, frameCount, sized } = batch;
+            Object.assign(c, { boneCount, fpsNum, fpsDen, frameCount, sized });
+        }
+        const per = 16 * c.boneCount, ready = c.framesReady + batch.count;
+        if (ready * per > c.locals.length) {
+            const grown = new Float32Array(Math.max(ready, c.frameCount, 2 * c.framesReady) * per);
+            grown.set(c.locals);
+            c.locals = grown;
+        }
+        c.locals.set(batch.locals, c.framesReady * per);
+        c.framesReady = ready;
+        if (c.frameCount < ready) c.frameCount = ready;  // numOutputFrames 0: unknown until the end
+    }
+    if (batch.complete) {
+        c.frameCount = c.framesReady;
+        c.locals = c.locals.subarray(0, c.frameCount * 16 * c.boneCount);
+        c.complete = true;
+    }
+}
+
+// A raw BBA clip decoded as its bytes arrive (streamClip feeds it the fetch
 // body chunk by chunk; decodeClip gives it a whole file): the local
 // matrices of output frame j are made as soon as the key frame at or after
-// j is in (frames between keys are interpolated, BBA.md §5.6).  `clip` is
-// the viewer's clip, valid from its first frame on: framesReady frames of
-// frameCount (numOutputFrames; `sized` false and the frames so far when the
-// header says 0, as a live recording's does), complete once finish()
-// checked the end of the stream.
+// j is in (frames between keys are interpolated, BBA.md §5.6).  Each step
+// that makes frames hands sink one batch for appendFrames; without a sink
+// they go to this.clip (newClip's).
 export class BbaClip {
-    static async create(name) {
+    static async create(name, sink) {
         const [bba, pose] = await Promise.all([need('bba'), need('pose')]);
-        return new BbaClip(name, bba, pose);
+        return new BbaClip(name, bba, pose, sink);
     }
 
-    constructor(name, bba, pose) {
+    constructor(name, bba, pose, sink) {
         this.pose = pose;
         this.decoder = new bba.Decoder();
         this.skeleton = null;
         this.keys = null;  // the pose.js Clip, from the first frame on
-        this.clip = { name, frameCount: 0, framesReady: 0, sized: false, complete: false, boneCount: 0,
-                      fpsNum: 1, fpsDen: 1, locals: new Float32Array(0) };
-        this.firstFrame = new Promise(resolve => { this.onFirstFrame = resolve; });
+        this.made = 0;     // output frames handed to the sink
+        this.clip = sink ? null : newClip(name);
+        this.sink = sink || (batch => appendFrames(this.clip, batch));
     }
 
     // skeleton: decodeSkeleton's, with the raw ANM state: BBA addresses bones
@@ -153,44 +185,83 @@ export class BbaClip {
         if (this.skeleton) this.drain();
     }
 
-    // The end of the stream (after attach); returns the complete clip.
+    // The end of the stream (after attach); returns this.clip, complete.
     finish() {
         this.drain();
         this.decoder.finish();
-        const c = this.clip;
-        c.frameCount = c.framesReady;
-        c.locals = c.locals.subarray(0, c.frameCount * 16 * c.boneCount);
-        c.complete = true;
-        return c;
+        this.sink({ count: 0, complete: true });
+        return this.clip;
     }
 
     drain() {
-        const { pose, decoder, clip: c } = this;
+        const { pose, decoder } = this;
         for (let f; (f = decoder.next());) {
             if (!this.keys) {
                 const h = decoder.header;
                 this.keys = new pose.Clip(this.skeleton.skel, h, decoder.limits.maxOutputFrames);
-                Object.assign(c, { boneCount: this.skeleton.boneCount, fpsNum: h.fpsNum, fpsDen: h.fpsDen,
-                                   frameCount: h.numOutputFrames, sized: h.numOutputFrames > 0 });
+                this.header = { boneCount: this.skeleton.boneCount, fpsNum: h.fpsNum, fpsDen: h.fpsDen,
+                                frameCount: h.numOutputFrames, sized: h.numOutputFrames > 0 };
             }
             this.keys.addFrame(f);
         }
-        const keys = this.keys, ready = keys ? keys.numFrames : 0;
-        if (ready <= c.framesReady) return;
-        const B = c.boneCount, per = 16 * B;
-        if (ready * per > c.locals.length) {
-            const grown = new Float32Array(Math.max(ready, c.frameCount, 2 * c.framesReady) * per);
-            grown.set(c.locals);
-            c.locals = grown;
-        }
+        const keys = this.keys, ready = keys ? keys.numFrames : 0, first = this.made;
+        if (ready <= first) return;
+        const B = this.header.boneCount, per = 16 * B, locals = new Float32Array((ready - first) * per);
         const at = this.at ??= new Float64Array(B * pose.POSE_STRIDE);
-        for (let j = c.framesReady; j < ready; j++) {
+        for (let j = first; j < ready; j++) {
             keys.sample(j, at);
-            for (let b = 0; b < B; b++) pose.localMatrix(at, b, c.locals.subarray(j * per + 16 * b, j * per + 16 * b + 16));
+            const base = (j - first) * per;
+            for (let b = 0; b < B; b++) pose.localMatrix(at, b, locals.subarray(base + 16 * b, base + 16 * b + 16));
         }
-        if (!c.framesReady) this.onFirstFrame();
-        c.framesReady = ready;
-        if (c.frameCount < ready) c.frameCount = ready;  // numOutputFrames 0: unknown until the end
+        this.made = ready;
+        this.sink({ ...this.header, count: ready - first, locals });
+    }
+}
+
+// Fetches a raw BBA clip and decodes it as its body arrives, where decoding
+// runs (the decode Worker, else the page).  r: { url, bytes (the manifest's
+// size, 0 unknown), name, what }; skeleton: a Promise of the raw ANM bytes.
+// onProgress({ bytes, length, batches }) after every chunk: its byte count,
+// the Content-Length when the size was unknown, and the BbaClip batches it
+// made (appendFrames).  The body itself is not kept.  Resolves to { ms: the
+// decode time, bodyEnd: when the body ended, epoch ms }; throws LoadError.
+export async function streamClip(r, skeleton, onProgress) {
+    const { fetchBytes, LoadError } = await import('./fetch.js');
+    let batches = [], ms = 0;
+    const timed = f => {
+        const t = performance.now();
+        try {
+            f();
+        } finally {
+            ms += performance.now() - t;
+        }
+    };
+    const report = (bytes, length = 0) => {
+        const made = batches;
+        batches = [];
+        onProgress({ bytes, length, batches: made });
+    };
+    try {
+        const stream = await BbaClip.create(r.name, batch => batches.push(batch));
+        const attached = skeleton.then(async buffer => {
+            const t = performance.now();
+            const s = await decodeSkeleton({ format: 'anm', buffer });
+            ms += performance.now() - t;
+            timed(() => stream.attach(s));
+            report(0);
+        });
+        attached.catch(() => {});  // awaited below, after the body
+        await fetchBytes(r.url, r.bytes, (n, chunk) => {
+            timed(() => stream.push(chunk));
+            report(n);
+        }, r.what, length => report(0, length), { keep: false });
+        const bodyEnd = performance.timeOrigin + performance.now();
+        await attached;
+        timed(() => stream.finish());
+        report(0);
+        return { ms, bodyEnd };
+    } catch (e) {
+        throw e instanceof LoadError ? e : new LoadError(r.what, e.message || String(e), 'Re-pack the model or try the server decode path.');
     }
 }
 

@@ -46,8 +46,10 @@ export async function fetchJSON(url, what) {
 // Fetches url into an ArrayBuffer.  expected: the manifest's byte size (0 or
 // undefined: unknown, then Content-Length or growth; onLength(n) is then
 // told the Content-Length, when there is one).  onBytes(n, chunk) is called
-// with every chunk (a Uint8Array) as it arrives.  Returns { buffer, response }.
-export async function fetchBytes(url, expected, onBytes, what, onLength = () => {}) {
+// with every chunk (a Uint8Array) as it arrives.  Returns { buffer, response };
+// keep false: the chunks are only counted and handed on (a streamed clip),
+// buffer is null.
+export async function fetchBytes(url, expected, onBytes, what, onLength = () => {}, { keep = true } = {}) {
     let res;
     try {
         res = await fetch(url);
@@ -57,7 +59,7 @@ export async function fetchBytes(url, expected, onBytes, what, onLength = () => 
     if (!res.ok) throw new LoadError(what, await errorMessage(res), hintFor(res.status), res.status);
     const declared = Number(res.headers.get('Content-Length')) || 0;
     if (!expected && declared) onLength(declared);
-    let buf = new Uint8Array(expected || declared || 65536), length = 0;
+    let buf = keep ? new Uint8Array(expected || declared || 65536) : null, length = 0;
     const reader = res.body.getReader();
     for (;;) {
         let chunk;
@@ -68,21 +70,22 @@ export async function fetchBytes(url, expected, onBytes, what, onLength = () => 
         }
         if (chunk.done) break;
         const c = chunk.value;
-        if (length + c.length > buf.length) {
-            if (expected) throw new LoadError(what, `more than the ${expected} bytes the manifest announced`,
-                                              'The content changed while loading; reload the page.');
+        if (expected && length + c.length > expected)
+            throw new LoadError(what, `more than the ${expected} bytes the manifest announced`,
+                                'The content changed while loading; reload the page.');
+        if (keep && length + c.length > buf.length) {
             const grown = new Uint8Array(Math.max(buf.length * 2, length + c.length));
             grown.set(buf.subarray(0, length));
             buf = grown;
         }
-        buf.set(c, length);
+        if (keep) buf.set(c, length);
         length += c.length;
         onBytes(c.length, c);
     }
     if (expected && length !== expected)
         throw new LoadError(what, `got ${length} bytes where the manifest announced ${expected}`,
                             'The content changed while loading; reload the page.');
-    const buffer = length === buf.length ? buf.buffer : buf.buffer.slice(0, length);
+    const buffer = !keep ? null : length === buf.length ? buf.buffer : buf.buffer.slice(0, length);
     return { buffer, response: res };
 }
 

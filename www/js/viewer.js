@@ -10,7 +10,7 @@ import { buildShape, sceneBounds, clipNames } from './scene.js';
 import { transformPoint } from './mat4.js';
 import { clipPosition, clipDuration, skinVertices } from './skin.js';
 import { Stats } from './stats.js';
-import { decodeShape, decodeSkeleton, BbaClip } from './decode.js';
+import { decodeShape, streamClip, newClip, appendFrames } from './decode.js';
 
 const $ = id => document.getElementById(id);
 const RAW_FORMATS = { mesh: 'sc3dmc', skeleton: 'anm', clip: 'bba' };
@@ -149,71 +149,62 @@ class Viewer {
 
         // Downloads, all at once, each URL once (shapes may share a texture
         // or, as instances, a mesh); the bar counts body bytes against the
-        // manifest's sizes.  A raw BBA clip is decoded here as its bytes
-        // arrive (decode.js BbaClip), so that it plays before its body ends.
+        // manifest's sizes.  A raw BBA clip with a raw skeleton is fetched
+        // and decoded where decoding runs as its bytes arrive (streamClip),
+        // so that it plays before its body ends.
         const files = new Map();
         const file = (r, what) => {
             if (!r || !r.url) return null;
-            if (!files.has(r.url)) files.set(r.url, { url: r.url, bytes: r.bytes || 0, format: r.format, what, uses: 0, sinks: [] });
+            if (!files.has(r.url)) files.set(r.url, { url: r.url, bytes: r.bytes || 0, format: r.format, what, uses: 0 });
             const f = files.get(r.url);
             f.uses++;
             return f;
         };
-        const jobs = shapes.map((s, i) => ({
-            mesh: file(s.mesh, `mesh of shape ${i}`),
-            skeleton: file(s.skeleton, `skeleton of shape ${i}`),
-            clips: s.clips.map(c => ({ name: c.name, file: file(c, `clip "${c.name}" of shape ${i}`) })),
-            textures: s.materials.map((m, k) => file(m && m.texture, `texture of material ${k} of shape ${i}`)),
-            materials: s.materials.length,
-        }));
-        // One BbaClip per clip and skeleton (instances share it).
+        // One stream per clip and skeleton (instances share it).
         const streams = new Map();
-        for (const j of jobs) {
-            if (!j.skeleton || j.skeleton.format !== 'anm') continue;
-            for (const c of j.clips) {
-                if (!c.file || c.file.format !== 'bba') continue;
-                const key = `${j.skeleton.url} ${c.file.url} ${c.name}`;
-                if (!streams.has(key)) {
-                    const s = { clip: c.file, skeleton: j.skeleton, bba: await BbaClip.create(c.name) };
-                    c.file.sinks.push(s.bba);
-                    streams.set(key, s);
-                }
-                c.stream = streams.get(key);
-            }
-            // The skeleton is read here too (for the streams): not transferred.
-            if (j.clips.some(c => c.stream)) j.skeleton.uses++;
-        }
-        let total = [...files.values()].reduce((n, f) => n + f.bytes, 0), done = 0;
+        const jobs = shapes.map((s, i) => {
+            const skeleton = file(s.skeleton, `skeleton of shape ${i}`);
+            const clips = s.clips.map(c => {
+                const what = `clip "${c.name}" of shape ${i}`;
+                if (!c.url || c.format !== 'bba' || !skeleton || skeleton.format !== 'anm') return { name: c.name, file: file(c, what) };
+                const key = `${skeleton.url} ${c.url} ${c.name}`;
+                if (!streams.has(key)) streams.set(key, { url: c.url, bytes: c.bytes || 0, name: c.name, what, skeleton });
+                return { name: c.name, stream: streams.get(key) };
+            });
+            // The skeleton is read for the streams too: not transferred.
+            if (clips.some(c => c.stream)) skeleton.uses++;
+            return {
+                mesh: file(s.mesh, `mesh of shape ${i}`), skeleton, clips,
+                textures: s.materials.map((m, k) => file(m && m.texture, `texture of material ${k} of shape ${i}`)),
+                materials: s.materials.length,
+            };
+        });
+        const downloading = [...files.values(), ...streams.values()];
+        let total = downloading.reduce((n, f) => n + f.bytes, 0), done = 0;
+        const counted = n => {
+            done += n;
+            this.progress(done, total);
+        };
         this.progress(0, total);
-        this.step(`Downloading ${files.size} file${files.size > 1 ? 's' : ''}`);
+        this.step(`Downloading ${downloading.length} file${downloading.length > 1 ? 's' : ''}`);
         const t0 = performance.now();
         for (const f of files.values()) {
-            f.done = fetchBytes(f.url, f.bytes, (n, chunk) => {
-                done += n;
-                this.progress(done, total);
-                for (const sink of f.sinks) sink.push(chunk);
-            }, f.what, n => { total += n; }).then(got => {
+            f.done = fetchBytes(f.url, f.bytes, counted, f.what, n => { total += n; }).then(got => {
                 f.buffer = got.buffer;
                 f.serverMs = serverTiming(got.response);
             }, e => {
                 throw e instanceof LoadError ? e : new LoadError(f.what, e.message, 'Re-pack the model or try the server decode path.');
             });
         }
-        const downloads = Promise.all([...files.values()].map(f => f.done)).then(() => {
+        for (const s of streams.values()) {
+            this.streamClip(s, counted, n => { total += n; });
+            s.finished.catch(() => {});  // awaited below; failing first is not unhandled
+        }
+        const downloads = Promise.all([...files.values(), ...streams.values()].map(f => f.done || f.finished)).then(() => {
             this.stats.set('download', `${(performance.now() - t0).toFixed(0)} ms`);
             $('topline-fill').classList.add('done');
         });
         downloads.catch(() => {});  // awaited below, after the shapes
-        // A stream's clip is complete when its body has ended and its
-        // skeleton is in.
-        for (const s of streams.values()) {
-            s.finished = Promise.all([s.clip.done, s.skeleton.done.then(async () => {
-                s.bba.attach(await decodeSkeleton(s.skeleton));
-            })]).then(() => s.bba.finish()).catch(e => {
-                throw e instanceof LoadError ? e : new LoadError(s.clip.what, e.message, 'Re-pack the model or try the server decode path.');
-            });
-            s.finished.catch(() => {});  // awaited below; failing first is not unhandled
-        }
         // Shaders compile while the bytes arrive (slow on software GPUs).
         this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
         this.renderer.warm(shapes.some(s => s.skeleton));
@@ -232,7 +223,7 @@ class Viewer {
         // streams (instances) share one decode.
         const decodes = new Map();
         const decodeOf = j => {
-            const key = [j.mesh, j.skeleton, ...j.clips.map(c => c.file)].map(f => f && f.url).join(' ');
+            const key = [j.mesh, j.skeleton, ...j.clips.map(c => c.file || c.stream)].map(f => f && f.url).join(' ');
             if (!decodes.has(key)) {
                 const needed = [j.mesh, j.skeleton, ...j.clips.filter(c => !c.stream).map(c => c.file)].filter(Boolean);
                 decodes.set(key, Promise.all(needed.map(f => f.done)).then(() => this.decode(j)));
@@ -248,20 +239,24 @@ class Viewer {
         for (let i = 0; i < jobs.length; i++) {
             const [d, images] = await pending[i];
             const waiting = jobs[i].clips.filter(c => c.stream).map(c => c.stream);
-            await Promise.all(waiting.map(s => Promise.race([s.bba.firstFrame, s.finished])));
+            await Promise.all(waiting.map(s => Promise.race([s.firstFrame, s.finished])));
             const decodedClips = [...d.clips];
-            const clips = jobs[i].clips.map(c => c.stream ? c.stream.bba.clip : decodedClips.shift());
+            const clips = jobs[i].clips.map(c => c.stream ? c.stream.clip : decodedClips.shift());
             this.addShape(buildShape(manifest.shapes[i], i, { ...d, clips }, images, this.scene.warnings));
         }
-        await Promise.all([downloads, ...[...streams.values()].map(s => s.finished)]);
+        const [streamed] = await Promise.all([Promise.all([...streams.values()].map(s => s.finished)), downloads]);
         hook.clipsCompleteAt = performance.now();
         const uniqueDecodes = await Promise.all(decodes.values());
-        const clientMs = uniqueDecodes.reduce((n, d) => n + d.ms, 0);
+        const clientMs = [...uniqueDecodes, ...streamed].reduce((n, d) => n + d.ms, 0);
         const serverMs = [...files.values()].reduce((n, f) => n + (f.serverMs || 0), 0);
         // Where the streams were decoded: by their formats, since a server
         // may leave some raw on its path.
         const here = this.worker ? 'client Worker' : 'client main thread';
-        const raw = [...files.values()].filter(f => Object.values(RAW_FORMATS).includes(f.format)).length;
+        const raw = streams.size + [...files.values()].filter(f => Object.values(RAW_FORMATS).includes(f.format)).length;
+        hook.streams = [...streams.values()].map((s, k) => ({
+            url: s.url, where: here, ms: streamed[k].ms, frames: s.clip.frameCount,
+            bodyEnd: streamed[k].bodyEnd - performance.timeOrigin,  // page clock
+        }));
         const decodedThere = [...files.values()].filter(f => Object.values(DECODED_FORMATS).includes(f.format)).length;
         const where = !decodedThere ? here : raw ? `server and ${here}` : 'server';
         const timed = [...files.values()].some(f => f.serverMs !== null);
@@ -340,9 +335,50 @@ class Viewer {
         hook.live = { clip: this.liveClip, frames: 0, connects: 0 };
         $('controls').hidden = false;
         $('scrub').hidden = true;
-        $('clip').replaceChildren(new Option(`${this.liveClip} (live)`, ''));
+        $('clip').replaceChildren(new Option(`${this.liveClip} (live)`, ''),
+                                  ...this.scene.clipNames.map(n => this.linkOption(n, this.pageUrl(null))));
         $('clock').textContent = 'LIVE';
         await live.run();
+    }
+
+    // Fetches and decodes a streamed clip s (decode.js streamClip): in the
+    // Worker when there is one, else here.  The page's clip, s.clip, grows
+    // by the frames of each chunk; s.firstFrame resolves at its first frame,
+    // s.finished at its end ({ ms, bodyEnd }).  onBytes(n): each chunk's
+    // size; onLength(n): the Content-Length of a clip of unknown size.
+    streamClip(s, onBytes, onLength) {
+        const clip = s.clip = newClip(s.name);
+        let firstFrame;
+        s.firstFrame = new Promise(resolve => { firstFrame = resolve; });
+        const onProgress = p => {
+            if (p.length) onLength(p.length);
+            if (p.bytes) onBytes(p.bytes);
+            for (const batch of p.batches) appendFrames(clip, batch);
+            if (clip.framesReady) firstFrame();
+        };
+        const skeleton = s.skeleton.done.then(() => s.skeleton.buffer);
+        const request = { url: s.url, bytes: s.bytes, name: s.name, what: s.what };
+        if (!this.worker) {
+            s.finished = streamClip(request, skeleton, onProgress);
+            return;
+        }
+        const id = ++this.jobs;
+        const finished = new Promise((resolve, reject) => {
+            const onMessage = e => {
+                if (!e.data || e.data.id !== id) return;
+                if (e.data.op === 'stream') onProgress(e.data);
+                if (e.data.op !== 'streamed') return;
+                this.worker.removeEventListener('message', onMessage);
+                if (e.data.error) reject(new LoadError(e.data.error.what, e.data.error.message, e.data.error.hint));
+                else resolve({ ms: e.data.ms, bodyEnd: e.data.bodyEnd });
+            };
+            this.worker.addEventListener('message', onMessage);
+        });
+        this.worker.postMessage({ op: 'stream', id, clip: request });
+        // A copy: the shape's decode reads the skeleton too.  The Worker
+        // waits for it: a skeleton that fails fails the clip here.
+        skeleton.then(buffer => this.worker.postMessage({ op: 'stream-skeleton', id, buffer }), () => {});
+        s.finished = Promise.all([finished, skeleton]).then(([result]) => result);
     }
 
     // Decodes one shape's streams: in the Worker when there is one (either
@@ -351,7 +387,7 @@ class Viewer {
     // transferred, a shared one copied.
     async decode(job) {
         const part = f => f && { format: f.format, buffer: f.buffer, what: f.what };
-        const clips = job.clips.filter(c => !c.stream);  // the streamed ones decode here as they arrive
+        const clips = job.clips.filter(c => !c.stream);  // the streamed ones decode as they arrive
         const message = {
             mesh: part(job.mesh), skeleton: part(job.skeleton), materials: job.materials,
             clips: clips.map(c => ({ ...part(c.file), name: c.name })),
@@ -425,19 +461,47 @@ class Viewer {
         return durations.length ? Math.max(...durations) : 0;
     }
 
+    // The page of this object playing live clip `live` (null: the packaged
+    // clips), in the same decode path.
+    pageUrl(live) {
+        const q = new URLSearchParams(location.search);
+        if (live) q.set('live', live);
+        else q.delete('live');
+        return `${location.pathname}?${q}`;
+    }
+
+    // A menu entry that opens another page (a live clip, or back from one).
+    linkOption(text, href) {
+        const option = new Option(text, '');
+        option.dataset.href = href;
+        return option;
+    }
+
     // The clip menu, again whenever a shape brings new clip names; the
-    // first call installs the controls.
+    // first call installs the controls.  The clips published live now (the
+    // manifest's "live") follow the packaged ones: choosing one opens
+    // ?live=CLIP (startLive).
     setupControls() {
         const names = this.scene.clipNames;
         if (!names.length) return;
         const select = $('clip');
-        select.replaceChildren(...names.map(n => new Option(n, n)));
+        select.replaceChildren(...names.map(n => new Option(n, n)),
+                               ...(this.manifest.live || []).map(n => this.linkOption(`${n} (live)`, this.pageUrl(n))));
         if (this.clipName) {
             select.value = this.clipName;
             return;
         }
         this.clipName = names[0];
-        select.addEventListener('change', () => { this.clipName = select.value; this.time = 0; this.dirty = true; });
+        select.addEventListener('change', () => {
+            const href = select.selectedOptions[0].dataset.href;
+            if (href) {
+                location.assign(href);
+                return;
+            }
+            this.clipName = select.value;
+            this.time = 0;
+            this.dirty = true;
+        });
         $('speed').addEventListener('change', e => { this.speed = Number(e.target.value) || 1; });
         $('play').addEventListener('click', () => this.setPlaying(!this.playing));
         const scrub = $('scrub');
