@@ -87,7 +87,13 @@ inflight() {
         curl -s -m 30 --limit-rate 3M -o "$tmp/inflight" "$B/objects/big/big.png" &
         local cpid=$!
         sleep 1
-        if ! kill -0 "$cpid" 2>/dev/null; then wait "$cpid"; sleep 1; continue; fi
+        # Over before the fault (a 503 while the catalog still rescans the
+        # previous case's change): once the file is served whole, again.
+        if ! kill -0 "$cpid" 2>/dev/null; then
+            wait "$cpid"
+            served_whole
+            continue
+        fi
         "$@"
         wait "$cpid"
         rc=$?
@@ -98,10 +104,19 @@ inflight() {
     t_check "in flight, $name: old bytes whole, or a clean early close with a prefix of them" \
         bash -c "{ [ '${rc:-}' = 0 ] && cmp -s '$tmp/inflight' '$tmp/big.bin'; } || { [ '${rc:-}' = 18 ] && cmp -s -n $got '$tmp/inflight' '$tmp/big.bin'; }"
 }
+# served_whole: waits (up to 30 s: the rescan re-reads the 24 MiB file, slow
+# in the sanitize build on a busy machine) until the large file is served whole.
+served_whole() {
+    for _ in $(seq 60); do
+        curl -s -m 10 "$B/objects/big/big.png" | cmp -s - "$tmp/big.bin" && return 0
+        sleep 0.5
+    done
+    return 1
+}
 # restore_big: the large file back, atomically, and served whole again.
 restore_big() {
     cp "$tmp/big.bin" "$tmp/content/big/.new" && mv "$tmp/content/big/.new" "$tmp/content/big/big.png"
-    wait_for bash -c "curl -s -m 10 '$B/objects/big/big.png' | cmp -s - '$tmp/big.bin'"
+    served_whole
 }
 
 inflight "file replaced (rename over it)" bash -c "head -c 1000 /dev/urandom >'$tmp/new.bin' && cp '$tmp/new.bin' '$tmp/content/big/.new' && mv '$tmp/content/big/.new' '$tmp/content/big/big.png'"

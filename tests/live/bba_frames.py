@@ -12,11 +12,13 @@ the byte after frameSize), and a viewer that stalls.
                                     frames of CLIP played in a loop, each run
                                     starting at an I-frame; prints
                                     'CAPTURE frames=N runs=R first=K' per file
-  bba_frames.py stall HOST PORT PATH SECONDS OUT
+  bba_frames.py stall HOST PORT PATH RELEASE OUT
                                     GET PATH with a tiny receive buffer, read
-                                    nothing for SECONDS, then read to the end
-                                    of the (chunked) response into OUT
+                                    nothing until the file RELEASE exists (at
+                                    most 120 s), then read to the end of the
+                                    (chunked) response into OUT
 """
+import os
 import socket
 import struct
 import sys
@@ -83,13 +85,15 @@ def dechunk(raw):
         body = body[n + 2:]
 
 
-def stall(host, port, path, seconds, out):
+def stall(host, port, path, release, out):
     s = socket.socket()
     s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
     s.connect((host, int(port)))
     s.sendall(("GET %s HTTP/1.1\r\nHost: %s\r\nConnection: close\r\n\r\n" % (path, host)).encode())
     raw = s.recv(256)
-    time.sleep(float(seconds))
+    deadline = time.monotonic() + 120
+    while not os.path.exists(release) and time.monotonic() < deadline:
+        time.sleep(0.05)
     while True:
         b = s.recv(65536)
         if not b:

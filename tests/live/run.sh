@@ -173,7 +173,7 @@ for i in 0 1 2; do post "$tmp/f/$(printf %03d $i)" $TOKEN "$S" >/dev/null; done
 "$W3DC" live "$pkg" --clip "$clipname" --url "$B" --token $TOKEN --loop --seconds 120 --fps 250 \
     2>"$tmp/publisher.log" & publisher=$!
 for _ in $(seq 100); do listing | grep -q "\"$clipname\"" && break; sleep 0.05; done
-python3 "$here/bba_frames.py" stall 127.0.0.1 "$port" "/live/CesiumMan/$clipname" 8 "$tmp/stalled.bba" &
+python3 "$here/bba_frames.py" stall 127.0.0.1 "$port" "/live/CesiumMan/$clipname" "$tmp/release" "$tmp/stalled.bba" &
 stalled=$!
 pids=()
 for v in $(seq 50); do
@@ -181,7 +181,14 @@ for v in $(seq 50); do
 done
 for _ in $(seq 300); do viewers_are 51 && break; sleep 0.1; done
 t_check "51 viewers joined while the publisher runs" viewers_are 51
-sleep 9  # the stalled viewer's 8 s, while frames keep coming
+# The stalled viewer reads nothing while 2000 frames are published (about
+# 8 s at 250 frames/s; longer on a busy machine): many times what its
+# socket buffers and the 16-frame window hold, so it must be skipped.
+stream_frames() { listing | python3 -c 'import json,sys; print(sum(s["frames"] for s in json.load(sys.stdin)["streams"] if s["clip"] == sys.argv[1]))' "$clipname"; }
+f0=$(stream_frames)
+for _ in $(seq 600); do [ "$(stream_frames)" -ge $((f0 + 2000)) ] && break; sleep 0.1; done
+touch "$tmp/release"
+sleep 1
 kill -TERM "$publisher"  # it ends the stream (DELETE) and exits
 wait "$publisher"
 rc=$?
