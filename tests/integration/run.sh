@@ -380,8 +380,9 @@ t_check "reload: an added package appears" wait_for bash -c "[ \"\$(curl -s $B/a
 cube_raw 2 >"$tmp/cube2.raw.txt"
 "$W3DC" encode "$tmp/cube2.raw.txt" -o "$tmp/spare/cube.s3d" >/dev/null
 mv "$tmp/spare/cube.s3d" "$content/cube/cube.s3d"
-etag_now() { curl -sI "$B/objects/cube/cube.s3d" | grep -i '^etag' | tr -d '\r' | cut -d' ' -f2; }
-t_check "reload: a replaced file gets a new ETag" wait_for bash -c "[ \"\$(curl -sI $B/objects/cube/cube.s3d | grep -i '^etag' | tr -d '\r' | cut -d' ' -f2)\" != '$etag' ]"
+# (an answer without an ETag, the 503 of the moment between the rename and
+# the rescan, is not the new state)
+t_check "reload: a replaced file gets a new ETag" wait_for bash -c "e=\$(curl -sI $B/objects/cube/cube.s3d | grep -i '^etag' | tr -d '\r' | cut -d' ' -f2); [ -n \"\$e\" ] && [ \"\$e\" != '$etag' ]"
 fetch "$B/objects/cube/cube.s3d"
 t_check "reload: the new bytes" cmp -s "$tmp/b" "$content/cube/cube.s3d"
 fetch "$B/objects/cube/cube.s3d?repr=decoded"
