@@ -78,7 +78,7 @@ struct w3dc_site {
     char listing_etag[2][48];
     w3dc_site_live_clips live_clips;  /* NULL: no live streams */
     const void *live;
-    uint64_t listing_live;            /* live_clips' count the listings show */
+    uint64_t listing_live;            /* live_clips' change counter when the listings were made */
 };
 
 /* ---- small helpers -------------------------------------------------------- */

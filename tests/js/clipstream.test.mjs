@@ -113,6 +113,11 @@ test('clip stream: streamClip fetches in pieces, its batches append to the whole
     await assert.rejects(streamClip({ url, bytes: bba.length - 1, name: 'walk', what: 'clip "walk"' },
                                     Promise.resolve(anm.slice().buffer), () => {}),
                          e => e.what === 'clip "walk"' && /more than/.test(e.message));
+    // A skeleton that did not load (null, as the page tells the Worker)
+    // fails the clip instead of leaving it waiting.
+    await assert.rejects(streamClip({ url, bytes: bba.length, name: 'walk', what: 'clip "walk"' },
+                                    Promise.resolve(null), () => {}),
+                         e => e.what === 'clip "walk"' && /skeleton did not load/.test(e.message));
   } finally {
     server.close();
   }

@@ -223,7 +223,8 @@ export class BbaClip {
 // size, 0 unknown), name, what }; skeleton: a Promise of the raw ANM bytes.
 // onProgress({ bytes, length, batches }) after every chunk: its byte count,
 // the Content-Length when the size was unknown, and the BbaClip batches it
-// made (appendFrames).  The body itself is not kept.  Resolves to { ms: the
+// made (appendFrames); a skeleton of null (its download failed) fails the
+// clip.  The body itself is not kept.  Resolves to { ms: the
 // decode time, bodyEnd: when the body ended, epoch ms }; throws LoadError.
 export async function streamClip(r, skeleton, onProgress) {
     const { fetchBytes, LoadError } = await import('./fetch.js');
@@ -244,6 +245,7 @@ export async function streamClip(r, skeleton, onProgress) {
     try {
         const stream = await BbaClip.create(r.name, batch => batches.push(batch));
         const attached = skeleton.then(async buffer => {
+            if (!buffer) throw new Error('its skeleton did not load');
             const t = performance.now();
             const s = await decodeSkeleton({ format: 'anm', buffer });
             ms += performance.now() - t;

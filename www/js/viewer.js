@@ -376,8 +376,10 @@ class Viewer {
         });
         this.worker.postMessage({ op: 'stream', id, clip: request });
         // A copy: the shape's decode reads the skeleton too.  The Worker
-        // waits for it: a skeleton that fails fails the clip here.
-        skeleton.then(buffer => this.worker.postMessage({ op: 'stream-skeleton', id, buffer }), () => {});
+        // waits for it: a skeleton that fails fails the clip here, and null
+        // tells the Worker, which then ends the stream instead of waiting.
+        skeleton.then(buffer => this.worker.postMessage({ op: 'stream-skeleton', id, buffer }),
+                      () => this.worker.postMessage({ op: 'stream-skeleton', id, buffer: null }));
         s.finished = Promise.all([finished, skeleton]).then(([result]) => result);
     }
 
