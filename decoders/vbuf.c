@@ -372,9 +372,11 @@ int w3dc_vbuf_skeleton_read(const void *data, size_t size, struct w3dc_vbuf_skel
 
 /* ---- W3DA ---- */
 
+/* The plan of an animation's container; a->local may be NULL (begin
+ * places the matrices without copying them). */
 static int animation_plan(const struct w3dc_vbuf_animation *a, struct plan *plan)
 {
-    if (!a->local || a->fps_num == 0 || a->fps_den == 0)
+    if (a->fps_num == 0 || a->fps_den == 0)
         return W3DC_VBUF_BAD_INPUT;
     if ((uint64_t)a->frame_count * a->bone_count > UINT32_MAX / 64)
         return W3DC_VBUF_TOO_LARGE;
@@ -392,8 +394,8 @@ int w3dc_vbuf_animation_size(const struct w3dc_vbuf_animation *animation, size_t
     return rc;
 }
 
-int w3dc_vbuf_animation_write(const struct w3dc_vbuf_animation *animation, void *out,
-                              size_t size)
+int w3dc_vbuf_animation_begin(const struct w3dc_vbuf_animation *animation, void *out,
+                              size_t size, float **local)
 {
     struct plan plan;
     unsigned char *p = out;
@@ -407,9 +409,24 @@ int w3dc_vbuf_animation_write(const struct w3dc_vbuf_animation *animation, void 
     put_u32(p + 16, animation->bone_count);
     put_u32(p + 20, animation->fps_num);
     put_u32(p + 24, animation->fps_den);
-    put_u32(p + 28, (uint32_t)plan.regions[0].offset);
-    plan_fill(&plan, p, ANIMATION_HEADER);
+    const struct region *r = &plan.regions[0];
+    put_u32(p + 28, (uint32_t)r->offset);
+    memset(p + ANIMATION_HEADER, 0, r->offset - ANIMATION_HEADER);
+    memset(p + r->offset + r->length, 0, plan.total - r->offset - r->length);
+    *local = (float *)(void *)(p + r->offset);  /* 16-byte aligned in an aligned buffer */
     return W3DC_VBUF_OK;
+}
+
+int w3dc_vbuf_animation_write(const struct w3dc_vbuf_animation *animation, void *out,
+                              size_t size)
+{
+    float *local;
+    if (!animation->local)
+        return W3DC_VBUF_BAD_INPUT;
+    int rc = w3dc_vbuf_animation_begin(animation, out, size, &local);
+    if (rc == W3DC_VBUF_OK)
+        memcpy(local, animation->local, (size_t)animation->frame_count * animation->bone_count * 64);
+    return rc;
 }
 
 int w3dc_vbuf_animation_read(const void *data, size_t size, struct w3dc_vbuf_animation *a)

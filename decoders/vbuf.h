@@ -129,6 +129,11 @@ int w3dc_vbuf_animation_size(const struct w3dc_vbuf_animation *animation,
                              size_t *size);
 int w3dc_vbuf_animation_write(const struct w3dc_vbuf_animation *animation,
                               void *out, size_t size);
+/* Writes the header of the container (animation->local is not read) and
+ * points *local at its matrices, for the caller to write frame by frame:
+ * a container sent while it is made (server/stream.h). */
+int w3dc_vbuf_animation_begin(const struct w3dc_vbuf_animation *animation,
+                              void *out, size_t size, float **local);
 int w3dc_vbuf_animation_read(const void *data, size_t size,
                              struct w3dc_vbuf_animation *animation);
 

@@ -43,9 +43,12 @@ void w3dc_buf_unref(struct w3dc_buf *b)
 struct w3dc_buf *w3dc_buf_gzip(const struct w3dc_buf *b)
 {
     z_stream z = {0};
-    /* windowBits 15 + 16 asks zlib for the gzip wrapper instead of zlib's. */
+    /* windowBits 15 + 16 asks zlib for the gzip wrapper instead of zlib's.
+     * zlib's default level, not the best: on decoded forms (floats) level 9
+     * gained 0.6 % for 5x the time (a 6 MB W3DA: 3.18 against 3.20 MB, 2.7
+     * against 0.54 s), time that a job's waiters spend waiting. */
     if (b->size > UINT32_MAX ||
-        deflateInit2(&z, Z_BEST_COMPRESSION, Z_DEFLATED, 15 + 16, 9,
+        deflateInit2(&z, Z_DEFAULT_COMPRESSION, Z_DEFLATED, 15 + 16, 9,
                      Z_DEFAULT_STRATEGY) != Z_OK)
         return NULL;
     struct w3dc_buf *out = w3dc_buf_new(deflateBound(&z, (uLong)b->size) + 18);

@@ -25,7 +25,7 @@ struct w3dc_buf *w3dc_buf_copy(const void *data, size_t size);
 struct w3dc_buf *w3dc_buf_ref(struct w3dc_buf *b);
 /* Drops one reference and frees the buffer with the last.  NULL-safe. */
 void w3dc_buf_unref(struct w3dc_buf *b);
-/* The gzip (RFC 1952) form of b at the best level, or NULL when zlib fails
+/* The gzip (RFC 1952) form of b at zlib's default level, or NULL when zlib fails
  * or the result is not smaller than b (then the identity is served). */
 struct w3dc_buf *w3dc_buf_gzip(const struct w3dc_buf *b);
 

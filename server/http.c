@@ -146,6 +146,8 @@ void w3dc_reply_release(struct w3dc_reply *r)
 {
     w3dc_buf_unref(r->buf);
     r->buf = NULL;
+    w3dc_stream_unref(r->stream);
+    r->stream = NULL;
     if (r->fd >= 0)
         close(r->fd);
     r->fd = -1;
@@ -456,7 +458,7 @@ int w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
               w3dc_reply_header(r, "Last-Modified", "%s", date);
     if (e->cache_control)
         bad |= w3dc_reply_header(r, "Cache-Control", "%s", e->cache_control);
-    if (e->gzip)
+    if (e->gzip || e->stream)
         bad |= w3dc_reply_header(r, "Vary", "Accept-Encoding");
     if (gz)
         bad |= w3dc_reply_header(r, "Content-Encoding", "gzip");
@@ -476,6 +478,9 @@ int w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
     } else if (e->fd >= 0) {
         r->body = W3DC_BODY_FD;
         r->fd = e->fd;
+    } else if (e->stream) {
+        r->body = W3DC_BODY_STREAM;
+        r->stream = w3dc_stream_ref(e->stream);
     } else {
         r->body = W3DC_BODY_BUF;
         r->buf = w3dc_buf_ref(gz ? e->gzip : e->buf);

@@ -17,6 +17,7 @@
 #include <time.h>
 
 #include "buf.h"
+#include "stream.h"
 
 enum w3dc_method { W3DC_METHOD_GET, W3DC_METHOD_HEAD, W3DC_METHOD_OPTIONS, W3DC_METHOD_OTHER };
 
@@ -66,18 +67,20 @@ enum w3dc_target_result w3dc_http_parse_target(struct w3dc_request *req,
 const char *w3dc_request_arg(const struct w3dc_request *req, const char *name);
 
 /* What a reply's body is. */
-enum w3dc_body { W3DC_BODY_NONE, W3DC_BODY_BUF, W3DC_BODY_FD };
+enum w3dc_body { W3DC_BODY_NONE, W3DC_BODY_BUF, W3DC_BODY_FD, W3DC_BODY_STREAM };
 
 #define W3DC_REPLY_MAX_HEADERS 16
 #define W3DC_REPLY_HEADER_BYTES 1536
 
-/* A reply: status, headers and a body that is a shared buffer slice or a
- * file slice (sent with sendfile).  The reply owns one reference of buf and
- * the descriptor fd; w3dc_reply_release gives them back. */
+/* A reply: status, headers and a body that is a shared buffer slice, a
+ * file slice (sent with sendfile) or a slice of a stream still being made
+ * (stream.h).  The reply owns one reference of buf and of stream and the
+ * descriptor fd; w3dc_reply_release gives them back. */
 struct w3dc_reply {
     int status;
     enum w3dc_body body;
     struct w3dc_buf *buf;
+    struct w3dc_stream *stream;
     int fd;
     uint64_t offset, length;  /* the slice of buf or of the file */
     size_t nheaders;
@@ -103,8 +106,10 @@ int w3dc_reply_buf(struct w3dc_reply *r, int status, const char *type,
                    struct w3dc_buf *b);
 
 /* An entity to serve: one representation with its validators.  Exactly one
- * of buf and path is set; gzip is the optional precompressed variant of
- * buf, with its own strong ETag (etag with "-gz" before the closing quote). */
+ * of buf, stream and path is set; gzip is the optional precompressed
+ * variant of buf, with its own strong ETag (etag with "-gz" before the
+ * closing quote).  A stream is a decoded form still being made: it has no
+ * gzip variant yet, but will have (so it varies on Accept-Encoding). */
 struct w3dc_entity {
     const char *type;
     const char *cache_control;
@@ -112,6 +117,7 @@ struct w3dc_entity {
     time_t mtime;
     uint64_t size;
     struct w3dc_buf *buf, *gzip;
+    struct w3dc_stream *stream;
     const char *path;         /* a file, opened per request */
     int fd;                   /* or an already open descriptor (-1: none) */
 };

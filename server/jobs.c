@@ -10,8 +10,7 @@ struct job {
     struct job *next;        /* in the FIFO or the running list */
     struct w3dc_job_spec spec;
     char *key;
-    struct w3dc_waiter *waiters;
-    size_t nwaiters, capacity;
+    struct w3dc_waiters waiters;
 };
 
 struct w3dc_jobs {
@@ -59,18 +58,36 @@ size_t w3dc_jobs_pending(const struct w3dc_jobs *j)
     return j->pending;
 }
 
-static int add_waiter(struct job *job, const struct w3dc_waiter *w)
+int w3dc_waiters_add(struct w3dc_waiters *ws, const struct w3dc_waiter *w)
 {
-    if (job->nwaiters == job->capacity) {
-        size_t cap = job->capacity ? job->capacity * 2 : 4;
-        struct w3dc_waiter *grown = realloc(job->waiters, cap * sizeof *grown);
+    if (ws->count == ws->capacity) {
+        size_t cap = ws->capacity ? ws->capacity * 2 : 4;
+        struct w3dc_waiter *grown = realloc(ws->list, cap * sizeof *grown);
         if (!grown)
             return -1;
-        job->waiters = grown;
-        job->capacity = cap;
+        ws->list = grown;
+        ws->capacity = cap;
     }
-    job->waiters[job->nwaiters++] = *w;
+    ws->list[ws->count++] = *w;
     return 0;
+}
+
+void w3dc_waiters_wake(struct w3dc_waiters *ws)
+{
+    struct w3dc_waiters woken = *ws;
+    *ws = (struct w3dc_waiters){0};
+    for (size_t i = 0; i < woken.count; i++)
+        woken.list[i].wake(woken.list[i].arg);
+    free(woken.list);
+}
+
+void w3dc_waiters_cancel(struct w3dc_waiters *ws, void *arg)
+{
+    size_t kept = 0;
+    for (size_t i = 0; i < ws->count; i++)
+        if (ws->list[i].arg != arg)
+            ws->list[kept++] = ws->list[i];
+    ws->count = kept;
 }
 
 static void run_work(uv_work_t *req)
@@ -90,6 +107,14 @@ static void unlink_active(struct w3dc_jobs *j, struct job *job)
         }
 }
 
+size_t w3dc_jobs_poll(struct w3dc_jobs *j)
+{
+    for (struct job *job = j->active; job; job = job->next)
+        if (job->spec.progress && job->spec.progress(job->spec.arg))
+            w3dc_waiters_wake(&job->waiters);
+    return j->pending;
+}
+
 static void after_work(uv_work_t *req, int status)
 {
     (void)status;  /* jobs are never cancelled */
@@ -99,9 +124,7 @@ static void after_work(uv_work_t *req, int status)
     j->running--;
     j->pending--;
     job->spec.done(job->spec.arg);
-    for (size_t i = 0; i < job->nwaiters; i++)
-        job->waiters[i].wake(job->waiters[i].arg);
-    free(job->waiters);
+    w3dc_waiters_wake(&job->waiters);
     free(job->key);
     free(job);
     start_next(j);
@@ -127,9 +150,9 @@ int w3dc_jobs_submit(struct w3dc_jobs *j, const struct w3dc_job_spec *spec,
 {
     struct job *job = find(j, spec->key);
     if (job)
-        return waiter && add_waiter(job, waiter) ? -1 : 0;
+        return waiter && w3dc_waiters_add(&job->waiters, waiter) ? -1 : 0;
     job = calloc(1, sizeof *job);
-    if (!job || !(job->key = strdup(spec->key)) || (waiter && add_waiter(job, waiter)))
+    if (!job || !(job->key = strdup(spec->key)) || (waiter && w3dc_waiters_add(&job->waiters, waiter)))
         goto fail;
     job->owner = j;
     job->spec = *spec;
@@ -145,7 +168,7 @@ int w3dc_jobs_submit(struct w3dc_jobs *j, const struct w3dc_job_spec *spec,
 fail:
     if (job) {
         free(job->key);
-        free(job->waiters);
+        free(job->waiters.list);
     }
     free(job);
     return -1;

@@ -24,11 +24,28 @@ struct w3dc_waiter {
     void *arg;
 };
 
+/* A list of waiters, each woken once (jobs and streams keep one). */
+struct w3dc_waiters {
+    struct w3dc_waiter *list;
+    size_t count, capacity;
+};
+/* Appends w; -1 when memory is out. */
+int w3dc_waiters_add(struct w3dc_waiters *ws, const struct w3dc_waiter *w);
+/* Wakes every waiter and empties the list (a woken one may add itself
+ * again: it joins the next wake). */
+void w3dc_waiters_wake(struct w3dc_waiters *ws);
+/* Removes the waiters whose arg is arg. */
+void w3dc_waiters_cancel(struct w3dc_waiters *ws, void *arg);
+
 struct w3dc_job_spec {
     const char *key;           /* copied */
     void (*work)(void *arg);   /* on a pool thread */
     void (*done)(void *arg);   /* on the loop thread, before the waiters wake */
     void *arg;
+    /* Optional, on the loop thread while the job runs (w3dc_jobs_poll): a
+     * look at what work has published so far; nonzero = wake the waiters
+     * now (a result they can start on) rather than at the end. */
+    int (*progress)(void *arg);
 };
 
 /* A job queue on loop; NULL when memory is out. */
@@ -43,6 +60,10 @@ void *w3dc_jobs_find(const struct w3dc_jobs *j, const char *key);
  * caller's). */
 int w3dc_jobs_submit(struct w3dc_jobs *j, const struct w3dc_job_spec *spec,
                      const struct w3dc_waiter *waiter);
+/* Calls the progress of every running job that has one, waking the
+ * waiters of those that ask; the caller polls while jobs are pending
+ * (loop.c: every 10 ms).  Returns w3dc_jobs_pending. */
+size_t w3dc_jobs_poll(struct w3dc_jobs *j);
 /* Jobs queued or running. */
 size_t w3dc_jobs_pending(const struct w3dc_jobs *j);
 

@@ -42,6 +42,7 @@ struct server {
     uv_timer_t timer;     /* MHD's next timeout */
     uv_timer_t stop;      /* the shutdown deadline, and the final check */
     uv_timer_t live_idle; /* ends silent publishers' streams, once a second */
+    uv_timer_t progress;  /* polls the jobs while any is pending (streams) */
     uv_signal_t hup, term, intr;
     struct MHD_Daemon *mhd;
     struct w3dc_site *site;
@@ -197,6 +198,60 @@ static void free_buf(void *cls)
     w3dc_buf_unref(cls);
 }
 
+/* A reply body read from a stream as it is made (W3DC_BODY_STREAM): the
+ * reader sends what is final and, at the edge, suspends the connection
+ * until the stream has more. */
+struct stream_reader {
+    struct server *srv;
+    struct MHD_Connection *conn;
+    struct w3dc_stream *stream;
+    uint64_t offset;
+};
+
+static void stream_reader_wake(void *arg)
+{
+    struct stream_reader *sr = arg;
+    MHD_resume_connection(sr->conn);
+    /* Woken from MHD_run too (a request that polls the stream): the run
+     * must come now, not at MHD's next timeout. */
+    sr->srv->rerun = 1;
+    uv_timer_start(&sr->srv->timer, on_timer, 0, 0);
+}
+
+static ssize_t stream_read(void *cls, uint64_t pos, char *buf, size_t max)
+{
+    struct stream_reader *sr = cls;
+    size_t ready;
+    int failed;
+    const struct w3dc_buf *body = w3dc_stream_body(sr->stream, &ready, &failed);
+    uint64_t at = sr->offset + pos;
+    if (at < ready) {
+        size_t n = ready - at < max ? (size_t)(ready - at) : max;
+        memcpy(buf, body->data + at, n);
+        return (ssize_t)n;
+    }
+    struct w3dc_waiter w = {stream_reader_wake, sr};
+    if (failed || w3dc_stream_wait(sr->stream, &w) != 0)
+        return MHD_CONTENT_READER_END_WITH_ERROR;  /* closes: the body cannot be whole */
+    MHD_suspend_connection(sr->conn);
+    return 0;
+}
+
+static void stream_reader_free(void *cls)
+{
+    struct stream_reader *sr = cls;
+    w3dc_stream_cancel(sr->stream, sr);
+    w3dc_stream_unref(sr->stream);
+    free(sr);
+}
+
+static void on_progress(uv_timer_t *t)
+{
+    struct server *s = t->data;
+    if (w3dc_site_poll(s->site) == 0)
+        uv_timer_stop(t);
+}
+
 /* The reader of a bodiless reply.  libmicrohttpd never calls it for a
  * 304 (a status without a body); were it called, the error closes the
  * connection rather than send bytes that are not there. */
@@ -219,6 +274,20 @@ static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
         if (resp)
             r->buf = NULL;  /* the response holds that reference now */
         break;
+    case W3DC_BODY_STREAM: {
+        struct stream_reader *sr = malloc(sizeof *sr);
+        resp = NULL;
+        if (sr) {
+            *sr = (struct stream_reader){rq->srv, rq->conn, r->stream, r->offset};
+            resp = MHD_create_response_from_callback(r->length, 64 << 10, stream_read, sr,
+                                                     stream_reader_free);
+            if (resp)
+                r->stream = NULL;  /* the reader holds that reference now */
+            else
+                free(sr);
+        }
+        break;
+    }
     case W3DC_BODY_FD:
         /* sendfile(2): MHD_OPTION_SIGPIPE_HANDLED_BY_APP below allows it. */
         resp = MHD_create_response_from_fd_at_offset64(r->length, r->fd, r->offset);
@@ -305,6 +374,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     if (status == W3DC_PENDING) {
         rq->waiting = 1;
         MHD_suspend_connection(conn);
+        if (!uv_is_active((uv_handle_t *)&s->progress))
+            uv_timer_start(&s->progress, on_progress, 10, 10);
         return MHD_YES;
     }
     return queue_reply(rq, &r);
@@ -636,7 +707,8 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
     uv_timer_init(&s.loop, &s.timer);
     uv_timer_init(&s.loop, &s.stop);
     uv_timer_init(&s.loop, &s.live_idle);
-    s.poll.data = s.timer.data = s.stop.data = s.live_idle.data = &s;
+    uv_timer_init(&s.loop, &s.progress);
+    s.poll.data = s.timer.data = s.stop.data = s.live_idle.data = s.progress.data = &s;
     uv_timer_start(&s.live_idle, on_live_idle, 1000, 1000);
     uv_signal_init(&s.loop, &s.hup);
     uv_signal_init(&s.loop, &s.term);

@@ -95,6 +95,10 @@ struct w3dc_buf *w3dc_metrics_render(const struct w3dc_metrics *m,
     emit(&o, "w3dc_decode_seconds_bucket{le=\"+Inf\"} %" PRIu64 "\n"
              "w3dc_decode_seconds_sum %.6f\nw3dc_decode_seconds_count %" PRIu64 "\n",
          m->decode_jobs, m->decode_seconds, m->decode_jobs);
+    emit(&o, "# HELP w3dc_streamed_responses_total Decoded forms sent while their job was "
+             "still making them.\n"
+             "# TYPE w3dc_streamed_responses_total counter\n"
+             "w3dc_streamed_responses_total %" PRIu64 "\n", m->streamed);
     emit(&o, "# HELP w3dc_decode_failures_total Jobs that refused their input.\n"
              "# TYPE w3dc_decode_failures_total counter\n"
              "w3dc_decode_failures_total %" PRIu64 "\n", m->decode_failures);

@@ -21,6 +21,7 @@ struct w3dc_metrics {
     double decode_seconds;
     uint64_t decode_buckets[W3DC_METRICS_BUCKETS]; /* cumulative counts at bounds */
     uint64_t disk_hits, disk_writes;
+    uint64_t streamed;  /* decoded responses sent while their job made them */
     int64_t connections;
     uint64_t header_timeouts;  /* connections closed by limits.header_timeout_s */
     /* More series that another module keeps (the live streams, live.h):

@@ -8,6 +8,7 @@
 #include "bba.h"
 #include "pose.h"
 #include "sc3dmc.h"
+#include "stream.h"
 #include "vbuf.h"
 
 int w3dc_repr_available(enum w3dc_kind kind)
@@ -108,27 +109,6 @@ static int parse_skeleton(const unsigned char *data, size_t size, struct skeleto
     return 0;
 }
 
-/* The container of a vbuf writer: size, then write into a new buffer. */
-#define WRITE_CONTAINER(what, value, out, msg, msgsize)                              \
-    do {                                                                            \
-        size_t n_ = 0;                                                              \
-        int rc_ = w3dc_vbuf_##what##_size(value, &n_);                              \
-        if (rc_ == 0 && !(*(out) = w3dc_buf_new(n_))) {                             \
-            snprintf(msg, msgsize, "out of memory");                                \
-            status = 500;                                                           \
-            goto done;                                                              \
-        }                                                                           \
-        if (rc_ == 0)                                                               \
-            rc_ = w3dc_vbuf_##what##_write(value, (*(out))->data, n_);              \
-        if (rc_ != 0) {                                                             \
-            snprintf(msg, msgsize, #what ": %s", w3dc_vbuf_strerror(rc_));          \
-            w3dc_buf_unref(*(out));                                                 \
-            *(out) = NULL;                                                          \
-            status = 422;                                                           \
-            goto done;                                                              \
-        }                                                                           \
-    } while (0)
-
 static int build_skeleton(const unsigned char *data, size_t size, struct w3dc_buf **out,
                           char *msg, size_t msgsize)
 {
@@ -156,7 +136,19 @@ static int build_skeleton(const unsigned char *data, size_t size, struct w3dc_bu
     }
     /* w3dc_mat4 is exactly 16 floats, column-major, as W3DS stores them. */
     struct w3dc_vbuf_skeleton vs = {(uint32_t)n, parents, local[0].m, inverse[0].m};
-    WRITE_CONTAINER(skeleton, &vs, out, msg, msgsize);
+    size_t total = 0;
+    rc = w3dc_vbuf_skeleton_size(&vs, &total);
+    if (rc == 0 && !(*out = w3dc_buf_new(total)))
+        goto done;  /* out of memory */
+    if (rc == 0)
+        rc = w3dc_vbuf_skeleton_write(&vs, (*out)->data, total);
+    if (rc != 0) {
+        snprintf(msg, msgsize, "skeleton: %s", w3dc_vbuf_strerror(rc));
+        w3dc_buf_unref(*out);
+        *out = NULL;
+        status = 422;
+        goto done;
+    }
     status = 0;
 done:
     free(sk.bones);
@@ -168,7 +160,9 @@ done:
 }
 
 /* W3DA: the clip sampled at every output frame (BBA.md §5.6), local
- * matrices in the skeleton's order. */
+ * matrices in the skeleton's order, written straight into the container
+ * and, with a stream, published frame by frame.  The whole BBA stream is
+ * decoded first, so every error is known before a byte is sent. */
 static int build_animation(const struct w3dc_repr_input *in, const struct w3dc_repr_limits *limits,
                            struct w3dc_buf **out, char *msg, size_t msgsize)
 {
@@ -176,7 +170,6 @@ static int build_animation(const struct w3dc_repr_input *in, const struct w3dc_r
     struct w3dc_pose_skeleton ps = {0};
     struct w3dc_pose_clip clip = {0};
     struct w3dc_pose_trs *pose = NULL;
-    float *local = NULL;
     struct w3dc_pose_error e = {0};
     if (!in->skeleton) {
         snprintf(msg, msgsize, "animation: the shape has no skeleton");
@@ -200,24 +193,34 @@ static int build_animation(const struct w3dc_repr_input *in, const struct w3dc_r
                  e.bba_result ? ": " : "", e.bba_result ? w3dc_bba_strerror(e.bba_result) : "");
         goto done;
     }
-    size_t nb = ps.bone_count, nf = clip.num_frames;
+    size_t nb = ps.bone_count, nf = clip.num_frames, total = 0;
+    struct w3dc_vbuf_animation va = {(uint32_t)nf, (uint32_t)nb, clip.fps_num, clip.fps_den, NULL};
+    float *local = NULL;
+    int rc = w3dc_vbuf_animation_size(&va, &total);
+    if (rc != 0) {
+        snprintf(msg, msgsize, "animation: %s", w3dc_vbuf_strerror(rc));
+        goto done;
+    }
     status = 500;
     snprintf(msg, msgsize, "out of memory");
-    if (!(pose = calloc(nb, sizeof *pose)) || !(local = calloc(nf * nb, 16 * sizeof *local)))
+    if (!(pose = calloc(nb, sizeof *pose)) || !(*out = w3dc_buf_new(total)))
         goto done;
+    w3dc_vbuf_animation_begin(&va, (*out)->data, total, &local);  /* sized just above */
+    size_t at = (size_t)((unsigned char *)local - (*out)->data);
+    if (in->stream)
+        w3dc_stream_start(in->stream, w3dc_buf_ref(*out), at);
     for (size_t f = 0; f < nf; f++) {
         w3dc_pose_clip_sample(&clip, (double)f, pose);
         for (size_t b = 0; b < nb; b++) {
             w3dc_mat4 m = w3dc_pose_local_matrix(&pose[b]);
             memcpy(local + (f * nb + b) * 16, m.m, sizeof m.m);
         }
+        if (in->stream)
+            w3dc_stream_fill(in->stream, f + 1 < nf ? at + (f + 1) * nb * 64 : total);
     }
-    struct w3dc_vbuf_animation va = {(uint32_t)nf, (uint32_t)nb, clip.fps_num, clip.fps_den, local};
-    WRITE_CONTAINER(animation, &va, out, msg, msgsize);
     status = 0;
 done:
     free(pose);
-    free(local);
     w3dc_pose_clip_free(&clip);
     w3dc_pose_skeleton_free(&ps);
     free(sk.bones);

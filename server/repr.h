@@ -16,6 +16,7 @@
 
 #include "buf.h"
 #include "catalog.h"
+#include "stream.h"
 
 struct w3dc_repr_limits {
     uint32_t max_vertices;
@@ -39,6 +40,9 @@ struct w3dc_repr_input {
     size_t skeleton_size;
     uint32_t nbones, nmaterials;     /* bound a mesh's joint and sub-mesh
                                         indices (0 = unchecked) */
+    struct w3dc_stream *stream;      /* NULL, or where an animation's
+                                        container is published as its
+                                        frames are made (stream.h) */
 };
 
 /* Builds the representation of in.  Returns 0 with *out (one reference),

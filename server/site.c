@@ -19,6 +19,7 @@
 #include "poster.h"
 #include "render.h"
 #include "repr.h"
+#include "stream.h"
 
 #define MAX_FAILURES 64
 #define KEY_MAX 80  /* cache keys: 16 hex digits, '-', a variant */
@@ -42,6 +43,8 @@ struct outcome {
     int status;  /* 0 = ok, else the HTTP status of the failure */
     char message[256];
     struct w3dc_buf *identity, *gzip;
+    struct w3dc_stream *stream;  /* an animation's container as it is made */
+    int done;
     double seconds;
     int disk_hit, disk_written;
     int disk_error;  /* errno of a failed disk cache write, else 0 */
@@ -164,6 +167,7 @@ static void outcome_unref(struct outcome *o)
     if (o && --o->refs == 0) {
         w3dc_buf_unref(o->identity);
         w3dc_buf_unref(o->gzip);
+        w3dc_stream_unref(o->stream);
         free(o->path);
         free(o->skeleton_path);
         free(o->cache_dir);
@@ -242,7 +246,7 @@ static void decode_work(void *arg)
     }
     struct w3dc_repr_input in = {o->kind, input->data, input->size,
                                  skeleton ? skeleton->data : NULL, skeleton ? skeleton->size : 0,
-                                 o->nbones, o->nmaterials};
+                                 o->nbones, o->nmaterials, o->stream};
     o->status = w3dc_repr_build(&in, &o->limits, &o->identity, o->message, sizeof o->message);
     w3dc_buf_unref(input);
     w3dc_buf_unref(skeleton);
@@ -255,11 +259,45 @@ static void decode_work(void *arg)
     o->seconds = now_seconds() - t0;
 }
 
+static void remember_size(struct w3dc_site *s, const char *key, uint64_t identity, uint64_t gzip)
+{
+    struct known_size *k = (struct known_size *)known(s, key);
+    if (!k) {
+        struct known_size *grown = realloc(s->sizes, (s->nsizes + 1) * sizeof *grown);
+        if (!grown)
+            return;
+        s->sizes = grown;
+        k = &s->sizes[s->nsizes++];
+        snprintf(k->key, sizeof k->key, "%s", key);
+        drop_listings(s);  /* the catalog's decoded_bytes changed */
+    }
+    k->identity = identity;
+    k->gzip = gzip;
+}
+
+/* On the loop thread while the job runs: once its stream has a body, its
+ * size is known (for manifests) and the waiting requests start sending
+ * it. */
+static int decode_progress(void *arg)
+{
+    struct outcome *o = arg;
+    size_t ready;
+    int failed;
+    if (!o->stream || !w3dc_stream_poll(o->stream))
+        return 0;
+    if (!known(o->site, o->key))
+        remember_size(o->site, o->key, w3dc_stream_body(o->stream, &ready, &failed)->size, 0);
+    return 1;
+}
+
 /* On the loop thread: record the result where the next dispatch looks. */
 static void decode_done(void *arg)
 {
     struct outcome *o = arg;
     struct w3dc_site *s = o->site;
+    o->done = 1;
+    if (o->stream)
+        w3dc_stream_end(o->stream, o->status != 0);
     w3dc_metrics_job(&s->metrics, o->seconds, o->status != 0);
     s->metrics.disk_hits += (uint64_t)o->disk_hit;
     s->metrics.disk_writes += (uint64_t)o->disk_written;
@@ -274,17 +312,7 @@ static void decode_done(void *arg)
     }
     if (o->status == 0) {
         w3dc_cache_put(s->cache, o->key, o->identity, o->gzip);
-        if (!known(s, o->key)) {
-            struct known_size *grown = realloc(s->sizes, (s->nsizes + 1) * sizeof *grown);
-            if (grown) {
-                s->sizes = grown;
-                struct known_size *k = &s->sizes[s->nsizes++];
-                snprintf(k->key, sizeof k->key, "%s", o->key);
-                k->identity = o->identity->size;
-                k->gzip = o->gzip ? o->gzip->size : 0;
-                drop_listings(s);  /* the catalog's decoded_bytes changed */
-            }
-        }
+        remember_size(s, o->key, o->identity->size, o->gzip ? o->gzip->size : 0);
     } else if (o->status != 503) {
         /* Remembered (oldest out first) so that a corrupt stream is not
          * decoded again for every request. */
@@ -337,7 +365,7 @@ static int submit(struct w3dc_site *s, const char *key, struct outcome *fresh,
                   const struct w3dc_waiter *w)
 {
     struct outcome *o = w3dc_jobs_find(s->jobs, key);
-    struct w3dc_job_spec spec = {key, decode_work, decode_done, o ? o : fresh};
+    struct w3dc_job_spec spec = {key, decode_work, decode_done, o ? o : fresh, decode_progress};
     if (o) {
         if (fresh) {
             fresh->refs = 1;
@@ -362,28 +390,58 @@ static int submit(struct w3dc_site *s, const char *key, struct outcome *fresh,
     return W3DC_PENDING;
 }
 
-/* The form stored under key: 0 with *identity and *gzip (references), the
- * status of an error reply (name prefixes its message), or 1 when a job
- * has to make it. */
-static int find_form(struct w3dc_site *s, const char *key, const char *name,
-                     const struct w3dc_request_state *state, struct w3dc_reply *r,
-                     struct w3dc_buf **identity, struct w3dc_buf **gzip)
+/* A representation to serve: whole (identity and its gzip variant), or a
+ * stream still being made. */
+struct form {
+    struct w3dc_buf *identity, *gzip;
+    struct w3dc_stream *stream;
+};
+
+static void form_release(struct form *f)
 {
-    const struct outcome *held = state->held;
+    w3dc_buf_unref(f->identity);
+    w3dc_buf_unref(f->gzip);
+    w3dc_stream_unref(f->stream);
+}
+
+/* A job's stream, when it has a body to send. */
+static struct w3dc_stream *sending(struct outcome *o)
+{
+    return o && !o->done && o->stream && w3dc_stream_poll(o->stream) ? o->stream : NULL;
+}
+
+/* The form stored under key: 0 with *out (references), the status of an
+ * error reply (name prefixes its message), or 1 when a job has to make
+ * it.  A job that is still making it may be streaming it: the request
+ * then holds that job and sends the stream. */
+static int find_form(struct w3dc_site *s, const char *key, const char *name,
+                     struct w3dc_request_state *state, struct w3dc_reply *r, struct form *out)
+{
+    struct outcome *held = state->held, *running;
     const struct failure *bad;
+    memset(out, 0, sizeof *out);
     if (held && strcmp(held->key, key) == 0) {
-        /* The job this request waited for: its result, even when the
-         * memory cache could not keep it. */
+        /* The job this request waited for: its stream, or its result even
+         * when the memory cache could not keep it. */
+        if ((out->stream = w3dc_stream_ref(sending(held))))
+            return 0;
         if (held->status)
             return w3dc_reply_error(r, held->status, "%s: %s", name, held->message);
-        *identity = w3dc_buf_ref(held->identity);
-        *gzip = w3dc_buf_ref(held->gzip);
+        out->identity = w3dc_buf_ref(held->identity);
+        out->gzip = w3dc_buf_ref(held->gzip);
         return 0;
     }
-    if (w3dc_cache_get(s->cache, key, identity, gzip) == 0)
+    if (w3dc_cache_get(s->cache, key, &out->identity, &out->gzip) == 0)
         return 0;
     if ((bad = failed(s, key)))
         return w3dc_reply_error(r, bad->status, "%s: %s", name, bad->message);
+    running = w3dc_jobs_find(s->jobs, key);
+    if ((out->stream = w3dc_stream_ref(sending(running)))) {
+        running->refs++;
+        outcome_unref(state->held);
+        state->held = running;
+        return 0;
+    }
     return 1;
 }
 
@@ -391,15 +449,19 @@ static int find_form(struct w3dc_site *s, const char *key, const char *name,
  * status of an error reply, or W3DC_PENDING when a job has to make it. */
 static int decoded_form(struct w3dc_site *s, const struct w3dc_object *obj,
                         const struct w3dc_file *f, struct w3dc_request_state *state,
-                        struct w3dc_reply *r, const struct w3dc_waiter *w,
-                        struct w3dc_buf **identity, struct w3dc_buf **gzip)
+                        struct w3dc_reply *r, const struct w3dc_waiter *w, struct form *form)
 {
     char key[KEY_MAX];
     decoded_key(key, sizeof key, obj, f);
-    int status = find_form(s, key, f->name, state, r, identity, gzip);
+    int status = find_form(s, key, f->name, state, r, form);
     if (status != 1)
         return status;
     struct outcome *o = outcome_new(s, key);
+    if (o && f->kind == W3DC_KIND_ANIMATION && !(o->stream = w3dc_stream_new())) {
+        o->refs = 1;
+        outcome_unref(o);
+        o = NULL;
+    }
     if (o) {
         o->path = strdup(f->path);
         o->size = f->size;
@@ -760,11 +822,9 @@ static int handle_manifest(struct ctx *c)
     while (!(doc = build_manifest(c->s, o, d, reason, &missing))) {
         if (missing == before)  /* decoded, yet its size was not recorded */
             return w3dc_reply_error(c->r, 503, "server out of memory");
-        struct w3dc_buf *identity = NULL, *gzip = NULL;
-        int status = decoded_form(c->s, o, &o->files[missing], c->state, c->r, c->waiter,
-                                  &identity, &gzip);
-        w3dc_buf_unref(identity);
-        w3dc_buf_unref(gzip);
+        struct form form;
+        int status = decoded_form(c->s, o, &o->files[missing], c->state, c->r, c->waiter, &form);
+        form_release(&form);
         if (status == 422 && d == W3DC_DECIDE_SERVER) {
             /* The server refuses to decode it (a limit, a corrupt stream):
              * the client may still manage, or at least show the poster. */
@@ -795,21 +855,26 @@ static int serve_decoded(struct ctx *c, const struct w3dc_object *o, const struc
         return w3dc_reply_error(c->r, 400, "'%s' has no decoded representation (.s3d, .anm and .bba have)",
                                 f->name);
     c->state->route = "decoded";
-    struct w3dc_buf *identity = NULL, *gzip = NULL;
-    int status = decoded_form(s, o, f, c->state, c->r, c->waiter, &identity, &gzip);
+    struct form form;
+    int status = decoded_form(s, o, f, c->state, c->r, c->waiter, &form);
     if (status != 0)
         return status;
+    size_t ready;
+    int failed;
+    struct w3dc_buf *whole = form.stream ? w3dc_stream_body(form.stream, &ready, &failed) : form.identity;
     struct w3dc_entity e = {.type = w3dc_repr_type(f->kind),
                             .cache_control = s->cfg.cache_control.decoded,
                             .mtime = f->mtime,
-                            .size = identity->size,
-                            .buf = identity,
-                            .gzip = gzip,
+                            .size = whole->size,
+                            .buf = form.identity,
+                            .gzip = form.gzip,
+                            .stream = form.stream,
                             .fd = -1};
-    w3dc_http_etag(e.etag, sizeof e.etag, decoded_hash(o, f), identity->size, w3dc_repr_tag(f->kind));
+    w3dc_http_etag(e.etag, sizeof e.etag, decoded_hash(o, f), whole->size, w3dc_repr_tag(f->kind));
     status = w3dc_http_serve(c->req, &e, c->r);
-    w3dc_buf_unref(identity);
-    w3dc_buf_unref(gzip);
+    if (form.stream && c->r->body == W3DC_BODY_STREAM && c->req->method != W3DC_METHOD_HEAD)
+        s->metrics.streamed++;
+    form_release(&form);
     return status;
 }
 
@@ -851,8 +916,8 @@ static int serve_poster(struct ctx *c, const struct w3dc_object *o)
     char key[KEY_MAX], variant[48];
     snprintf(variant, sizeof variant, "png%d-%dx%d-%d", W3DC_RENDER_VERSION, (int)w, (int)h, (int)t);
     snprintf(key, sizeof key, "%016" PRIx64 "-%.40s", hash, variant);
-    struct w3dc_buf *png = NULL, *none = NULL;
-    int status = find_form(s, key, "poster.png", c->state, c->r, &png, &none);
+    struct form form;
+    int status = find_form(s, key, "poster.png", c->state, c->r, &form);
     if (status == 1) {
         struct outcome *job = outcome_new(s, key);
         if (job) {
@@ -870,13 +935,12 @@ static int serve_poster(struct ctx *c, const struct w3dc_object *o)
     struct w3dc_entity e = {.type = "image/png",
                             .cache_control = s->cfg.cache_control.decoded,
                             .mtime = mtime,
-                            .size = png->size,
-                            .buf = png,
+                            .size = form.identity->size,
+                            .buf = form.identity,
                             .fd = -1};
-    w3dc_http_etag(e.etag, sizeof e.etag, hash, png->size, variant);
+    w3dc_http_etag(e.etag, sizeof e.etag, hash, form.identity->size, variant);
     status = w3dc_http_serve(c->req, &e, c->r);
-    w3dc_buf_unref(png);
-    w3dc_buf_unref(none);
+    form_release(&form);
     return status;
 }
 
@@ -1183,4 +1247,9 @@ void w3dc_site_set_live(struct w3dc_site *s, w3dc_site_live_clips clips, const v
 size_t w3dc_site_busy(const struct w3dc_site *s)
 {
     return w3dc_jobs_pending(s->jobs);
+}
+
+size_t w3dc_site_poll(struct w3dc_site *s)
+{
+    return w3dc_jobs_poll(s->jobs);
 }

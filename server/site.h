@@ -46,6 +46,10 @@ const struct w3dc_config *w3dc_site_config(const struct w3dc_site *s);
 struct w3dc_metrics *w3dc_site_metrics(struct w3dc_site *s);
 /* Jobs queued or running. */
 size_t w3dc_site_busy(const struct w3dc_site *s);
+/* Looks at the running jobs' progress (a stream that has more to send
+ * wakes its readers); the caller polls while jobs are pending.  Returns
+ * w3dc_site_busy. */
+size_t w3dc_site_poll(struct w3dc_site *s);
 /* The live clips the catalog and the manifests list (live.h):
  * clips(live, id, each, arg) calls each(arg, clip) for every live stream
  * of object id (none when id is NULL) and returns a count that changes

@@ -9,12 +9,14 @@
 // clip body's end.
 //
 // Environment: W3DC_URL (the server), W3DC_OBJECT (the package id with the
-// long clip), CHROMIUM.
+// long clip), W3DC_DECODE (client: the raw BBA decoded in the page's
+// Worker; server: the W3DA the server sends), CHROMIUM.
 
 import { createServer, request } from 'node:http';
 import { check, launch, out, sleep } from './harness.mjs';
 
 const BASE = new URL(process.env.W3DC_URL), ID = process.env.W3DC_OBJECT;
+const DECODE = process.env.W3DC_DECODE || 'client', NAME = `progressive (${DECODE} decode)`;
 const READY_MS = 120000, HOLD_MS = 60000;
 const FIRST_PART = 1 / 50;          // of the clip body: ~4 s of the long CesiumMan clip
 const PIECES = 20, PIECE_MS = 100;  // the rest, after the release
@@ -55,7 +57,7 @@ try {
     const errors = [];
     page.on('console', m => { if (m.type() === 'error') errors.push(m.text()); });
     page.on('pageerror', e => errors.push(e.message));
-    await page.goto(`${via}/?object=${encodeURIComponent(ID)}&decode=client`);
+    await page.goto(`${via}/?object=${encodeURIComponent(ID)}&decode=${DECODE}`);
     // Samples the hook every 50 ms until done(state) or ms pass; every
     // sample with a clip shown must show a frame received.
     const overruns = [], postered = { before: 0, after: 0 };
@@ -78,7 +80,7 @@ try {
     };
     // From the first part alone: the shape, then the animation.
     const playing = await watch(s => s.animated !== null, READY_MS);
-    check('progressive: the animation plays from the first part of the clip body', playing && !playing.error,
+    check(`${NAME}: the animation plays from the first part of the clip body`, playing && !playing.error,
           playing ? JSON.stringify(playing.error) : `no animated frame in ${READY_MS / 1000} s`);
     // It runs out of frames and holds the last one received.
     let previous = null;
@@ -87,15 +89,15 @@ try {
         previous = s;
         return still;
     }, HOLD_MS);
-    check('progressive: playback holds at the last frame received', held && !held.error,
+    check(`${NAME}: playback holds at the last frame received`, held && !held.error,
           held ? JSON.stringify(held.error) : `still moving or not at the last frame after ${HOLD_MS / 1000} s`);
     release();
     const ready = await watch(s => s.ready, READY_MS);
-    check('progressive: the rest arrives, the clip is whole and plays on', ready && !ready.error && held &&
+    check(`${NAME}: the rest arrives, the clip is whole and plays on`, ready && !ready.error && held &&
           ready.got > held.got, JSON.stringify({ held, ready }));
-    check('progressive: the poster stands in until the first shape is drawn', postered.before > 0 && !postered.after,
+    check(`${NAME}: the poster stands in until the first shape is drawn`, postered.before > 0 && !postered.after,
           `samples with the poster shown: ${postered.before} before the first shape, ${postered.after} after`);
-    check('progressive: no frame drawn before it was received', samples > 0 && !overruns.length,
+    check(`${NAME}: no frame drawn before it was received`, samples > 0 && !overruns.length,
           samples ? overruns.slice(0, 3).join('; ') : 'no sample with a clip');
     // The clip is fetched and decoded in the decode Worker (its resource
     // timing is the Worker's, not the page's): the hook says where, and when
@@ -107,30 +109,33 @@ try {
                  decodeWhere: __w3dc.stats.decodeWhere, onPage: performance.getEntriesByType('resource').some(e => /\.bba(\?|$)/.test(e.name)),
                  frames: __w3dc.viewer.scene.shapes[0].clips[0].frameCount };
     });
-    check('progressive: the clip was fetched and decoded in the decode Worker', ready && t.where === 'client Worker' &&
-          t.decodeWhere === 'client Worker' && !t.onPage && t.decodeMs > 0, JSON.stringify(t));
+    // (On the server path the Worker only reads the W3DA's frames: its
+    // time may round to 0.)
+    check(`${NAME}: the clip was fetched and read in the decode Worker`, ready && t.where === 'client Worker' &&
+          t.decodeWhere === (DECODE === 'server' ? 'server' : 'client Worker') && !t.onPage &&
+          (DECODE === 'server' ? t.decodeMs >= 0 : t.decodeMs > 0), JSON.stringify(t));
     if (ready && t.end && t.animated !== null) {
-        out(`progressive: clip of ${t.frames} frames, decoded in ${t.decodeMs.toFixed(0)} ms (${t.where}); body end at ${t.end.toFixed(0)} ms;` +
+        out(`${NAME}: clip of ${t.frames} frames, decoded in ${t.decodeMs.toFixed(0)} ms (${t.where}); body end at ${t.end.toFixed(0)} ms;` +
             ` first shape drawn at ${t.firstShape.toFixed(0)} ms, first animated frame at ${t.animated.toFixed(0)} ms,` +
             ` clip whole at ${t.complete.toFixed(0)} ms (page clock)`);
-        check('progressive: the animation started before the clip body ended', t.animated < t.end,
+        check(`${NAME}: the animation started before the clip body ended`, t.animated < t.end,
               `first animated frame at ${t.animated}, body end at ${t.end}`);
     }
-    check('progressive: no console errors', errors.length === 0, errors.join(' | '));
+    check(`${NAME}: no console errors`, errors.length === 0, errors.join(' | '));
     // Without Workers the same streamed decode runs on the page.
     const bare = await browser.context.newPage();
     const bareErrors = [];
     bare.on('console', m => { if (m.type() === 'error') bareErrors.push(m.text()); });
     bare.on('pageerror', e => bareErrors.push(e.message));
     await bare.addInitScript(() => { delete window.Worker; });
-    await bare.goto(`${via}/?object=${encodeURIComponent(ID)}&decode=client`);
+    await bare.goto(`${via}/?object=${encodeURIComponent(ID)}&decode=${DECODE}`);
     await bare.waitForFunction(() => window.__w3dc && (__w3dc.ready || __w3dc.error), null, { timeout: READY_MS });
     const b = await bare.evaluate(() => ({ error: __w3dc.error, where: __w3dc.streams && __w3dc.streams[0] && __w3dc.streams[0].where,
                                            frames: __w3dc.viewer.scene.shapes[0].clips[0].frameCount }));
-    check('progressive: without Workers the clip streams on the main thread', !b.error && b.where === 'client main thread' &&
+    check(`${NAME}: without Workers the clip streams on the main thread`, !b.error && b.where === 'client main thread' &&
           b.frames === t.frames && !bareErrors.length, JSON.stringify({ ...b, errors: bareErrors }));
 } catch (e) {
-    check('progressive: the cases ran', false, e.message.split('\n')[0]);
+    check(`${NAME}: the cases ran`, false, e.message.split('\n')[0]);
 } finally {
     if (browser) await browser.close();
     release();

@@ -109,7 +109,8 @@ else
 fi
 # Progressive playback (progressive.mjs): the long clip through a slow proxy.
 if [ -n "$long" ]; then
-    cases progressive.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_OBJECT=$long
+    cases progressive.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_OBJECT=$long W3DC_DECODE=client
+    cases progressive.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_OBJECT=$long W3DC_DECODE=server
 else
     t_skip "browser progressive: no CesiumMan package"
 fi

@@ -396,6 +396,60 @@ t_check "reload: a deleted package disappears" wait_for bash -c "[ \"\$(curl -s 
 echo '{"object": {"name": "fixed", "shapes": [{"filename": "x.s3d", "transform": [1,0,0,0,0,1,0,0,0,0,1,0,0,0,0,1], "materials": [{}]}]}}' >"$content/broken/broken.json"
 t_check "reload: a package that stays invalid stays listed invalid" wait_for bash -c "curl -s '$B/api/objects?all=1' | grep -q 'broken.json: x.s3d: no such file'"
 
+# Streaming (docs/HTTP.md): a long clip (CesiumMan's, 200 times over) is
+# sent while its W3DA is made.  Its frames must be the short clip's, over
+# and over (each copy starts with an I-frame at keyFrameIndex 0), whoever
+# reads it and however: three readers at once on the cold server, one of
+# them a range, one accepting gzip, one reading slowly, and a HEAD.
+streaming_checks() {
+    local long=$tmp/spare/CesiumManLong u
+    if ! command -v node >/dev/null || ! node "$root/tests/browser/longclip.mjs" "$content/CesiumMan" "$long" 200 >"$tmp/longclip.log" 2>&1; then
+        t_fail "streaming: longclip.mjs: $(tail -n 1 "$tmp/longclip.log" 2>/dev/null)"
+        return
+    fi
+    head -c 30000 "$long/long.bba" >"$long/cut.bba"  # a clip cut in the middle of a frame
+    python3 - "$long/CesiumManLong.json" <<'PY'
+import json, sys
+p = json.load(open(sys.argv[1]))
+p['object']['shapes'][0]['animation']['bba_streams'].append({'name': 'cut', 'fileName': 'cut.bba'})
+json.dump(p, open(sys.argv[1], 'w'))
+PY
+    mv "$long" "$content/CesiumManLong"
+    t_check "streaming: the long clip's package appears" wait_for bash -c "curl -s $B/api/objects | grep -q '\"CesiumManLong\"'"
+    local streamed0
+    streamed0=$(curl -s "$B/metrics" | awk '/^w3dc_streamed_responses_total/{print $2}')
+    u="$B/objects/CesiumManLong/long.bba?repr=decoded"
+    curl -s -o "$tmp/long.whole" "$u" &
+    local p1=$!
+    curl -s -o "$tmp/long.range" -D "$tmp/long.rh" -H "Range: bytes=1000000-2999999" "$u" &
+    local p2=$!
+    curl -s -o "$tmp/long.gz" -D "$tmp/long.gh" -H "Accept-Encoding: gzip" --limit-rate 8M "$u" &
+    local p3=$!
+    curl -s -I "$u" >"$tmp/long.head"
+    wait $p1 $p2 $p3
+    fetch "$B/objects/CesiumMan/CesiumMan_0_0.bba?repr=decoded"
+    t_check "streaming: every reader got the short clip's frames, 200 times over" python3 - "$tmp/b" "$tmp/long.whole" "$tmp/long.range" "$tmp/long.gz" "$tmp/long.gh" <<'PY'
+import gzip, struct, sys
+def frames(d):
+    magic, total, nf, nb, at = d[:4], *struct.unpack_from('<I', d, 8), *struct.unpack_from('<II', d, 12), struct.unpack_from('<I', d, 28)[0]
+    assert magic == b'W3DA' and total == len(d), (magic, total, len(d))
+    return nf, nb, d[at:at + nf * nb * 64]
+short, whole, rng, gz = (open(f, 'rb').read() for f in sys.argv[1:5])
+if b'content-encoding: gzip' in open(sys.argv[5], 'rb').read().lower():
+    gz = gzip.decompress(gz)
+nf, nb, body = frames(short)
+lnf, lnb, lbody = frames(whole)
+assert (lnf, lnb) == (200 * nf, nb) and lbody == body * 200, (lnf, lnb, nf, nb)
+assert rng == whole[1000000:3000000] and gz == whole
+PY
+    t_check "streaming: the range is a 206 of the whole" test "$(grep -i '^content-range' "$tmp/long.rh" | tr -d '\r')" = "Content-Range: bytes 1000000-2999999/$(size "$tmp/long.whole")"
+    t_check "streaming: HEAD gives the whole length" test "$(grep -i '^content-length' "$tmp/long.head" | tr -d '\r' | cut -d' ' -f2)" = "$(size "$tmp/long.whole")"
+    t_check "streaming: the W3DA was sent while it was made" test "$(curl -s "$B/metrics" | awk '/^w3dc_streamed_responses_total/{print $2}')" -gt "$streamed0"
+    fetch "$B/objects/CesiumManLong/cut.bba?repr=decoded"
+    t_check "streaming: a clip cut short is a 422 that names it, not a cut 200" \
+        bash -c "[ $code = 422 ] && grep -q 'cut.bba: animation' '$tmp/b'"
+}
+
 # A real skinned model packed by `w3dc pack`, added while serving: the
 # skeleton (W3DS) and the clip (W3DA) decoded on the server.
 glb=${W3DC_SHARED:-$root/../shared}/content/CesiumMan/glTF-Binary/CesiumMan.glb
@@ -417,6 +471,7 @@ if [ -f "$glb" ] && "$W3DC" pack "$glb" -o "$tmp/spare/CesiumMan" >/dev/null 2>&
     t_check "skinned: every decoder -> client streams" test "$decision $(json "d['shapes'][0]['clips'][0]['format']")" = "client bba"
     fetch "$B/api/objects"
     t_check "skinned: the catalog's decoded_bytes once decoded" test "$(obj CesiumMan decoded_bytes)" != None
+    streaming_checks
 else
     t_skip "skinned: ../shared/content or w3dc pack unavailable"
 fi

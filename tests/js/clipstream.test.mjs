@@ -1,12 +1,13 @@
-// The viewer's streamed clip (www/js/decode.js BbaClip): a raw BBA fed in
-// pieces makes the same local matrices as the whole file, each output frame
-// as soon as the key frame at or after it is in (BBA.md §5.6), and a cut
-// stream fails at its end.
+// The viewer's streamed clips (www/js/decode.js BbaClip, W3daClip): a raw
+// BBA fed in pieces makes the same local matrices as the whole file, each
+// output frame as soon as the key frame at or after it is in (BBA.md
+// §5.6), and a cut stream fails at its end; so does the server's W3DA,
+// each frame as soon as its bytes are in.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { BbaClip, decodeSkeleton, streamClip, newClip, appendFrames } from '../../www/js/decode.js';
+import { BbaClip, W3daClip, decodeSkeleton, streamClip, newClip, appendFrames } from '../../www/js/decode.js';
 import { xformIdentity } from '../../www/js/decoders/xform.js';
-import { writeAnm, writeBba } from './writers.mjs';
+import { writeAnimation, writeAnm, writeBba, writeSkeleton } from './writers.mjs';
 
 const bone = (id, parent, translation) => ({ id, parent, xform: { ...xformIdentity(), translation } });
 const anm = writeAnm([[bone(0, -1, [0, 1, 0]), bone(1, 0, [0, 1, 0])]]);
@@ -118,6 +119,70 @@ test('clip stream: streamClip fetches in pieces, its batches append to the whole
     await assert.rejects(streamClip({ url, bytes: bba.length, name: 'walk', what: 'clip "walk"' },
                                     Promise.resolve(null), () => {}),
                          e => e.what === 'clip "walk"' && /skeleton did not load/.test(e.message));
+  } finally {
+    server.close();
+  }
+});
+
+// The W3DA of the same 9 frames (the whole BBA decode's matrices) and the
+// W3DS of its 2 bones, as the server sends them.
+async function decodedForms() {
+  const whole = await streamed();
+  whole.push(bba);
+  const all = whole.finish();
+  const w3da = writeAnimation(all.frameCount, 2, [all.fpsNum, all.fpsDen], all.locals);
+  const w3ds = writeSkeleton([-1, 0], new Float32Array(32), new Float32Array(32));
+  return { all, w3da, w3ds };
+}
+
+test('clip stream: a W3DA byte by byte hands on each frame once its bytes are in', async () => {
+  const { all, w3da, w3ds } = await decodedForms();
+  const s = await W3daClip.create('walk');
+  s.attach(await decodeSkeleton({ format: 'w3ds', buffer: w3ds.slice().buffer }));
+  for (let i = 0; i < w3da.length; i++) {
+    s.push(w3da.subarray(i, i + 1));
+    const c = s.clip, whole = Math.max(0, Math.floor((i + 1 - 32) / 128));
+    assert.equal(c.framesReady, whole, `frames after ${i + 1} bytes`);
+    assert.deepEqual(c.locals.subarray(0, c.framesReady * 32), all.locals.subarray(0, c.framesReady * 32));
+  }
+  assert.equal(s.clip.frameCount, 9);
+  const done = s.finish();
+  assert.equal(done.complete, true);
+  assert.deepEqual(done.locals, all.locals);
+});
+
+test('clip stream: a W3DA waits for its skeleton, refuses another bone count, fails cut or overlong', async () => {
+  const { w3da, w3ds } = await decodedForms();
+  const s = await W3daClip.create('walk');
+  s.push(w3da.subarray(0, 32 + 3 * 128));
+  assert.equal(s.clip.framesReady, 0, 'no frame before the bone count is checked');
+  s.attach(await decodeSkeleton({ format: 'w3ds', buffer: w3ds.slice().buffer }));
+  assert.equal(s.clip.framesReady, 3);
+  assert.throws(() => s.finish(), e => e.code === 'TRUNCATED');
+  const three = writeSkeleton([-1, 0, 1], new Float32Array(48), new Float32Array(48));
+  const other = await W3daClip.create('walk');
+  other.push(w3da);
+  const threeBones = await decodeSkeleton({ format: 'w3ds', buffer: three.slice().buffer });
+  assert.throws(() => other.attach(threeBones), /animates 2 bones, the skeleton has 3/);
+  const long = await W3daClip.create('walk');
+  long.attach({ boneCount: 2 });
+  assert.throws(() => long.push(new Uint8Array([...w3da, 0])), /more than/);
+});
+
+test('clip stream: streamClip reads a W3DA in pieces from a server', async () => {
+  const { all, w3da, w3ds } = await decodedForms();
+  const { server, url } = await serve(w3da, 7);
+  try {
+    const clip = newClip('walk');
+    let bytes = 0;
+    await streamClip({ url, bytes: w3da.length, name: 'walk', what: 'clip', format: 'w3da' },
+                     Promise.resolve(w3ds.slice().buffer), p => {
+      bytes += p.bytes;
+      for (const b of p.batches) appendFrames(clip, b);
+    });
+    assert.equal(bytes, w3da.length);
+    assert.equal(clip.complete, true);
+    assert.deepEqual(clip.locals, all.locals);
   } finally {
     server.close();
   }

@@ -1,81 +1,11 @@
-// W3DV / W3DS / W3DA readers: containers written by the writer below
+// W3DV / W3DS / W3DA readers: containers written by writers.mjs
 // (docs/VBUF.md), read back as views; every prefix, bad fields and
 // misaligned or overlapping arrays are refused with a code.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { readAnimation, readMesh, readSkeleton, VbufError, GL_FLOAT, GL_UNSIGNED_BYTE, GL_UNSIGNED_SHORT, POSITION, NORMAL, TEXCOORD_0, JOINTS_0, WEIGHTS_0 } from '../../www/js/decoders/vbuf.js';
+import { readAnimation, readAnimationHeader, readMesh, readSkeleton, VbufError, GL_FLOAT, GL_UNSIGNED_BYTE } from '../../www/js/decoders/vbuf.js';
 import { throwsCode } from './common.mjs';
-
-const align16 = (n) => (n + 15) & ~15;
-
-// Places header, tables and arrays as docs/VBUF.md says; returns the bytes
-// and the DataView, with `arrays` [{ bytes, at }] filled in.
-function layout(headerSize, tableBytes, arrays) {
-  let at = align16(headerSize + tableBytes);
-  for (const a of arrays) { a.at = at; at = align16(at + a.bytes.byteLength); }
-  const out = new Uint8Array(at), dv = new DataView(out.buffer);
-  for (const a of arrays) out.set(new Uint8Array(a.bytes.buffer, a.bytes.byteOffset, a.bytes.byteLength), a.at);
-  return { out, dv };
-}
-
-function header(out, dv, magic, size) {
-  for (let i = 0; i < 4; i++) out[i] = magic.charCodeAt(i);
-  dv.setUint16(4, 1, true);
-  dv.setUint16(6, size, true);
-  dv.setUint32(8, out.length, true);
-}
-
-function writeMesh(m) {
-  const attrs = [
-    [POSITION, 3, GL_FLOAT, m.positions], [NORMAL, 3, GL_FLOAT, m.normals], [TEXCOORD_0, 2, GL_FLOAT, m.texcoords],
-    [JOINTS_0, 4, m.joints instanceof Uint16Array ? GL_UNSIGNED_SHORT : GL_UNSIGNED_BYTE, m.joints], [WEIGHTS_0, 4, GL_FLOAT, m.weights],
-  ].filter((a) => a[3]).map(([semantic, comps, type, bytes]) => ({ semantic, comps, type, bytes }));
-  const idx = { bytes: m.indices };
-  const subs = m.submeshes ?? [{ material: 0, first: 0, count: m.indices.length }];
-  const { out, dv } = layout(64, 16 * attrs.length + 16 * subs.length, [...attrs, idx]);
-  header(out, dv, 'W3DV', 64);
-  const n = m.positions.length / 3;
-  dv.setUint32(12, n, true);
-  dv.setUint32(16, m.indices.length, true);
-  out[20] = m.indices.BYTES_PER_ELEMENT;
-  out[21] = attrs.length;
-  dv.setUint16(22, subs.length, true);
-  dv.setUint32(24, 64, true);
-  dv.setUint32(28, 64 + 16 * attrs.length, true);
-  dv.setUint32(32, idx.at, true);
-  dv.setUint32(36, m.indices.byteLength, true);
-  (m.bboxMin ?? [0, 0, 0]).forEach((v, i) => dv.setFloat32(40 + 4 * i, v, true));
-  (m.bboxMax ?? [1, 1, 1]).forEach((v, i) => dv.setFloat32(52 + 4 * i, v, true));
-  attrs.forEach((a, i) => {
-    const e = 64 + 16 * i;
-    out[e] = a.semantic; out[e + 1] = a.comps; dv.setUint16(e + 2, a.type, true);
-    dv.setUint32(e + 4, a.at, true); dv.setUint32(e + 8, a.bytes.byteLength, true);
-  });
-  subs.forEach((s, i) => {
-    const e = 64 + 16 * attrs.length + 16 * i;
-    dv.setUint32(e, s.material, true); dv.setUint32(e + 4, s.first, true); dv.setUint32(e + 8, s.count, true);
-  });
-  return out;
-}
-
-function writeSkeleton(parents, bindLocal, inverseBind) {
-  const arrays = [{ bytes: Int32Array.from(parents) }, { bytes: bindLocal }, { bytes: inverseBind }];
-  const { out, dv } = layout(32, 0, arrays);
-  header(out, dv, 'W3DS', 32);
-  dv.setUint32(12, parents.length, true);
-  arrays.forEach((a, i) => dv.setUint32(16 + 4 * i, a.at, true));
-  return out;
-}
-
-function writeAnimation(frames, bones, fps, local) {
-  const arrays = [{ bytes: local }];
-  const { out, dv } = layout(32, 0, arrays);
-  header(out, dv, 'W3DA', 32);
-  dv.setUint32(12, frames, true); dv.setUint32(16, bones, true);
-  dv.setUint32(20, fps[0], true); dv.setUint32(24, fps[1], true);
-  dv.setUint32(28, arrays[0].at, true);
-  return out;
-}
+import { writeAnimation, writeMesh, writeSkeleton } from './writers.mjs';
 
 const tri = () => ({
   positions: Float32Array.of(0, 0, 0, 1, 0, 0, 0, 1, 0), normals: Float32Array.of(0, 0, 1, 0, 0, 1, 0, 0, 1),
@@ -165,4 +95,13 @@ test('vbuf: W3DS and W3DA round trips and checks', () => {
   assert.equal(throwsCode(assert, () => readAnimation(writeAnimation(4, 2, [30, 1], mats)), 'frames').code, 'BAD_LAYOUT');
   const w3da = writeAnimation(3, 2, [30, 1], mats);
   for (let n = 0; n < w3da.length; n++) assert.equal(throwsCode(assert, () => readAnimation(w3da.slice(0, n)), `prefix ${n}`).code, 'TRUNCATED');
+  // The header alone, as it arrives first: the same fields, checked against
+  // the size it declares.
+  const h = readAnimationHeader(w3da.slice(0, 32));
+  assert.deepEqual([h.frameCount, h.boneCount, h.fpsNum, h.fpsDen, h.offset, h.size], [3, 2, 30, 1, 32, w3da.length]);
+  for (let n = 0; n < 32; n++) assert.equal(throwsCode(assert, () => readAnimationHeader(w3da.slice(0, n)), `header prefix ${n}`).code, 'TRUNCATED');
+  const lying = w3da.slice(0, 32);
+  new DataView(lying.buffer).setUint32(12, 4, true);  // more frames than the declared size holds
+  assert.equal(throwsCode(assert, () => readAnimationHeader(lying), 'frames').code, 'BAD_LAYOUT');
+  assert.equal(throwsCode(assert, () => readAnimationHeader(writeMesh(tri())), 'kind').code, 'BAD_MAGIC');
 });

@@ -1,5 +1,7 @@
-// Writers of test inputs: ANM files (ANM.md §4) and raw-mode BBA streams
-// (BBA.md §5.2-5.3), small enough to read and independent of the decoders.
+// Writers of test inputs: ANM files (ANM.md §4), raw-mode BBA streams
+// (BBA.md §5.2-5.3) and the decoded containers (docs/VBUF.md), small
+// enough to read and independent of the decoders.
+import { GL_FLOAT, GL_UNSIGNED_BYTE, GL_UNSIGNED_SHORT, POSITION, NORMAL, TEXCOORD_0, JOINTS_0, WEIGHTS_0 } from '../../www/js/decoders/vbuf.js';
 
 // ANM.md §4 writer (big-endian, tags 'ANM' 'SKL' 'TRF', ids 1, 2, 3...).
 export function writeAnm(skeletons, local = 1, { little = false, tags = [0x414e4d, 0x534b4c, 0x545246] } = {}) {
@@ -74,5 +76,78 @@ export function writeBba(bones, frames, fps = [30, 1]) {
   const out = new Uint8Array(parts.reduce((n, p) => n + p.length, 0));
   let at = 0;
   for (const p of parts) { out.set(p, at); at += p.length; }
+  return out;
+}
+
+// Decoded containers (docs/VBUF.md): W3DV, W3DS and W3DA as the server
+// writes them.
+const align16 = (n) => (n + 15) & ~15;
+
+// Places header, tables and arrays as docs/VBUF.md says; returns the bytes
+// and the DataView, with `arrays` [{ bytes, at }] filled in.
+function layout(headerSize, tableBytes, arrays) {
+  let at = align16(headerSize + tableBytes);
+  for (const a of arrays) { a.at = at; at = align16(at + a.bytes.byteLength); }
+  const out = new Uint8Array(at), dv = new DataView(out.buffer);
+  for (const a of arrays) out.set(new Uint8Array(a.bytes.buffer, a.bytes.byteOffset, a.bytes.byteLength), a.at);
+  return { out, dv };
+}
+
+function header(out, dv, magic, size) {
+  for (let i = 0; i < 4; i++) out[i] = magic.charCodeAt(i);
+  dv.setUint16(4, 1, true);
+  dv.setUint16(6, size, true);
+  dv.setUint32(8, out.length, true);
+}
+
+export function writeMesh(m) {
+  const attrs = [
+    [POSITION, 3, GL_FLOAT, m.positions], [NORMAL, 3, GL_FLOAT, m.normals], [TEXCOORD_0, 2, GL_FLOAT, m.texcoords],
+    [JOINTS_0, 4, m.joints instanceof Uint16Array ? GL_UNSIGNED_SHORT : GL_UNSIGNED_BYTE, m.joints], [WEIGHTS_0, 4, GL_FLOAT, m.weights],
+  ].filter((a) => a[3]).map(([semantic, comps, type, bytes]) => ({ semantic, comps, type, bytes }));
+  const idx = { bytes: m.indices };
+  const subs = m.submeshes ?? [{ material: 0, first: 0, count: m.indices.length }];
+  const { out, dv } = layout(64, 16 * attrs.length + 16 * subs.length, [...attrs, idx]);
+  header(out, dv, 'W3DV', 64);
+  const n = m.positions.length / 3;
+  dv.setUint32(12, n, true);
+  dv.setUint32(16, m.indices.length, true);
+  out[20] = m.indices.BYTES_PER_ELEMENT;
+  out[21] = attrs.length;
+  dv.setUint16(22, subs.length, true);
+  dv.setUint32(24, 64, true);
+  dv.setUint32(28, 64 + 16 * attrs.length, true);
+  dv.setUint32(32, idx.at, true);
+  dv.setUint32(36, m.indices.byteLength, true);
+  (m.bboxMin ?? [0, 0, 0]).forEach((v, i) => dv.setFloat32(40 + 4 * i, v, true));
+  (m.bboxMax ?? [1, 1, 1]).forEach((v, i) => dv.setFloat32(52 + 4 * i, v, true));
+  attrs.forEach((a, i) => {
+    const e = 64 + 16 * i;
+    out[e] = a.semantic; out[e + 1] = a.comps; dv.setUint16(e + 2, a.type, true);
+    dv.setUint32(e + 4, a.at, true); dv.setUint32(e + 8, a.bytes.byteLength, true);
+  });
+  subs.forEach((s, i) => {
+    const e = 64 + 16 * attrs.length + 16 * i;
+    dv.setUint32(e, s.material, true); dv.setUint32(e + 4, s.first, true); dv.setUint32(e + 8, s.count, true);
+  });
+  return out;
+}
+
+export function writeSkeleton(parents, bindLocal, inverseBind) {
+  const arrays = [{ bytes: Int32Array.from(parents) }, { bytes: bindLocal }, { bytes: inverseBind }];
+  const { out, dv } = layout(32, 0, arrays);
+  header(out, dv, 'W3DS', 32);
+  dv.setUint32(12, parents.length, true);
+  arrays.forEach((a, i) => dv.setUint32(16 + 4 * i, a.at, true));
+  return out;
+}
+
+export function writeAnimation(frames, bones, fps, local) {
+  const arrays = [{ bytes: local }];
+  const { out, dv } = layout(32, 0, arrays);
+  header(out, dv, 'W3DA', 32);
+  dv.setUint32(12, frames, true); dv.setUint32(16, bones, true);
+  dv.setUint32(20, fps[0], true); dv.setUint32(24, fps[1], true);
+  dv.setUint32(28, arrays[0].at, true);
   return out;
 }

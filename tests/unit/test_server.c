@@ -12,6 +12,7 @@
 #include "http.h"
 #include "jobs.h"
 #include "policy.h"
+#include "stream.h"
 #include "test.h"
 
 static enum w3dc_target_result parse(struct w3dc_request *req, const char *target)
@@ -400,6 +401,124 @@ static void count_handle(uv_handle_t *h, void *arg)
     (*(int *)arg)++;
 }
 
+/* A job whose work publishes a first result, then waits for the test's
+ * go before it ends: the waiters must wake at the poll that sees it. */
+struct staged_job {
+    uv_sem_t published, go;
+    int ready;  /* set by the work before it posts `published` */
+    int wakes, dones;
+};
+
+static void staged_work(void *arg)
+{
+    struct staged_job *p = arg;
+    __atomic_store_n(&p->ready, 1, __ATOMIC_RELEASE);
+    uv_sem_post(&p->published);
+    uv_sem_wait(&p->go);
+}
+
+static int staged_progress(void *arg)
+{
+    return __atomic_load_n(&((struct staged_job *)arg)->ready, __ATOMIC_ACQUIRE);
+}
+
+static void staged_done(void *arg)
+{
+    ((struct staged_job *)arg)->dones++;
+}
+
+static void staged_wake(void *arg)
+{
+    ((struct staged_job *)arg)->wakes++;
+}
+
+TEST(server_jobs_poll_wakes_waiters_at_progress)
+{
+    uv_loop_t loop;
+    ASSERT_EQ_INT(uv_loop_init(&loop), 0);
+    struct w3dc_jobs *j = w3dc_jobs_new(&loop, 1);
+    ASSERT(j);
+    struct staged_job p = {0};
+    ASSERT_EQ_INT(uv_sem_init(&p.published, 0), 0);
+    ASSERT_EQ_INT(uv_sem_init(&p.go, 0), 0);
+    struct w3dc_job_spec spec = {"s", staged_work, staged_done, &p, staged_progress};
+    struct w3dc_waiter w = {staged_wake, &p};
+    ASSERT_EQ_INT(w3dc_jobs_submit(j, &spec, &w), 1);
+    uv_sem_wait(&p.published);
+    ASSERT_EQ_INT(w3dc_jobs_poll(j), 1);
+    ASSERT_EQ_INT(p.wakes, 1);  /* at the progress, before the end */
+    ASSERT_EQ_INT(p.dones, 0);
+    ASSERT_EQ_INT(w3dc_jobs_submit(j, &spec, &w), 0);  /* a later waiter joins */
+    uv_sem_post(&p.go);
+    uv_run(&loop, UV_RUN_DEFAULT);
+    ASSERT_EQ_INT(p.dones, 1);
+    ASSERT_EQ_INT(p.wakes, 2);  /* the first waiter is not woken again */
+    ASSERT_EQ_INT(w3dc_jobs_poll(j), 0);
+    w3dc_jobs_free(j);
+    uv_sem_destroy(&p.published);
+    uv_sem_destroy(&p.go);
+    ASSERT_EQ_INT(uv_loop_close(&loop), 0);
+}
+
+static void count_wake(void *arg)
+{
+    (*(int *)arg)++;
+}
+
+TEST(server_stream_readers_see_only_what_is_final)
+{
+    struct w3dc_stream *st = w3dc_stream_new();
+    ASSERT(st);
+    size_t ready;
+    int failed, a = 0, b = 0;
+    struct w3dc_waiter wa = {count_wake, &a}, wb = {count_wake, &b};
+    ASSERT_EQ_INT(w3dc_stream_poll(st), 0);  /* not started: nothing to send */
+    ASSERT(w3dc_stream_body(st, &ready, &failed) == NULL);
+    struct w3dc_buf *buf = w3dc_buf_new(100);
+    ASSERT(buf);
+    memset(buf->data, 7, buf->size);
+    w3dc_stream_start(st, buf, 10);
+    ASSERT_EQ_INT(w3dc_stream_wait(st, &wa), 0);
+    ASSERT_EQ_INT(w3dc_stream_poll(st), 1);
+    ASSERT(w3dc_stream_body(st, &ready, &failed) == buf);
+    ASSERT_EQ_INT(ready, 10);
+    ASSERT_EQ_INT(a, 1);
+    w3dc_stream_fill(st, 50);
+    ASSERT_EQ_INT(w3dc_stream_wait(st, &wa), 0);
+    ASSERT_EQ_INT(w3dc_stream_wait(st, &wb), 0);
+    w3dc_stream_body(st, &ready, &failed);
+    ASSERT_EQ_INT(ready, 10);  /* the loop sees progress only when it polls */
+    ASSERT_EQ_INT(a, 1);
+    w3dc_stream_poll(st);
+    w3dc_stream_body(st, &ready, &failed);
+    ASSERT_EQ_INT(ready, 50);
+    ASSERT_EQ_INT(a, 2);
+    ASSERT_EQ_INT(b, 1);
+    ASSERT_EQ_INT(w3dc_stream_wait(st, &wa), 0);
+    w3dc_stream_cancel(st, &a);  /* that reader went away */
+    ASSERT_EQ_INT(w3dc_stream_wait(st, &wb), 0);
+    w3dc_stream_fill(st, 100);
+    w3dc_stream_end(st, 0);
+    ASSERT(w3dc_stream_body(st, &ready, &failed) == buf);
+    ASSERT_EQ_INT(ready, 100);
+    ASSERT_EQ_INT(failed, 0);
+    ASSERT_EQ_INT(a, 2);
+    ASSERT_EQ_INT(b, 2);
+    w3dc_stream_unref(st);
+
+    /* A stream that ends before its body is whole has failed. */
+    st = w3dc_stream_new();
+    ASSERT(st);
+    struct w3dc_buf *part = w3dc_buf_new(64);
+    ASSERT(part);
+    w3dc_stream_start(st, part, 32);
+    w3dc_stream_end(st, 0);
+    w3dc_stream_body(st, &ready, &failed);
+    ASSERT_EQ_INT(ready, 32);
+    ASSERT_EQ_INT(failed, 1);
+    w3dc_stream_unref(st);
+}
+
 TEST(server_jobs_share_one_key)
 {
     uv_loop_t loop;
@@ -407,8 +526,8 @@ TEST(server_jobs_share_one_key)
     struct w3dc_jobs *j = w3dc_jobs_new(&loop, 1);
     ASSERT(j);
     struct job_probe a = {0}, b = {0}, waiters = {0};
-    struct w3dc_job_spec sa = {"a", probe_work, probe_done, &a};
-    struct w3dc_job_spec sb = {"b", probe_work, probe_done, &b};
+    struct w3dc_job_spec sa = {"a", probe_work, probe_done, &a, NULL};
+    struct w3dc_job_spec sb = {"b", probe_work, probe_done, &b, NULL};
     struct w3dc_waiter w = {probe_wake, &waiters};
     ASSERT_EQ_INT(w3dc_jobs_submit(j, &sa, &w), 1);
     ASSERT_EQ_INT(w3dc_jobs_submit(j, &sa, &w), 0);  /* joins */

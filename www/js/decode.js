@@ -218,9 +218,80 @@ export class BbaClip {
     }
 }
 
-// Fetches a raw BBA clip and decodes it as its body arrives, where decoding
-// runs (the decode Worker, else the page).  r: { url, bytes (the manifest's
-// size, 0 unknown), name, what }; skeleton: a Promise of the raw ANM bytes.
+// A decoded (W3DA) clip read as its bytes arrive: the server sends it as it
+// samples it (docs/HTTP.md "Streaming"), and each whole frame is handed
+// on, as BbaClip does (the same interface).  attach(skeleton) checks the
+// bone count before any frame goes out.
+export class W3daClip {
+    static async create(name, sink) {
+        return new W3daClip(name, await need('vbuf'), sink);
+    }
+
+    constructor(name, vbuf, sink) {
+        this.vbuf = vbuf;
+        this.clip = sink ? null : newClip(name);
+        this.sink = sink || (batch => appendFrames(this.clip, batch));
+        this.pending = new Uint8Array(0);  // bytes not yet handed on
+        this.received = 0;
+        this.header = null;
+        this.made = 0;
+        this.bones = -1;  // the skeleton's, once attached
+    }
+
+    attach(skeleton) {
+        this.bones = skeleton.boneCount;
+        this.drain();
+    }
+
+    push(bytes) {
+        const joined = new Uint8Array(this.pending.length + bytes.length);
+        joined.set(this.pending);
+        joined.set(bytes, this.pending.length);
+        this.pending = joined;
+        this.received += bytes.length;
+        this.drain();
+        if (this.header && this.received > this.header.size) throw new Error(`the clip has more than the ${this.header.size} bytes its header declares`);
+    }
+
+    finish() {
+        this.drain();
+        const h = this.header;
+        if (!h || this.received !== h.size) throw new this.vbuf.VbufError('TRUNCATED', `${this.received} bytes of ${h ? h.size : 'a W3DA container'}`);
+        this.sink({ count: 0, complete: true });
+        return this.clip;
+    }
+
+    drain() {
+        if (!this.header) {
+            if (this.pending.length < 32) return;
+            const h = this.vbuf.readAnimationHeader(this.pending.subarray(0, 32));
+            if (!h.frameCount) throw new Error('the clip has no frames');
+            this.header = h;
+            this.skip = h.offset;  // header and padding before the matrices
+        }
+        const h = this.header;
+        if (this.bones < 0) return;
+        if (h.boneCount !== this.bones) throw new Error(`the clip animates ${h.boneCount} bones, the skeleton has ${this.bones}`);
+        const skipped = Math.min(this.skip, this.pending.length);
+        this.skip -= skipped;
+        const per = 64 * h.boneCount, count = Math.min(Math.floor((this.pending.length - skipped) / per), h.frameCount - this.made);
+        if (count <= 0) {
+            this.pending = this.pending.subarray(skipped);
+            return;
+        }
+        const locals = new Float32Array(count * per / 4);
+        new Uint8Array(locals.buffer).set(this.pending.subarray(skipped, skipped + count * per));
+        this.pending = this.pending.subarray(skipped + count * per);
+        this.made += count;
+        this.sink({ boneCount: h.boneCount, fpsNum: h.fpsNum, fpsDen: h.fpsDen, frameCount: h.frameCount, sized: true, count, locals });
+    }
+}
+
+// Fetches a clip and decodes it as its body arrives, where decoding runs
+// (the decode Worker, else the page): a raw BBA clip (BbaClip, with the
+// raw ANM skeleton) or the server's W3DA (W3daClip, with the W3DS).
+// r: { url, bytes (the manifest's size, 0 unknown), name, what, format };
+// skeleton: a Promise of the skeleton's bytes.
 // onProgress({ bytes, length, batches }) after every chunk: its byte count,
 // the Content-Length when the size was unknown, and the BbaClip batches it
 // made (appendFrames); a skeleton of null (its download failed) fails the
@@ -243,11 +314,12 @@ export async function streamClip(r, skeleton, onProgress) {
         onProgress({ bytes, length, batches: made });
     };
     try {
-        const stream = await BbaClip.create(r.name, batch => batches.push(batch));
+        const decoded = r.format === 'w3da';
+        const stream = await (decoded ? W3daClip : BbaClip).create(r.name, batch => batches.push(batch));
         const attached = skeleton.then(async buffer => {
             if (!buffer) throw new Error('its skeleton did not load');
             const t = performance.now();
-            const s = await decodeSkeleton({ format: 'anm', buffer });
+            const s = await decodeSkeleton({ format: decoded ? 'w3ds' : 'anm', buffer });
             ms += performance.now() - t;
             timed(() => stream.attach(s));
             report(0);

@@ -149,9 +149,9 @@ class Viewer {
 
         // Downloads, all at once, each URL once (shapes may share a texture
         // or, as instances, a mesh); the bar counts body bytes against the
-        // manifest's sizes.  A raw BBA clip with a raw skeleton is fetched
-        // and decoded where decoding runs as its bytes arrive (streamClip),
-        // so that it plays before its body ends.
+        // manifest's sizes.  A clip is fetched and decoded where decoding
+        // runs as its bytes arrive (streamClip), so that it plays before its
+        // body ends: a raw BBA with a raw skeleton, or a W3DA with a W3DS.
         const files = new Map();
         const file = (r, what) => {
             if (!r || !r.url) return null;
@@ -166,9 +166,10 @@ class Viewer {
             const skeleton = file(s.skeleton, `skeleton of shape ${i}`);
             const clips = s.clips.map(c => {
                 const what = `clip "${c.name}" of shape ${i}`;
-                if (!c.url || c.format !== 'bba' || !skeleton || skeleton.format !== 'anm') return { name: c.name, file: file(c, what) };
+                const streamed = skeleton && ((c.format === 'bba' && skeleton.format === 'anm') || (c.format === 'w3da' && skeleton.format === 'w3ds'));
+                if (!c.url || !streamed) return { name: c.name, file: file(c, what) };
                 const key = `${skeleton.url} ${c.url} ${c.name}`;
-                if (!streams.has(key)) streams.set(key, { url: c.url, bytes: c.bytes || 0, name: c.name, what, skeleton });
+                if (!streams.has(key)) streams.set(key, { url: c.url, bytes: c.bytes || 0, name: c.name, what, format: c.format, skeleton });
                 return { name: c.name, stream: streams.get(key) };
             });
             // The skeleton is read for the streams too: not transferred.
@@ -252,12 +253,13 @@ class Viewer {
         // Where the streams were decoded: by their formats, since a server
         // may leave some raw on its path.
         const here = this.worker ? 'client Worker' : 'client main thread';
-        const raw = streams.size + [...files.values()].filter(f => Object.values(RAW_FORMATS).includes(f.format)).length;
+        const all = [...files.values(), ...streams.values()];
+        const raw = all.filter(f => Object.values(RAW_FORMATS).includes(f.format)).length;
         hook.streams = [...streams.values()].map((s, k) => ({
             url: s.url, where: here, ms: streamed[k].ms, frames: s.clip.frameCount,
             bodyEnd: streamed[k].bodyEnd - performance.timeOrigin,  // page clock
         }));
-        const decodedThere = [...files.values()].filter(f => Object.values(DECODED_FORMATS).includes(f.format)).length;
+        const decodedThere = all.filter(f => Object.values(DECODED_FORMATS).includes(f.format)).length;
         const where = !decodedThere ? here : raw ? `server and ${here}` : 'server';
         const timed = [...files.values()].some(f => f.serverMs !== null);
         const serverText = timed ? `${serverMs.toFixed(1)} ms · server` : 'on the server';
@@ -357,7 +359,7 @@ class Viewer {
             if (clip.framesReady) firstFrame();
         };
         const skeleton = s.skeleton.done.then(() => s.skeleton.buffer);
-        const request = { url: s.url, bytes: s.bytes, name: s.name, what: s.what };
+        const request = { url: s.url, bytes: s.bytes, name: s.name, what: s.what, format: s.format };
         if (!this.worker) {
             s.finished = streamClip(request, skeleton, onProgress);
             return;

@@ -1,10 +1,10 @@
 // The decode Worker (a module Worker, same origin: the CSP allows no blob:
 // workers).  'probe' imports the JS decoders and says which work here;
 // 'decode' decodes one shape's streams and sends the arrays back as
-// transferables; 'stream' fetches a raw BBA clip and decodes it as its body
-// arrives (decode.js streamClip), posting each chunk's byte count and new
-// frames ('stream', transferred), then 'streamed' at the end; its raw
-// skeleton comes in a 'stream-skeleton' message.
+// transferables; 'stream' fetches a clip (raw BBA or W3DA) and decodes it
+// as its body arrives (decode.js streamClip), posting each chunk's byte
+// count and new frames ('stream', transferred), then 'streamed' at the
+// end; its skeleton comes in a 'stream-skeleton' message.
 
 import { loadDecoders, decodeShape, transferables, streamClip } from './decode.js';
 

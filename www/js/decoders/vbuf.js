@@ -65,11 +65,12 @@ function prepare(bytes) {
 // A region being read: 16-byte aligned and inside the container.
 const regionOk = (size, offset, length) => offset % 16 === 0 && offset <= size && length <= size - offset;
 
-function checkHeader(bytes, dv, magic, header) {
-  const size = bytes.length;
-  if (size < 4) fail('TRUNCATED', `${size} bytes`);
+// size: the container's, which is all of bytes unless only its start has
+// arrived (readAnimationHeader).
+function checkHeader(bytes, dv, magic, header, size = bytes.length) {
+  if (bytes.length < 4) fail('TRUNCATED', `${size} bytes`);
   for (let i = 0; i < 4; i++) if (bytes[i] !== magic.charCodeAt(i)) fail('BAD_MAGIC', `expected ${magic}`);
-  if (size < header) fail('TRUNCATED', `header of ${header} bytes, have ${size}`);
+  if (bytes.length < header) fail('TRUNCATED', `header of ${header} bytes, have ${bytes.length}`);
   const version = dv.getUint16(4, true), hsize = dv.getUint16(6, true), total = dv.getUint32(8, true);
   if (version !== VERSION) fail('BAD_VERSION', `version ${version}`);
   if (hsize < header || hsize > size) fail('BAD_FIELD', `header size ${hsize}`);
@@ -171,13 +172,34 @@ export function readSkeleton(input) {
 export function readAnimation(input) {
   const { bytes, dv } = prepare(input);
   checkHeader(bytes, dv, 'W3DA', ANIMATION_HEADER);
+  const a = animationFields(dv, bytes.length);
+  a.local = view(Float32Array, bytes, a.offset, a.frameCount * a.boneCount * 16);
+  return a;
+}
+
+/**
+ * Reads the header of a W3DA container of which only the first bytes (the
+ * 32 of the header at least) have arrived, with the checks of
+ * readAnimation that the header allows, against the size it declares.
+ * Returns { frameCount, boneCount, fpsNum, fpsDen, offset, size }: the
+ * matrices of frame j are the 16·boneCount floats at offset + 64·boneCount·j.
+ * For a container read as it arrives (decode.js W3daClip).
+ */
+export function readAnimationHeader(input) {
+  const { bytes, dv } = prepare(input);
+  if (bytes.length < ANIMATION_HEADER) fail('TRUNCATED', `header of ${ANIMATION_HEADER} bytes, have ${bytes.length}`);
+  const size = dv.getUint32(8, true);
+  checkHeader(bytes, dv, 'W3DA', ANIMATION_HEADER, size);
+  return { ...animationFields(dv, size), size };
+}
+
+function animationFields(dv, size) {
   const a = {
     frameCount: dv.getUint32(12, true), boneCount: dv.getUint32(16, true),
     fpsNum: dv.getUint32(20, true), fpsDen: dv.getUint32(24, true), local: null,
+    offset: dv.getUint32(28, true),
   };
-  const offset = dv.getUint32(28, true), floats = a.frameCount * a.boneCount * 16;
   if (a.fpsNum === 0 || a.fpsDen === 0) fail('BAD_FIELD', `frame rate ${a.fpsNum}/${a.fpsDen}`);
-  if (!regionOk(bytes.length, offset, floats * 4)) fail('BAD_LAYOUT', `matrices at ${offset}`);
-  a.local = view(Float32Array, bytes, offset, floats);
+  if (!regionOk(size, a.offset, a.frameCount * a.boneCount * 64)) fail('BAD_LAYOUT', `matrices at ${a.offset}`);
   return a;
 }
