@@ -2,10 +2,16 @@
 # w3dc-server against nginx, side by side in one run, on the loopback:
 # a raw .s3d (sendfile) and a decoded buffer (from w3dc's memory cache; for
 # nginx the same bytes as a static file), with 1, 64 and 512 keep-alive
-# connections.  Both servers get one worker (w3dc is one event loop).
-# Prints requests/s and p99 latency, their ratios to nginx, and w3dc's RSS.
+# connections.  Both servers get one worker (w3dc is one event loop) pinned
+# to one CPU, wrk (one thread) to another, so neither steals the other's
+# core.  Every configuration runs BENCH_ROUNDS times, w3dc and nginx
+# interleaved (their order alternating), since neighbours on a shared
+# machine move single runs a lot: the table gives medians, each ratio is
+# the median of the rounds' w3dc/nginx ratios, with their spread (min-max).
+# w3dc's RSS is taken after a warm-up (both representations fetched and
+# cached) and after each round: flat means no growth across rounds.
 #
-#   BENCH_SECONDS=5 bench/server.sh      (W3DC_BIN as for the tests)
+#   BENCH_SECONDS=3 BENCH_ROUNDS=3 bench/server.sh   (W3DC_BIN as for the tests)
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$here")
@@ -14,10 +20,15 @@ root=$(dirname "$here")
 SERVER=$W3DC_BIN/w3dc-server
 W3DC=$W3DC_BIN/w3dc
 NGINX=${NGINX:-/usr/sbin/nginx}
-seconds=${BENCH_SECONDS:-5}
-for tool in wrk curl "$NGINX" "$SERVER" "$W3DC"; do
+seconds=${BENCH_SECONDS:-3}
+rounds=${BENCH_ROUNDS:-3}
+for tool in wrk curl taskset "$NGINX" "$SERVER" "$W3DC"; do
     command -v "$tool" >/dev/null || { echo "bench/server.sh: skipped: $tool is missing"; exit 0; }
 done
+# The server under test on one CPU, wrk on another (the last two allowed).
+read -r server_cpu client_cpu < <(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
+    awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); i++) print i }' | tail -2 | tr '\n' ' ')
+[ -n "${client_cpu:-}" ] || client_cpu=$server_cpu
 
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-bench.XXXXXX")
 pids=()
@@ -33,12 +44,13 @@ content=$tmp/content
 make_mesh_package "$content" grid grid_raw 100   # 10201 vertices, 20000 triangles
 wport=$(t_free_port) nport=$(t_free_port)
 echo '{"access_log": "", "log_level": "warn"}' >"$tmp/w3dc.json"
-"$SERVER" --config "$tmp/w3dc.json" --content "$content" --listen "127.0.0.1:$wport" &
+taskset -c "$server_cpu" "$SERVER" --config "$tmp/w3dc.json" --content "$content" \
+    --listen "127.0.0.1:$wport" &
 wpid=$!
 pids+=($wpid)
 for _ in $(seq 100); do curl -sf "http://127.0.0.1:$wport/healthz" >/dev/null && break; sleep 0.1; done
-rss() { awk '/^VmRSS/{print $2 " kB"}' "/proc/$1/status"; }
-rss_start=$(rss $wpid)
+# RSS at rest: the server hands memory back on its once-a-second timer.
+rss_mb() { sleep 1.5; awk '/^VmRSS/{printf "%.1f", $2 / 1024}' "/proc/$1/status"; }
 
 # nginx serves the same raw file, and the decoded bytes as a static file.
 mkdir -p "$tmp/www/objects/grid" "$tmp/nginx/logs" "$tmp/nginx/temp"
@@ -70,34 +82,74 @@ http {
     }
 }
 EOF
-"$NGINX" -p "$tmp/nginx" -c "$tmp/nginx/nginx.conf" -e "$tmp/nginx/logs/error.log" &
+taskset -c "$server_cpu" "$NGINX" -p "$tmp/nginx" -c "$tmp/nginx/nginx.conf" -e "$tmp/nginx/logs/error.log" &
 pids+=($!)
 for _ in $(seq 100); do curl -sf -o /dev/null "http://127.0.0.1:$nport/objects/grid/grid.s3d" && break; sleep 0.1; done
 
-# wrk URL CONNECTIONS -> "requests/s p99-ms"
+# wrk URL CONNECTIONS [SECONDS] -> "requests/s p99-ms"
 run() {
-    local threads=2
-    [ "$2" -lt 2 ] && threads=1
-    wrk -t "$threads" -c "$2" -d "${seconds}s" --latency "$1" 2>/dev/null | awk '
+    taskset -c "$client_cpu" wrk -t 1 -c "$2" -d "${3:-$seconds}s" --latency "$1" 2>/dev/null | awk '
         /Requests\/sec:/ { rps = $2 }
         $1 == "99%" { v = $2; u = v; sub(/[0-9.]+/, "", u); sub(/[a-z]+$/, "", v)
                       ms = u == "us" ? v / 1000 : u == "s" ? v * 1000 : v }
         END { printf "%.0f %.3f\n", rps, ms }'
 }
+url() {  # url w3dc|nginx raw|decoded
+    local port=$wport
+    [ "$1" = nginx ] && port=$nport
+    case $1/$2 in
+        */raw) echo "http://127.0.0.1:$port/objects/grid/grid.s3d" ;;
+        w3dc/decoded) echo "http://127.0.0.1:$port/objects/grid/grid.s3d?repr=decoded" ;;
+        nginx/decoded) echo "http://127.0.0.1:$port/objects/grid/grid.w3dv" ;;
+    esac
+}
 
-echo "w3dc-server vs nginx $("$NGINX" -v 2>&1 | sed 's|.*/||'), loopback, ${seconds}s per run, $(nproc) cores"
-echo "grid.s3d $(wc -c <"$content/grid/grid.s3d") bytes raw, $(wc -c <"$tmp/www/objects/grid/grid.w3dv") bytes decoded"
-printf '%-8s %5s | %10s %9s | %10s %9s | %7s %7s\n' what conns "w3dc req/s" "p99 ms" "nginx r/s" "p99 ms" "r/s x" "p99 x"
+# Warm-up: both representations, through both servers, once at full load.
 for what in raw decoded; do
-    wurl="http://127.0.0.1:$wport/objects/grid/grid.s3d" nurl="http://127.0.0.1:$nport/objects/grid/grid.s3d"
-    [ $what = decoded ] && wurl="$wurl?repr=decoded" nurl="http://127.0.0.1:$nport/objects/grid/grid.w3dv"
+    for srv in w3dc nginx; do run "$(url $srv $what)" 64 1 >/dev/null; done
+done
+rss=("$(rss_mb $wpid)")
+
+# results[what.conns.server] = "r/s p99" per round, space-separated pairs
+declare -A rps p99
+for ((r = 0; r < rounds; r++)); do
+    order="w3dc nginx"
+    [ $((r % 2)) -eq 1 ] && order="nginx w3dc"
+    for what in raw decoded; do
+        for c in 1 64 512; do
+            for srv in $order; do
+                read -r a b < <(run "$(url $srv $what)" $c)
+                rps[$what.$c.$srv]+="$a " p99[$what.$c.$srv]+="$b "
+            done
+        done
+    done
+    rss+=("$(rss_mb $wpid)")
+done
+
+# median LIST..., and "median min max" of the element-wise ratios A/B
+median() { printf '%s\n' "$@" | sort -g | awk '{ v[NR] = $1 } END { print NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
+ratios() {
+    awk -v a="$1" -v b="$2" 'BEGIN { n = split(a, x, " "); split(b, y, " ")
+        for (i = 1; i <= n; i++) print (y[i] > 0 ? x[i] / y[i] : 0) }' | sort -g |
+        awk '{ v[NR] = $1 } END { m = NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2
+               printf "%.2f %.2f-%.2f", m, v[1], v[NR] }'
+}
+
+echo "w3dc-server vs nginx $("$NGINX" -v 2>&1 | sed 's|.*/||'), loopback, $(nproc) cores;" \
+     "servers on CPU $server_cpu, wrk -t1 on CPU $client_cpu; $rounds rounds of ${seconds}s, medians"
+echo "grid.s3d $(wc -c <"$content/grid/grid.s3d") bytes raw, $(wc -c <"$tmp/www/objects/grid/grid.w3dv") bytes decoded"
+printf '%-8s %5s | %10s %8s | %10s %8s | %5s %-11s | %5s %-11s\n' what conns "w3dc r/s" "p99 ms" \
+    "nginx r/s" "p99 ms" "r/s x" "(spread)" "p99 x" "(spread)"
+for what in raw decoded; do
     for c in 1 64 512; do
-        read -r wr wp < <(run "$wurl" $c)
-        read -r nr np < <(run "$nurl" $c)
-        printf '%-8s %5d | %10s %9s | %10s %9s | %7s %7s\n' $what $c "$wr" "$wp" "$nr" "$np" \
-            "$(awk -v a="$wr" -v b="$nr" 'BEGIN { printf "%.2f", b ? a / b : 0 }')" \
-            "$(awk -v a="$wp" -v b="$np" 'BEGIN { printf "%.2f", b ? a / b : 0 }')"
+        k=$what.$c
+        read -r rm rs < <(ratios "${rps[$k.w3dc]}" "${rps[$k.nginx]}")
+        read -r pm ps < <(ratios "${p99[$k.w3dc]}" "${p99[$k.nginx]}")
+        # shellcheck disable=SC2086
+        printf '%-8s %5d | %10.0f %8.3f | %10.0f %8.3f | %5s %-11s | %5s %-11s\n' $what $c \
+            "$(median ${rps[$k.w3dc]})" "$(median ${p99[$k.w3dc]})" \
+            "$(median ${rps[$k.nginx]})" "$(median ${p99[$k.nginx]})" "$rm" "($rs)" "$pm" "($ps)"
     done
 done
-echo "w3dc-server RSS: $rss_start at start, $(rss $wpid) after the runs"
-echo "targets: req/s ratio >= 0.90, p99 ratio <= 1.50"
+echo "w3dc-server RSS MB: ${rss[0]} after the warm-up, then after each round: ${rss[*]:1}"
+echo "targets: r/s ratio >= 0.90, p99 ratio <= 1.50, RSS flat across rounds"
