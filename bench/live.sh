@@ -10,6 +10,8 @@
 #
 # The viewers are one Python process (selectors, non-blocking sockets):
 # with many viewers its own scheduling is part of the latency measured.
+# Then a packaged clip on the server path: a cold server's first and last
+# byte of a long decoded W3DA, which it sends while it makes it.
 #   LIVE_SECONDS (30) per row; LIVE_VIEWERS ("1 50 500").
 set -u
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -123,3 +125,24 @@ for n in ${LIVE_VIEWERS:-1 50 500}; do
     per=$(awk -v c=$((c1 - c0)) -v t="$tick" -v s="$seconds" -v n="$n" 'BEGIN { printf "%.3f", c / t / s / n * 1000 }')
     printf '%-8s %10s %10s %10s %14s %16s\n' "$n" "$med" "$p99" "${count:-0}" "$total" "$per"
 done
+
+# Progressive delivery of a packaged clip on the server path: a cold
+# server's time to the first and the last byte of a decoded W3DA (sent
+# while it is made, docs/HTTP.md), CesiumMan's clip 100 times over; a fresh
+# server without disk cache for each of 5 runs, medians.
+command -v node >/dev/null || { echo "live: W3DA streaming skipped (needs node)"; exit 0; }
+kill "$server_pid" 2>/dev/null; wait "$server_pid" 2>/dev/null
+node "$root/tests/browser/longclip.mjs" "$tmp/content/CesiumMan" "$tmp/long/CesiumManLong" 100 >/dev/null || exit 1
+firsts=() lasts=()
+for _ in 1 2 3 4 5; do
+    "$W3DC_BIN/w3dc-server" --content "$tmp/long" --cache "" --listen "127.0.0.1:$port" --log-level error >/dev/null 2>&1 &
+    server_pid=$!
+    for _ in $(seq 100); do curl -sf "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break; sleep 0.05; done
+    read -r first last size < <(curl -s -o /dev/null -w '%{time_starttransfer} %{time_total} %{size_download}\n' \
+        "http://127.0.0.1:$port/objects/CesiumManLong/long.bba?repr=decoded")
+    firsts+=("$first") lasts+=("$last")
+    kill "$server_pid"; wait "$server_pid" 2>/dev/null
+done
+server_pid=
+median() { printf '%s\n' "$@" | sort -g | awk '{ v[NR] = $1 } END { printf "%.0f", v[int((NR + 1) / 2)] * 1000 }'; }
+echo "cold decoded W3DA of $size bytes (CesiumMan's clip 100 times over): first byte $(median "${firsts[@]}") ms, last byte $(median "${lasts[@]}") ms (median of 5)"

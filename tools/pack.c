@@ -98,13 +98,17 @@ static int name_ok(const char *name)
     return 1;
 }
 
-/* The default name: INPUT's base name without its extension, with any
- * other character than [A-Za-z0-9._-] made '_'. */
+/* The default name: INPUT's base name without its extension (both of
+ * "MODEL.ply.gz"), with any other character than [A-Za-z0-9._-] made '_'. */
 static char *default_name(const char *input)
 {
     const char *base = strrchr(input, '/') ? strrchr(input, '/') + 1 : input;
     char *name = w3dc_pack_strdup(base[0] && base[0] != '.' ? base : "object");
     char *dot = name ? strrchr(name, '.') : NULL;
+    if (dot && dot != name && strcmp(dot, ".gz") == 0) {
+        *dot = 0;
+        dot = strrchr(name, '.');
+    }
     if (dot && dot != name)
         *dot = 0;
     for (char *c = name; c && *c; c++)

@@ -29,6 +29,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <zlib.h>
 
 #define MAX_NODES (1u << 20)
 #define MAX_CLIP_SECONDS 3600.0
@@ -36,6 +37,9 @@
  * encoder's input, before a long clip makes the machine swap. */
 #define MAX_CLIP_SAMPLES (1u << 23)
 #define FALLBACK_FPS 30   /* a clip with no key rate (a single pose) */
+/* Inflated bytes of a gzip-compressed model (the Stanford dragon's PLY is
+ * 30 MB), so that a gzip bomb stops here. */
+#define MAX_INFLATED ((size_t)1 << 30)
 /* Weight sums off by more than half a 12-bit step (SC3DMC.md §11, the
  * literal layout's weights) are counted as renormalised. */
 #define WEIGHT_SUM_TOLERANCE (0.5 / 4095.0)
@@ -956,6 +960,84 @@ static char *model_dir(const char *path)
     return d;
 }
 
+/* The inflated bytes of a gzip file into *data (malloc'd); 0, or -1 after
+ * w3dc_pack_error. */
+static int inflate_file(const char *path, unsigned char **data, size_t *size,
+                        struct w3dc_pack_log *log)
+{
+    gzFile gz = gzopen(path, "rb");
+    size_t capacity = 0;
+    int got = 0, errnum = Z_OK;
+    *data = NULL;
+    *size = 0;
+    while (gz) {
+        if (*size == capacity) {
+            size_t grow = capacity ? 2 * capacity : (size_t)1 << 20;
+            unsigned char *grown = capacity < MAX_INFLATED ? realloc(*data, grow) : NULL;
+            if (!grown)
+                break;
+            *data = grown;
+            capacity = grow;
+        }
+        size_t room = capacity - *size < ((size_t)1 << 30) ? capacity - *size : (size_t)1 << 30;
+        if ((got = gzread(gz, *data + *size, (unsigned)room)) <= 0)
+            break;
+        *size += (size_t)got;
+    }
+    const char *why = gz ? gzerror(gz, &errnum) : "cannot open the file";
+    if (why && strncmp(why, path, strlen(path)) == 0 && why[strlen(path)] == ':')
+        why += strlen(path) + 1 + (why[strlen(path) + 1] == ' ');  /* zlib names the file too */
+    int rc = -1;
+    if (!gz || got < 0 || errnum != Z_OK)
+        w3dc_pack_error(log, "%s: gzip: %s", path, why && why[0] ? why : "read error");
+    else if (got > 0)
+        w3dc_pack_error(log, "%s: over %zu MiB inflated, refused", path, MAX_INFLATED >> 20);
+    else
+        rc = 0;
+    if (gz)
+        gzclose(gz);
+    if (rc) {
+        free(*data);
+        *data = NULL;
+    }
+    return rc;
+}
+
+/* The scene of a model file, or NULL after w3dc_pack_error.  assimp reads
+ * no compressed file: a "NAME.EXT.gz" (as the Stanford models are
+ * distributed) is inflated in memory and read by EXT's importer. */
+static const struct aiScene *import_file(const char *path, unsigned flags,
+                                         struct w3dc_pack_log *log)
+{
+    size_t n = strlen(path);
+    const struct aiScene *ai;
+    if (n > 3 && strcmp(path + n - 3, ".gz") == 0) {
+        const char *ext = path + n - 3;
+        while (ext > path && ext[-1] != '.' && ext[-1] != '/')
+            ext--;
+        int extlen = (int)(path + n - 3 - ext);
+        unsigned char *data;
+        size_t size;
+        char hint[16];
+        if (ext == path || ext[-1] != '.' || extlen == 0 || extlen >= (int)sizeof hint) {
+            w3dc_pack_error(log, "%s: name a gzip-compressed model MODEL.EXT.gz (EXT: its format)", path);
+            return NULL;
+        }
+        if (inflate_file(path, &data, &size, log) != 0)
+            return NULL;
+        snprintf(hint, sizeof hint, "%.*s", extlen, ext);
+        ai = size <= UINT32_MAX ? aiImportFileFromMemory((const char *)data, (unsigned)size, flags, hint) : NULL;
+        free(data);
+    } else {
+        ai = aiImportFile(path, flags);
+    }
+    if (!ai) {
+        const char *why = aiGetErrorString();
+        w3dc_pack_error(log, "%s: assimp: %s", path, why && why[0] ? why : "cannot import");
+    }
+    return ai;
+}
+
 int w3dc_pack_import(const struct w3dc_pack_options *opt, struct w3dc_pack_scene *scene,
                      struct w3dc_pack_log *log)
 {
@@ -967,14 +1049,11 @@ int w3dc_pack_import(const struct w3dc_pack_options *opt, struct w3dc_pack_scene
     /* Triangles only, indexed, with normals; texture coordinates with v = 0
      * on the first image row (assimp's own convention is the opposite).
      * Bone weights are limited here, not by assimp, so that they are counted. */
-    im.ai = aiImportFile(opt->input, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                                         aiProcess_SortByPType | aiProcess_GenSmoothNormals |
-                                         aiProcess_FlipUVs | aiProcess_ValidateDataStructure);
-    if (!im.ai) {
-        const char *why = aiGetErrorString();
-        w3dc_pack_error(log, "%s: assimp: %s", opt->input, why && why[0] ? why : "cannot import");
+    im.ai = import_file(opt->input, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                        aiProcess_SortByPType | aiProcess_GenSmoothNormals |
+                                        aiProcess_FlipUVs | aiProcess_ValidateDataStructure, log);
+    if (!im.ai)
         return -1;
-    }
     if ((im.ai->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || im.ai->mNumMeshes == 0) {
         w3dc_pack_error(log, "%s: no mesh in the file", opt->input);
         goto out;

@@ -17,13 +17,11 @@ import { NO_SHARED, root, sameBits, shared, sharedPath, w3dc } from './common.mj
 import { decodeShape } from '../../www/js/decode.js';
 import { parse as parsePackage } from '../../www/js/decoders/package.js';
 
-// The model files of ../shared/content (the formats of tests/pack/run.sh,
-// and the gzip-compressed PLY of the dragon series).
+// The model files of ../shared/content (the formats of tests/pack/run.sh).
 const MODEL_FILE = /\.(glb|gltf|fbx|dae|obj|x|b3d|ply|ply\.gz)$/i;
 // The models `w3dc pack` refuses, and why.  Any other refusal fails.
 const REFUSED = [
     [/^minetest_character\/character\.b3d$/, 'assimp 5.2 rejects its animation, ../shared/content/README.md'],
-    [/\.ply\.gz$/, 'assimp has no reader for gzip-compressed PLY'],
 ];
 
 const server = w3dc && join(dirname(w3dc), 'w3dc-server');

@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
-"""The pack tests' reference: reads the source models (glTF 2.0, OBJ) and the
-packed streams' dumps without assimp or any w3dc code.  Pure Python 3.
+"""The pack tests' reference: reads the source models (glTF 2.0, OBJ, ASCII PLY,
+gzip-compressed or not) and the packed streams' dumps without assimp or any
+w3dc code.  Pure Python 3.
 
-  reference.py facts MODEL.glb|.gltf|.obj   what the summary must say (JSON):
+  reference.py facts MODEL.glb|.gltf|.obj|.ply[.gz]
+                                            what the summary must say (JSON):
                                             triangles, joints, clips, weight sums
   reference.py skin MODEL CLIP T            every vertex of the scene at time T of
                                             CLIP: skinned primitives by linear blend
@@ -19,12 +21,14 @@ packed streams' dumps without assimp or any w3dc code.  Pure Python 3.
                                             largest distance from a point of one to
                                             the nearest of the other, both ways, and
                                             the diagonal of A's bounding box
-  reference.py near DUMP MODEL.obj          the decoded positions of an .s3d dump
-                                            (w3dc decode) against the OBJ's vertices:
+  reference.py near DUMP MODEL.obj|.ply[.gz] the decoded positions of an .s3d dump
+                                            (w3dc decode) against the model's vertices:
                                             the largest distance both ways, per axis,
-                                            in quantisation steps (pass: <= 0.5)
+                                            in quantisation steps (pass: <= 0.5), and
+                                            the float rounding allowed on top, in steps
 """
 import base64
+import gzip
 import json
 import math
 import os
@@ -239,6 +243,42 @@ def obj_read(path):
     return verts, tris
 
 
+def ply_read(path):
+    """The vertices (x, y, z) that faces use (the packed mesh drops the
+    others: the dragon's res4 has 2) and the triangle count of an ASCII PLY
+    (PLY's own header grammar: 'element NAME COUNT', 'property ...',
+    'end_header')."""
+    f = (gzip.open if path.lower().endswith('.gz') else open)(path, 'rt')
+    if f.readline().strip() != 'ply' or f.readline().split()[:2] != ['format', 'ascii']:
+        sys.exit(path + ': not an ASCII PLY')
+    elements, props = [], {}
+    for line in f:
+        w = line.split()
+        if w and w[0] == 'element':
+            elements.append((w[1], int(w[2])))
+            props[w[1]] = []
+        elif w and w[0] == 'property':
+            props[elements[-1][0]].append(w[-1])
+        elif w and w[0] == 'end_header':
+            break
+    verts, used, tris = [], set(), 0
+    for name, count in elements:
+        for _ in range(count):
+            w = f.readline().split()
+            if name == 'vertex':
+                at = [props['vertex'].index(a) for a in 'xyz']
+                verts.append([float(w[k]) for k in at])
+            elif name == 'face':
+                tris += int(w[0]) - 2
+                used.update(int(i) for i in w[1:1 + int(w[0])])
+    return [verts[i] for i in sorted(used)], tris
+
+
+def model_read(path):
+    """Vertices and triangle count of an OBJ or PLY model."""
+    return ply_read(path) if path.lower().endswith(('.ply', '.ply.gz')) else obj_read(path)
+
+
 def dump_read(path):
     """coord_min/max, coord_qbits and the positions of a `w3dc decode` dump."""
     head, pos, lines = {}, [], open(path).read().split('\n')
@@ -389,13 +429,18 @@ def main():
         return
     if cmd == 'near':
         head, pos = dump_read(path)
-        src, _ = obj_read(sys.argv[3])
-        step = [(hi - lo) / ((1 << head['qbits']) - 1) for lo, hi in
-                zip(head['coord_min'], head['coord_max'])]
-        print('%.6f' % max(worst_step(pos, src, step), worst_step(src, pos, step)))
+        src, _ = model_read(sys.argv[3])
+        levels = (1 << head['qbits']) - 1
+        step = [(hi - lo) / levels for lo, hi in zip(head['coord_min'], head['coord_max'])]
+        # The float32 rounding of the dequantisation (SC3DMC.md §8.2), in
+        # steps: the step (relative 2^-24, times up to `levels`), the product
+        # and the sum (each half an ulp of the result).
+        big = max(abs(v) for v in head['coord_min'] + head['coord_max'])
+        slack = max((3 * levels + big / st) * 2.0 ** -24 for st in step)
+        print('%.6f %.6f' % (max(worst_step(pos, src, step), worst_step(src, pos, step)), slack))
         return
-    if path.lower().endswith('.obj'):
-        _, tris = obj_read(path)
+    if path.lower().endswith(('.obj', '.ply', '.ply.gz')):
+        _, tris = model_read(path)
         print(json.dumps({'triangles': tris, 'joints': 0, 'clips': 0, 'weights_renormalised': 0}))
         return
     doc, buffers = load(path)

@@ -39,13 +39,14 @@ refused=" minetest_character/character.b3d "
 
 # id of a model path: its path with '/' and '.' made '_'.
 model_id() { local s=${1%.*}; s=${s//\//_}; echo "${s//./_}"; }
-# The NAME w3dc pack gives by default: the file's base name without extension.
-model_name() { local b=${1##*/}; echo "${b%.*}"; }
+# The NAME w3dc pack gives by default: the file's base name without extension
+# (both of MODEL.ply.gz).
+model_name() { local b=${1##*/}; b=${b%.gz}; echo "${b%.*}"; }
 # json_get FILE KEY: one field of a summary.
 json_get() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1])).get(sys.argv[2], ""))' "$1" "$2"; }
 
 models=$(cd "$content" && find . -type f \( -iname '*.glb' -o -iname '*.gltf' -o -iname '*.fbx' \
-    -o -iname '*.dae' -o -iname '*.obj' -o -iname '*.x' -o -iname '*.b3d' -o -iname '*.ply' \) |
+    -o -iname '*.dae' -o -iname '*.obj' -o -iname '*.x' -o -iname '*.b3d' -o -iname '*.ply' -o -iname '*.ply.gz' \) |
     sed 's|^\./||' | sort)
 
 for rel in $models; do
@@ -91,7 +92,7 @@ expect() {
     fi
     local checks=("$@")
     case $rel in
-    *.glb | *.gltf | *.obj)
+    *.glb | *.gltf | *.obj | *.ply | *.ply.gz)
         facts=$(python3 "$ref" facts "$content/$rel") || { t_fail "summary $rel: reference.py"; return; }
         for pair in triangles:triangles clips:source_clips weights_renormalised:weights_renormalised; do
             want=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])' "$facts" "${pair%%:*}")
@@ -123,18 +124,21 @@ expect static/CesiumMilkTruck/CesiumMilkTruck.gltf clips=0 shapes=3 streams=2 su
 # README: up to 6 weights per vertex.  Counts as assimp 5.2 reads the file:
 # 2112 triangles, 15 nodes in the skeleton, 1515 vertices over 4 weights.
 expect assimp_skinned/animation_with_skeleton.fbx triangles=2112 bones=15 clips=1 weights_cut=1515 cameras=1 lights=1
+# gzip-compressed PLY, inflated by w3dc pack: one static shape.
+expect static/stanford_dragon/dragon_vrip_res4.ply.gz shapes=1 submeshes=1 bones=0 textures=0
 
 # ---- fidelity: a static model's decoded positions ----
-for rel in static/utah_teapot/teapot.obj static/stanford_bunny/bunny_lowres_npm.obj; do
+for rel in static/utah_teapot/teapot.obj static/stanford_bunny/bunny_lowres_npm.obj \
+    static/stanford_dragon/dragon_vrip_res4.ply.gz; do
     id=$(model_id "$rel")
     s3d=$tmp/pkg/$id/$(model_name "$rel")_0.s3d
     if "$w3dc" decode "$s3d" >"$tmp/$id.dump" 2>"$tmp/$id.derr"; then
-        worst=$(python3 "$ref" near "$tmp/$id.dump" "$content/$rel")
+        read -r worst slack < <(python3 "$ref" near "$tmp/$id.dump" "$content/$rel")
         # Half a step, and the float rounding of the dequantisation (§8.2).
-        if python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) <= 0.5 + 1e-4 else 1)' "$worst"; then
+        if python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) <= 0.5 + float(sys.argv[2]) else 1)' "$worst" "$slack"; then
             t_pass "fidelity $rel: decoded positions within $worst quantisation steps"
         else
-            t_fail "fidelity $rel: a decoded position is $worst steps from the source (max 0.5)"
+            t_fail "fidelity $rel: a decoded position is $worst steps from the source (max 0.5 + $slack)"
         fi
     else
         t_fail "fidelity $rel: w3dc decode: $(head -n 1 "$tmp/$id.derr")"
