@@ -18,8 +18,11 @@
 #include <arpa/inet.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <malloc.h>
 #include <microhttpd.h>
 #include <netdb.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -56,6 +59,7 @@ struct server {
     struct connection *connections;  /* every open one, for the header deadline */
     uv_timer_t deadlines;            /* checks them once a second */
     unsigned idle_s;                 /* MHD's idle timeout, set at start */
+    size_t open, open_peak;          /* connections now, and most since the last trim */
 };
 
 /* A client connection, from accept to close.  Its request line and headers
@@ -67,6 +71,7 @@ struct connection {
     MHD_socket fd;
     uint64_t deadline;  /* uv_hrtime(); 0 while a request is answered */
     int timed_out;
+    int corked;         /* TCP_CORK set for the reply being sent */
 };
 
 /* One request, from its first line to its completion. */
@@ -136,11 +141,28 @@ static void drive(struct server *s)
         uv_timer_stop(&s->timer);
 }
 
-/* Shuts down the connections whose headers are late: MHD then reads their
- * end of stream and closes them (and reports their request as ended). */
+/* libmicrohttpd mallocs a connection's memory pool (header_bytes + 4 KiB,
+ * under its 32 KiB mmap threshold), so a burst of connections leaves their
+ * pools in glibc's heap after they close (512 connections: 10 MB), which
+ * glibc does not hand back unless the free space is at the heap's top.
+ * Once that many connections have gone, the free pages go back. */
+#define TRIM_AFTER_CLOSED 64
+
+static void trim_heap(struct server *s)
+{
+    if (s->open_peak - s->open < TRIM_AFTER_CLOSED)
+        return;
+    malloc_trim(0);
+    s->open_peak = s->open;
+}
+
+/* Once a second: shuts down the connections whose headers are late (MHD
+ * then reads their end of stream and closes them, and reports their
+ * request as ended), and trims the heap after a burst. */
 static void on_deadlines(uv_timer_t *t)
 {
     struct server *s = t->data;
+    trim_heap(s);
     uint64_t now = uv_hrtime();
     int closed = 0;
     for (struct connection *k = s->connections; k; k = k->next)
@@ -264,6 +286,26 @@ static ssize_t no_body(void *cls, uint64_t pos, char *buf, size_t max)
     return MHD_CONTENT_READER_END_WITH_ERROR;
 }
 
+/* libmicrohttpd sends a file reply's headers (send) and body (sendfile)
+ * in two calls and pushes each: two segments, two wake-ups of the client
+ * and twice the loopback's receive work.  Corked, they leave as one (what
+ * nginx's tcp_nopush does); the cork comes off when the reply is done. */
+static void cork(struct connection *k)
+{
+    int on = 1;
+    if (k && setsockopt(k->fd, IPPROTO_TCP, TCP_CORK, &on, sizeof on) == 0)
+        k->corked = 1;
+}
+
+static void uncork(struct connection *k)
+{
+    int off = 0;
+    if (k && k->corked) {
+        setsockopt(k->fd, IPPROTO_TCP, TCP_CORK, &off, sizeof off);
+        k->corked = 0;
+    }
+}
+
 static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
 {
     struct MHD_Response *resp;
@@ -291,8 +333,10 @@ static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
     case W3DC_BODY_FD:
         /* sendfile(2): MHD_OPTION_SIGPIPE_HANDLED_BY_APP below allows it. */
         resp = MHD_create_response_from_fd_at_offset64(r->length, r->fd, r->offset);
-        if (resp)
+        if (resp) {
             r->fd = -1;  /* MHD closes it */
+            cork(connection_of(rq->conn));
+        }
         break;
     default:
         /* No body (a 304): the reply's length is that of the entity, which
@@ -419,6 +463,7 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
         return;
     *req_cls = NULL;
     struct connection *k = connection_of(conn);
+    uncork(k);
     if (k && k->timed_out)
         rq->status = 408;  /* as nginx logs a client_header_timeout */
     else if (toe != MHD_REQUEST_TERMINATED_COMPLETED_OK && rq->status < 400)
@@ -459,6 +504,8 @@ static void on_connection(void *cls, struct MHD_Connection *c, void **socket_ctx
     w3dc_site_metrics(s->site)->connections += code == MHD_CONNECTION_NOTIFY_STARTED ? 1 : -1;
     struct connection *k = *socket_ctx;
     if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        if (++s->open > s->open_peak)
+            s->open_peak = s->open;
         const union MHD_ConnectionInfo *info = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
         if (!info || !(k = calloc(1, sizeof *k)))
             return;  /* out of memory: this one goes without a deadline */
@@ -475,6 +522,7 @@ static void on_connection(void *cls, struct MHD_Connection *c, void **socket_ctx
      * or descriptor limit, and puts it back only at the start of a run: one
      * must follow, or with no connection left nothing would wake MHD. */
     s->rerun = 1;
+    s->open--;
     if (k) {
         if (k->prev)
             k->prev->next = k->next;
