@@ -231,7 +231,9 @@ export class W3daClip {
         this.vbuf = vbuf;
         this.clip = sink ? null : newClip(name);
         this.sink = sink || (batch => appendFrames(this.clip, batch));
-        this.pending = new Uint8Array(0);  // bytes not yet handed on
+        this.chunks = [];                  // bytes received, not yet joined
+        this.pending = new Uint8Array(0);  // joined bytes not yet handed on
+        this.queued = 0;                   // bytes in both
         this.received = 0;
         this.header = null;
         this.made = 0;
@@ -243,11 +245,11 @@ export class W3daClip {
         this.drain();
     }
 
+    // Takes the next bytes of the stream (copied); throws on a bad header,
+    // another bone count or more bytes than the header declares.
     push(bytes) {
-        const joined = new Uint8Array(this.pending.length + bytes.length);
-        joined.set(this.pending);
-        joined.set(bytes, this.pending.length);
-        this.pending = joined;
+        this.chunks.push(bytes.slice());
+        this.queued += bytes.length;
         this.received += bytes.length;
         this.drain();
         if (this.header && this.received > this.header.size) throw new Error(`the clip has more than the ${this.header.size} bytes its header declares`);
@@ -261,9 +263,25 @@ export class W3daClip {
         return this.clip;
     }
 
+    // Joins the chunks into pending: once per drain that can use them, so
+    // bytes that wait for the skeleton are not copied chunk after chunk.
+    join() {
+        if (!this.chunks.length) return;
+        const joined = new Uint8Array(this.queued);
+        joined.set(this.pending);
+        let at = this.pending.length;
+        for (const c of this.chunks) {
+            joined.set(c, at);
+            at += c.length;
+        }
+        this.pending = joined;
+        this.chunks = [];
+    }
+
     drain() {
         if (!this.header) {
-            if (this.pending.length < 32) return;
+            if (this.queued < 32) return;
+            this.join();
             const h = this.vbuf.readAnimationHeader(this.pending.subarray(0, 32));
             if (!h.frameCount) throw new Error('the clip has no frames');
             this.header = h;
@@ -272,18 +290,20 @@ export class W3daClip {
         const h = this.header;
         if (this.bones < 0) return;
         if (h.boneCount !== this.bones) throw new Error(`the clip animates ${h.boneCount} bones, the skeleton has ${this.bones}`);
+        this.join();
         const skipped = Math.min(this.skip, this.pending.length);
         this.skip -= skipped;
         const per = 64 * h.boneCount, count = Math.min(Math.floor((this.pending.length - skipped) / per), h.frameCount - this.made);
-        if (count <= 0) {
-            this.pending = this.pending.subarray(skipped);
-            return;
+        let used = skipped;
+        if (count > 0) {
+            const locals = new Float32Array(count * per / 4);
+            new Uint8Array(locals.buffer).set(this.pending.subarray(skipped, skipped + count * per));
+            used += count * per;
+            this.made += count;
+            this.sink({ boneCount: h.boneCount, fpsNum: h.fpsNum, fpsDen: h.fpsDen, frameCount: h.frameCount, sized: true, count, locals });
         }
-        const locals = new Float32Array(count * per / 4);
-        new Uint8Array(locals.buffer).set(this.pending.subarray(skipped, skipped + count * per));
-        this.pending = this.pending.subarray(skipped + count * per);
-        this.made += count;
-        this.sink({ boneCount: h.boneCount, fpsNum: h.fpsNum, fpsDen: h.fpsDen, frameCount: h.frameCount, sized: true, count, locals });
+        this.pending = this.pending.subarray(used);
+        this.queued -= used;
     }
 }
 
