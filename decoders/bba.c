@@ -1,5 +1,7 @@
-/* BBA stream codec, W3DC-BBA v1 (BBA.md §5): see bba.h for the contract. */
+/* BBA stream codec, W3DC-BBA v1 (BBA.md §5): see bba.h for the contract.
+ * The encoder of sampled animations is bba_anim.c. */
 #include "bba.h"
+#include "bba_internal.h"
 
 #include <float.h>
 #include <math.h>
@@ -21,43 +23,11 @@ const char *w3dc_bba_strerror(int result)
 
 /* ------------------------------------------------------------ components */
 
-/* Canonical order tx ty tz r1 r2 r3 sx sy sz sox soy soz soa cx cy cz and
- * classes T,T,T,R,R,R,S,S,S,SOA,SOA,SOA,SOR,C,C,C (BBA.md §5.3). */
-static const uint8_t component_class[W3DC_BBA_NUM_COMPONENTS] = {
-    0, 0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 3, 4, 5, 5, 5};
-static const uint8_t component_axis[W3DC_BBA_NUM_COMPONENTS] = {
-    0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 1, 2, 0, 0, 1, 2};
-
-/* First-level mask groups T, R, S, SO, C: [first, end) components (§5.3). */
-static const uint8_t group_first[6] = {0, 3, 6, 9, 13, 16};
-
-/* Mask bits of the components of each class (the table above, inverted). */
-static const uint16_t class_mask[W3DC_BBA_NUM_CLASSES] = {
-    0x0007, 0x0038, 0x01C0, 0x0E00, 0x1000, 0xE000};
-
 enum w3dc_bba_class w3dc_bba_component_class(enum w3dc_bba_component c)
 {
-    return (enum w3dc_bba_class)component_class[c];
+    return (enum w3dc_bba_class)w3dc__bba_component_class[c];
 }
 
-static int is_periodic(unsigned c)
-{
-    return c == W3DC_BBA_CLASS_R || c == W3DC_BBA_CLASS_SOR;
-}
-
-/* Linear classes with a per-axis range in the header (§5.2). */
-static int has_range(unsigned c)
-{
-    return c == W3DC_BBA_CLASS_T || c == W3DC_BBA_CLASS_S || c == W3DC_BBA_CLASS_C;
-}
-
-static unsigned popcount16(uint16_t m)
-{
-    unsigned n = 0;
-    for (; m; m &= (uint16_t)(m - 1))
-        n++;
-    return n;
-}
 
 /* b = max(1, ceil(log2(numBones))) (§5.3). */
 static unsigned index_bits(unsigned num_bones)
@@ -69,8 +39,6 @@ static unsigned index_bits(unsigned num_bones)
 }
 
 /* ------------------------------------------------------------ quantisers */
-
-static const double pi = 3.14159265358979323846;
 
 static void axis_range(const struct w3dc_bba_quant *q, unsigned c, int axis,
                        double *lo, double *hi)
@@ -91,12 +59,12 @@ uint32_t w3dc_bba_quantize(const struct w3dc_bba_quant *q,
     unsigned n = q->nbits[c];
     double lo, hi, x;
     uint32_t top;
-    if (is_periodic(c)) {
+    if (w3dc__bba_periodic(c)) {
         uint32_t count = 1u << n;
-        double w = fmod(v + pi, 2 * pi);
+        double w = fmod(v + W3DC__BBA_PI, 2 * W3DC__BBA_PI);
         if (w < 0)
-            w += 2 * pi;
-        x = floor(w / (2 * pi / count) + 0.5);
+            w += 2 * W3DC__BBA_PI;
+        x = floor(w / (2 * W3DC__BBA_PI / count) + 0.5);
         return (uint32_t)x % count;
     }
     axis_range(q, c, axis, &lo, &hi);
@@ -114,8 +82,8 @@ double w3dc_bba_dequantize(const struct w3dc_bba_quant *q,
 {
     unsigned n = q->nbits[c];
     double lo, hi;
-    if (is_periodic(c))
-        return -pi + index * (2 * pi / (1u << n));
+    if (w3dc__bba_periodic(c))
+        return -W3DC__BBA_PI + index * (2 * W3DC__BBA_PI / (1u << n));
     axis_range(q, c, axis, &lo, &hi);
     if (hi <= lo)
         return lo;
@@ -435,7 +403,7 @@ static int check_table(const struct w3dc_bba_header *h)
     for (unsigned c = 0; c < W3DC_BBA_NUM_CLASSES; c++) {
         if (h->quant.nbits[c] > W3DC_BBA_MAX_NBITS)
             return W3DC_BBA_NBITS_RANGE;
-        for (int a = 0; has_range(c) && a < 3; a++)
+        for (int a = 0; w3dc__bba_has_range(c) && a < 3; a++)
             if (!isfinite(h->quant.min[c][a]) || !isfinite(h->quant.max[c][a]))
                 return W3DC_BBA_NOT_FINITE;
     }
@@ -480,9 +448,9 @@ int w3dc_bba_probe(const void *data, size_t size,
     }
     for (unsigned c = 0; h->coding_mode == W3DC_BBA_CODED && c < W3DC_BBA_NUM_CLASSES; c++) {
         h->quant.nbits[c] = *p++;
-        for (int a = 0; has_range(c) && a < 3; a++, p += 4)
+        for (int a = 0; w3dc__bba_has_range(c) && a < 3; a++, p += 4)
             h->quant.min[c][a] = bef32(p);
-        for (int a = 0; has_range(c) && a < 3; a++, p += 4)
+        for (int a = 0; w3dc__bba_has_range(c) && a < 3; a++, p += 4)
             h->quant.max[c][a] = bef32(p);
     }
     r = check_table(h);
@@ -575,7 +543,7 @@ static int check_update(struct w3dc_bba_decoder *d, unsigned bone, uint16_t mask
     d->seen[bone] = stamp;
     if (d->header.coding_mode == W3DC_BBA_CODED)
         for (unsigned c = 0; c < W3DC_BBA_NUM_CLASSES; c++)
-            if (d->header.quant.nbits[c] == 0 && (mask & class_mask[c]))
+            if (d->header.quant.nbits[c] == 0 && (mask & w3dc__bba_class_mask[c]))
                 return W3DC_BBA_DISABLED_CLASS;
     return W3DC_BBA_OK;
 }
@@ -586,7 +554,7 @@ static uint16_t read_mask(struct bit_reader *b)
     uint16_t mask = 0;
     for (unsigned g = 0; g < 5; g++)
         if (groups >> (4 - g) & 1u)
-            for (unsigned c = group_first[g]; c < group_first[g + 1]; c++)
+            for (unsigned c = w3dc__bba_group_first[g]; c < w3dc__bba_group_first[g + 1]; c++)
                 if (bits_get(b, 1))
                     mask |= (uint16_t)(1u << c);
     return mask;
@@ -596,15 +564,15 @@ static void write_mask(struct bit_writer *w, uint16_t mask)
 {
     for (unsigned g = 0; g < 5; g++) {
         uint16_t gm = 0;
-        for (unsigned c = group_first[g]; c < group_first[g + 1]; c++)
+        for (unsigned c = w3dc__bba_group_first[g]; c < w3dc__bba_group_first[g + 1]; c++)
             gm |= (uint16_t)(1u << c);
         bits_put(w, (mask & gm) != 0, 1);
     }
     for (unsigned g = 0; g < 5; g++) {
         unsigned any = 0;
-        for (unsigned c = group_first[g]; c < group_first[g + 1]; c++)
+        for (unsigned c = w3dc__bba_group_first[g]; c < w3dc__bba_group_first[g + 1]; c++)
             any |= mask >> c & 1u;
-        for (unsigned c = group_first[g]; any && c < group_first[g + 1]; c++)
+        for (unsigned c = w3dc__bba_group_first[g]; any && c < w3dc__bba_group_first[g + 1]; c++)
             bits_put(w, mask >> c & 1u, 1);
     }
 }
@@ -619,7 +587,7 @@ static int decode_coded_values(struct w3dc_bba_decoder *d, unsigned type,
     for (unsigned k = 0; k < f->num_updates; k++) {
         struct w3dc_bba_update *u = &f->updates[k];
         for (unsigned c = 0; c < W3DC_BBA_NUM_COMPONENTS; c++) {
-            unsigned cls = component_class[c], n = q->nbits[cls];
+            unsigned cls = w3dc__bba_component_class[c], n = q->nbits[cls];
             int32_t *ref = &d->qref[(size_t)u->bone * W3DC_BBA_NUM_COMPONENTS + c];
             int32_t value;
             if (!(u->mask >> c & 1u))
@@ -637,7 +605,7 @@ static int decode_coded_values(struct w3dc_bba_decoder *d, unsigned type,
                         r = -r;
                 }
                 value = *ref + r;
-                if (is_periodic(cls)) {
+                if (w3dc__bba_periodic(cls)) {
                     int32_t count = (int32_t)1 << n;
                     value = ((value % count) + count) % count;
                 } else if (value < 0 || value >= (int32_t)1 << n) {
@@ -647,7 +615,7 @@ static int decode_coded_values(struct w3dc_bba_decoder *d, unsigned type,
             *ref = value;
             d->has_ref[u->bone] |= (uint16_t)(1u << c);
             u->value[c] = w3dc_bba_dequantize(q, (enum w3dc_bba_class)cls,
-                                              component_axis[c], (uint32_t)value);
+                                              w3dc__bba_component_axis[c], (uint32_t)value);
         }
     }
     return W3DC_BBA_OK;
@@ -685,7 +653,7 @@ static int decode_frame_body(struct w3dc_bba_decoder *d, const unsigned char *p,
         r = check_update(d, u->bone, u->mask);
         if (r != W3DC_BBA_OK)
             return r;
-        nvalues += popcount16(u->mask);
+        nvalues += w3dc__bba_popcount16(u->mask);
     }
     start = (in.pos + 7) / 8;
     if (d->header.coding_mode == W3DC_BBA_RAW) {
@@ -813,9 +781,9 @@ int w3dc_bba_encoder_init(struct w3dc_bba_encoder *enc,
     }
     for (unsigned c = 0; h.coding_mode == W3DC_BBA_CODED && c < W3DC_BBA_NUM_CLASSES; c++) {
         *p++ = h.quant.nbits[c];
-        for (int a = 0; has_range(c) && a < 3; a++, p += 4)
+        for (int a = 0; w3dc__bba_has_range(c) && a < 3; a++, p += 4)
             put_bef32(p, h.quant.min[c][a]);
-        for (int a = 0; has_range(c) && a < 3; a++, p += 4)
+        for (int a = 0; w3dc__bba_has_range(c) && a < 3; a++, p += 4)
             put_bef32(p, h.quant.max[c][a]);
     }
     r = state_init(&enc->state, &h, &default_limits);
@@ -839,19 +807,19 @@ static void encode_coded_values(struct w3dc_bba_decoder *d, const struct w3dc_bb
     for (unsigned k = 0; k < f->num_updates; k++) {
         const struct w3dc_bba_update *u = &f->updates[k];
         for (unsigned c = 0; c < W3DC_BBA_NUM_COMPONENTS; c++) {
-            unsigned cls = component_class[c], n = q->nbits[cls];
+            unsigned cls = w3dc__bba_component_class[c], n = q->nbits[cls];
             int32_t *ref = &d->qref[(size_t)u->bone * W3DC_BBA_NUM_COMPONENTS + c];
             int32_t value;
             if (!(u->mask >> c & 1u))
                 continue;
             value = (int32_t)w3dc_bba_quantize(q, (enum w3dc_bba_class)cls,
-                                               component_axis[c], u->value[c]);
+                                               w3dc__bba_component_axis[c], u->value[c]);
             if (f->type == W3DC_BBA_FRAME_I || !(d->has_ref[u->bone] >> c & 1u)) {
                 ac_encode_bits(&ac, (uint32_t)value, n);
             } else {
                 int32_t r = value - *ref, mag;
                 unsigned bitlen = 0;
-                if (is_periodic(cls)) {
+                if (w3dc__bba_periodic(cls)) {
                     /* shortest way round: r in [-2^(n-1), 2^(n-1)) */
                     int32_t count = (int32_t)1 << n;
                     r = ((r + count / 2) % count + count) % count - count / 2;
@@ -1058,334 +1026,4 @@ void w3dc_bba_slerp(const double a[4], const double b[4], double t, double out[4
     n = sqrt(out[0] * out[0] + out[1] * out[1] + out[2] * out[2] + out[3] * out[3]);
     for (int i = 0; i < 4; i++)
         out[i] /= n;
-}
-
-/* -------------------------------------------------------- sampled animation */
-
-/* Component values of a sample: T, Euler angles, S in canonical positions
- * 0..8 (the classes T, R, S). */
-static void sample_components(const struct w3dc_bba_trs *s, unsigned order, double v[9])
-{
-    for (int a = 0; a < 3; a++) {
-        v[a] = s->translation[a];
-        v[6 + a] = s->scale[a];
-    }
-    w3dc_bba_euler_from_quat(order, s->rotation, v + 3);
-}
-
-/* |a - b|, the short way round for angles. */
-static double component_distance(unsigned c, double a, double b)
-{
-    double d = fabs(a - b);
-    if (is_periodic(component_class[c])) {
-        d = fmod(d, 2 * pi);
-        if (d > pi)
-            d = 2 * pi - d;
-    }
-    return d;
-}
-
-/* The fewest bits n (1..24) for which the rounding error of a class is at
- * most e: linear step/2 = range/(2(2^n - 1)), periodic step/2 = pi/2^n. */
-static uint8_t bits_for_error(unsigned c, double range, double e)
-{
-    uint8_t n = 1;
-    for (; n < W3DC_BBA_MAX_NBITS; n++) {
-        double half_step = is_periodic(c) ? pi / (1u << n) : range / (2.0 * ((1u << n) - 1));
-        if (half_step <= e)
-            break;
-    }
-    return n;
-}
-
-static int trs_finite(const struct w3dc_bba_trs *s)
-{
-    for (int a = 0; a < 3; a++)
-        if (!isfinite(s->translation[a]) || !isfinite(s->scale[a]) ||
-            !isfinite(s->rotation[a]))
-            return 0;
-    return isfinite(s->rotation[3]) &&
-           s->rotation[0] * s->rotation[0] + s->rotation[1] * s->rotation[1] +
-                   s->rotation[2] * s->rotation[2] + s->rotation[3] * s->rotation[3] > 0;
-}
-
-/* Per-axis ranges of T (class 0) and S (class 2) over every sample and the
- * initial pose, widened to floats that enclose them. */
-static void sample_ranges(const struct w3dc_bba_animation *an, struct w3dc_bba_quant *q)
-{
-    size_t count = (size_t)an->num_frames * an->num_bones;
-    for (int a = 0; a < 3; a++) {
-        double lo[2] = {an->initial[0].translation[a], an->initial[0].scale[a]};
-        double hi[2] = {lo[0], lo[1]};
-        for (size_t i = 0; i < count + an->num_bones; i++) {
-            const struct w3dc_bba_trs *s = i < count ? &an->samples[i] : &an->initial[i - count];
-            lo[0] = fmin(lo[0], s->translation[a]), hi[0] = fmax(hi[0], s->translation[a]);
-            lo[1] = fmin(lo[1], s->scale[a]), hi[1] = fmax(hi[1], s->scale[a]);
-        }
-        for (int k = 0; k < 2; k++) {
-            unsigned c = k ? W3DC_BBA_CLASS_S : W3DC_BBA_CLASS_T;
-            float flo = (float)lo[k], fhi = (float)hi[k];
-            if (flo > lo[k])
-                flo = nextafterf(flo, -INFINITY);
-            if (fhi < hi[k])
-                fhi = nextafterf(fhi, INFINITY);
-            q->min[c][a] = flo;
-            q->max[c][a] = fhi;
-        }
-    }
-}
-
-static int check_animation(const struct w3dc_bba_animation *an,
-                           const struct w3dc_bba_encode_options *o)
-{
-    size_t count;
-    if (!an->bone_ids || !an->initial || !an->samples || an->num_bones == 0 ||
-        an->num_bones > W3DC_BBA_MAX_BONES || an->num_frames == 0 ||
-        o->coding_mode > W3DC_BBA_CODED)
-        return W3DC_BBA_BAD_ARGUMENT;
-    for (int c = 0; c < 3; c++)
-        if (!(o->max_error[c] > 0) || !isfinite(o->max_error[c]) ||
-            o->nbits[c] > W3DC_BBA_MAX_NBITS)
-            return W3DC_BBA_BAD_ARGUMENT;
-    if (an->num_frames > SIZE_MAX / sizeof *an->samples / an->num_bones)
-        return W3DC_BBA_BAD_ARGUMENT;
-    count = (size_t)an->num_frames * an->num_bones;
-    for (size_t i = 0; i < count; i++)
-        if (!trs_finite(&an->samples[i]))
-            return W3DC_BBA_NOT_FINITE;
-    for (size_t i = 0; i < an->num_bones; i++)
-        if (!trs_finite(&an->initial[i]))
-            return W3DC_BBA_NOT_FINITE;
-    return W3DC_BBA_OK;
-}
-
-/* The sampled-animation encoder's state: what the decoder holds. */
-struct anim_encoder {
-    const struct w3dc_bba_animation *an;
-    const struct w3dc_bba_encode_options *o;
-    const struct w3dc_bba_header *h;
-    double (*initial)[9];  /* the fields an I-frame starts from (§5.4) */
-    double (*held)[9];     /* the fields after the last key */
-};
-
-static const struct w3dc_bba_trs *sample_at(const struct anim_encoder *e, uint32_t f,
-                                            unsigned b)
-{
-    return &e->an->samples[(size_t)f * e->an->num_bones + b];
-}
-
-/* The key at frame f: the components to send (the updates; returns their
- * count) and the fields the decoder then holds (next). */
-static uint16_t plan_key(const struct anim_encoder *e, uint32_t f, int intra,
-                         struct w3dc_bba_update *updates, double (*next)[9])
-{
-    const struct w3dc_bba_quant *q = &e->h->quant;
-    uint16_t n = 0;
-    memcpy(next, intra ? e->initial : e->held, e->an->num_bones * sizeof *next);
-    for (unsigned b = 0; b < e->an->num_bones; b++) {
-        struct w3dc_bba_update *u = &updates[n];
-        double v[9];
-        sample_components(sample_at(e, f, b), e->h->bones[b].rotation_order, v);
-        u->bone = (uint16_t)b;
-        u->mask = 0;
-        for (unsigned c = 0; c < 9; c++)
-            if (component_distance(c, v[c], next[b][c]) > e->o->max_error[c / 3])
-                u->mask |= (uint16_t)(1u << c);
-        /* all three angles of a rotation in an I-frame (§5.4) */
-        if (intra && (u->mask & class_mask[W3DC_BBA_CLASS_R]))
-            u->mask |= class_mask[W3DC_BBA_CLASS_R];
-        for (unsigned c = 0; c < 9; c++) {
-            enum w3dc_bba_class cls = (enum w3dc_bba_class)component_class[c];
-            if (!(u->mask >> c & 1u))
-                continue;
-            u->value[c] = v[c];
-            next[b][c] = e->o->coding_mode == W3DC_BBA_RAW
-                             ? (double)(float)v[c]
-                             : w3dc_bba_dequantize(q, cls, component_axis[c],
-                                                   w3dc_bba_quantize(q, cls, component_axis[c], v[c]));
-        }
-        if (u->mask)
-            n++;
-    }
-    return n;
-}
-
-/* The largest errors (T, R as a rotation angle, S) of the frames strictly
- * between keys at frames a and b when the decoder interpolates them from
- * the fields from[] to to[] (§5.6, as pose.h does). */
-static void interpolation_error(const struct anim_encoder *e, uint32_t a, uint32_t b,
-                                double (*from)[9], double (*to)[9], double err[3])
-{
-    for (unsigned bone = 0; bone < e->an->num_bones; bone++) {
-        unsigned order = e->h->bones[bone].rotation_order;
-        double qa[4], qb[4];
-        w3dc_bba_euler_to_quat(order, from[bone] + 3, qa);
-        w3dc_bba_euler_to_quat(order, to[bone] + 3, qb);
-        for (uint32_t f = a + 1; f < b; f++) {
-            const struct w3dc_bba_trs *s = sample_at(e, f, bone);
-            double alpha = (double)(f - a) / (b - a), q[4], dot = 0, n = 0;
-            for (int k = 0; k < 3; k++) {
-                double t = from[bone][k] + alpha * (to[bone][k] - from[bone][k]);
-                double sc = from[bone][6 + k] + alpha * (to[bone][6 + k] - from[bone][6 + k]);
-                err[0] = fmax(err[0], fabs(t - s->translation[k]));
-                err[2] = fmax(err[2], fabs(sc - s->scale[k]));
-            }
-            w3dc_bba_slerp(qa, qb, alpha, q);
-            for (int k = 0; k < 4; k++) {
-                dot += q[k] * s->rotation[k];
-                n += s->rotation[k] * s->rotation[k];
-            }
-            dot = fabs(dot) / sqrt(n);
-            err[1] = fmax(err[1], 2 * acos(dot < 1 ? dot : 1));
-        }
-    }
-}
-
-static int interpolation_fits(const struct anim_encoder *e, uint32_t a, uint32_t b,
-                              double (*from)[9], double (*to)[9])
-{
-    double err[3] = {0, 0, 0};
-    interpolation_error(e, a, b, from, to, err);
-    return err[0] <= e->o->max_error[0] && err[1] <= e->o->max_error[1] &&
-           err[2] <= e->o->max_error[2];
-}
-
-/* The header of the stream: bone table, frame count and quantisers. */
-static int animation_header(const struct w3dc_bba_animation *an,
-                            const struct w3dc_bba_encode_options *o, struct w3dc_bba_header *h)
-{
-    static const unsigned classes[3] = {W3DC_BBA_CLASS_T, W3DC_BBA_CLASS_R, W3DC_BBA_CLASS_S};
-    h->coding_mode = o->coding_mode;
-    h->fps_num = an->fps_num;
-    h->fps_den = an->fps_den;
-    h->num_output_frames = an->num_frames;
-    h->num_bones = an->num_bones;
-    for (unsigned b = 0; b < an->num_bones; b++) {
-        h->bones[b].id = an->bone_ids[b];
-        h->bones[b].rotation_order = an->rotation_orders ? an->rotation_orders[b] : 0;
-        if (h->bones[b].rotation_order >= W3DC_BBA_NUM_ORDERS)
-            return W3DC_BBA_ROTATION_ORDER;
-    }
-    if (o->coding_mode != W3DC_BBA_CODED)
-        return W3DC_BBA_OK;
-    sample_ranges(an, &h->quant);
-    for (int k = 0; k < 3; k++) {
-        unsigned c = classes[k];
-        double range = 0;
-        for (int a = 0; has_range(c) && a < 3; a++)
-            range = fmax(range, (double)h->quant.max[c][a] - h->quant.min[c][a]);
-        h->quant.nbits[c] = o->nbits[k] ? o->nbits[k] : bits_for_error(c, range, o->max_error[k] / 2);
-    }
-    return W3DC_BBA_OK;
-}
-
-int w3dc_bba_encode_animation(const struct w3dc_bba_animation *an,
-                              const struct w3dc_bba_encode_options *o,
-                              struct w3dc_bba_buffer *out,
-                              struct w3dc_bba_encode_stats *stats)
-{
-    struct w3dc_bba_header *h = NULL;
-    struct w3dc_bba_encoder enc;
-    struct w3dc_bba_encode_stats st;
-    struct anim_encoder e;
-    struct w3dc_bba_update *best = NULL, *trial = NULL;
-    double (*best_next)[9] = NULL, (*trial_next)[9] = NULL;
-    size_t start = out->size, nb = an->num_bones;
-    uint32_t last = 0;
-    int r = check_animation(an, o);
-    memset(&enc, 0, sizeof enc);
-    memset(&st, 0, sizeof st);
-    memset(&e, 0, sizeof e);
-    if (r != W3DC_BBA_OK)
-        return r;
-    if (an->fps_num == 0 || an->fps_den == 0)
-        return W3DC_BBA_BAD_FRAME_RATE;
-    h = calloc(1, sizeof *h);
-    best = malloc(nb * sizeof *best);
-    trial = malloc(nb * sizeof *trial);
-    e.initial = malloc(nb * sizeof *e.initial);
-    e.held = malloc(nb * sizeof *e.held);
-    best_next = malloc(nb * sizeof *best_next);
-    trial_next = malloc(nb * sizeof *trial_next);
-    if (!h || !best || !trial || !e.initial || !e.held || !best_next || !trial_next) {
-        r = W3DC_BBA_NO_MEMORY;
-        goto done;
-    }
-    e.an = an, e.o = o, e.h = h;
-    r = animation_header(an, o, h);
-    if (r == W3DC_BBA_OK)
-        r = w3dc_bba_encoder_init(&enc, h, out);
-    if (r != W3DC_BBA_OK)
-        goto done;
-    for (unsigned b = 0; b < nb; b++)
-        sample_components(&an->initial[b], h->bones[b].rotation_order, e.initial[b]);
-    memcpy(e.held, e.initial, nb * sizeof *e.held);
-    st.nbits[0] = h->quant.nbits[W3DC_BBA_CLASS_T];
-    st.nbits[1] = h->quant.nbits[W3DC_BBA_CLASS_R];
-    st.nbits[2] = h->quant.nbits[W3DC_BBA_CLASS_S];
-    /* Frame 0, then each key as far as interpolation reproduces the frames
-     * before it, never past an I-frame position or max_interpolated. */
-    for (uint32_t key = 0; key < an->num_frames; last = key++) {
-        uint32_t limit = an->num_frames - 1;
-        int intra = key == 0 || (o->intra_interval && key % o->intra_interval == 0);
-        uint16_t n = plan_key(&e, key, intra, best, best_next);
-        struct w3dc_bba_frame frame;
-        double err[3] = {0, 0, 0};
-        if (key > 0 && limit - key > o->max_interpolated)
-            limit = key + o->max_interpolated;
-        if (key > 0 && o->intra_interval)
-            limit = limit < (last / o->intra_interval + 1) * o->intra_interval
-                        ? limit : (last / o->intra_interval + 1) * o->intra_interval;
-        while (key > 0 && key < limit) {
-            int next_intra = o->intra_interval && (key + 1) % o->intra_interval == 0;
-            uint16_t tn = plan_key(&e, key + 1, next_intra, trial, trial_next);
-            struct w3dc_bba_update *tu = best;
-            double (*tv)[9] = best_next;
-            if (!interpolation_fits(&e, last, key + 1, e.held, trial_next))
-                break;
-            key++, intra = next_intra, n = tn;
-            best = trial, trial = tu;
-            best_next = trial_next, trial_next = tv;
-        }
-        frame = (struct w3dc_bba_frame){intra ? W3DC_BBA_FRAME_I : W3DC_BBA_FRAME_P, 0,
-                                        (uint16_t)(key ? key - last - 1 : 0), n, best};
-        r = w3dc_bba_encode_frame(&enc, &frame, out);
-        if (r != W3DC_BBA_OK)
-            goto done;
-        /* errors: the key's components, then the frames interpolated */
-        for (unsigned b = 0; b < nb; b++) {
-            double v[9];
-            sample_components(sample_at(&e, key, b), h->bones[b].rotation_order, v);
-            for (unsigned c = 0; c < 9; c++)
-                err[c / 3] = fmax(err[c / 3], component_distance(c, v[c], best_next[b][c]));
-        }
-        if (key > 0)
-            interpolation_error(&e, last, key, e.held, best_next, err);
-        for (int k = 0; k < 3; k++)
-            st.max_error[k] = fmax(st.max_error[k], err[k]);
-        for (unsigned k = 0; k < n; k++)
-            st.values += popcount16(best[k].mask);
-        st.interpolated += frame.key_frame_index;
-        if (intra)
-            st.i_frames++;
-        else
-            st.p_frames++;
-        memcpy(e.held, best_next, nb * sizeof *e.held);
-    }
-    st.bytes = out->size - start;
-    st.kbit_per_s = st.bytes * 8.0 * an->fps_num / ((double)an->num_frames * an->fps_den) / 1000;
-done:
-    if (r != W3DC_BBA_OK)
-        out->size = start;
-    if (stats)
-        *stats = st;
-    w3dc_bba_encoder_free(&enc);
-    free(h);
-    free(best);
-    free(trial);
-    free(e.initial);
-    free(e.held);
-    free(best_next);
-    free(trial_next);
-    return r;
 }
