@@ -160,6 +160,7 @@ struct rec {
     struct syms *ops, *ind;
     uint32_t focus, next, ntri;
     uint32_t *vis, nvis;   /* the visited list */
+    uint32_t nspokes;      /* of c->spokes */
     struct w3dc_sc3dmc_error *err;
     size_t offset;
 };
@@ -170,13 +171,21 @@ static int rec_error(struct rec *r, int code, const char *what)
                       (unsigned)r->focus, what);
 }
 
+/* Vertex r->next is made: its candidate record starts empty. */
+static uint32_t make_vertex(struct rec *r)
+{
+    if (r->c->cand)
+        memset(r->c->cand + 3 * (size_t)r->next, 0, 3 * sizeof *r->c->cand);
+    return r->next++;
+}
+
 static int new_vertex(struct rec *r, uint32_t *w)
 {
     if (r->next == r->c->ncoord)
         return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more vertices than ncoord");
     if (r->nvis == r->c->visited_cap)
         return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "visited list over maxV2T");
-    *w = r->next++;
+    *w = make_vertex(r);
     r->vis[r->nvis++] = *w;
     return 0;
 }
@@ -303,31 +312,61 @@ uint32_t w3dc__visited_list(uint32_t *vis, uint32_t *tmp, uint32_t n)
     return m;
 }
 
-/* Visited list and conquered count of the focus (§6.2 step 2). */
+/* Visited list and conquered count of the focus (§6.2 step 2); the
+ * conquered triangles' spokes of the focus (y > f) start r->nspokes. */
 static int build_visited(struct rec *r, uint32_t *tmp, uint32_t *conquered)
 {
     const struct w3dc__v2t *v2t = &r->c->v2t;
     uint32_t n = 0, f = r->focus;
     *conquered = 0;
+    r->nspokes = 0;
     /* The conquered triangles were made by earlier foci: f is never their
      * first vertex, so the corner lists hold them all. */
     for (uint32_t c = v2t->head[f]; c != W3DC__NONE; c = v2t->next[c]) {
         const uint32_t *t = r->c->tris + 3 * (size_t)(c >> 1);
+        uint32_t y = t[2 - (c & 1)];  /* the corner's other vertex */
         if (++*conquered > r->c->maxv2t)
             return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
-        for (int i = 1; i < 3; i++)
-            if (t[i] > f)
-                r->vis[n++] = t[i];  /* n <= 2 maxV2T <= visited_cap */
+        if (y > f) {
+            r->vis[n++] = y;  /* n <= maxV2T <= visited_cap */
+            r->c->spokes[r->nspokes++] = (struct w3dc__spoke){y, t[0], c >> 1, 0};
+        }
     }
     r->nvis = w3dc__visited_list(r->vis, tmp, n);
     return 0;
+}
+
+/* The focus's fans are done: its spokes are complete (conquered + own
+ * triangles <= maxV2T, so at most 2 maxV2T entries). */
+static void gather_candidates(struct rec *r, uint32_t first_own)
+{
+    struct w3dc__conn *c = r->c;
+    for (uint32_t t = first_own; t < r->ntri; t++) {
+        const uint32_t *tri = c->tris + 3 * (size_t)t;
+        c->spokes[r->nspokes++] = (struct w3dc__spoke){tri[1], tri[2], t, 2};
+        c->spokes[r->nspokes++] = (struct w3dc__spoke){tri[2], tri[1], t, 1};
+    }
+    w3dc__cand_spokes(c->cand, c->tris, r->focus, c->spokes, r->nspokes, c->cand_mode);
+}
+
+/* The prediction mode of the coordinate array that starts at in->p (none
+ * if unreadable: the array decoder then reports it). */
+static unsigned peek_coord_mode(const struct w3dc__in *in)
+{
+    struct w3dc__in a = *in;
+    uint32_t size, mask;
+    if (w3dc__in_u32(&a, &size) != 0 || w3dc__in_u8(&a, &mask) != 0)
+        return W3DC_SC3DMC_PRED_NONE;
+    /* Float arrays: parallelogram, or else neighbours (§8.3). */
+    return (mask & 7) == W3DC_SC3DMC_PRED_PARALLELOGRAM ? W3DC_SC3DMC_PRED_PARALLELOGRAM
+           : (mask & 7) ? W3DC_SC3DMC_PRED_DIFFERENTIAL : W3DC_SC3DMC_PRED_NONE;
 }
 
 int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
                       struct w3dc_sc3dmc_error *err)
 {
     struct syms numfans, degrees, configs, ops, ind;
-    struct rec r = {c, &ops, &ind, 0, 0, 0, c->visited, 0, err, (size_t)(in->p - base)};
+    struct rec r = {c, &ops, &ind, 0, 0, 0, c->visited, 0, 0, err, (size_t)(in->p - base)};
     uint32_t *valence = c->visited + c->visited_cap;
     int rc;
 
@@ -349,6 +388,7 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
         if ((rc = syms_open(&order, in, base, err)) != 0)
             return rc;
     }
+    c->cand_mode = c->cand ? peek_coord_mode(in) : W3DC_SC3DMC_PRED_NONE;
     for (uint32_t v = 0; v < c->ncoord; v++)
         c->v2t.head[v] = W3DC__NONE;
     c->v2t.tris = c->tris;
@@ -358,7 +398,7 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
         uint32_t conquered, before = r.ntri;
         int64_t nf;
         if (r.focus == r.next)
-            r.next++;
+            make_vertex(&r);
         if ((rc = build_visited(&r, valence, &conquered)) != 0 ||
             (rc = syms_next(&numfans, SYM_ESCAPE, &nf, err)) != 0)
             return rc;
@@ -379,6 +419,8 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
             if (conquered + (r.ntri - before) > c->maxv2t)
                 return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
         }
+        if (c->cand_mode != W3DC_SC3DMC_PRED_NONE)
+            gather_candidates(&r, before);
     }
     if (r.ntri != c->ntri || r.next != c->ncoord)
         return w3dc__fail(err, W3DC_SC3DMC_BAD_CONNECTIVITY, r.offset, 0,

@@ -4,8 +4,10 @@
  * Memory: the output arrays are one block of info.output_bytes.  While an
  * array is decoded, its quantized integers live in its own output array
  * (floats are dequantized in place afterwards: positions last, because the
- * surface-normal predictor needs them); scratch holds only the vertex to
- * triangle lists, the visited list and the coder models. */
+ * surface-normal predictor needs them), and before that the coordinate
+ * array holds each vertex's prediction candidates, gathered while the
+ * connectivity is decoded; scratch holds only the vertex to triangle lists,
+ * the visited list, the focus's spokes and the coder models. */
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -268,7 +270,8 @@ static int decode_sizes(struct w3dc_sc3dmc_info *info, uint32_t maxv2t)
         bad |= add_size(&out, 4 * n * info->ints[a].dim);
     bad |= add_size(&scratch, NMODELS * sizeof(struct w3dc__data_model)) |
            add_size(&scratch, 4 * n) | add_size(&scratch, 8 * (uint64_t)info->ntriangles) |
-           add_size(&scratch, 2 * 4 * (2 * (uint64_t)maxv2t + 2));
+           add_size(&scratch, 2 * 4 * (2 * (uint64_t)maxv2t + 2)) |
+           add_size(&scratch, (2 * (uint64_t)maxv2t + 2) * sizeof(struct w3dc__spoke));
     info->output_bytes = out;
     info->scratch_bytes = scratch;
     return bad;
@@ -300,6 +303,7 @@ struct array {
     size_t stride;       /* int32 elements between vertices in q */
     int32_t *q;
     int is_int, is_normal;
+    int records;         /* q holds the candidate records (coordinates) */
     uint32_t pred;       /* out: the mode byte */
     uint32_t bytes;      /* out: section size */
 };
@@ -431,7 +435,9 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
 
     for (uint32_t v = 0; v < a->n; v++) {
         int32_t *q = a->q + v * a->stride;
-        unsigned nc = w3dc__candidates(v, cmode, v2t, cand);
+        const uint32_t *record = (const uint32_t *)q;  /* read before q is written */
+        unsigned nc = a->records ? w3dc__cand_record_count(record)
+                                 : w3dc__candidates(v, cmode, v2t, cand);
         int raw = 0;
         if (nc >= 2) {
             uint32_t p;
@@ -444,6 +450,8 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
             }
             if (p > 1)
                 return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a, "predictor choice");
+            if (a->records)
+                cand[p] = w3dc__cand_record_entry(record, d->conn.tris, p);
             w3dc__predict(&cand[p], a->q, a->stride, a->dim, pred);
         } else if (v > 0 && cmode != W3DC_SC3DMC_PRED_NONE) {
             for (uint32_t i = 0; i < a->dim; i++)
@@ -581,6 +589,10 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info.ntriangles);
     d.conn.visited_cap = 2 * maxv2t + 2;
     d.conn.visited = (uint32_t *)(void *)carve(&p, 2 * 4 * (uint64_t)d.conn.visited_cap);
+    d.conn.spokes = (struct w3dc__spoke *)(void *)carve(
+        &p, (2 * (uint64_t)maxv2t + 2) * sizeof(struct w3dc__spoke));
+    /* The coordinates are not decoded yet: their slots hold the records. */
+    d.conn.cand = (uint32_t *)(void *)mesh->coords;
     d.conn.ncoord = info.ncoord;
     d.conn.ntri = info.ntriangles;
     d.conn.maxv2t = maxv2t;
@@ -595,14 +607,14 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         goto fail;
     mesh->connectivity_bytes = (uint32_t)(in.p - (d.base + conn_off));
 
-    arr = (struct array){"coord", info.ncoord, 3, 3, (int32_t *)(void *)mesh->coords, 0, 0, 0, 0};
+    arr = (struct array){"coord", info.ncoord, 3, 3, (int32_t *)(void *)mesh->coords, 0, 0, 1, 0, 0};
     if ((rc = decode_array(&d, &in, &arr)) != 0)
         goto fail;
     mesh->coord_pred = arr.pred;
     mesh->coord_bytes = arr.bytes;
     if (info.nnormal) {
         arr = (struct array){"normal", info.nnormal, 3, 3, (int32_t *)(void *)mesh->normals,
-                             0, 1, 0, 0};
+                             0, 1, 0, 0, 0};
         if ((rc = decode_array(&d, &in, &arr)) != 0)
             goto fail;
         mesh->normal_pred = arr.pred;
@@ -622,7 +634,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         char name[32];
         snprintf(name, sizeof name, "float attribute %u", (unsigned)a);
         arr = (struct array){name, info.ncoord, fa->dim, fa->dim, (int32_t *)(void *)fa->data,
-                             0, 0, 0, 0};
+                             0, 0, 0, 0, 0};
         if ((rc = decode_array(&d, &in, &arr)) != 0)
             goto fail;
         fa->pred = arr.pred;
@@ -633,7 +645,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         struct w3dc_sc3dmc_int_attr *ia = &mesh->ints[a];
         char name[32];
         snprintf(name, sizeof name, "int attribute %u", (unsigned)a);
-        arr = (struct array){name, info.ncoord, ia->dim, ia->dim, ia->data, 1, 0, 0, 0};
+        arr = (struct array){name, info.ncoord, ia->dim, ia->dim, ia->data, 1, 0, 0, 0, 0};
         if ((rc = decode_array(&d, &in, &arr)) != 0)
             goto fail;
         ia->pred = arr.pred;

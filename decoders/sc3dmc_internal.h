@@ -235,11 +235,20 @@ static inline void w3dc__v2t_add(struct w3dc__v2t *v2t, uint32_t t)
     }
 }
 
+/* One triangle around a spoke (f, y) of the focus f, y > f: its third
+ * vertex c = tris[3t + k]. */
+struct w3dc__spoke {
+    uint32_t y, c, t, k;
+};
+
 struct w3dc__conn {
     uint32_t ncoord, ntri, maxv2t;
     int ascii, order_coded;
     uint32_t *tris;             /* 3 ntri, fan order */
     struct w3dc__v2t v2t;
+    uint32_t *cand;             /* 3 ncoord: candidate records, or NULL */
+    unsigned cand_mode;         /* set by w3dc__conn_decode: the coord array's */
+    struct w3dc__spoke *spokes; /* 2 maxv2t + 2 */
     uint32_t *visited;          /* 2 visited_cap entries (list + scratch) */
     uint32_t visited_cap;       /* >= 2 maxv2t */
     struct w3dc__data_model *models;  /* 5 */
@@ -247,7 +256,9 @@ struct w3dc__conn {
 };
 
 /* Decodes the connectivity blocks after the mask and maxV2T fields; in->p
- * ends after the section. */
+ * ends after the section.  With c->cand, also fills the candidate record of
+ * every vertex for the prediction mode of the array that follows (the
+ * coordinates, §3), which it peeks at. */
 int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
                       struct w3dc_sc3dmc_error *err);
 /* Applies the triangle-order block (after the arrays); tmp: 2 ntri. */
@@ -285,6 +296,26 @@ struct w3dc__cand {
 /* The (up to) 2 smallest candidate keys of vertex v; returns their count. */
 unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t,
                           struct w3dc__cand out[2]);
+/* Candidate records.  The candidates of vertex v come from the edges (x, y)
+ * with x < y < v, and every triangle on such an edge exists when focus x
+ * ends (its first vertex is x or below); so the connectivity decoder hands
+ * each ending focus's spokes to w3dc__cand_spokes, which merges what they
+ * give into the records of the vertices concerned, and the array decoder
+ * reads a record instead of searching the mesh.  A record is 3 words (the
+ * vertex's own coordinate slot, overwritten once read): 2 entries and their
+ * count and kinds (w3dc__cand_record), zeroed when the vertex is made.
+ * Spokes: the n triangles around the spokes of focus f (any order); mode:
+ * a prediction mode (PARALLELOGRAM, or neighbours only). */
+void w3dc__cand_spokes(uint32_t *records, const uint32_t *tris, uint32_t f,
+                       const struct w3dc__spoke *spokes, uint32_t n, unsigned mode);
+#define W3DC__REC_COUNT 3u  /* record[2] bits: the candidate count */
+static inline unsigned w3dc__cand_record_count(const uint32_t record[3])
+{
+    return record[2] & W3DC__REC_COUNT;
+}
+/* Candidate i < count of a record, as w3dc__candidates would give it. */
+struct w3dc__cand w3dc__cand_record_entry(const uint32_t record[3], const uint32_t *tris,
+                                          unsigned i);
 /* Prediction of candidate c for vertex components q (stride: ints apart). */
 void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,
                    unsigned dim, int64_t *pred);

@@ -256,6 +256,27 @@ static int cmp_tri(const void *a, const void *b)
     return memcmp(a, b, 3 * sizeof(uint32_t));
 }
 
+/* The decoded triangles of d, through vmap (decoded -> input vertex), are
+ * the input's, each rotated, in any order. */
+static void check_triangles(const struct w3dc_sc3dmc_mesh *d, const uint32_t *vmap,
+                            const uint32_t *input)
+{
+    uint32_t *want = malloc(12 * (size_t)d->ntriangles), *got = malloc(12 * (size_t)d->ntriangles);
+    int same;
+    for (uint32_t t = 0; t < d->ntriangles; t++) {
+        uint32_t m3[3] = {vmap[d->triangles[3 * t]], vmap[d->triangles[3 * t + 1]],
+                          vmap[d->triangles[3 * t + 2]]};
+        canon(m3, got + 3 * t);
+        canon(input + 3 * t, want + 3 * t);
+    }
+    qsort(want, d->ntriangles, 12, cmp_tri);
+    qsort(got, d->ntriangles, 12, cmp_tri);
+    same = memcmp(want, got, 12 * (size_t)d->ntriangles) == 0;
+    free(want);
+    free(got);
+    ASSERT(same);
+}
+
 /* Index-buffer id of a grid triangle: its cell's half of the grid. */
 static uint32_t cell_id(const uint32_t v[3], uint32_t w)
 {
@@ -274,7 +295,7 @@ TEST(sc3dmc_round_trip_grid)
         struct w3dc_sc3dmc_error err;
         unsigned char *s;
         size_t size;
-        uint32_t *vmap, *want, *got, nid0 = 0;
+        uint32_t *vmap, nid0 = 0;
         grid_make(&g, 12, 9);
         for (uint32_t t = 0; t < g.m.ntriangles; t++)
             nid0 += g.m.ibids[t] == 0;
@@ -295,26 +316,76 @@ TEST(sc3dmc_round_trip_grid)
             ASSERT_EQ_INT(d.ints[0].data[v], g.ia.data[vmap[v]]);
             ASSERT(d.normals[3 * v + 2] > 0.9f);
         }
-        /* Triangles: the input's, rotated; grouped by index-buffer id. */
-        want = malloc(12 * (size_t)d.ntriangles);
-        got = malloc(12 * (size_t)d.ntriangles);
+        /* Triangles: the input's, rotated; grouped by index-buffer id (the
+         * cells of the left half of the grid first). */
+        check_triangles(&d, vmap, g.m.triangles);
         for (uint32_t t = 0; t < d.ntriangles; t++) {
             uint32_t m3[3] = {vmap[d.triangles[3 * t]], vmap[d.triangles[3 * t + 1]],
                               vmap[d.triangles[3 * t + 2]]};
-            canon(m3, got + 3 * t);
-            canon(g.m.triangles + 3 * t, want + 3 * t);
-            /* grouped by id: the cells of the left half of the grid first */
             ASSERT_EQ_INT(cell_id(m3, 12), t >= nid0);
         }
-        qsort(want, d.ntriangles, 12, cmp_tri);
-        qsort(got, d.ntriangles, 12, cmp_tri);
-        ASSERT_MEM_EQ(want, got, 12 * (size_t)d.ntriangles);
         free(vmap);
-        free(want);
-        free(got);
         w3dc_sc3dmc_mesh_free(&d);
         free(s);
         grid_free(&g);
+    }
+}
+
+/* Random triangle soups (edges shared by up to many triangles, repeated
+ * triangles, several components): the decoder gathers each vertex's
+ * prediction candidates while it decodes the connectivity, the encoder
+ * searches the mesh for them (w3dc__candidates); any disagreement would
+ * decode other coordinates.  Vertex i sits at (i % 8, i / 8, 0), so the
+ * decoded coordinates name their input vertex. */
+TEST(sc3dmc_round_trip_soups)
+{
+    for (int round = 0; round < 24; round++) {
+        struct w3dc_sc3dmc_mesh m, d;
+        struct w3dc_sc3dmc_encode_params p = W3DC_SC3DMC_ENCODE_DEFAULTS;
+        struct w3dc_sc3dmc_error err;
+        unsigned char *s;
+        size_t size;
+        uint32_t nv = 3 + rnd() % 62, nt = 1 + rnd() % 150, *vmap;
+        memset(&m, 0, sizeof m);
+        m.ncoord = nv;
+        m.coords = calloc(3 * (size_t)nv, sizeof *m.coords);
+        m.triangles = malloc(12 * (size_t)nt);
+        for (uint32_t v = 0; v < nv; v++) {
+            m.coords[3 * v] = (float)(v % 8);
+            m.coords[3 * v + 1] = (float)(v / 8);
+        }
+        while (m.ntriangles < nt) {
+            uint32_t *t = m.triangles + 3 * (size_t)m.ntriangles;
+            if (m.ntriangles > 0 && rnd() % 2) {  /* on an edge already used */
+                memcpy(t, m.triangles + 3 * (size_t)(rnd() % m.ntriangles), 2 * sizeof *t);
+            } else {
+                t[0] = rnd() % nv;
+                t[1] = rnd() % nv;
+            }
+            t[2] = rnd() % nv;
+            if (t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+                m.ntriangles++;
+        }
+        p.coord_pred = round % 3 == 2 ? W3DC_SC3DMC_PRED_DIFFERENTIAL
+                                      : W3DC_SC3DMC_PRED_PARALLELOGRAM;
+        p.stream_type = round % 4 == 3 ? W3DC_SC3DMC_ASCII : W3DC_SC3DMC_BINARY;
+        ASSERT_EQ_INT(w3dc_sc3dmc_encode(&m, &p, &s, &size, NULL, &err), 0);
+        ASSERT_EQ_INT(w3dc_sc3dmc_decode(s, size, NULL, NULL, &d, &err), 0);
+        ASSERT_EQ_INT(d.ntriangles, m.ntriangles);
+        vmap = malloc(4 * (size_t)d.ncoord);
+        for (uint32_t v = 0; v < d.ncoord; v++) {
+            float x = d.coords[3 * v], y = d.coords[3 * v + 1];
+            vmap[v] = (uint32_t)(y + 0.5f) * 8 + (uint32_t)(x + 0.5f);
+            ASSERT(vmap[v] < nv);
+            ASSERT_NEAR(x, m.coords[3 * vmap[v]], 1e-3);
+            ASSERT_NEAR(y, m.coords[3 * vmap[v] + 1], 1e-3);
+        }
+        check_triangles(&d, vmap, m.triangles);
+        free(vmap);
+        w3dc_sc3dmc_mesh_free(&d);
+        free(s);
+        free(m.coords);
+        free(m.triangles);
     }
 }
 
