@@ -82,7 +82,8 @@ struct w3dc_sc3dmc_limits {
     /* Triangles around one vertex (the header's maxV2T).  Prediction visits
      * the neighbourhoods of neighbours, so decode work is bounded by
      * O(ntriangles x max_valence); a hostile stream cannot make it
-     * quadratic in the mesh size. */
+     * quadratic in the mesh size.  Whatever the limit, the decoder refuses
+     * a maxV2T of 2^24 - 1 or more (it counts triangles in 24 bits). */
     uint32_t max_valence;
 };
 /* Generous defaults for content served by w3dc (16M vertices, 32M

@@ -171,11 +171,10 @@ static int rec_error(struct rec *r, int code, const char *what)
                       (unsigned)r->focus, what);
 }
 
-/* Vertex r->next is made: its candidate record starts empty. */
+/* Vertex r->next is made: its record starts empty. */
 static uint32_t make_vertex(struct rec *r)
 {
-    if (r->c->cand)
-        memset(r->c->cand + 3 * (size_t)r->next, 0, 3 * sizeof *r->c->cand);
+    memset(r->c->cand + 3 * (size_t)r->next, 0, 3 * sizeof *r->c->cand);
     return r->next++;
 }
 
@@ -218,6 +217,16 @@ static int visited_vertex(struct rec *r, uint32_t k, uint32_t *w)
     return 0;
 }
 
+/* Triangle t (focus, mid, top) made, mid < top (struct w3dc__conn). */
+static inline void list_triangle(struct w3dc__conn *c, uint32_t t, uint32_t mid, uint32_t top)
+{
+    uint32_t *meta = &c->cand[3 * (size_t)top + 2];
+    c->mid_next[t] = c->mid_head[mid];
+    c->mid_head[mid] = t;
+    if (*meta >> W3DC__REC_TOP_SHIFT < W3DC__REC_TOP_MAX)
+        *meta += 1u << W3DC__REC_TOP_SHIFT;
+}
+
 /* The fan's k-th vertex is w: emits triangle (focus, prev, w) from k = 1. */
 static int fan_vertex(struct rec *r, uint32_t k, uint32_t *prev, uint32_t w)
 {
@@ -232,7 +241,7 @@ static int fan_vertex(struct rec *r, uint32_t k, uint32_t *prev, uint32_t w)
         tri[0] = r->focus;
         tri[1] = *prev;
         tri[2] = w;
-        w3dc__v2t_add(&r->c->v2t, t);
+        list_triangle(r->c, t, *prev < w ? *prev : w, *prev < w ? w : *prev);
     }
     *prev = w;
     return 0;
@@ -316,21 +325,21 @@ uint32_t w3dc__visited_list(uint32_t *vis, uint32_t *tmp, uint32_t n)
  * conquered triangles' spokes of the focus (y > f) start r->nspokes. */
 static int build_visited(struct rec *r, uint32_t *tmp, uint32_t *conquered)
 {
-    const struct w3dc__v2t *v2t = &r->c->v2t;
+    const struct w3dc__conn *c = r->c;
     uint32_t n = 0, f = r->focus;
-    *conquered = 0;
+    /* The conquered triangles were made by earlier foci: f is one of their
+     * two other vertices, the middle (listed) or the top one (counted). */
+    *conquered = c->cand[3 * (size_t)f + 2] >> W3DC__REC_TOP_SHIFT;
     r->nspokes = 0;
-    /* The conquered triangles were made by earlier foci: f is never their
-     * first vertex, so the corner lists hold them all. */
-    for (uint32_t c = v2t->head[f]; c != W3DC__NONE; c = v2t->next[c]) {
-        const uint32_t *t = r->c->tris + 3 * (size_t)(c >> 1);
-        uint32_t y = t[2 - (c & 1)];  /* the corner's other vertex */
-        if (++*conquered > r->c->maxv2t)
+    if (*conquered > c->maxv2t)
+        return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
+    for (uint32_t t = c->mid_head[f]; t != W3DC__NONE; t = c->mid_next[t]) {
+        const uint32_t *tri = c->tris + 3 * (size_t)t;
+        uint32_t y = tri[1] == f ? tri[2] : tri[1];  /* the top vertex */
+        if (++*conquered > c->maxv2t)
             return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
-        if (y > f) {
-            r->vis[n++] = y;  /* n <= maxV2T <= visited_cap */
-            r->c->spokes[r->nspokes++] = (struct w3dc__spoke){y, t[0], c >> 1, 0};
-        }
+        r->vis[n++] = y;  /* n <= maxV2T <= visited_cap */
+        c->spokes[r->nspokes++] = (struct w3dc__spoke){y, tri[0], t, 0};
     }
     r->nvis = w3dc__visited_list(r->vis, tmp, n);
     return 0;
@@ -388,11 +397,9 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
         if ((rc = syms_open(&order, in, base, err)) != 0)
             return rc;
     }
-    c->cand_mode = c->cand ? peek_coord_mode(in) : W3DC_SC3DMC_PRED_NONE;
+    c->cand_mode = peek_coord_mode(in);
     for (uint32_t v = 0; v < c->ncoord; v++)
-        c->v2t.head[v] = W3DC__NONE;
-    c->v2t.tris = c->tris;
-    c->v2t.ntri = c->ntri;
+        c->mid_head[v] = W3DC__NONE;
 
     for (r.focus = 0; r.focus < c->ncoord; r.focus++) {
         uint32_t conquered, before = r.ntri;
@@ -432,6 +439,15 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
         (rc = syms_close(&ind, err)))
         return rc;
     return 0;
+}
+
+void w3dc__conn_v2t(struct w3dc__conn *c)
+{
+    c->v2t = (struct w3dc__v2t){c->mid_head, c->mid_next, c->tris, c->ntri};
+    for (uint32_t v = 0; v < c->ncoord; v++)
+        c->v2t.head[v] = W3DC__NONE;
+    for (uint32_t t = 0; t < c->ntri; t++)
+        w3dc__v2t_add(&c->v2t, t);
 }
 
 int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *end,

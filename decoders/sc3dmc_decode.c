@@ -245,6 +245,8 @@ static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3d
              W3DC_SC3DMC_BAD_HEADER, "maxV2T", *maxv2t);
     hr_check(&h, *maxv2t <= lim->max_valence, W3DC_SC3DMC_OVER_LIMIT,
              "maxV2T (triangles around a vertex)", *maxv2t);
+    hr_check(&h, *maxv2t < W3DC__REC_TOP_MAX, W3DC_SC3DMC_OVER_LIMIT,
+             "maxV2T (the decoder counts up to 2^24 - 2)", *maxv2t);
     hr_check(&h, 3 * (uint64_t)info->ntriangles <= (uint64_t)info->ncoord * *maxv2t,
              W3DC_SC3DMC_BAD_HEADER, "more triangles than ncoord x maxV2T allows",
              info->ntriangles);
@@ -253,6 +255,15 @@ static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3d
     if (m)
         m->triangle_order_coded = info->triangle_order_coded;
     return 0;
+}
+
+/* Entries of the triangle lists (struct w3dc__conn): one per triangle,
+ * two if the full lists (arrays besides the coordinates) or the triangle
+ * order's scratch are needed. */
+static uint64_t list_entries(const struct w3dc_sc3dmc_info *info)
+{
+    int more = info->nnormal || info->nfloat || info->nint || info->triangle_order_coded;
+    return (more ? 2 : 1) * (uint64_t)info->ntriangles;
 }
 
 /* Output and scratch sizes of a decode. */
@@ -269,7 +280,7 @@ static int decode_sizes(struct w3dc_sc3dmc_info *info, uint32_t maxv2t)
     for (uint32_t a = 0; a < info->nint; a++)
         bad |= add_size(&out, 4 * n * info->ints[a].dim);
     bad |= add_size(&scratch, NMODELS * sizeof(struct w3dc__data_model)) |
-           add_size(&scratch, 4 * n) | add_size(&scratch, 8 * (uint64_t)info->ntriangles) |
+           add_size(&scratch, 4 * n) | add_size(&scratch, 4 * list_entries(info)) |
            add_size(&scratch, 2 * 4 * (2 * (uint64_t)maxv2t + 2)) |
            add_size(&scratch, (2 * (uint64_t)maxv2t + 2) * sizeof(struct w3dc__spoke));
     info->output_bytes = out;
@@ -585,8 +596,8 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     p = scratch;
     d.conn.models = (struct w3dc__data_model *)(void *)carve(
         &p, NMODELS * sizeof(struct w3dc__data_model));
-    d.conn.v2t.head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)n);
-    d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info.ntriangles);
+    d.conn.mid_head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)n);
+    d.conn.mid_next = (uint32_t *)(void *)carve(&p, 4 * list_entries(&info));
     d.conn.visited_cap = 2 * maxv2t + 2;
     d.conn.visited = (uint32_t *)(void *)carve(&p, 2 * 4 * (uint64_t)d.conn.visited_cap);
     d.conn.spokes = (struct w3dc__spoke *)(void *)carve(
@@ -612,6 +623,8 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         goto fail;
     mesh->coord_pred = arr.pred;
     mesh->coord_bytes = arr.bytes;
+    if (info.nnormal || info.nfloat || info.nint)
+        w3dc__conn_v2t(&d.conn);  /* the other arrays search the mesh */
     if (info.nnormal) {
         arr = (struct array){"normal", info.nnormal, 3, 3, (int32_t *)(void *)mesh->normals,
                              0, 1, 0, 0, 0};
@@ -657,7 +670,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         goto fail;
     }
     if (info.triangle_order_coded &&
-        (rc = w3dc__conn_order(&d.conn, d.base, d.end, d.conn.v2t.next, err)) != 0)
+        (rc = w3dc__conn_order(&d.conn, d.base, d.end, d.conn.mid_next, err)) != 0)
         goto fail;
     allocator->release(allocator->user, scratch);
     mesh->block = block;

@@ -245,8 +245,15 @@ struct w3dc__conn {
     uint32_t ncoord, ntri, maxv2t;
     int ascii, order_coded;
     uint32_t *tris;             /* 3 ntri, fan order */
-    struct w3dc__v2t v2t;
-    uint32_t *cand;             /* 3 ncoord: candidate records, or NULL */
+    /* While decoding, a triangle (f, a, b) is listed only for its middle
+     * vertex min(a, b) (mid_head, mid_next: ntri entries) and counted for
+     * its top vertex max(a, b) in that vertex's record: at a focus, the
+     * listed triangles give the visited list and the spokes (the others have
+     * no vertex above the focus), the count completes the conquered count.
+     * w3dc__conn_v2t rebuilds the full lists in the same memory. */
+    uint32_t *mid_head, *mid_next;
+    struct w3dc__v2t v2t;       /* head = mid_head, next (2 ntri) = mid_next */
+    uint32_t *cand;             /* 3 ncoord: the vertices' records */
     unsigned cand_mode;         /* set by w3dc__conn_decode: the coord array's */
     struct w3dc__spoke *spokes; /* 2 maxv2t + 2 */
     uint32_t *visited;          /* 2 visited_cap entries (list + scratch) */
@@ -261,6 +268,9 @@ struct w3dc__conn {
  * coordinates, §3), which it peeks at. */
 int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
                       struct w3dc_sc3dmc_error *err);
+/* The full vertex -> triangle lists of the decoded triangles (needs
+ * v2t.next of 2 ntri entries). */
+void w3dc__conn_v2t(struct w3dc__conn *c);
 /* Applies the triangle-order block (after the arrays); tmp: 2 ntri. */
 int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *end,
                      uint32_t *tmp, struct w3dc_sc3dmc_error *err);
@@ -303,12 +313,15 @@ unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t
  * give into the records of the vertices concerned, and the array decoder
  * reads a record instead of searching the mesh.  A record is 3 words (the
  * vertex's own coordinate slot, overwritten once read): 2 entries and their
- * count and kinds (w3dc__cand_record), zeroed when the vertex is made.
+ * count and kinds, zeroed when the vertex is made; the connectivity decoder
+ * keeps a count in the top bits (struct w3dc__conn).
  * Spokes: the n triangles around the spokes of focus f (any order); mode:
  * a prediction mode (PARALLELOGRAM, or neighbours only). */
 void w3dc__cand_spokes(uint32_t *records, const uint32_t *tris, uint32_t f,
                        const struct w3dc__spoke *spokes, uint32_t n, unsigned mode);
 #define W3DC__REC_COUNT 3u  /* record[2] bits: the candidate count */
+#define W3DC__REC_TOP_SHIFT 8u /* record[2] >> 8: triangles with the vertex on top */
+#define W3DC__REC_TOP_MAX 0xFFFFFFu /* counts saturate there: maxV2T is below */
 static inline unsigned w3dc__cand_record_count(const uint32_t record[3])
 {
     return record[2] & W3DC__REC_COUNT;
