@@ -4,52 +4,18 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/mman.h>
 #include <unistd.h>
 #include <zlib.h>
 
-/* Maps a new memory file of size bytes at b->data; -1 when that fails (no
- * descriptor left, say), and the caller mallocs instead. */
-static int map_file(struct w3dc_buf *b, size_t size)
-{
-    int fd = memfd_create("w3dc-buf", MFD_CLOEXEC);
-    if (fd < 0)
-        return -1;
-    void *p = MAP_FAILED;
-    if (ftruncate(fd, (off_t)size) == 0)
-        p = mmap(NULL, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-    if (p == MAP_FAILED) {
-        close(fd);
-        return -1;
-    }
-    b->data = p;
-    b->fd = fd;
-    b->mapped = size;
-    return 0;
-}
-
 struct w3dc_buf *w3dc_buf_new(size_t size)
 {
-    int small = size < W3DC_BUF_FILE_MIN;
     if (size > SIZE_MAX - sizeof(struct w3dc_buf))
         return NULL;
-    struct w3dc_buf *b = malloc(sizeof *b + (small ? size : 0));
+    struct w3dc_buf *b = malloc(sizeof *b + size);
     if (!b)
         return NULL;
     atomic_init(&b->refs, 1);
     b->size = size;
-    b->fd = -1;
-    b->mapped = 0;
-    b->data = (unsigned char *)(b + 1);
-    if (!small && map_file(b, size) != 0) {
-        struct w3dc_buf *heap = realloc(b, sizeof *b + size);
-        if (!heap) {
-            free(b);
-            return NULL;
-        }
-        b = heap;
-        b->data = (unsigned char *)(b + 1);
-    }
     return b;
 }
 
@@ -70,13 +36,8 @@ struct w3dc_buf *w3dc_buf_ref(struct w3dc_buf *b)
 
 void w3dc_buf_unref(struct w3dc_buf *b)
 {
-    if (!b || atomic_fetch_sub_explicit(&b->refs, 1, memory_order_acq_rel) != 1)
-        return;
-    if (b->fd >= 0) {
-        munmap(b->data, b->mapped);
-        close(b->fd);
-    }
-    free(b);
+    if (b && atomic_fetch_sub_explicit(&b->refs, 1, memory_order_acq_rel) == 1)
+        free(b);
 }
 
 struct w3dc_buf *w3dc_buf_gzip(const struct w3dc_buf *b)

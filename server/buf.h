@@ -13,16 +13,8 @@
 struct w3dc_buf {
     atomic_size_t refs;
     size_t size;
-    unsigned char *data;
-    /* A large buffer lives in a memory file (memfd_create), mapped at data:
-     * the loop sends it with sendfile from fd, as it sends a file, instead
-     * of copying it into the socket.  -1 for a small one (malloc). */
-    int fd;
-    size_t mapped;  /* the mapping's length: size may shrink after */
+    unsigned char data[];
 };
-
-/* From this size on, a buffer is a memory file. */
-#define W3DC_BUF_FILE_MIN (64 * 1024)
 
 /* A buffer of size bytes (contents undefined) with one reference, or NULL
  * when size overflows or memory is out. */

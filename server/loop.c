@@ -27,7 +27,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -290,7 +289,12 @@ static ssize_t no_body(void *cls, uint64_t pos, char *buf, size_t max)
 /* libmicrohttpd sends a file reply's headers (send) and body (sendfile)
  * in two calls and pushes each: two segments, two wake-ups of the client
  * and twice the loopback's receive work.  Corked, they leave as one (what
- * nginx's tcp_nopush does); the cork comes off when the reply is done. */
+ * nginx's tcp_nopush does); the cork comes off when the reply is done.
+ * A body longer than one of its sendfile calls (MHD_SENFILE_CHUNK_ in
+ * 0.9.75) libmicrohttpd corks itself, undoing ours after the headers
+ * (strace): corking those would only add two calls. */
+#define MHD_SENDFILE_CHUNK (128 * 1024)
+
 static void cork(struct connection *k)
 {
     int on = 1;
@@ -310,16 +314,6 @@ static void uncork(struct connection *k)
 static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
 {
     struct MHD_Response *resp;
-    /* A buffer in a memory file goes out as a file does, by sendfile from
-     * a descriptor of its own (which MHD closes): the kernel then does not
-     * copy it into the socket, as it does not for nginx's files. */
-    int fd = r->body == W3DC_BODY_BUF && r->buf->fd >= 0 ? fcntl(r->buf->fd, F_DUPFD_CLOEXEC, 0) : -1;
-    if (fd >= 0) {
-        w3dc_buf_unref(r->buf);
-        r->buf = NULL;
-        r->body = W3DC_BODY_FD;
-        r->fd = fd;
-    }
     switch (r->body) {
     case W3DC_BODY_BUF:
         resp = MHD_create_response_from_buffer_with_free_callback_cls(
@@ -346,7 +340,8 @@ static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
         resp = MHD_create_response_from_fd_at_offset64(r->length, r->fd, r->offset);
         if (resp) {
             r->fd = -1;  /* MHD closes it */
-            cork(connection_of(rq->conn));
+            if (r->length <= MHD_SENDFILE_CHUNK)
+                cork(connection_of(rq->conn));
         }
         break;
     default:
@@ -719,14 +714,6 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
     setenv("UV_THREADPOOL_SIZE", threads, 1);
     /* A client that goes away makes write/sendfile fail with EPIPE, not kill us. */
     signal(SIGPIPE, SIG_IGN);
-    /* Every connection and every large buffer (a memory file, buf.h) holds
-     * a descriptor: the soft limit (1024 under systemd) goes up to the hard
-     * one, as systemd advises for programs that do not use select(). */
-    struct rlimit files;
-    if (getrlimit(RLIMIT_NOFILE, &files) == 0 && files.rlim_cur < files.rlim_max) {
-        files.rlim_cur = files.rlim_max;
-        setrlimit(RLIMIT_NOFILE, &files);
-    }
     w3dc_log_set_level(cfg->log_level);
     if (w3dc_access_open(cfg->access_log) != 0)
         w3dc_log(W3DC_LOG_ERROR, "access_log %s: %s", cfg->access_log, strerror(errno));

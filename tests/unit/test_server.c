@@ -303,28 +303,6 @@ static struct w3dc_buf *filled(size_t n, int c)
     return b;
 }
 
-/* A large buffer is a memory file whose descriptor reads back its bytes
- * (the loop sends it with sendfile); a small one is plain memory. */
-TEST(server_large_buffers_are_memory_files)
-{
-    struct w3dc_buf *small = w3dc_buf_copy("abc", 3);
-    ASSERT(small);
-    ASSERT_EQ_INT(small->fd, -1);
-    ASSERT_MEM_EQ(small->data, "abc", 3);
-    w3dc_buf_unref(small);
-    struct w3dc_buf *big = w3dc_buf_new(W3DC_BUF_FILE_MIN + 1);
-    ASSERT(big);
-    ASSERT(big->fd >= 0);
-    for (size_t i = 0; i < big->size; i++)
-        big->data[i] = (unsigned char)(i * 7);
-    unsigned char back[16];
-    /* The last 9 bytes, and no more: the file has the buffer's size. */
-    ASSERT_EQ_INT(pread(big->fd, back, sizeof back, W3DC_BUF_FILE_MIN - 8), 9);
-    ASSERT_EQ_INT(back[0], (unsigned char)((W3DC_BUF_FILE_MIN - 8) * 7));
-    ASSERT_EQ_INT(back[8], (unsigned char)(W3DC_BUF_FILE_MIN * 7));
-    w3dc_buf_unref(big);
-}
-
 TEST(server_cache_is_an_lru_in_bytes)
 {
     struct w3dc_cache *c = w3dc_cache_new(250);
