@@ -96,8 +96,7 @@ if fetch_npm teapot && js_to_obj "$src/npm/teapot/package/teapot.js" "$src/obj/t
 fi
 if fetch_deb libirrlicht-doc; then
     media=$src/deb/root/usr/share/doc/libirrlicht-dev/media
-    [ -f "$media/ninja.b3d" ] || gzip -dkf "$media/ninja.b3d.gz"
-    pack ninja "$media/ninja.b3d"
+    pack ninja "$media/ninja.b3d.gz"  # as Debian ships it: w3dc pack inflates it
 fi
 if fetch_deb assimp-testmodels; then
     models=$src/deb/root/usr/share/assimp/models
@@ -133,6 +132,7 @@ spider         static/assimp_spider_obj/spider.obj
 milktruck      static/CesiumMilkTruck/CesiumMilkTruck.gltf
 flighthelmet   static/FlightHelmet/FlightHelmet.gltf
 bunny_69k      static/stanford_bunny/bun_zipper.ply
+dragon         static/stanford_dragon/dragon_vrip.ply.gz
 utah_teapot    static/utah_teapot/teapot.obj
 EOF
 fi

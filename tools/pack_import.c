@@ -29,6 +29,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <zlib.h>
 
 #define MAX_NODES (1u << 20)
@@ -365,12 +366,29 @@ static int material_texture(struct importer *im, unsigned index, int *texture)
     return *texture < 0 ? -1 : 0;
 }
 
+/* True for the material assimp makes up for a PLY file without one: an
+ * unnamed white diffuse, specular and ambient, meant to be multiplied by
+ * a scene's ambient light.  As a package material (ambientIntensity 1,
+ * specular 1) it would wash the model out. */
+static int ply_placeholder(const struct importer *im, const struct aiMaterial *mat)
+{
+    const char *in = im->opt->input;
+    size_t n = strlen(in);
+    struct aiString name;
+    int ply = (n >= 4 && strcasecmp(in + n - 4, ".ply") == 0) ||
+              (n >= 7 && strcasecmp(in + n - 7, ".ply.gz") == 0);
+    return ply && (aiGetMaterialString(mat, AI_MATKEY_NAME, &name) != aiReturn_SUCCESS || !name.length);
+}
+
 static int material_read(struct importer *im, unsigned index, struct w3dc_pack_material *out)
 {
     const struct aiMaterial *mat = im->ai->mMaterials[index];
     struct aiColor4D c;
     float f;
+    /* VRML97 §6.27's default material. */
     *out = (struct w3dc_pack_material){{0.8f, 0.8f, 0.8f}, {0}, {0}, 0.2f, 0.2f, 0, -1};
+    if (ply_placeholder(im, mat))
+        return material_texture(im, index, &out->texture);
     if (aiGetMaterialColor(mat, AI_MATKEY_COLOR_DIFFUSE, &c) == aiReturn_SUCCESS)
         out->diffuse[0] = clamp01(c.r), out->diffuse[1] = clamp01(c.g), out->diffuse[2] = clamp01(c.b);
     if (aiGetMaterialColor(mat, AI_MATKEY_COLOR_EMISSIVE, &c) == aiReturn_SUCCESS)

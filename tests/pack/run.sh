@@ -147,6 +147,15 @@ done
 
 fox=$content/Fox/glTF-Binary/Fox.glb
 
+# A PLY has no material: the package gets VRML97's default one (§6.27:
+# diffuse 0.8, ambientIntensity 0.2, no specular), not the white diffuse,
+# specular and ambient that assimp makes up for it.
+for rel in static/stanford_bunny/bun_zipper.ply static/stanford_dragon/dragon_vrip_res4.ply.gz; do
+    pkg=$tmp/pkg/$(model_id "$rel")/$(model_name "$rel").json
+    got=$(python3 -c 'import json,sys; m=json.load(open(sys.argv[1]))["object"]["shapes"][0]["materials"][0]; print(m["diffuse"], m["specular"], m["ambient"])' "$pkg" 2>&1)
+    t_check "material $rel: VRML97's default ($got)" test "$got" = "[0.8, 0.8, 0.8] [0, 0, 0] 0.2"
+done
+
 # ---- fidelity: skinned poses against the glTF source ----
 # `w3dc pose` decodes the package (SC3DMC, ANM, BBA) and skins it on the CPU;
 # reference.py skins the glTF itself.  Compared as point sets (the decoded
