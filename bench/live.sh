@@ -4,7 +4,9 @@
 # viewers of CesiumMan's clip replayed by `w3dc live --loop` at 30 frames/s.
 #
 #   latency = time a viewer has the frame's last byte - time the publisher
-#             sent its POST (both CLOCK_REALTIME, one machine); median, p99
+#             sent its POST (both CLOCK_REALTIME, one machine); median, p99;
+#             frames published before the viewers joined (the backlog a
+#             joiner gets at once, from the latest I-frame on) are left out
 #   cpu     = server user+system seconds over the run / seconds (the
 #             publisher's POSTs included), and that / viewers
 #
@@ -50,6 +52,7 @@ for _ in range(n):
     # raw bytes, de-chunked body, header size once known, frames seen
     state[s] = [b"", bytearray(), None, 0]
 log = open(out, "w")
+log.write("joined %.6f\n" % time.time())  # frames sent before: the join's backlog
 def body(st):
     raw = st[0]
     if st[2] is None and b"\r\n\r\n" in raw:
@@ -97,11 +100,15 @@ sent = {}  # clip index -> send times
 for line in open(sys.argv[2]):
     seq, ns = line.split()
     sent.setdefault(int(seq) % len(frames), []).append(int(ns) / 1e9)
-lat = []
+lat, joined = [], 0.0
 for line in open(sys.argv[3]):
     h, t = line.split(); t = float(t)
+    if h == "joined":
+        joined = t; continue
     times = [s for s in sent.get(index.get(int(h), -1), []) if s <= t]
-    if times: lat.append(t - max(times))
+    # A frame published before the viewers joined (the latest I-frame on,
+    # sent at once on joining) has no publish-to-viewer latency.
+    if times and max(times) >= joined: lat.append(t - max(times))
 lat.sort()
 if not lat: print("- -"); sys.exit()
 print("%.2f %.2f %d" % (lat[len(lat) // 2] * 1e3, lat[min(len(lat) - 1, int(len(lat) * 0.99))] * 1e3, len(lat)))
