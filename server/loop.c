@@ -59,7 +59,7 @@ struct server {
     struct connection *connections;  /* every open one, for the header deadline */
     uv_timer_t deadlines;            /* checks them once a second */
     unsigned idle_s;                 /* MHD's idle timeout, set at start */
-    size_t open, open_peak;          /* connections now, and most since the last trim */
+    int64_t open_peak;               /* most connections open since the last trim */
 };
 
 /* A client connection, from accept to close.  Its request line and headers
@@ -150,10 +150,11 @@ static void drive(struct server *s)
 
 static void trim_heap(struct server *s)
 {
-    if (s->open_peak - s->open < TRIM_AFTER_CLOSED)
+    int64_t open = w3dc_site_metrics(s->site)->connections;
+    if (s->open_peak - open < TRIM_AFTER_CLOSED)
         return;
     malloc_trim(0);
-    s->open_peak = s->open;
+    s->open_peak = open;
 }
 
 /* Once a second: shuts down the connections whose headers are late (MHD
@@ -230,26 +231,24 @@ struct stream_reader {
     uint64_t offset;
 };
 
+static void kick(void *arg);
+
 static void stream_reader_wake(void *arg)
 {
     struct stream_reader *sr = arg;
     MHD_resume_connection(sr->conn);
-    /* Woken from MHD_run too (a request that polls the stream): the run
-     * must come now, not at MHD's next timeout. */
-    sr->srv->rerun = 1;
-    uv_timer_start(&sr->srv->timer, on_timer, 0, 0);
+    kick(sr->srv);  /* woken from MHD_run too: a request that polls the stream */
 }
 
 static ssize_t stream_read(void *cls, uint64_t pos, char *buf, size_t max)
 {
     struct stream_reader *sr = cls;
-    size_t ready;
     int failed;
-    const struct w3dc_buf *body = w3dc_stream_body(sr->stream, &ready, &failed);
+    size_t ready = w3dc_stream_ready(sr->stream, &failed);
     uint64_t at = sr->offset + pos;
     if (at < ready) {
         size_t n = ready - at < max ? (size_t)(ready - at) : max;
-        memcpy(buf, body->data + at, n);
+        memcpy(buf, w3dc_stream_body(sr->stream)->data + at, n);
         return (ssize_t)n;
     }
     struct w3dc_waiter w = {stream_reader_wake, sr};
@@ -510,8 +509,8 @@ static void on_connection(void *cls, struct MHD_Connection *c, void **socket_ctx
     w3dc_site_metrics(s->site)->connections += code == MHD_CONNECTION_NOTIFY_STARTED ? 1 : -1;
     struct connection *k = *socket_ctx;
     if (code == MHD_CONNECTION_NOTIFY_STARTED) {
-        if (++s->open > s->open_peak)
-            s->open_peak = s->open;
+        if (w3dc_site_metrics(s->site)->connections > s->open_peak)
+            s->open_peak = w3dc_site_metrics(s->site)->connections;
         const union MHD_ConnectionInfo *info = MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
         if (!info || !(k = calloc(1, sizeof *k)))
             return;  /* out of memory: this one goes without a deadline */
@@ -528,7 +527,6 @@ static void on_connection(void *cls, struct MHD_Connection *c, void **socket_ctx
      * or descriptor limit, and puts it back only at the start of a run: one
      * must follow, or with no connection left nothing would wake MHD. */
     s->rerun = 1;
-    s->open--;
     if (k) {
         if (k->prev)
             k->prev->next = k->next;

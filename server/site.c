@@ -121,12 +121,19 @@ static void decoded_key(char *out, size_t size, const struct w3dc_object *obj,
     snprintf(out, size, "%016" PRIx64 "-%s", decoded_hash(obj, f), w3dc_repr_tag(f->kind));
 }
 
+/* The index of key's known size, or s->nsizes. */
+static size_t known_at(const struct w3dc_site *s, const char *key)
+{
+    size_t i = 0;
+    while (i < s->nsizes && strcmp(s->sizes[i].key, key) != 0)
+        i++;
+    return i;
+}
+
 static const struct known_size *known(const struct w3dc_site *s, const char *key)
 {
-    for (size_t i = 0; i < s->nsizes; i++)
-        if (strcmp(s->sizes[i].key, key) == 0)
-            return &s->sizes[i];
-    return NULL;
+    size_t i = known_at(s, key);
+    return i < s->nsizes ? &s->sizes[i] : NULL;
 }
 
 static const struct failure *failed(const struct w3dc_site *s, const char *key)
@@ -261,7 +268,8 @@ static void decode_work(void *arg)
 
 static void remember_size(struct w3dc_site *s, const char *key, uint64_t identity, uint64_t gzip)
 {
-    struct known_size *k = (struct known_size *)known(s, key);
+    size_t at = known_at(s, key);
+    struct known_size *k = at < s->nsizes ? &s->sizes[at] : NULL;
     if (!k) {
         struct known_size *grown = realloc(s->sizes, (s->nsizes + 1) * sizeof *grown);
         if (!grown)
@@ -281,12 +289,10 @@ static void remember_size(struct w3dc_site *s, const char *key, uint64_t identit
 static int decode_progress(void *arg)
 {
     struct outcome *o = arg;
-    size_t ready;
-    int failed;
     if (!o->stream || !w3dc_stream_poll(o->stream))
         return 0;
     if (!known(o->site, o->key))
-        remember_size(o->site, o->key, w3dc_stream_body(o->stream, &ready, &failed)->size, 0);
+        remember_size(o->site, o->key, w3dc_stream_body(o->stream)->size, 0);
     return 1;
 }
 
@@ -859,9 +865,7 @@ static int serve_decoded(struct ctx *c, const struct w3dc_object *o, const struc
     int status = decoded_form(s, o, f, c->state, c->r, c->waiter, &form);
     if (status != 0)
         return status;
-    size_t ready;
-    int failed;
-    struct w3dc_buf *whole = form.stream ? w3dc_stream_body(form.stream, &ready, &failed) : form.identity;
+    struct w3dc_buf *whole = form.stream ? w3dc_stream_body(form.stream) : form.identity;
     struct w3dc_entity e = {.type = w3dc_repr_type(f->kind),
                             .cache_control = s->cfg.cache_control.decoded,
                             .mtime = f->mtime,

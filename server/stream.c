@@ -76,11 +76,15 @@ void w3dc_stream_end(struct w3dc_stream *st, int failed)
     w3dc_waiters_wake(&st->readers);
 }
 
-struct w3dc_buf *w3dc_stream_body(const struct w3dc_stream *st, size_t *ready, int *failed)
+struct w3dc_buf *w3dc_stream_body(const struct w3dc_stream *st)
 {
-    *ready = st->ready;
-    *failed = st->failed;
     return st->body;
+}
+
+size_t w3dc_stream_ready(const struct w3dc_stream *st, int *failed)
+{
+    *failed = st->failed;
+    return st->ready;
 }
 
 int w3dc_stream_wait(struct w3dc_stream *st, const struct w3dc_waiter *w)

@@ -39,9 +39,11 @@ int w3dc_stream_poll(struct w3dc_stream *st);
  * Wakes the readers. */
 void w3dc_stream_end(struct w3dc_stream *st, int failed);
 
-/* Loop thread: what a reader may send.  The body (NULL before start) and
- * how much of it is final; *failed when it will not get more. */
-struct w3dc_buf *w3dc_stream_body(const struct w3dc_stream *st, size_t *ready, int *failed);
+/* Loop thread: the body (NULL before start; its size is final). */
+struct w3dc_buf *w3dc_stream_body(const struct w3dc_stream *st);
+/* Loop thread: how much of the body a reader may send; *failed when it
+ * will not get more. */
+size_t w3dc_stream_ready(const struct w3dc_stream *st, int *failed);
 /* Loop thread: wakes w once, at the next progress or at the end (only
  * for a reader that has sent all that is ready of a stream that has not
  * failed).  -1 when memory is out. */

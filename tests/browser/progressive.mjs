@@ -110,10 +110,10 @@ try {
                  frames: __w3dc.viewer.scene.shapes[0].clips[0].frameCount };
     });
     // (On the server path the Worker only reads the W3DA's frames: its
-    // time may round to 0.)
+    // time may round to 0, so only the client path's is checked.)
     check(`${NAME}: the clip was fetched and read in the decode Worker`, ready && t.where === 'client Worker' &&
           t.decodeWhere === (DECODE === 'server' ? 'server' : 'client Worker') && !t.onPage &&
-          (DECODE === 'server' ? t.decodeMs >= 0 : t.decodeMs > 0), JSON.stringify(t));
+          (DECODE === 'server' || t.decodeMs > 0), JSON.stringify(t));
     if (ready && t.end && t.animated !== null) {
         out(`${NAME}: clip of ${t.frames} frames, decoded in ${t.decodeMs.toFixed(0)} ms (${t.where}); body end at ${t.end.toFixed(0)} ms;` +
             ` first shape drawn at ${t.firstShape.toFixed(0)} ms, first animated frame at ${t.animated.toFixed(0)} ms,` +

@@ -469,29 +469,26 @@ TEST(server_stream_readers_see_only_what_is_final)
 {
     struct w3dc_stream *st = w3dc_stream_new();
     ASSERT(st);
-    size_t ready;
     int failed, a = 0, b = 0;
     struct w3dc_waiter wa = {count_wake, &a}, wb = {count_wake, &b};
     ASSERT_EQ_INT(w3dc_stream_poll(st), 0);  /* not started: nothing to send */
-    ASSERT(w3dc_stream_body(st, &ready, &failed) == NULL);
+    ASSERT(w3dc_stream_body(st) == NULL);
     struct w3dc_buf *buf = w3dc_buf_new(100);
     ASSERT(buf);
     memset(buf->data, 7, buf->size);
     w3dc_stream_start(st, buf, 10);
     ASSERT_EQ_INT(w3dc_stream_wait(st, &wa), 0);
     ASSERT_EQ_INT(w3dc_stream_poll(st), 1);
-    ASSERT(w3dc_stream_body(st, &ready, &failed) == buf);
-    ASSERT_EQ_INT(ready, 10);
+    ASSERT(w3dc_stream_body(st) == buf);
+    ASSERT_EQ_INT(w3dc_stream_ready(st, &failed), 10);
     ASSERT_EQ_INT(a, 1);
     w3dc_stream_fill(st, 50);
     ASSERT_EQ_INT(w3dc_stream_wait(st, &wa), 0);
     ASSERT_EQ_INT(w3dc_stream_wait(st, &wb), 0);
-    w3dc_stream_body(st, &ready, &failed);
-    ASSERT_EQ_INT(ready, 10);  /* the loop sees progress only when it polls */
+    ASSERT_EQ_INT(w3dc_stream_ready(st, &failed), 10);  /* the loop sees progress only when it polls */
     ASSERT_EQ_INT(a, 1);
     w3dc_stream_poll(st);
-    w3dc_stream_body(st, &ready, &failed);
-    ASSERT_EQ_INT(ready, 50);
+    ASSERT_EQ_INT(w3dc_stream_ready(st, &failed), 50);
     ASSERT_EQ_INT(a, 2);
     ASSERT_EQ_INT(b, 1);
     ASSERT_EQ_INT(w3dc_stream_wait(st, &wa), 0);
@@ -499,8 +496,8 @@ TEST(server_stream_readers_see_only_what_is_final)
     ASSERT_EQ_INT(w3dc_stream_wait(st, &wb), 0);
     w3dc_stream_fill(st, 100);
     w3dc_stream_end(st, 0);
-    ASSERT(w3dc_stream_body(st, &ready, &failed) == buf);
-    ASSERT_EQ_INT(ready, 100);
+    ASSERT(w3dc_stream_body(st) == buf);
+    ASSERT_EQ_INT(w3dc_stream_ready(st, &failed), 100);
     ASSERT_EQ_INT(failed, 0);
     ASSERT_EQ_INT(a, 2);
     ASSERT_EQ_INT(b, 2);
@@ -513,8 +510,7 @@ TEST(server_stream_readers_see_only_what_is_final)
     ASSERT(part);
     w3dc_stream_start(st, part, 32);
     w3dc_stream_end(st, 0);
-    w3dc_stream_body(st, &ready, &failed);
-    ASSERT_EQ_INT(ready, 32);
+    ASSERT_EQ_INT(w3dc_stream_ready(st, &failed), 32);
     ASSERT_EQ_INT(failed, 1);
     w3dc_stream_unref(st);
 }
