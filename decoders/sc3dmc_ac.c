@@ -13,6 +13,9 @@
 #define BM_MAX (1u << BM_SHIFT)
 #define DM_SHIFT W3DC__DM_SHIFT
 #define DM_MAX (1u << DM_SHIFT)
+/* Lookup entries per symbol: enough that a slot rarely holds a symbol
+ * boundary, so the search after the lookup rarely runs. */
+#define TABLE_PER_SYMBOL 4u
 
 /* ---- models ------------------------------------------------------------- */
 
@@ -82,11 +85,11 @@ void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym)
     m->nsym = nsym;
     m->table_size = 0;
     m->table_shift = 0;
-    if (nsym > 16) {
+    if (nsym > 2) {
         /* The lookup accelerates decoding only; it does not change the
          * symbols (any exact search finds the same one, §5.1). */
         uint32_t bits = 3;
-        while (nsym > (1u << (bits + 2)))
+        while (bits < W3DC__DM_TABLE_BITS && (1u << bits) < TABLE_PER_SYMBOL * nsym)
             bits++;
         m->table_size = 1u << bits;
         m->table_shift = DM_SHIFT - bits;
@@ -111,12 +114,12 @@ void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *
         d->value = (d->value << 8) | w3dc__ac_next_byte(d);
 }
 
-void w3dc__ac_dec_renorm(struct w3dc__ac_dec *d)
+void w3dc__ac_dec_renorm_tail(struct w3dc__ac_dec *d)
 {
-    do {
+    while (d->length < AC_MIN_LEN) {
         d->value = (d->value << 8) | w3dc__ac_next_byte(d);
         d->length <<= 8;
-    } while (d->length < AC_MIN_LEN);
+    }
 }
 
 int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,

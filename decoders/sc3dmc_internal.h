@@ -25,7 +25,8 @@
 #define W3DC__BM_SHIFT 13u
 #define W3DC__DM_SHIFT 15u
 #define W3DC__DM_MAX_SYMBOLS 2048u   /* FastAC limit, §5.1 */
-#define W3DC__DM_TABLE_MAX 514u      /* 2^9 + 2 lookup entries for 2048 symbols */
+#define W3DC__DM_TABLE_BITS 10u      /* at most 2^10 lookup entries */
+#define W3DC__DM_TABLE_MAX ((1u << W3DC__DM_TABLE_BITS) + 2)
 
 struct w3dc__bit_model {
     uint32_t c0, n, p0, cycle, left;
@@ -49,7 +50,8 @@ struct w3dc__ac_dec {
 };
 
 void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end);
-void w3dc__ac_dec_renorm(struct w3dc__ac_dec *d);
+/* Renormalisation within 4 bytes of the end (bytes past it read as 0). */
+void w3dc__ac_dec_renorm_tail(struct w3dc__ac_dec *d);
 void w3dc__bit_model_update(struct w3dc__bit_model *m);
 void w3dc__data_model_update(struct w3dc__data_model *m);
 
@@ -61,6 +63,22 @@ int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
 static inline uint32_t w3dc__ac_next_byte(struct w3dc__ac_dec *d)
 {
     return d->p < d->end ? *d->p++ : 0;
+}
+
+/* Shifts in the bytes that bring length back to 2^24 or more (FastAC's
+ * renormalisation loop, §5.1) without a data-dependent branch: the number
+ * of bytes, 0 to 3, is the leading zero bytes of length, which is never 0. */
+static inline void w3dc__ac_dec_renorm(struct w3dc__ac_dec *d)
+{
+    uint32_t k = (uint32_t)__builtin_clz(d->length | 1) >> 3, word;
+    if (d->end - d->p < 4) {
+        w3dc__ac_dec_renorm_tail(d);
+        return;
+    }
+    word = (uint32_t)d->p[0] << 24 | (uint32_t)d->p[1] << 16 | (uint32_t)d->p[2] << 8 | d->p[3];
+    d->value = (uint32_t)(((uint64_t)d->value << 32 | word) >> (32 - 8 * k));
+    d->length <<= 8 * k;
+    d->p += k;
 }
 
 static inline void w3dc__data_model_count(struct w3dc__data_model *m, uint32_t s)
@@ -80,8 +98,7 @@ static inline unsigned w3dc__ac_dec_bit_p0(struct w3dc__ac_dec *d, uint32_t p0)
     } else {
         d->length = x;
     }
-    if (d->length < W3DC__AC_MIN_LEN)
-        w3dc__ac_dec_renorm(d);
+    w3dc__ac_dec_renorm(d);
     return bit;
 }
 
@@ -134,8 +151,7 @@ static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__
     y = s == m->nsym - 1 ? d->length : m->dist[s + 1] * L;
     d->value -= x;
     d->length = y - x;
-    if (d->length < W3DC__AC_MIN_LEN)
-        w3dc__ac_dec_renorm(d);
+    w3dc__ac_dec_renorm(d);
     w3dc__data_model_count(m, s);
     return s;
 }
@@ -208,7 +224,7 @@ static inline uint32_t w3dc__zz(int64_t v)
 
 static inline int64_t w3dc__unzz(uint64_t u)
 {
-    return (u & 1) ? -(int64_t)((u + 1) >> 1) : (int64_t)(u >> 1);
+    return (int64_t)(u >> 1) ^ -(int64_t)(u & 1);  /* odd u: -(u + 1) / 2 */
 }
 
 /* ---- connectivity (SC3DMC.md §6) ---------------------------------------- */
