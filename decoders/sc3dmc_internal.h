@@ -92,12 +92,9 @@ static inline unsigned w3dc__ac_dec_bit_p0(struct w3dc__ac_dec *d, uint32_t p0)
 {
     uint32_t x = p0 * (d->length >> W3DC__BM_SHIFT);
     unsigned bit = d->value >= x;
-    if (bit) {
-        d->value -= x;
-        d->length -= x;
-    } else {
-        d->length = x;
-    }
+    uint32_t ones = 0u - bit;  /* masks instead of a branch on the bit */
+    d->value -= x & ones;
+    d->length = ((d->length - x) & ones) | (x & ~ones);
     w3dc__ac_dec_renorm(d);
     return bit;
 }
