@@ -154,6 +154,22 @@ static void syms_setup(struct syms *s, const char *name, enum sym_kind kind, uin
     s->dm = dm;
 }
 
+/* The triangle lists of the front (struct w3dc__conn): list heads in a
+ * ring indexed by vertex, list entries in a pool with a free list; both
+ * double when full, within the caller's memory limit. */
+struct entry {
+    uint32_t t, next;
+};
+
+struct front {
+    uint32_t *head;        /* list of vertex v at head[v & head_mask] */
+    uint32_t head_mask;
+    struct entry *entry;
+    uint32_t nentries;
+    uint32_t free;         /* first unused entry, chained by next */
+    size_t held;           /* bytes allocated */
+};
+
 /* Reconstruction state of §6.2. */
 struct rec {
     struct w3dc__conn *c;
@@ -161,6 +177,7 @@ struct rec {
     uint32_t focus, next, ntri;
     uint32_t *vis, nvis;   /* the visited list */
     uint32_t nspokes;      /* of c->spokes */
+    struct front front;
     struct w3dc_sc3dmc_error *err;
     size_t offset;
 };
@@ -171,20 +188,114 @@ static int rec_error(struct rec *r, int code, const char *what)
                       (unsigned)r->focus, what);
 }
 
-/* Vertex r->next is made: its record starts empty. */
-static uint32_t make_vertex(struct rec *r)
+/* A front array of `bytes` more, or an error when over the limit or out
+ * of memory. */
+static int front_alloc(struct rec *r, size_t bytes, void **p)
 {
+    const struct w3dc_sc3dmc_allocator *a = r->c->alloc;
+    if (bytes > r->c->front_limit - r->front.held)
+        return rec_error(r, W3DC_SC3DMC_OVER_LIMIT, "the front's lists need more memory");
+    if (!(*p = a->alloc(a->user, bytes)))
+        return rec_error(r, W3DC_SC3DMC_NO_MEMORY, "the front's lists");
+    r->front.held += bytes;
+    return 0;
+}
+
+static void front_release(struct rec *r, void *p, size_t bytes)
+{
+    if (p) {
+        r->c->alloc->release(r->c->alloc->user, p);
+        r->front.held -= bytes;
+    }
+}
+
+/* Entries first .. count - 1 are added to the free list. */
+static void front_chain_free(struct front *f, uint32_t first, uint32_t count)
+{
+    for (uint32_t i = first; i < count; i++)
+        f->entry[i].next = i + 1 < count ? i + 1 : f->free;
+    if (first < count)
+        f->free = first;
+}
+
+static int front_init(struct rec *r)
+{
+    struct front *f = &r->front;
+    int rc;
+    memset(f, 0, sizeof *f);
+    f->free = W3DC__NONE;
+    if ((rc = front_alloc(r, W3DC__FRONT_HEADS * sizeof *f->head, (void **)&f->head)) != 0 ||
+        (rc = front_alloc(r, W3DC__FRONT_ENTRIES * sizeof *f->entry, (void **)&f->entry)) != 0)
+        return rc;
+    f->head_mask = W3DC__FRONT_HEADS - 1;
+    f->nentries = W3DC__FRONT_ENTRIES;
+    front_chain_free(f, 0, f->nentries);
+    return 0;
+}
+
+static void front_free(struct rec *r)
+{
+    front_release(r, r->front.head, ((size_t)r->front.head_mask + 1) * sizeof *r->front.head);
+    front_release(r, r->front.entry, (size_t)r->front.nentries * sizeof *r->front.entry);
+}
+
+/* Room in the ring for one vertex more than the focus .. r->next - 1. */
+static int front_heads(struct rec *r)
+{
+    struct front *f = &r->front;
+    uint32_t size = f->head_mask + 1, *head;
+    int rc;
+    if (r->next - r->focus < size)
+        return 0;
+    if ((rc = front_alloc(r, 2 * (size_t)size * sizeof *head, (void **)&head)) != 0)
+        return rc;
+    for (uint32_t v = r->focus; v != r->next; v++)
+        head[v & (2 * size - 1)] = f->head[v & f->head_mask];
+    front_release(r, f->head, (size_t)size * sizeof *head);
+    f->head = head;
+    f->head_mask = 2 * size - 1;
+    return 0;
+}
+
+/* A free list entry (r->front.free is one afterwards). */
+static int front_entries(struct rec *r)
+{
+    struct front *f = &r->front;
+    struct entry *entry;
+    int rc;
+    if (f->free != W3DC__NONE)
+        return 0;
+    if ((rc = front_alloc(r, 2 * (size_t)f->nentries * sizeof *entry, (void **)&entry)) != 0)
+        return rc;
+    memcpy(entry, f->entry, (size_t)f->nentries * sizeof *entry);
+    front_release(r, f->entry, (size_t)f->nentries * sizeof *entry);
+    f->entry = entry;
+    front_chain_free(f, f->nentries, 2 * f->nentries);
+    f->nentries *= 2;
+    return 0;
+}
+
+/* Vertex r->next is made: its record and its list start empty. */
+static int make_vertex(struct rec *r, uint32_t *w)
+{
+    int rc = front_heads(r);
+    if (rc)
+        return rc;
     memset(r->c->cand + 3 * (size_t)r->next, 0, 3 * sizeof *r->c->cand);
-    return r->next++;
+    r->front.head[r->next & r->front.head_mask] = W3DC__NONE;
+    *w = r->next++;
+    return 0;
 }
 
 static int new_vertex(struct rec *r, uint32_t *w)
 {
+    int rc;
     if (r->next == r->c->ncoord)
         return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more vertices than ncoord");
     if (r->nvis == r->c->visited_cap)
         return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "visited list over maxV2T");
-    *w = make_vertex(r);
+    if ((rc = make_vertex(r, w)) != 0)
+        return rc;
     r->vis[r->nvis++] = *w;
     return 0;
 }
@@ -218,13 +329,21 @@ static int visited_vertex(struct rec *r, uint32_t k, uint32_t *w)
 }
 
 /* Triangle t (focus, mid, top) made, mid < top (struct w3dc__conn). */
-static inline void list_triangle(struct w3dc__conn *c, uint32_t t, uint32_t mid, uint32_t top)
+static inline int list_triangle(struct rec *r, uint32_t t, uint32_t mid, uint32_t top)
 {
-    uint32_t *meta = &c->cand[3 * (size_t)top + 2];
-    c->mid_next[t] = c->mid_head[mid];
-    c->mid_head[mid] = t;
+    struct front *f = &r->front;
+    uint32_t *meta = &r->c->cand[3 * (size_t)top + 2], *head, e;
+    int rc = front_entries(r);
+    if (rc)
+        return rc;
+    head = &f->head[mid & f->head_mask];
+    e = f->free;
+    f->free = f->entry[e].next;
+    f->entry[e] = (struct entry){t, *head};
+    *head = e;
     if (*meta >> W3DC__REC_TOP_SHIFT < W3DC__REC_TOP_MAX)
         *meta += 1u << W3DC__REC_TOP_SHIFT;
+    return 0;
 }
 
 /* The fan's k-th vertex is w: emits triangle (focus, prev, w) from k = 1. */
@@ -241,7 +360,8 @@ static int fan_vertex(struct rec *r, uint32_t k, uint32_t *prev, uint32_t w)
         tri[0] = r->focus;
         tri[1] = *prev;
         tri[2] = w;
-        list_triangle(r->c, t, *prev < w ? *prev : w, *prev < w ? w : *prev);
+        *prev = w;
+        return list_triangle(r, t, tri[1] < w ? tri[1] : w, tri[1] < w ? w : tri[1]);
     }
     *prev = w;
     return 0;
@@ -326,20 +446,26 @@ uint32_t w3dc__visited_list(uint32_t *vis, uint32_t *tmp, uint32_t n)
 static int build_visited(struct rec *r, uint32_t *tmp, uint32_t *conquered)
 {
     const struct w3dc__conn *c = r->c;
-    uint32_t n = 0, f = r->focus;
+    struct front *fr = &r->front;
+    uint32_t n = 0, f = r->focus, *head = &fr->head[f & fr->head_mask], last = W3DC__NONE;
     /* The conquered triangles were made by earlier foci: f is one of their
      * two other vertices, the middle (listed) or the top one (counted). */
     *conquered = c->cand[3 * (size_t)f + 2] >> W3DC__REC_TOP_SHIFT;
     r->nspokes = 0;
     if (*conquered > c->maxv2t)
         return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
-    for (uint32_t t = c->mid_head[f]; t != W3DC__NONE; t = c->mid_next[t]) {
+    for (uint32_t e = *head; e != W3DC__NONE; last = e, e = fr->entry[e].next) {
+        uint32_t t = fr->entry[e].t;
         const uint32_t *tri = c->tris + 3 * (size_t)t;
         uint32_t y = tri[1] == f ? tri[2] : tri[1];  /* the top vertex */
         if (++*conquered > c->maxv2t)
             return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
         r->vis[n++] = y;  /* n <= maxV2T <= visited_cap */
         c->spokes[r->nspokes++] = (struct w3dc__spoke){y, tri[0], t, 0};
+    }
+    if (last != W3DC__NONE) {  /* f's list is done with */
+        fr->entry[last].next = fr->free;
+        fr->free = *head;
     }
     r->nvis = w3dc__visited_list(r->vis, tmp, n);
     return 0;
@@ -371,12 +497,49 @@ static unsigned peek_coord_mode(const struct w3dc__in *in)
            : (mask & 7) ? W3DC_SC3DMC_PRED_DIFFERENTIAL : W3DC_SC3DMC_PRED_NONE;
 }
 
+/* The reconstruction loop of §6.2 over the opened blocks. */
+static int reconstruct(struct rec *r, struct syms *numfans, struct syms *degrees,
+                       struct syms *configs)
+{
+    struct w3dc__conn *c = r->c;
+    uint32_t *valence = c->visited + c->visited_cap, w;
+    int rc;
+    for (r->focus = 0; r->focus < c->ncoord; r->focus++) {
+        uint32_t conquered, before = r->ntri;
+        int64_t nf;
+        if (r->focus == r->next && (rc = make_vertex(r, &w)) != 0)
+            return rc;
+        if ((rc = build_visited(r, valence, &conquered)) != 0 ||
+            (rc = syms_next(numfans, SYM_ESCAPE, &nf, r->err)) != 0)
+            return rc;
+        if (nf < 0 || nf > (int64_t)c->ntri)
+            return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan count");
+        for (int64_t k = 0; k < nf; k++) {
+            int64_t deg, config;
+            if ((rc = syms_next(degrees, SYM_ESCAPE, &deg, r->err)) != 0 ||
+                (rc = syms_next(configs, SYM_PLAIN, &config, r->err)) != 0)
+                return rc;
+            deg += 2 - (int64_t)conquered;
+            if (config < 0 || config > 9)
+                return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan configuration");
+            if (deg < 2 || deg > (int64_t)c->ntri + 1)
+                return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan degree");
+            if ((rc = decode_fan(r, (uint32_t)deg, (uint32_t)config)) != 0)
+                return rc;
+            if (conquered + (r->ntri - before) > c->maxv2t)
+                return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
+        }
+        if (c->cand_mode != W3DC_SC3DMC_PRED_NONE)
+            gather_candidates(r, before);
+    }
+    return 0;
+}
+
 int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
                       struct w3dc_sc3dmc_error *err)
 {
     struct syms numfans, degrees, configs, ops, ind;
-    struct rec r = {c, &ops, &ind, 0, 0, 0, c->visited, 0, 0, err, (size_t)(in->p - base)};
-    uint32_t *valence = c->visited + c->visited_cap;
+    struct rec r = {c, &ops, &ind, 0, 0, 0, c->visited, 0, 0, {0}, err, (size_t)(in->p - base)};
     int rc;
 
     syms_setup(&numfans, "numTFANs", SYM_ESCAPE, M_NUMFANS, &c->models[0]);
@@ -398,37 +561,11 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
             return rc;
     }
     c->cand_mode = peek_coord_mode(in);
-    for (uint32_t v = 0; v < c->ncoord; v++)
-        c->mid_head[v] = W3DC__NONE;
-
-    for (r.focus = 0; r.focus < c->ncoord; r.focus++) {
-        uint32_t conquered, before = r.ntri;
-        int64_t nf;
-        if (r.focus == r.next)
-            make_vertex(&r);
-        if ((rc = build_visited(&r, valence, &conquered)) != 0 ||
-            (rc = syms_next(&numfans, SYM_ESCAPE, &nf, err)) != 0)
-            return rc;
-        if (nf < 0 || nf > (int64_t)c->ntri)
-            return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan count");
-        for (int64_t k = 0; k < nf; k++) {
-            int64_t deg, config;
-            if ((rc = syms_next(&degrees, SYM_ESCAPE, &deg, err)) != 0 ||
-                (rc = syms_next(&configs, SYM_PLAIN, &config, err)) != 0)
-                return rc;
-            deg += 2 - (int64_t)conquered;
-            if (config < 0 || config > 9)
-                return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan configuration");
-            if (deg < 2 || deg > (int64_t)c->ntri + 1)
-                return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan degree");
-            if ((rc = decode_fan(&r, (uint32_t)deg, (uint32_t)config)) != 0)
-                return rc;
-            if (conquered + (r.ntri - before) > c->maxv2t)
-                return rec_error(&r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
-        }
-        if (c->cand_mode != W3DC_SC3DMC_PRED_NONE)
-            gather_candidates(&r, before);
-    }
+    if ((rc = front_init(&r)) == 0)
+        rc = reconstruct(&r, &numfans, &degrees, &configs);
+    front_free(&r);
+    if (rc)
+        return rc;
     if (r.ntri != c->ntri || r.next != c->ncoord)
         return w3dc__fail(err, W3DC_SC3DMC_BAD_CONNECTIVITY, r.offset, 0,
                           "connectivity builds %u vertices and %u triangles, header says %u and %u",
@@ -443,7 +580,8 @@ int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *
 
 void w3dc__conn_v2t(struct w3dc__conn *c)
 {
-    c->v2t = (struct w3dc__v2t){c->mid_head, c->mid_next, c->tris, c->ntri};
+    c->v2t.tris = c->tris;
+    c->v2t.ntri = c->ntri;
     for (uint32_t v = 0; v < c->ncoord; v++)
         c->v2t.head[v] = W3DC__NONE;
     for (uint32_t t = 0; t < c->ntri; t++)

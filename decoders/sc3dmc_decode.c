@@ -257,13 +257,11 @@ static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3d
     return 0;
 }
 
-/* Entries of the triangle lists (struct w3dc__conn): one per triangle,
- * two if the full lists (arrays besides the coordinates) or the triangle
- * order's scratch are needed. */
-static uint64_t list_entries(const struct w3dc_sc3dmc_info *info)
+/* Whether the full vertex -> triangle lists are needed: by the arrays
+ * besides the coordinates, or as the triangle order's scratch. */
+static int needs_v2t(const struct w3dc_sc3dmc_info *info)
 {
-    int more = info->nnormal || info->nfloat || info->nint || info->triangle_order_coded;
-    return (more ? 2 : 1) * (uint64_t)info->ntriangles;
+    return info->nnormal || info->nfloat || info->nint || info->triangle_order_coded;
 }
 
 /* Output and scratch sizes of a decode. */
@@ -280,7 +278,8 @@ static int decode_sizes(struct w3dc_sc3dmc_info *info, uint32_t maxv2t)
     for (uint32_t a = 0; a < info->nint; a++)
         bad |= add_size(&out, 4 * n * info->ints[a].dim);
     bad |= add_size(&scratch, NMODELS * sizeof(struct w3dc__data_model)) |
-           add_size(&scratch, 4 * n) | add_size(&scratch, 4 * list_entries(info)) |
+           add_size(&scratch, needs_v2t(info) ? 4 * (n + 2 * (uint64_t)info->ntriangles) : 0) |
+           add_size(&scratch, W3DC__FRONT_BYTES) |
            add_size(&scratch, 2 * 4 * (2 * (uint64_t)maxv2t + 2)) |
            add_size(&scratch, (2 * (uint64_t)maxv2t + 2) * sizeof(struct w3dc__spoke));
     info->output_bytes = out;
@@ -564,7 +563,8 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         return rc;
     n = info.ncoord;
     block = allocator->alloc(allocator->user, info.output_bytes);
-    scratch = allocator->alloc(allocator->user, info.scratch_bytes);
+    /* The front's lists come apart: they grow. */
+    scratch = allocator->alloc(allocator->user, info.scratch_bytes - W3DC__FRONT_BYTES);
     if (!block || !scratch) {
         rc = w3dc__fail(err, W3DC_SC3DMC_NO_MEMORY, 0, 0, "%zu + %zu bytes",
                         info.output_bytes, info.scratch_bytes);
@@ -596,8 +596,13 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     p = scratch;
     d.conn.models = (struct w3dc__data_model *)(void *)carve(
         &p, NMODELS * sizeof(struct w3dc__data_model));
-    d.conn.mid_head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)n);
-    d.conn.mid_next = (uint32_t *)(void *)carve(&p, 4 * list_entries(&info));
+    if (needs_v2t(&info)) {
+        d.conn.v2t.head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)n);
+        d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info.ntriangles);
+    }
+    d.conn.alloc = allocator;
+    d.conn.front_limit = limits->max_bytes - info.output_bytes - info.scratch_bytes +
+                         W3DC__FRONT_BYTES;
     d.conn.visited_cap = 2 * maxv2t + 2;
     d.conn.visited = (uint32_t *)(void *)carve(&p, 2 * 4 * (uint64_t)d.conn.visited_cap);
     d.conn.spokes = (struct w3dc__spoke *)(void *)carve(
@@ -670,7 +675,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         goto fail;
     }
     if (info.triangle_order_coded &&
-        (rc = w3dc__conn_order(&d.conn, d.base, d.end, d.conn.mid_next, err)) != 0)
+        (rc = w3dc__conn_order(&d.conn, d.base, d.end, d.conn.v2t.next, err)) != 0)
         goto fail;
     allocator->release(allocator->user, scratch);
     mesh->block = block;

@@ -259,13 +259,17 @@ struct w3dc__conn {
     int ascii, order_coded;
     uint32_t *tris;             /* 3 ntri, fan order */
     /* While decoding, a triangle (f, a, b) is listed only for its middle
-     * vertex min(a, b) (mid_head, mid_next: ntri entries) and counted for
-     * its top vertex max(a, b) in that vertex's record: at a focus, the
-     * listed triangles give the visited list and the spokes (the others have
-     * no vertex above the focus), the count completes the conquered count.
-     * w3dc__conn_v2t rebuilds the full lists in the same memory. */
-    uint32_t *mid_head, *mid_next;
-    struct w3dc__v2t v2t;       /* head = mid_head, next (2 ntri) = mid_next */
+     * vertex min(a, b) and counted for its top vertex max(a, b) in that
+     * vertex's record: at a focus, the listed triangles give the visited
+     * list and the spokes (the others have no vertex above the focus), the
+     * count completes the conquered count.  Only the front has lists: the
+     * vertices made but not yet focused, a small part of a mesh (at most
+     * 2,010 of the Stanford dragon's 437,645 vertices), and the triangles
+     * listed for them.  Their memory comes from alloc and grows as the
+     * front does, up to front_limit bytes. */
+    const struct w3dc_sc3dmc_allocator *alloc;
+    size_t front_limit;
+    struct w3dc__v2t v2t;       /* w3dc__conn_v2t fills head (ncoord), next (2 ntri) */
     uint32_t *cand;             /* 3 ncoord: the vertices' records */
     unsigned cand_mode;         /* set by w3dc__conn_decode: the coord array's */
     struct w3dc__spoke *spokes; /* 2 maxv2t + 2 */
@@ -275,14 +279,18 @@ struct w3dc__conn {
     const uint8_t *order_block; /* set by w3dc__conn_decode */
 };
 
+#define W3DC__FRONT_HEADS 256u     /* first sizes of the front's lists */
+#define W3DC__FRONT_ENTRIES 1024u
+#define W3DC__FRONT_BYTES (4 * W3DC__FRONT_HEADS + 8 * W3DC__FRONT_ENTRIES)
+
 /* Decodes the connectivity blocks after the mask and maxV2T fields; in->p
  * ends after the section.  With c->cand, also fills the candidate record of
  * every vertex for the prediction mode of the array that follows (the
  * coordinates, §3), which it peeks at. */
 int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
                       struct w3dc_sc3dmc_error *err);
-/* The full vertex -> triangle lists of the decoded triangles (needs
- * v2t.next of 2 ntri entries). */
+/* The full vertex -> triangle lists of the decoded triangles into
+ * v2t.head (ncoord entries) and v2t.next (2 ntri). */
 void w3dc__conn_v2t(struct w3dc__conn *c);
 /* Applies the triangle-order block (after the arrays); tmp: 2 ntri. */
 int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *end,
