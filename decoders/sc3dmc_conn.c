@@ -166,7 +166,7 @@ struct front {
     uint32_t head_mask;
     struct entry *entry;
     uint32_t nentries;
-    uint32_t free;         /* first unused entry, chained by next */
+    uint32_t free, nfree;  /* unused entries, chained by next */
     size_t held;           /* bytes allocated */
 };
 
@@ -216,6 +216,7 @@ static void front_chain_free(struct front *f, uint32_t first, uint32_t count)
         f->entry[i].next = i + 1 < count ? i + 1 : f->free;
     if (first < count)
         f->free = first;
+    f->nfree += count - first;
 }
 
 static int front_init(struct rec *r)
@@ -239,63 +240,54 @@ static void front_free(struct rec *r)
     front_release(r, r->front.entry, (size_t)r->front.nentries * sizeof *r->front.entry);
 }
 
-/* Room in the ring for one vertex more than the focus .. r->next - 1. */
-static int front_heads(struct rec *r)
+/* Room for a fan of `degree` vertices, which makes at most as many
+ * vertices and triangles (but no more than the header's counts allow): the
+ * ring then holds focus .. r->next - 1 and the new ones, the pool has as
+ * many free entries as new triangles. */
+static int front_room(struct rec *r, uint32_t degree)
 {
     struct front *f = &r->front;
-    uint32_t size = f->head_mask + 1, *head;
+    uint32_t nv = degree < r->c->ncoord - r->next ? degree : r->c->ncoord - r->next;
+    uint32_t nt = degree < r->c->ntri - r->ntri ? degree : r->c->ntri - r->ntri;
     int rc;
-    if (r->next - r->focus < size)
-        return 0;
-    if ((rc = front_alloc(r, 2 * (size_t)size * sizeof *head, (void **)&head)) != 0)
-        return rc;
-    for (uint32_t v = r->focus; v != r->next; v++)
-        head[v & (2 * size - 1)] = f->head[v & f->head_mask];
-    front_release(r, f->head, (size_t)size * sizeof *head);
-    f->head = head;
-    f->head_mask = 2 * size - 1;
-    return 0;
-}
-
-/* A free list entry (r->front.free is one afterwards). */
-static int front_entries(struct rec *r)
-{
-    struct front *f = &r->front;
-    struct entry *entry;
-    int rc;
-    if (f->free != W3DC__NONE)
-        return 0;
-    if ((rc = front_alloc(r, 2 * (size_t)f->nentries * sizeof *entry, (void **)&entry)) != 0)
-        return rc;
-    memcpy(entry, f->entry, (size_t)f->nentries * sizeof *entry);
-    front_release(r, f->entry, (size_t)f->nentries * sizeof *entry);
-    f->entry = entry;
-    front_chain_free(f, f->nentries, 2 * f->nentries);
-    f->nentries *= 2;
+    while (r->next - r->focus + nv > f->head_mask) {
+        uint32_t size = f->head_mask + 1, *head;
+        if ((rc = front_alloc(r, 2 * (size_t)size * sizeof *head, (void **)&head)) != 0)
+            return rc;
+        for (uint32_t v = r->focus; v != r->next; v++)
+            head[v & (2 * size - 1)] = f->head[v & f->head_mask];
+        front_release(r, f->head, (size_t)size * sizeof *head);
+        f->head = head;
+        f->head_mask = 2 * size - 1;
+    }
+    while (f->nfree < nt) {
+        struct entry *entry;
+        if ((rc = front_alloc(r, 2 * (size_t)f->nentries * sizeof *entry, (void **)&entry)) != 0)
+            return rc;
+        memcpy(entry, f->entry, (size_t)f->nentries * sizeof *entry);
+        front_release(r, f->entry, (size_t)f->nentries * sizeof *entry);
+        f->entry = entry;
+        front_chain_free(f, f->nentries, 2 * f->nentries);
+        f->nentries *= 2;
+    }
     return 0;
 }
 
 /* Vertex r->next is made: its record and its list start empty. */
-static int make_vertex(struct rec *r, uint32_t *w)
+static uint32_t make_vertex(struct rec *r)
 {
-    int rc = front_heads(r);
-    if (rc)
-        return rc;
     memset(r->c->cand + 3 * (size_t)r->next, 0, 3 * sizeof *r->c->cand);
     r->front.head[r->next & r->front.head_mask] = W3DC__NONE;
-    *w = r->next++;
-    return 0;
+    return r->next++;
 }
 
 static int new_vertex(struct rec *r, uint32_t *w)
 {
-    int rc;
     if (r->next == r->c->ncoord)
         return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more vertices than ncoord");
     if (r->nvis == r->c->visited_cap)
         return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "visited list over maxV2T");
-    if ((rc = make_vertex(r, w)) != 0)
-        return rc;
+    *w = make_vertex(r);
     r->vis[r->nvis++] = *w;
     return 0;
 }
@@ -329,21 +321,17 @@ static int visited_vertex(struct rec *r, uint32_t k, uint32_t *w)
 }
 
 /* Triangle t (focus, mid, top) made, mid < top (struct w3dc__conn). */
-static inline int list_triangle(struct rec *r, uint32_t t, uint32_t mid, uint32_t top)
+static inline void list_triangle(struct rec *r, uint32_t t, uint32_t mid, uint32_t top)
 {
     struct front *f = &r->front;
-    uint32_t *meta = &r->c->cand[3 * (size_t)top + 2], *head, e;
-    int rc = front_entries(r);
-    if (rc)
-        return rc;
-    head = &f->head[mid & f->head_mask];
-    e = f->free;
+    uint32_t *meta = &r->c->cand[3 * (size_t)top + 2];
+    uint32_t *head = &f->head[mid & f->head_mask], e = f->free;  /* front_room made one */
     f->free = f->entry[e].next;
+    f->nfree--;
     f->entry[e] = (struct entry){t, *head};
     *head = e;
     if (*meta >> W3DC__REC_TOP_SHIFT < W3DC__REC_TOP_MAX)
         *meta += 1u << W3DC__REC_TOP_SHIFT;
-    return 0;
 }
 
 /* The fan's k-th vertex is w: emits triangle (focus, prev, w) from k = 1. */
@@ -360,8 +348,7 @@ static int fan_vertex(struct rec *r, uint32_t k, uint32_t *prev, uint32_t w)
         tri[0] = r->focus;
         tri[1] = *prev;
         tri[2] = w;
-        *prev = w;
-        return list_triangle(r, t, tri[1] < w ? tri[1] : w, tri[1] < w ? w : tri[1]);
+        list_triangle(r, t, *prev < w ? *prev : w, *prev < w ? w : *prev);
     }
     *prev = w;
     return 0;
@@ -466,6 +453,7 @@ static int build_visited(struct rec *r, uint32_t *tmp, uint32_t *conquered)
     if (last != W3DC__NONE) {  /* f's list is done with */
         fr->entry[last].next = fr->free;
         fr->free = *head;
+        fr->nfree += n;
     }
     r->nvis = w3dc__visited_list(r->vis, tmp, n);
     return 0;
@@ -502,13 +490,13 @@ static int reconstruct(struct rec *r, struct syms *numfans, struct syms *degrees
                        struct syms *configs)
 {
     struct w3dc__conn *c = r->c;
-    uint32_t *valence = c->visited + c->visited_cap, w;
+    uint32_t *valence = c->visited + c->visited_cap;
     int rc;
     for (r->focus = 0; r->focus < c->ncoord; r->focus++) {
         uint32_t conquered, before = r->ntri;
         int64_t nf;
-        if (r->focus == r->next && (rc = make_vertex(r, &w)) != 0)
-            return rc;
+        if (r->focus == r->next)
+            make_vertex(r);  /* the ring has room for one: it holds none */
         if ((rc = build_visited(r, valence, &conquered)) != 0 ||
             (rc = syms_next(numfans, SYM_ESCAPE, &nf, r->err)) != 0)
             return rc;
@@ -524,7 +512,8 @@ static int reconstruct(struct rec *r, struct syms *numfans, struct syms *degrees
                 return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan configuration");
             if (deg < 2 || deg > (int64_t)c->ntri + 1)
                 return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan degree");
-            if ((rc = decode_fan(r, (uint32_t)deg, (uint32_t)config)) != 0)
+            if ((rc = front_room(r, (uint32_t)deg)) != 0 ||
+                (rc = decode_fan(r, (uint32_t)deg, (uint32_t)config)) != 0)
                 return rc;
             if (conquered + (r->ntri - before) > c->maxv2t)
                 return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
