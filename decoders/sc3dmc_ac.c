@@ -114,13 +114,6 @@ void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *
         d->value = (d->value << 8) | w3dc__ac_next_byte(d);
 }
 
-void w3dc__ac_dec_renorm_tail(struct w3dc__ac_dec *d)
-{
-    while (d->length < AC_MIN_LEN) {
-        d->value = (d->value << 8) | w3dc__ac_next_byte(d);
-        d->length <<= 8;
-    }
-}
 
 int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
                                struct w3dc__bit_model *b1)

@@ -334,14 +334,13 @@ static int array_error(struct decoder *d, int code, size_t offset, uint32_t v,
  * residual block and the predictor-choice block). */
 struct values {
     int ascii;
-    struct w3dc__ac_dec ac;
     struct w3dc__bit_model b1;
     struct w3dc__data_model *vals, *pred;
     uint32_t M, exp_k;
     struct w3dc__in in, choices;
 };
 
-static inline int next_raw(struct values *s, uint64_t *u)
+static inline int next_raw(struct values *s, struct w3dc__ac_dec *ac, uint64_t *u)
 {
     if (s->ascii) {
         uint32_t x;
@@ -350,7 +349,7 @@ static inline int next_raw(struct values *s, uint64_t *u)
         *u = x;
         return 0;
     } else {
-        int64_t x = w3dc__ac_dec_escaped(&s->ac, s->vals, s->M, s->exp_k, &s->b1);
+        int64_t x = w3dc__ac_dec_escaped(ac, s->vals, s->M, s->exp_k, &s->b1);
         if (x < 0)
             return -1;
         *u = (uint64_t)x;
@@ -358,8 +357,12 @@ static inline int next_raw(struct values *s, uint64_t *u)
     }
 }
 
-static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
+/* Flattened: with the coder inlined, its state (ac, never addressed
+ * outside this function) stays in registers across the symbols. */
+__attribute__((flatten)) static int decode_array(struct decoder *d, struct w3dc__in *in,
+                                                 struct array *a)
 {
+    struct w3dc__ac_dec ac;
     const uint8_t *start = in->p, *block_end;
     size_t off = (size_t)(start - d->base);
     uint32_t size, mask, mode, binar, cmode;
@@ -410,11 +413,13 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
         in->p = s.choices.end;
     } else {
         int64_t k, M;
-        w3dc__ac_dec_init(&s.ac, in->p, block_end);
+        struct w3dc__ac_dec head;
+        w3dc__ac_dec_init(&head, in->p, block_end);
         in->p = block_end;
         w3dc__bit_model_init(&s.b1);
-        k = w3dc__ac_dec_expgolomb(&s.ac, 0, &s.b1);
-        M = w3dc__ac_dec_expgolomb(&s.ac, 0, &s.b1);
+        k = w3dc__ac_dec_expgolomb(&head, 0, &s.b1);
+        M = w3dc__ac_dec_expgolomb(&head, 0, &s.b1);
+        ac = head;
         if (k < 0 || k > 31 || M < 0 || M > W3DC__DM_MAX_SYMBOLS - 2)
             return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, 0, a, "escape parameters");
         s.exp_k = (uint32_t)k;
@@ -435,7 +440,7 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
                 if (w3dc__in_uv(&s.in, &u) != 0)
                     return array_error(d, W3DC_SC3DMC_TRUNCATED, off, v, a, "face symbols");
             } else {
-                u = w3dc__ac_dec_symbol(&s.ac, faces);
+                u = w3dc__ac_dec_symbol(&ac, faces);
             }
             if (u > 11)
                 return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a, "face symbol");
@@ -456,7 +461,7 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
                     return array_error(d, W3DC_SC3DMC_TRUNCATED, off, v, a,
                                        "predictor choices");
             } else {
-                p = w3dc__ac_dec_symbol(&s.ac, s.pred);
+                p = w3dc__ac_dec_symbol(&ac, s.pred);
             }
             if (p > 1)
                 return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a, "predictor choice");
@@ -472,7 +477,7 @@ static int decode_array(struct decoder *d, struct w3dc__in *in, struct array *a)
         for (uint32_t i = 0; i < a->dim; i++) {
             uint64_t u;
             int64_t x;
-            if (next_raw(&s, &u) != 0)
+            if (next_raw(&s, &ac, &u) != 0)
                 return array_error(d, s.ascii ? W3DC_SC3DMC_TRUNCATED : W3DC_SC3DMC_BAD_VALUE,
                                    off, v, a, "value");
             x = raw ? (int64_t)u : pred[i] + w3dc__unzz(u);

@@ -50,8 +50,7 @@ struct w3dc__ac_dec {
 };
 
 void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end);
-/* Renormalisation within 4 bytes of the end (bytes past it read as 0). */
-void w3dc__ac_dec_renorm_tail(struct w3dc__ac_dec *d);
+
 void w3dc__bit_model_update(struct w3dc__bit_model *m);
 void w3dc__data_model_update(struct w3dc__data_model *m);
 
@@ -63,6 +62,15 @@ int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
 static inline uint32_t w3dc__ac_next_byte(struct w3dc__ac_dec *d)
 {
     return d->p < d->end ? *d->p++ : 0;
+}
+
+/* Renormalisation within 4 bytes of the end (bytes past it read as 0). */
+static inline void w3dc__ac_dec_renorm_tail(struct w3dc__ac_dec *d)
+{
+    while (d->length < W3DC__AC_MIN_LEN) {
+        d->value = (d->value << 8) | w3dc__ac_next_byte(d);
+        d->length <<= 8;
+    }
 }
 
 /* Shifts in the bytes that bring length back to 2^24 or more (FastAC's
@@ -159,9 +167,13 @@ static inline int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__
                                            uint32_t M, uint32_t k, struct w3dc__bit_model *b1)
 {
     int64_t u = w3dc__ac_dec_symbol(d, m), e;
+    struct w3dc__ac_dec rare;
     if (u != (int64_t)M)
         return u;
-    e = w3dc__ac_dec_expgolomb(d, k, b1);
+    /* The out-of-line call gets a copy: *d then need not live in memory. */
+    rare = *d;
+    e = w3dc__ac_dec_expgolomb(&rare, k, b1);
+    *d = rare;
     return e < 0 ? -1 : u + e;
 }
 
