@@ -6,8 +6,11 @@
  * (floats are dequantized in place afterwards: positions last, because the
  * surface-normal predictor needs them), and before that the coordinate
  * array holds each vertex's prediction candidates, gathered while the
- * connectivity is decoded; scratch holds only the vertex to triangle lists,
- * the visited list, the focus's spokes and the coder models. */
+ * connectivity is decoded; scratch holds the coder models, the visited
+ * list and the focus's spokes, the triangle lists of the connectivity's
+ * front (which grow as it does, struct w3dc__conn), and the full vertex to
+ * triangle lists only for streams with arrays besides the coordinates or
+ * a triangle order. */
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -555,7 +558,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     struct w3dc__in in;
     uint8_t *block = NULL, *scratch = NULL, *p;
     uint32_t maxv2t;
-    size_t conn_off, n;
+    size_t conn_off, n, front_limit;
     int rc;
     struct array arr;
 
@@ -567,6 +570,8 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     if ((rc = w3dc_sc3dmc_probe(data, size, limits, &info, err)) != 0)
         return rc;
     n = info.ncoord;
+    /* The front's lists may grow into what the limit leaves. */
+    front_limit = limits->max_bytes - info.output_bytes - info.scratch_bytes + W3DC__FRONT_BYTES;
     block = allocator->alloc(allocator->user, info.output_bytes);
     /* The front's lists come apart: they grow. */
     scratch = allocator->alloc(allocator->user, info.scratch_bytes - W3DC__FRONT_BYTES);
@@ -606,8 +611,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info.ntriangles);
     }
     d.conn.alloc = allocator;
-    d.conn.front_limit = limits->max_bytes - info.output_bytes - info.scratch_bytes +
-                         W3DC__FRONT_BYTES;
+    d.conn.front_limit = front_limit;
     d.conn.visited_cap = 2 * maxv2t + 2;
     d.conn.visited = (uint32_t *)(void *)carve(&p, 2 * 4 * (uint64_t)d.conn.visited_cap);
     d.conn.spokes = (struct w3dc__spoke *)(void *)carve(

@@ -291,8 +291,8 @@ struct w3dc__conn {
     const uint8_t *order_block; /* set by w3dc__conn_decode */
 };
 
-#define W3DC__FRONT_HEADS 256u     /* first sizes of the front's lists */
-#define W3DC__FRONT_ENTRIES 1024u
+#define W3DC__FRONT_HEADS 64u      /* first sizes of the front's lists: small, so */
+#define W3DC__FRONT_ENTRIES 256u   /* that every real mesh grows them */
 #define W3DC__FRONT_BYTES (4 * W3DC__FRONT_HEADS + 8 * W3DC__FRONT_ENTRIES)
 
 /* Decodes the connectivity blocks after the mask and maxV2T fields; in->p

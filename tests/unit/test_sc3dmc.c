@@ -643,3 +643,45 @@ TEST(sc3dmc_probe_and_allocator)
     }
     free(s);
 }
+
+/* The front's lists start small and grow through the caller's allocator:
+ * a 120 x 120 grid (a front of about 170 vertices) grows them, decodes the
+ * same as through libc, and takes less than the per-vertex and
+ * per-triangle lists would; the growth stays within limits->max_bytes and
+ * fails cleanly when memory runs out. */
+TEST(sc3dmc_front_grows_within_limits)
+{
+    size_t size;
+    unsigned char *s = grid_stream(120, 120, 0, &size);
+    struct w3dc_sc3dmc_info info;
+    struct counting cnt = {0};
+    struct w3dc_sc3dmc_allocator al = {count_alloc, count_release, &cnt};
+    struct w3dc_sc3dmc_limits lim = W3DC_SC3DMC_LIMITS_DEFAULT;
+    struct w3dc_sc3dmc_mesh d, ref;
+    struct w3dc_sc3dmc_error err;
+    size_t lists;
+    ASSERT(s);
+    ASSERT_EQ_INT(w3dc_sc3dmc_probe(s, size, NULL, &info, NULL), 0);
+    lists = 4 * (size_t)info.ncoord + 4 * (size_t)info.ntriangles;
+    ASSERT_EQ_INT(w3dc_sc3dmc_decode(s, size, NULL, NULL, &ref, NULL), 0);
+    ASSERT_EQ_INT(w3dc_sc3dmc_decode(s, size, NULL, &al, &d, NULL), 0);
+    ASSERT(cnt.peak > info.output_bytes + info.scratch_bytes);  /* it grew */
+    ASSERT(cnt.peak < info.output_bytes + info.scratch_bytes + lists / 4);
+    ASSERT(memcmp(d.coords, ref.coords, 12 * (size_t)d.ncoord) == 0);
+    ASSERT(memcmp(d.triangles, ref.triangles, 12 * (size_t)d.ntriangles) == 0);
+    w3dc_sc3dmc_mesh_free(&d);
+    w3dc_sc3dmc_mesh_free(&ref);
+    ASSERT_EQ_INT(cnt.live, 0);
+    /* No room to grow: the limit is the probe's own figure. */
+    lim.max_bytes = info.output_bytes + info.scratch_bytes;
+    ASSERT_EQ_INT(w3dc_sc3dmc_decode(s, size, &lim, &al, &d, &err), W3DC_SC3DMC_OVER_LIMIT);
+    ASSERT(strstr(err.message, "front") != NULL);
+    ASSERT_EQ_INT(cnt.live, 0);
+    /* Out of memory at the first growth (allocations 1-2: output and
+     * scratch, 3-4: the front's first lists). */
+    cnt = (struct counting){0, 0, 5, 0};
+    ASSERT_EQ_INT(w3dc_sc3dmc_decode(s, size, NULL, &al, &d, &err), W3DC_SC3DMC_NO_MEMORY);
+    ASSERT(strstr(err.message, "front") != NULL);
+    ASSERT_EQ_INT(cnt.live, 0);
+    free(s);
+}
