@@ -79,13 +79,13 @@ void w3dc__data_model_update(struct w3dc__data_model *m)
     m->left = m->cycle;
 }
 
-void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym)
+void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym, int lookup)
 {
     assert(nsym >= 2 && nsym <= W3DC__DM_MAX_SYMBOLS);
     m->nsym = nsym;
     m->table_size = 0;
     m->table_shift = 0;
-    if (nsym > 2) {
+    if (lookup && nsym > 2) {
         /* The lookup accelerates decoding only; it does not change the
          * symbols (any exact search finds the same one, §5.1). */
         uint32_t bits = 3;

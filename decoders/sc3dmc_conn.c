@@ -77,7 +77,7 @@ static int syms_open(struct syms *s, struct w3dc__in *in, const uint8_t *base,
     w3dc__ac_dec_init(&s->ac, in->p, start + size);
     w3dc__bit_model_init(&s->bm);
     if (s->kind != SYM_BIT)
-        w3dc__data_model_init(s->dm, s->kind == SYM_ESCAPE ? s->M + 2 : CONFIG_SYMBOLS);
+        w3dc__data_model_init(s->dm, s->kind == SYM_ESCAPE ? s->M + 2 : CONFIG_SYMBOLS, 1);
     in->p = start + size;
     return 0;
 }

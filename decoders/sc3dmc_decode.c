@@ -429,14 +429,14 @@ __attribute__((flatten)) static int decode_array(struct decoder *d, struct w3dc_
         s.M = (uint32_t)M;
         s.vals = &d->conn.models[0];
         s.pred = &d->conn.models[1];
-        w3dc__data_model_init(s.vals, s.M + 2);
-        w3dc__data_model_init(s.pred, 3);
+        w3dc__data_model_init(s.vals, s.M + 2, 1);
+        w3dc__data_model_init(s.pred, 3, 1);
     }
     if (a->is_normal && mode == W3DC_SC3DMC_PRED_SURF_NORMALS) {
         /* Cube-face symbols, stored in the third slot of each normal. */
         struct w3dc__data_model *faces = &d->conn.models[2];
         if (!s.ascii)
-            w3dc__data_model_init(faces, 12);
+            w3dc__data_model_init(faces, 12, 1);
         for (uint32_t v = 0; v < a->n; v++) {
             uint32_t u;
             if (s.ascii) {

@@ -46,7 +46,7 @@ static void escape_block(struct writer *w, const int32_t *data, uint32_t n, uint
                 minv = data[i];
         w3dc__out_u32(w->b, 0, (uint32_t)(minv + W3DC__MAXLONG));
         w3dc__ac_enc_init(&ac, w->b);
-        w3dc__data_model_init(w->dm, M + 2);
+        w3dc__data_model_init(w->dm, M + 2, 0);
         w3dc__bit_model_init(&b1);
         for (uint32_t i = 0; i < n; i++)
             w3dc__ac_enc_escaped(&ac, (uint32_t)(data[i] - minv), w->dm, M, &b1);
@@ -71,7 +71,7 @@ static void config_block(struct writer *w, const int32_t *data, uint32_t n)
                 minv = data[i];
         w3dc__out_u32(w->b, 0, (uint32_t)minv);
         w3dc__ac_enc_init(&ac, w->b);
-        w3dc__data_model_init(w->dm, CONFIG_SYMBOLS);
+        w3dc__data_model_init(w->dm, CONFIG_SYMBOLS, 0);
         for (uint32_t i = 0; i < n; i++)
             w3dc__ac_enc_symbol(&ac, (uint32_t)(data[i] - minv), w->dm);
         w3dc__ac_enc_finish(&ac);
@@ -149,12 +149,12 @@ static int encode_array(struct writer *w, const struct enc_array *a, const struc
         w3dc__bit_model_init(&b1);
         w3dc__ac_enc_expgolomb(&ac, 0, 0, &b1);             /* exp_k */
         w3dc__ac_enc_expgolomb(&ac, W3DC__ARRAY_M, 0, &b1); /* M */
-        w3dc__data_model_init(&w->dm[0], W3DC__ARRAY_M + 2);
-        w3dc__data_model_init(&w->dm[1], 3);
+        w3dc__data_model_init(&w->dm[0], W3DC__ARRAY_M + 2, 0);
+        w3dc__data_model_init(&w->dm[1], 3, 0);
     }
     if (a->faces) {
         if (!w->ascii)
-            w3dc__data_model_init(&w->dm[2], 12);
+            w3dc__data_model_init(&w->dm[2], 12, 0);
         for (uint32_t v = 0; v < a->n; v++) {
             if (w->ascii)
                 w3dc__out_uv(w->b, w3dc__zz(a->faces[v]));

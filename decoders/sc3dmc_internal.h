@@ -41,7 +41,8 @@ struct w3dc__data_model {
 };
 
 void w3dc__bit_model_init(struct w3dc__bit_model *m);
-void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym);
+/* lookup: with the decoder's lookup table (an encoder needs none). */
+void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym, int lookup);
 
 /* Decoder over [p, end); bytes past end read as 0 (SC3DMC.md §5.1). */
 struct w3dc__ac_dec {

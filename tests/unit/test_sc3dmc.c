@@ -52,7 +52,8 @@ TEST(sc3dmc_ac_bits_round_trip)
 
 TEST(sc3dmc_ac_symbols_round_trip)
 {
-    /* Model sizes with and without the decoder lookup table. */
+    /* Model sizes, decoded with the lookup table (over 2 symbols) and
+     * with the plain search. */
     static const uint32_t sizes[] = {2, 3, 11, 12, 17, 258, 2048};
     static struct w3dc__data_model em, dm;
     enum { N = 30000 };
@@ -69,14 +70,16 @@ TEST(sc3dmc_ac_symbols_round_trip)
             sym[i] = i % 97 == 0 ? n - 1 : s;
         }
         w3dc__ac_enc_init(&e, &buf);
-        w3dc__data_model_init(&em, n);
+        w3dc__data_model_init(&em, n, 0);
         for (int i = 0; i < N; i++)
             w3dc__ac_enc_symbol(&e, sym[i], &em);
         w3dc__ac_enc_finish(&e);
-        w3dc__ac_dec_init(&d, buf.data, buf.data + buf.size);
-        w3dc__data_model_init(&dm, n);
-        for (int i = 0; i < N; i++)
-            ASSERT_EQ_INT(w3dc__ac_dec_symbol(&d, &dm), sym[i]);
+        for (int lookup = 0; lookup < 2; lookup++) {  /* both searches */
+            w3dc__ac_dec_init(&d, buf.data, buf.data + buf.size);
+            w3dc__data_model_init(&dm, n, lookup);
+            for (int i = 0; i < N; i++)
+                ASSERT_EQ_INT(w3dc__ac_dec_symbol(&d, &dm), sym[i]);
+        }
         free(buf.data);
     }
 }
@@ -93,7 +96,7 @@ TEST(sc3dmc_expgolomb_and_escapes)
     struct w3dc__bit_model eb, db;
     w3dc__ac_enc_init(&e, &buf);
     w3dc__bit_model_init(&eb);
-    w3dc__data_model_init(&em, 258);
+    w3dc__data_model_init(&em, 258, 0);
     for (int k = 0; k < 3; k++)
         for (int i = 0; i < NV; i++)
             w3dc__ac_enc_expgolomb(&e, values[i] >> k, (uint32_t)k, &eb);
@@ -102,7 +105,7 @@ TEST(sc3dmc_expgolomb_and_escapes)
     w3dc__ac_enc_finish(&e);
     w3dc__ac_dec_init(&d, buf.data, buf.data + buf.size);
     w3dc__bit_model_init(&db);
-    w3dc__data_model_init(&dm, 258);
+    w3dc__data_model_init(&dm, 258, 1);
     for (int k = 0; k < 3; k++)
         for (int i = 0; i < NV; i++)
             ASSERT_EQ_INT(w3dc__ac_dec_expgolomb(&d, (uint32_t)k, &db), values[i] >> k);
