@@ -114,7 +114,6 @@ void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *
         d->value = (d->value << 8) | w3dc__ac_next_byte(d);
 }
 
-
 int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
                                struct w3dc__bit_model *b1)
 {

@@ -225,10 +225,11 @@ static int front_init(struct rec *r)
     int rc;
     memset(f, 0, sizeof *f);
     f->free = W3DC__NONE;
-    if ((rc = front_alloc(r, W3DC__FRONT_HEADS * sizeof *f->head, (void **)&f->head)) != 0 ||
-        (rc = front_alloc(r, W3DC__FRONT_ENTRIES * sizeof *f->entry, (void **)&f->entry)) != 0)
+    if ((rc = front_alloc(r, W3DC__FRONT_HEADS * sizeof *f->head, (void **)&f->head)) != 0)
         return rc;
     f->head_mask = W3DC__FRONT_HEADS - 1;
+    if ((rc = front_alloc(r, W3DC__FRONT_ENTRIES * sizeof *f->entry, (void **)&f->entry)) != 0)
+        return rc;
     f->nentries = W3DC__FRONT_ENTRIES;
     front_chain_free(f, 0, f->nentries);
     return 0;
