@@ -381,8 +381,9 @@ void w3dc__cube_to_sphere(float a, float b, int face, float out[3]);
 /* Dequantisation step (SC3DMC.md §8.2): range / (2^q - 1), 1 if range <= 0. */
 float w3dc__idelta(float min, float max, unsigned qbits);
 
-/* Sets err (if any) and returns code. */
+/* Sets err (if any) and returns code.  Cold: the paths to it leave the
+ * decoders' inner loops. */
 int w3dc__fail(struct w3dc_sc3dmc_error *err, int code, size_t offset, uint32_t item,
-               const char *fmt, ...) __attribute__((format(printf, 5, 6)));
+               const char *fmt, ...) __attribute__((format(printf, 5, 6), cold));
 
 #endif
