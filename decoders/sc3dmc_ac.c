@@ -114,21 +114,6 @@ void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *
         d->value = (d->value << 8) | w3dc__ac_next_byte(d);
 }
 
-int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
-                               struct w3dc__bit_model *b1)
-{
-    uint64_t v = 0, r = 0;
-    while (w3dc__ac_dec_bit(d, b1)) {
-        v += (uint64_t)1 << k;
-        if (++k > 32)
-            return -1;
-    }
-    while (k > 0)
-        r |= (uint64_t)w3dc__ac_dec_bit_static(d) << --k;
-    v += r;
-    return v > UINT32_MAX ? -1 : (int64_t)v;
-}
-
 /* ---- encoder ------------------------------------------------------------ */
 
 int w3dc__buf_reserve(struct w3dc__buf *b, size_t extra)

@@ -365,7 +365,7 @@ static inline int next_raw(struct values *s, struct w3dc__ac_dec *ac, uint64_t *
 __attribute__((flatten)) static int decode_array(struct decoder *d, struct w3dc__in *in,
                                                  struct array *a)
 {
-    struct w3dc__ac_dec ac;
+    struct w3dc__ac_dec ac = {NULL, NULL, 0, 0};  /* binary streams */
     const uint8_t *start = in->p, *block_end;
     size_t off = (size_t)(start - d->base);
     uint32_t size, mask, mode, binar, cmode;
@@ -416,13 +416,11 @@ __attribute__((flatten)) static int decode_array(struct decoder *d, struct w3dc_
         in->p = s.choices.end;
     } else {
         int64_t k, M;
-        struct w3dc__ac_dec head;
-        w3dc__ac_dec_init(&head, in->p, block_end);
+        w3dc__ac_dec_init(&ac, in->p, block_end);
         in->p = block_end;
         w3dc__bit_model_init(&s.b1);
-        k = w3dc__ac_dec_expgolomb(&head, 0, &s.b1);
-        M = w3dc__ac_dec_expgolomb(&head, 0, &s.b1);
-        ac = head;
+        k = w3dc__ac_dec_expgolomb(&ac, 0, &s.b1);
+        M = w3dc__ac_dec_expgolomb(&ac, 0, &s.b1);
         if (k < 0 || k > 31 || M < 0 || M > W3DC__DM_MAX_SYMBOLS - 2)
             return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, 0, a, "escape parameters");
         s.exp_k = (uint32_t)k;

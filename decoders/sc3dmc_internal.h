@@ -55,9 +55,6 @@ void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *
 void w3dc__bit_model_update(struct w3dc__bit_model *m);
 void w3dc__data_model_update(struct w3dc__data_model *m);
 
-/* Exp-Golomb of order k (§5.2); -1 when the value would exceed 2^32 - 1. */
-int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
-                               struct w3dc__bit_model *b1);
 
 /* The per-symbol decoder steps are inline: they are the inner loop. */
 static inline uint32_t w3dc__ac_next_byte(struct w3dc__ac_dec *d)
@@ -162,19 +159,31 @@ static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__
     return s;
 }
 
+/* Exp-Golomb of order k (§5.2); -1 when the value would exceed 2^32 - 1. */
+static inline int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
+                                             struct w3dc__bit_model *b1)
+{
+    uint64_t v = 0, r = 0;
+    while (w3dc__ac_dec_bit(d, b1)) {
+        v += (uint64_t)1 << k;
+        if (++k > 32)
+            return -1;
+    }
+    while (k > 0)
+        r |= (uint64_t)w3dc__ac_dec_bit_static(d) << --k;
+    v += r;
+    return v > UINT32_MAX ? -1 : (int64_t)v;
+}
+
 /* Escape coding (§5.3): symbol < M, or M followed by Exp-Golomb; -1 when
  * the value exceeds 2^32 - 1. */
 static inline int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__data_model *m,
                                            uint32_t M, uint32_t k, struct w3dc__bit_model *b1)
 {
     int64_t u = w3dc__ac_dec_symbol(d, m), e;
-    struct w3dc__ac_dec rare;
     if (u != (int64_t)M)
         return u;
-    /* The out-of-line call gets a copy: *d then need not live in memory. */
-    rare = *d;
-    e = w3dc__ac_dec_expgolomb(&rare, k, b1);
-    *d = rare;
+    e = w3dc__ac_dec_expgolomb(d, k, b1);
     return e < 0 ? -1 : u + e;
 }
 
