@@ -150,8 +150,8 @@ struct w3dc_sc3dmc_info {
         uint8_t dim, type;
     } ints[W3DC_SC3DMC_MAX_ATTRIBUTES];
     size_t output_bytes;   /* output arrays of w3dc_sc3dmc_decode */
-    /* Temporary memory of the decode: all of it but the growth of the
-     * connectivity's front lists (small: at most 55 KiB for the
+    /* Temporary memory of the decode: all of it but what the
+     * connectivity's front lists grow by (they reach 56 KiB for the
      * 871k-triangle Stanford dragon), which a decode keeps within
      * limits->max_bytes. */
     size_t scratch_bytes;

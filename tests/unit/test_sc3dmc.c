@@ -648,7 +648,7 @@ TEST(sc3dmc_probe_and_allocator)
 }
 
 /* The front's lists start small and grow through the caller's allocator:
- * a 120 x 120 grid (a front of about 170 vertices) grows them, decodes the
+ * a 120 x 120 grid outgrows their first sizes, decodes the
  * same as through libc, and takes less than the per-vertex and
  * per-triangle lists would; the growth stays within limits->max_bytes and
  * fails cleanly when memory runs out. */
