@@ -51,10 +51,8 @@ struct w3dc__ac_dec {
 };
 
 void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end);
-
 void w3dc__bit_model_update(struct w3dc__bit_model *m);
 void w3dc__data_model_update(struct w3dc__data_model *m);
-
 
 /* The per-symbol decoder steps are inline: they are the inner loop. */
 static inline uint32_t w3dc__ac_next_byte(struct w3dc__ac_dec *d)
