@@ -295,7 +295,7 @@ static int new_vertex(struct rec *r, uint32_t *w)
 
 static int coded_vertex(struct rec *r, uint32_t *w)
 {
-    int64_t op, i;
+    int64_t op = 0, i = 0;
     int rc = syms_next(r->ops, SYM_BIT, &op, r->err);
     if (rc || op == 0)
         return rc ? rc : new_vertex(r, w);
@@ -486,16 +486,17 @@ static unsigned peek_coord_mode(const struct w3dc__in *in)
            : (mask & 7) ? W3DC_SC3DMC_PRED_DIFFERENTIAL : W3DC_SC3DMC_PRED_NONE;
 }
 
-/* The reconstruction loop of §6.2 over the opened blocks. */
-static int reconstruct(struct rec *r, struct syms *numfans, struct syms *degrees,
-                       struct syms *configs)
+/* The reconstruction loop of §6.2 over the opened blocks: flattened, so
+ * that each symbol reader and fan step is inlined into it. */
+__attribute__((flatten)) static int reconstruct(struct rec *r, struct syms *numfans,
+                                                struct syms *degrees, struct syms *configs)
 {
     struct w3dc__conn *c = r->c;
     uint32_t *valence = c->visited + c->visited_cap;
     int rc;
     for (r->focus = 0; r->focus < c->ncoord; r->focus++) {
         uint32_t conquered, before = r->ntri;
-        int64_t nf;
+        int64_t nf = 0;
         if (r->focus == r->next)
             make_vertex(r);  /* the ring has room for one: it holds none */
         if ((rc = build_visited(r, valence, &conquered)) != 0 ||
@@ -504,7 +505,7 @@ static int reconstruct(struct rec *r, struct syms *numfans, struct syms *degrees
         if (nf < 0 || nf > (int64_t)c->ntri)
             return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan count");
         for (int64_t k = 0; k < nf; k++) {
-            int64_t deg, config;
+            int64_t deg = 0, config = 0;
             if ((rc = syms_next(degrees, SYM_ESCAPE, &deg, r->err)) != 0 ||
                 (rc = syms_next(configs, SYM_PLAIN, &config, r->err)) != 0)
                 return rc;
@@ -591,7 +592,7 @@ int w3dc__conn_order(struct w3dc__conn *c, const uint8_t *base, const uint8_t *e
         return rc;
     memset(done, 0, (size_t)c->ntri * sizeof *done);  /* here: positions taken */
     for (uint32_t i = 0; i < c->ntri; i++) {
-        int64_t u, t;
+        int64_t u = 0, t;
         if ((rc = syms_next(&order, SYM_ESCAPE, &u, err)) != 0)
             return rc;
         if (u < 0)
