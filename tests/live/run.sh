@@ -209,13 +209,12 @@ for f in "$tmp"/v[0-9].bba "$tmp/stalled.bba"; do decodes "$f" || ok=0; done
 t_check "nine captures and the stalled one decode with the C decoder" test $ok = 1
 runs=$(grep stalled.bba "$tmp/check.log" | grep -oE 'runs=[0-9]+' | cut -d= -f2)
 got=$(grep stalled.bba "$tmp/check.log" | grep -oE 'frames=[0-9]+' | cut -d= -f2)
-sent=$(grep -oE '[0-9]+ frames sent' "$tmp/publisher.log" | grep -oE '^[0-9]+')
+sent=$(grep -oE '[0-9]+ frames sent' "$tmp/publisher.log" | cut -d' ' -f1)
 # Skipped: a second run from an I-frame, or, when the skip lands where the
 # looped clip happens to continue (or before the first frame reached it),
 # fewer frames than were sent after it stalled (it joined before f0).
 t_check "the stalled viewer was skipped to an I-frame (runs=${runs:-?}, ${got:-?} frames of the $((${sent:-0} - f0)) sent after it stalled)" \
     test "${runs:-0}" -ge 2 -o "${got:-999999999}" -lt $((${sent:-0} - f0))
-sent=$(grep -oE '[0-9]+ frames sent' "$tmp/publisher.log" | cut -d' ' -f1)
 mkdir -p "$tmp/r"; recorded=$($frames_py split "$rec" "$tmp/r" >/dev/null && ls "$tmp/r" | grep -c "^[0-9]")
 t_check "the recording holds the $sent frames sent" test "${recorded:-0}" = "${sent:-x}"
 
