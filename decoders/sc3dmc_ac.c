@@ -85,7 +85,7 @@ void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym, int lookup
     m->nsym = nsym;
     m->table_size = 0;
     m->table_shift = 0;
-    if (lookup && nsym > 2) {
+    if (lookup && nsym > W3DC__DM_SMALL) {
         /* The lookup accelerates decoding only; it does not change the
          * symbols (any exact search finds the same one, §5.1). */
         uint32_t bits = 3;

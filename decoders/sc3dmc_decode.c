@@ -466,9 +466,15 @@ __attribute__((flatten)) static int decode_array(struct decoder *d, struct w3dc_
             }
             if (p > 1)
                 return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a, "predictor choice");
-            if (a->records)
-                cand[p] = w3dc__cand_record_entry(record, d->conn.tris, p);
-            w3dc__predict(&cand[p], a->q, a->stride, a->dim, pred);
+            if (a->records) {
+                uint32_t w[3];
+                w3dc__cand_record_vertices(record, d->conn.tris, p, w);
+                for (uint32_t i = 0; i < a->dim; i++)
+                    pred[i] = (int64_t)a->q[w[0] * a->stride + i] +
+                              a->q[w[1] * a->stride + i] - a->q[w[2] * a->stride + i];
+            } else {
+                w3dc__predict(&cand[p], a->q, a->stride, a->dim, pred);
+            }
         } else if (v > 0 && cmode != W3DC_SC3DMC_PRED_NONE) {
             for (uint32_t i = 0; i < a->dim; i++)
                 pred[i] = q[(ptrdiff_t)i - (ptrdiff_t)a->stride];

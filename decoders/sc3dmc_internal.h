@@ -26,6 +26,7 @@
 #define W3DC__DM_SHIFT 15u
 #define W3DC__DM_MAX_SYMBOLS 2048u   /* FastAC limit, §5.1 */
 #define W3DC__DM_TABLE_BITS 10u      /* at most 2^10 lookup entries */
+#define W3DC__DM_SMALL 4u            /* up to 4 symbols: counted, no lookup */
 #define W3DC__DM_TABLE_MAX ((1u << W3DC__DM_TABLE_BITS) + 2)
 
 struct w3dc__bit_model {
@@ -120,7 +121,12 @@ static inline unsigned w3dc__ac_dec_bit(struct w3dc__ac_dec *d, struct w3dc__bit
 static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__data_model *m)
 {
     uint32_t s, hi, x, y, L = d->length >> W3DC__DM_SHIFT;
-    if (m->table_size) {
+    if (m->nsym <= W3DC__DM_SMALL) {
+        /* Counts the boundaries at or below value: no division, no branch. */
+        s = 0;
+        for (uint32_t k = 1; k < W3DC__DM_SMALL; k++)
+            s += (k < m->nsym) & (m->dist[k] * L <= d->value);
+    } else if (m->table_size) {
         uint32_t dv = d->value / L, t = dv >> m->table_shift;
         if (t >= m->table_size) {
             /* Only in a corrupt stream (value >= length): every dist is
@@ -360,16 +366,35 @@ unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t
  * a prediction mode (PARALLELOGRAM, or neighbours only). */
 void w3dc__cand_spokes(uint32_t *records, const uint32_t *tris, uint32_t f,
                        const struct w3dc__spoke *spokes, uint32_t n, unsigned mode);
-#define W3DC__REC_COUNT 3u  /* record[2] bits: the candidate count */
-#define W3DC__REC_TOP_SHIFT 8u /* record[2] >> 8: triangles with the vertex on top */
+/* Record meta word, record[2]: bits 0-1 the entry count; for entry i, bit
+ * 2 + i set if it is a parallelogram (then record[i] is a triangle tb
+ * holding its vertices and bits 4 + 2i the position of c in tb), else
+ * record[i] is a neighbour.  Parallelograms come first, as in the candidate
+ * list.  Bits 8-31: the triangles with the vertex on top. */
+#define W3DC__REC_COUNT 3u
+#define W3DC__REC_PARA(i) (4u << (i))
+#define W3DC__REC_POS_SHIFT(i) (4u + 2u * (i))
+#define W3DC__REC_TOP_SHIFT 8u
 #define W3DC__REC_TOP_MAX 0xFFFFFFu /* counts saturate there: maxV2T is below */
 static inline unsigned w3dc__cand_record_count(const uint32_t record[3])
 {
     return record[2] & W3DC__REC_COUNT;
 }
-/* Candidate i < count of a record, as w3dc__candidates would give it. */
-struct w3dc__cand w3dc__cand_record_entry(const uint32_t record[3], const uint32_t *tris,
-                                          unsigned i);
+/* The vertices (x, y, z) of candidate i < count of a record, which
+ * predicts Q(x) + Q(y) - Q(z): a parallelogram's (a, b, c), a neighbour w
+ * as (w, w, w).  Selected by masks: a mispredicted branch here would stall
+ * the coordinates' arithmetic decoder, whose symbols do not depend on it. */
+static inline void w3dc__cand_record_vertices(const uint32_t record[3], const uint32_t *tris,
+                                              unsigned i, uint32_t v[3])
+{
+    uint32_t e = record[i], para = 0u - !!(record[2] & W3DC__REC_PARA(i));
+    uint32_t pos = (record[2] >> W3DC__REC_POS_SHIFT(i)) & 3 & para;
+    const uint32_t *t = tris + 3 * (size_t)(e & para);  /* triangle 0 for a neighbour */
+    uint32_t after = (0x09u >> 2 * pos) & 3, before = (0x12u >> 2 * pos) & 3;
+    v[0] = (t[after] & para) | (e & ~para);
+    v[1] = (t[before] & para) | (e & ~para);
+    v[2] = (t[pos] & para) | (e & ~para);
+}
 /* Prediction of candidate c for vertex components q (stride: ints apart). */
 void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,
                    unsigned dim, int64_t *pred);

@@ -94,14 +94,8 @@ unsigned w3dc__candidates(uint32_t v, unsigned mode, const struct w3dc__v2t *v2t
     return n;
 }
 
-/* Record meta word: bits 0-1 the entry count; for entry i, bit 2 + i set
- * if it is a parallelogram (then e[i] is a triangle tb holding its
- * vertices and bits 4 + 2i the position of c in tb), else e[i] is a
- * neighbour.  Parallelograms come first, as in the candidate list. */
-#define REC_COUNT W3DC__REC_COUNT
-#define REC_PARA(i) (4u << (i))
-#define REC_POS_SHIFT(i) (4u + 2u * (i))
-
+/* Records: the layout of struct w3dc__conn's record meta word is in
+ * sc3dmc_internal.h (W3DC__REC_*). */
 static inline struct para rec_key(const uint32_t *tris, uint32_t tb, uint32_t pos)
 {
     const uint32_t *t = tris + 3 * (size_t)tb;
@@ -111,23 +105,24 @@ static inline struct para rec_key(const uint32_t *tris, uint32_t tb, uint32_t po
 
 static inline struct para rec_entry_key(const uint32_t *rec, const uint32_t *tris, unsigned i)
 {
-    return rec_key(tris, rec[i], (rec[2] >> REC_POS_SHIFT(i)) & 3);
+    return rec_key(tris, rec[i], (rec[2] >> W3DC__REC_POS_SHIFT(i)) & 3);
 }
 
 /* Entry i := parallelogram (tb, pos); count >= i + 1. */
 static inline void rec_set_para(uint32_t *rec, unsigned i, uint32_t tb, uint32_t pos)
 {
     rec[i] = tb;
-    rec[2] = (rec[2] & ~(3u << REC_POS_SHIFT(i))) | REC_PARA(i) | pos << REC_POS_SHIFT(i);
+    rec[2] = (rec[2] & ~(3u << W3DC__REC_POS_SHIFT(i))) | W3DC__REC_PARA(i) |
+             pos << W3DC__REC_POS_SHIFT(i);
 }
 
 /* Entry 1 := entry 0. */
 static inline void rec_shift(uint32_t *rec)
 {
-    uint32_t m = rec[2] & ~(REC_PARA(1) | 3u << REC_POS_SHIFT(1));
+    uint32_t m = rec[2] & ~(W3DC__REC_PARA(1) | 3u << W3DC__REC_POS_SHIFT(1));
     rec[1] = rec[0];
-    if (m & REC_PARA(0))
-        m |= REC_PARA(1) | ((m >> REC_POS_SHIFT(0)) & 3) << REC_POS_SHIFT(1);
+    if (m & W3DC__REC_PARA(0))
+        m |= W3DC__REC_PARA(1) | ((m >> W3DC__REC_POS_SHIFT(0)) & 3) << W3DC__REC_POS_SHIFT(1);
     rec[2] = m;
 }
 
@@ -138,23 +133,23 @@ static void rec_para(uint32_t *rec, const uint32_t *tris, uint32_t tb, uint32_t 
                      struct para k)
 {
     struct para k0;
-    unsigned n = rec[2] & REC_COUNT;
-    if (!(rec[2] & REC_PARA(0))) {
+    unsigned n = rec[2] & W3DC__REC_COUNT;
+    if (!(rec[2] & W3DC__REC_PARA(0))) {
         if (n > 0)
             rec_shift(rec);
-        rec[2] = (rec[2] & ~REC_COUNT) | (n < 2 ? n + 1 : 2);
+        rec[2] = (rec[2] & ~W3DC__REC_COUNT) | (n < 2 ? n + 1 : 2);
         rec_set_para(rec, 0, tb, pos);
         return;
     }
     k0 = rec_entry_key(rec, tris, 0);
     if (para_same(k, k0))
         return;
-    if (rec[2] & REC_PARA(1)) {
+    if (rec[2] & W3DC__REC_PARA(1)) {
         struct para k1 = rec_entry_key(rec, tris, 1);
         if (para_same(k, k1) || !para_before(k, k1))
             return;
     }
-    rec[2] = (rec[2] & ~REC_COUNT) | 2;
+    rec[2] = (rec[2] & ~W3DC__REC_COUNT) | 2;
     if (para_before(k, k0)) {
         rec_shift(rec);
         rec_set_para(rec, 0, tb, pos);
@@ -167,8 +162,8 @@ static void rec_para(uint32_t *rec, const uint32_t *tris, uint32_t tb, uint32_t 
  * one: the first 2 distinct are the smallest. */
 static inline void rec_neighbour(uint32_t *rec, uint32_t w)
 {
-    unsigned n = rec[2] & REC_COUNT;
-    if (n == 2 || (n == 1 && !(rec[2] & REC_PARA(0)) && rec[0] == w))
+    unsigned n = rec[2] & W3DC__REC_COUNT;
+    if (n == 2 || (n == 1 && !(rec[2] & W3DC__REC_PARA(0)) && rec[0] == w))
         return;
     rec[n] = w;
     rec[2] += 1;
@@ -190,16 +185,6 @@ void w3dc__cand_spokes(uint32_t *records, const uint32_t *tris, uint32_t f,
                 rec_para(records + 3 * (size_t)s->c, tris, spokes[j].t, spokes[j].k,
                          (struct para){spokes[j].c, s->y, f});
     }
-}
-
-struct w3dc__cand w3dc__cand_record_entry(const uint32_t record[3], const uint32_t *tris,
-                                          unsigned i)
-{
-    struct para k;
-    if (!(record[2] & REC_PARA(i)))
-        return (struct w3dc__cand){record[i], -1, -1};
-    k = rec_entry_key(record, tris, i);
-    return (struct w3dc__cand){-(int64_t)k.c - 1, k.b, k.a};
 }
 
 void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,

@@ -52,9 +52,9 @@ TEST(sc3dmc_ac_bits_round_trip)
 
 TEST(sc3dmc_ac_symbols_round_trip)
 {
-    /* Model sizes, decoded with the lookup table (over 2 symbols) and
-     * with the plain search. */
-    static const uint32_t sizes[] = {2, 3, 11, 12, 17, 258, 2048};
+    /* Model sizes: up to W3DC__DM_SMALL symbols decoded by counting, the
+     * larger ones both with the lookup table and with the plain search. */
+    static const uint32_t sizes[] = {2, 3, 4, 5, 11, 12, 17, 258, 2048};
     static struct w3dc__data_model em, dm;
     enum { N = 30000 };
     static uint32_t sym[N];
