@@ -102,18 +102,6 @@ void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym, int lookup
     m->cycle = m->left = (nsym + 6) >> 1;
 }
 
-/* ---- decoder ------------------------------------------------------------ */
-
-void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end)
-{
-    d->p = p;
-    d->end = end;
-    d->length = AC_MAX_LEN;
-    d->value = 0;
-    for (int i = 0; i < 4; i++)
-        d->value = (d->value << 8) | w3dc__ac_next_byte(d);
-}
-
 /* ---- encoder ------------------------------------------------------------ */
 
 int w3dc__buf_reserve(struct w3dc__buf *b, size_t extra)

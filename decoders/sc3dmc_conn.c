@@ -396,6 +396,14 @@ static int cmp_u32(const void *a, const void *b)
 uint32_t w3dc__visited_list(uint32_t *vis, uint32_t *tmp, uint32_t n)
 {
     uint32_t m = 0, ones = 0, others = 0;
+    if (n == 2) {
+        /* Most foci (over 9 in 10 in the Stanford meshes): without a
+         * branch, whose outcome follows the mesh. */
+        uint32_t a = vis[0], b = vis[1];
+        vis[0] = a < b ? a : b;
+        vis[1] = a < b ? b : a;
+        return 1 + (a != b);
+    }
     if (n <= 32) {
         for (uint32_t i = 1; i < n; i++) {
             uint32_t w = vis[i], j = i;

@@ -51,7 +51,6 @@ struct w3dc__ac_dec {
     uint32_t value, length;
 };
 
-void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p, const uint8_t *end);
 void w3dc__bit_model_update(struct w3dc__bit_model *m);
 void w3dc__data_model_update(struct w3dc__data_model *m);
 
@@ -59,6 +58,19 @@ void w3dc__data_model_update(struct w3dc__data_model *m);
 static inline uint32_t w3dc__ac_next_byte(struct w3dc__ac_dec *d)
 {
     return d->p < d->end ? *d->p++ : 0;
+}
+
+/* Inline, as every decoder step is: a decoder whose address no other
+ * file sees stays in registers. */
+static inline void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p,
+                                     const uint8_t *end)
+{
+    d->p = p;
+    d->end = end;
+    d->length = 0xFFFFFFFFu;  /* AC_MAX_LEN, §5.1 */
+    d->value = 0;
+    for (int i = 0; i < 4; i++)
+        d->value = (d->value << 8) | w3dc__ac_next_byte(d);
 }
 
 /* Renormalisation within 4 bytes of the end (bytes past it read as 0). */
