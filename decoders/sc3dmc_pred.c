@@ -103,9 +103,17 @@ static inline struct para rec_key(const uint32_t *tris, uint32_t tb, uint32_t po
     return (struct para){t[pos], x > y ? x : y, x > y ? y : x};
 }
 
-static inline struct para rec_entry_key(const uint32_t *rec, const uint32_t *tris, unsigned i)
+/* Where k ranks against parallelogram entry i: -1 before, 0 the same, 1
+ * after.  The c's decide but for a tie: the rest of the entry's key is
+ * read only then. */
+static inline int rec_rank(const uint32_t *rec, const uint32_t *tris, unsigned i, struct para k)
 {
-    return rec_key(tris, rec[i], (rec[2] >> W3DC__REC_POS_SHIFT(i)) & 3);
+    uint32_t pos = (rec[2] >> W3DC__REC_POS_SHIFT(i)) & 3, c = tris[3 * (size_t)rec[i] + pos];
+    struct para e;
+    if (k.c != c)
+        return k.c > c ? -1 : 1;
+    e = rec_key(tris, rec[i], pos);
+    return para_same(k, e) ? 0 : para_before(k, e) ? -1 : 1;
 }
 
 /* Entry i := parallelogram (tb, pos); count >= i + 1. */
@@ -132,8 +140,8 @@ static inline void rec_shift(uint32_t *rec)
 static void rec_para(uint32_t *rec, const uint32_t *tris, uint32_t tb, uint32_t pos,
                      struct para k)
 {
-    struct para k0;
     unsigned n = rec[2] & W3DC__REC_COUNT;
+    int rank0;
     if (!(rec[2] & W3DC__REC_PARA(0))) {
         if (n > 0)
             rec_shift(rec);
@@ -141,16 +149,14 @@ static void rec_para(uint32_t *rec, const uint32_t *tris, uint32_t tb, uint32_t 
         rec_set_para(rec, 0, tb, pos);
         return;
     }
-    k0 = rec_entry_key(rec, tris, 0);
-    if (para_same(k, k0))
+    rank0 = rec_rank(rec, tris, 0, k);
+    if (rank0 == 0)
         return;
-    if (rec[2] & W3DC__REC_PARA(1)) {
-        struct para k1 = rec_entry_key(rec, tris, 1);
-        if (para_same(k, k1) || !para_before(k, k1))
-            return;
-    }
+    /* After entry 0: it must rank before a parallelogram entry 1. */
+    if (rank0 > 0 && (rec[2] & W3DC__REC_PARA(1)) && rec_rank(rec, tris, 1, k) >= 0)
+        return;
     rec[2] = (rec[2] & ~W3DC__REC_COUNT) | 2;
-    if (para_before(k, k0)) {
+    if (rank0 < 0) {
         rec_shift(rec);
         rec_set_para(rec, 0, tb, pos);
     } else {
