@@ -84,18 +84,19 @@ static inline void w3dc__ac_dec_renorm_tail(struct w3dc__ac_dec *d)
 
 /* Shifts in the bytes that bring length back to 2^24 or more (FastAC's
  * renormalisation loop, §5.1) without a data-dependent branch: the number
- * of bytes, 0 to 3, is the leading zero bytes of length, which is never 0. */
+ * of bits, 0 to 24, is the leading zeros of length (never 0) rounded down
+ * to whole bytes. */
 static inline void w3dc__ac_dec_renorm(struct w3dc__ac_dec *d)
 {
-    uint32_t k = (uint32_t)__builtin_clz(d->length | 1) >> 3, word;
+    uint32_t bits = (uint32_t)__builtin_clz(d->length | 1) & 24, word;
     if (d->end - d->p < 4) {
         w3dc__ac_dec_renorm_tail(d);
         return;
     }
     word = (uint32_t)d->p[0] << 24 | (uint32_t)d->p[1] << 16 | (uint32_t)d->p[2] << 8 | d->p[3];
-    d->value = (uint32_t)(((uint64_t)d->value << 32 | word) >> (32 - 8 * k));
-    d->length <<= 8 * k;
-    d->p += k;
+    d->value = (uint32_t)((((uint64_t)d->value << 32 | word) << bits) >> 32);
+    d->length <<= bits;
+    d->p += bits >> 3;
 }
 
 static inline void w3dc__data_model_count(struct w3dc__data_model *m, uint32_t s)
