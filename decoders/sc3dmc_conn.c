@@ -534,8 +534,8 @@ __attribute__((flatten)) static int reconstruct(struct rec *r, struct syms *numf
     return 0;
 }
 
-int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
-                      struct w3dc_sc3dmc_error *err)
+W3DC__HOT int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
+                                struct w3dc_sc3dmc_error *err)
 {
     struct syms numfans, degrees, configs, ops, ind;
     struct rec r = {c, &ops, &ind, 0, 0, 0, c->visited, 0, 0, {0}, err, (size_t)(in->p - base)};

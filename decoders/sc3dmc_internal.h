@@ -426,6 +426,12 @@ void w3dc__cube_to_sphere(float a, float b, int face, float out[3]);
 /* Dequantisation step (SC3DMC.md §8.2): range / (2^q - 1), 1 if range <= 0. */
 float w3dc__idelta(float min, float max, unsigned qbits);
 
+/* The decoders' hot functions start on a 64-byte boundary: their speed
+ * depends on how their loops fall in the instruction fetch blocks (by up
+ * to 8 % in the bench when a link moved them by 48 bytes), so this makes
+ * it the same wherever the linker puts them. */
+#define W3DC__HOT __attribute__((aligned(64)))
+
 /* Sets err (if any) and returns code.  Cold: the paths to it leave the
  * decoders' inner loops. */
 int w3dc__fail(struct w3dc_sc3dmc_error *err, int code, size_t offset, uint32_t item,

@@ -175,8 +175,8 @@ static inline void rec_neighbour(uint32_t *rec, uint32_t w)
     rec[2] += 1;
 }
 
-void w3dc__cand_spokes(uint32_t *records, const uint32_t *tris, uint32_t f,
-                       const struct w3dc__spoke *spokes, uint32_t n, unsigned mode)
+W3DC__HOT void w3dc__cand_spokes(uint32_t *records, const uint32_t *tris, uint32_t f,
+                                 const struct w3dc__spoke *spokes, uint32_t n, unsigned mode)
 {
     for (uint32_t i = 0; i < n; i++) {
         const struct w3dc__spoke *s = &spokes[i];
