@@ -8,7 +8,7 @@
 #include "sc3dmc_internal.h"
 
 #define AC_MIN_LEN W3DC__AC_MIN_LEN
-#define AC_MAX_LEN 0xFFFFFFFFu
+#define AC_MAX_LEN W3DC__AC_MAX_LEN
 #define BM_SHIFT W3DC__BM_SHIFT
 #define BM_MAX (1u << BM_SHIFT)
 #define DM_SHIFT W3DC__DM_SHIFT

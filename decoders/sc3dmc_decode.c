@@ -362,8 +362,8 @@ static inline int next_raw(struct values *s, struct w3dc__ac_dec *ac, uint64_t *
 
 /* Flattened: with the coder inlined, its state (ac, never addressed
  * outside this function) stays in registers across the symbols. */
-W3DC__HOT __attribute__((flatten)) static int decode_array(struct decoder *d, struct w3dc__in *in,
-                                                 struct array *a)
+W3DC__HOT __attribute__((flatten)) static int decode_array(struct decoder *d,
+                                                           struct w3dc__in *in, struct array *a)
 {
     struct w3dc__ac_dec ac = {NULL, NULL, 0, 0};  /* binary streams */
     const uint8_t *start = in->p, *block_end;

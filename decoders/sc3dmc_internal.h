@@ -22,6 +22,7 @@
 /* ---- arithmetic coder (SC3DMC.md §5) ------------------------------------ */
 
 #define W3DC__AC_MIN_LEN 0x01000000u /* 2^24, SC3DMC.md §5.1 */
+#define W3DC__AC_MAX_LEN 0xFFFFFFFFu /* §5.1 */
 #define W3DC__BM_SHIFT 13u
 #define W3DC__DM_SHIFT 15u
 #define W3DC__DM_MAX_SYMBOLS 2048u   /* FastAC limit, §5.1 */
@@ -67,7 +68,7 @@ static inline void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p,
 {
     d->p = p;
     d->end = end;
-    d->length = 0xFFFFFFFFu;  /* AC_MAX_LEN, §5.1 */
+    d->length = W3DC__AC_MAX_LEN;
     d->value = 0;
     for (int i = 0; i < 4; i++)
         d->value = (d->value << 8) | w3dc__ac_next_byte(d);
