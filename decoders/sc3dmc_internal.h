@@ -136,10 +136,11 @@ static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__
 {
     uint32_t s, hi, x, y, L = d->length >> W3DC__DM_SHIFT;
     if (m->nsym <= W3DC__DM_SMALL) {
-        /* Counts the boundaries at or below value: no division, no branch. */
+        /* Counts the boundaries at or below value: no division, and no
+         * branch on the value. */
         s = 0;
-        for (uint32_t k = 1; k < W3DC__DM_SMALL; k++)
-            s += (k < m->nsym) & (m->dist[k] * L <= d->value);
+        for (uint32_t k = 1; k < m->nsym; k++)
+            s += m->dist[k] * L <= d->value;
     } else if (m->table_size) {
         uint32_t dv = d->value / L, t = dv >> m->table_shift;
         if (t >= m->table_size) {
