@@ -362,7 +362,11 @@ static const char fan_shapes[10][4] = {
     "0n1", "0c1", "-n0", "-n1", "0n-", "1n-", "-n-", "1n0", "1c0", "-c-",
 };
 
-static int decode_fan(struct rec *r, uint32_t degree, uint32_t config)
+/* Out of line (and flattened itself): inlined, its many values would take
+ * the registers of the reconstruction loop, whose coordinate coder then
+ * went to the stack (+3 to 5 % decode time). */
+static __attribute__((noinline, flatten)) int decode_fan(struct rec *r, uint32_t degree,
+                                                         uint32_t config)
 {
     const char *shape = fan_shapes[config];
     uint32_t ends = (shape[0] != '-') + (shape[2] != '-'), k = 0, prev = 0, w = 0;
@@ -481,17 +485,16 @@ static void gather_candidates(struct rec *r, uint32_t first_own)
     w3dc__cand_spokes(c->cand, c->tris, r->focus, c->spokes, r->nspokes, c->cand_mode);
 }
 
-/* The prediction mode of the coordinate array that starts at in->p (none
- * if unreadable: the array decoder then reports it). */
-static unsigned peek_coord_mode(const struct w3dc__in *in)
+/* Step i of the coordinates of the focus vertex (struct w3dc__conn), with
+ * their coder ac; an error ends the steps, and the array keeps it.  The
+ * focus's record is final: its candidates come from the triangles of
+ * earlier foci (those on an edge (x, y), x < y < focus, and its neighbours
+ * x < focus), and the count in it is read (build_visited). */
+static inline void coord_step(struct rec *r, struct w3dc__ac_dec *ac, uint32_t i)
 {
-    struct w3dc__in a = *in;
-    uint32_t size, mask;
-    if (w3dc__in_u32(&a, &size) != 0 || w3dc__in_u8(&a, &mask) != 0)
-        return W3DC_SC3DMC_PRED_NONE;
-    /* Float arrays: parallelogram, or else neighbours (§8.3). */
-    return (mask & 7) == W3DC_SC3DMC_PRED_PARALLELOGRAM ? W3DC_SC3DMC_PRED_PARALLELOGRAM
-           : (mask & 7) ? W3DC_SC3DMC_PRED_DIFFERENTIAL : W3DC_SC3DMC_PRED_NONE;
+    struct w3dc__array *a = r->c->coords;
+    if (!a->failed && (i > 0 || w3dc__array_begin(a, ac, r->focus) == 0))
+        w3dc__array_value(a, ac, r->focus, i);
 }
 
 /* The reconstruction loop of §6.2 over the opened blocks: flattened, so
@@ -501,6 +504,7 @@ __attribute__((flatten)) static int reconstruct(struct rec *r, struct syms *numf
 {
     struct w3dc__conn *c = r->c;
     uint32_t *valence = c->visited + c->visited_cap;
+    struct w3dc__ac_dec ac = c->coords->ac;  /* the coordinates' coder */
     int rc;
     for (r->focus = 0; r->focus < c->ncoord; r->focus++) {
         uint32_t conquered, before = r->ntri;
@@ -510,6 +514,7 @@ __attribute__((flatten)) static int reconstruct(struct rec *r, struct syms *numf
         if ((rc = build_visited(r, valence, &conquered)) != 0 ||
             (rc = syms_next(numfans, SYM_ESCAPE, &nf, r->err)) != 0)
             return rc;
+        coord_step(r, &ac, 0);
         if (nf < 0 || nf > (int64_t)c->ntri)
             return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "fan count");
         for (int64_t k = 0; k < nf; k++) {
@@ -528,8 +533,10 @@ __attribute__((flatten)) static int reconstruct(struct rec *r, struct syms *numf
             if (conquered + (r->ntri - before) > c->maxv2t)
                 return rec_error(r, W3DC_SC3DMC_BAD_CONNECTIVITY, "more triangles than maxV2T");
         }
+        coord_step(r, &ac, 1);
         if (c->cand_mode != W3DC_SC3DMC_PRED_NONE)
             gather_candidates(r, before);
+        coord_step(r, &ac, 2);
     }
     return 0;
 }
@@ -559,7 +566,10 @@ W3DC__HOT int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const
         if ((rc = syms_open(&order, in, base, err)) != 0)
             return rc;
     }
-    c->cand_mode = peek_coord_mode(in);
+    /* An array that does not open has no records: it is an error once the
+     * connectivity has none. */
+    c->cand_mode = w3dc__array_open(c->coords, in) == 0 ? c->coords->cmode
+                                                        : W3DC_SC3DMC_PRED_NONE;
     if ((rc = front_init(&r)) == 0)
         rc = reconstruct(&r, &numfans, &degrees, &configs);
     front_free(&r);

@@ -1,24 +1,27 @@
-/* SC3DMC decoder: header and probe (SC3DMC.md §4), the attribute arrays
- * (§8, §9), and the decode driver that puts the sections together (§3).
+/* SC3DMC decoder: header and probe (SC3DMC.md §4), the arrays' output
+ * (dequantisation, surface normals: §8, §9), and the decode driver that
+ * puts the sections together (§3).
  *
  * Memory: the output arrays are one block of info.output_bytes.  While an
  * array is decoded, its quantized integers live in its own output array
  * (floats are dequantized in place afterwards: positions last, because the
- * surface-normal predictor needs them), and before that the coordinate
- * array holds each vertex's prediction candidates, gathered while the
- * connectivity is decoded; scratch holds the coder models, the visited
+ * surface-normal predictor needs them); the coordinate array first holds
+ * each vertex's prediction candidates, gathered while the connectivity is
+ * decoded, and each vertex's coordinates replace them alongside; scratch holds the coder models, the visited
  * list and the focus's spokes, the triangle lists of the connectivity's
  * front (which grow as it does, struct w3dc__conn), and the full vertex to
  * triangle lists only for streams with arrays besides the coordinates or
  * a triangle order. */
-#include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "sc3dmc_internal.h"
 
-#define NMODELS 5
+/* Coder models: the connectivity's, then the coordinates' 2 (decoded
+ * alongside it; not normals, so no cube faces); the later arrays reuse the
+ * first ones. */
+#define NMODELS (W3DC__CONN_MODELS + 2)
 #define ALIGN 16
 
 static const struct w3dc_sc3dmc_limits default_limits = W3DC_SC3DMC_LIMITS_DEFAULT;
@@ -308,198 +311,11 @@ int w3dc_sc3dmc_probe(const void *data, size_t size, const struct w3dc_sc3dmc_li
     return 0;
 }
 
-/* ---- attribute arrays (§8) ---------------------------------------------- */
-
-struct array {
-    const char *name;
-    uint32_t n, dim;     /* dim = coded components (2 for mode-6 normals) */
-    size_t stride;       /* int32 elements between vertices in q */
-    int32_t *q;
-    int is_int, is_normal;
-    int records;         /* q holds the candidate records (coordinates) */
-    uint32_t pred;       /* out: the mode byte */
-    uint32_t bytes;      /* out: section size */
-};
-
 struct decoder {
     const uint8_t *base, *end;
     struct w3dc__conn conn;
     struct w3dc_sc3dmc_error *err;
 };
-
-static int array_error(struct decoder *d, int code, size_t offset, uint32_t v,
-                       const struct array *a, const char *what)
-{
-    return w3dc__fail(d->err, code, offset, v, "%s array: %s", a->name, what);
-}
-
-/* Value sources of one array: binary (one code string) or ASCII (the
- * residual block and the predictor-choice block). */
-struct values {
-    int ascii;
-    struct w3dc__bit_model b1;
-    struct w3dc__data_model *vals, *pred;
-    uint32_t M, exp_k;
-    struct w3dc__in in, choices;
-};
-
-static inline int next_raw(struct values *s, struct w3dc__ac_dec *ac, uint64_t *u)
-{
-    if (s->ascii) {
-        uint32_t x;
-        if (w3dc__in_uv(&s->in, &x) != 0)
-            return -1;
-        *u = x;
-        return 0;
-    } else {
-        int64_t x = w3dc__ac_dec_escaped(ac, s->vals, s->M, s->exp_k, &s->b1);
-        if (x < 0)
-            return -1;
-        *u = (uint64_t)x;
-        return 0;
-    }
-}
-
-/* Flattened: with the coder inlined, its state (ac, never addressed
- * outside this function) stays in registers across the symbols. */
-W3DC__HOT __attribute__((flatten)) static int decode_array(struct decoder *d,
-                                                           struct w3dc__in *in, struct array *a)
-{
-    struct w3dc__ac_dec ac = {NULL, NULL, 0, 0};  /* binary streams */
-    const uint8_t *start = in->p, *block_end;
-    size_t off = (size_t)(start - d->base);
-    uint32_t size, mask, mode, binar, cmode;
-    struct values s;
-    struct w3dc__cand cand[2];
-    int64_t pred[W3DC_SC3DMC_MAX_DIM];
-    const struct w3dc__v2t *v2t = &d->conn.v2t;
-
-    memset(&s, 0, sizeof s);
-    s.ascii = in->ascii;
-    if (w3dc__in_u32(in, &size) != 0 || w3dc__in_u8(in, &mask) != 0)
-        return array_error(d, W3DC_SC3DMC_TRUNCATED, off, 0, a, "header");
-    if (size > (size_t)(in->end - start))
-        return array_error(d, W3DC_SC3DMC_TRUNCATED, off, 0, a, "size past the stream end");
-    if (size < (size_t)(in->p - start))
-        return array_error(d, W3DC_SC3DMC_BAD_SECTION_SIZE, off, 0, a, "size");
-    block_end = start + size;
-    mode = mask & 7;
-    binar = (mask >> 4) & 7;
-    a->pred = mode;
-    if (a->is_normal && mode == W3DC_SC3DMC_PRED_SURF_NORMALS)
-        a->dim = 2;  /* cube-face coordinates (§9) */
-    if ((mask & 0x88) || binar != (s.ascii ? W3DC__BIN_ASCII : W3DC__BIN_AC))
-        return array_error(d, W3DC_SC3DMC_BAD_BINARIZATION, off, 0, a, "mask");
-    if (!a->is_int && mode != W3DC_SC3DMC_PRED_NONE && mode != W3DC_SC3DMC_PRED_DIFFERENTIAL &&
-        mode != W3DC_SC3DMC_PRED_PARALLELOGRAM &&
-        !(a->is_normal && mode == W3DC_SC3DMC_PRED_SURF_NORMALS))
-        return array_error(d, W3DC_SC3DMC_BAD_PREDICTION, off, 0, a, "prediction mode");
-    /* Integer arrays: every mode but 0 predicts from neighbours (§8.4). */
-    cmode = mode == W3DC_SC3DMC_PRED_PARALLELOGRAM && !a->is_int ? mode
-            : mode ? W3DC_SC3DMC_PRED_DIFFERENTIAL : W3DC_SC3DMC_PRED_NONE;
-
-    if (s.ascii) {
-        uint32_t psize;
-        s.in.p = in->p;
-        s.in.end = block_end;
-        s.in.ascii = 1;
-        in->p = block_end;
-        if (w3dc__in_u32(in, &psize) != 0)
-            return array_error(d, W3DC_SC3DMC_TRUNCATED, (size_t)(block_end - d->base), 0, a,
-                               "predictor block");
-        if (psize < 5 || psize > (size_t)(in->end - block_end))
-            return array_error(d, psize < 5 ? W3DC_SC3DMC_BAD_SECTION_SIZE
-                                            : W3DC_SC3DMC_TRUNCATED,
-                               (size_t)(block_end - d->base), 0, a, "predictor block size");
-        s.choices.p = in->p;
-        s.choices.end = block_end + psize;
-        in->p = s.choices.end;
-    } else {
-        int64_t k, M;
-        w3dc__ac_dec_init(&ac, in->p, block_end);
-        in->p = block_end;
-        w3dc__bit_model_init(&s.b1);
-        k = w3dc__ac_dec_expgolomb(&ac, 0, &s.b1);
-        M = w3dc__ac_dec_expgolomb(&ac, 0, &s.b1);
-        if (k < 0 || k > 31 || M < 0 || M > W3DC__DM_MAX_SYMBOLS - 2)
-            return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, 0, a, "escape parameters");
-        s.exp_k = (uint32_t)k;
-        s.M = (uint32_t)M;
-        s.vals = &d->conn.models[0];
-        s.pred = &d->conn.models[1];
-        w3dc__data_model_init(s.vals, s.M + 2, 1);
-        w3dc__data_model_init(s.pred, 3, 1);
-    }
-    if (a->is_normal && mode == W3DC_SC3DMC_PRED_SURF_NORMALS) {
-        /* Cube-face symbols, stored in the third slot of each normal. */
-        struct w3dc__data_model *faces = &d->conn.models[2];
-        if (!s.ascii)
-            w3dc__data_model_init(faces, 12, 1);
-        for (uint32_t v = 0; v < a->n; v++) {
-            uint32_t u;
-            if (s.ascii) {
-                if (w3dc__in_uv(&s.in, &u) != 0)
-                    return array_error(d, W3DC_SC3DMC_TRUNCATED, off, v, a, "face symbols");
-            } else {
-                u = w3dc__ac_dec_symbol(&ac, faces);
-            }
-            if (u > 11)
-                return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a, "face symbol");
-            a->q[v * a->stride + 2] = (int32_t)w3dc__unzz(u);
-        }
-    }
-
-    for (uint32_t v = 0; v < a->n; v++) {
-        int32_t *q = a->q + v * a->stride;
-        const uint32_t *record = (const uint32_t *)q;  /* read before q is written */
-        unsigned nc = a->records ? w3dc__cand_record_count(record)
-                                 : w3dc__candidates(v, cmode, v2t, cand);
-        int raw = 0;
-        if (nc >= 2) {
-            uint32_t p;
-            if (s.ascii) {
-                if (w3dc__in_u8(&s.choices, &p) != 0)
-                    return array_error(d, W3DC_SC3DMC_TRUNCATED, off, v, a,
-                                       "predictor choices");
-            } else {
-                p = w3dc__ac_dec_symbol(&ac, s.pred);
-            }
-            if (p > 1)
-                return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a, "predictor choice");
-            if (a->records) {
-                uint32_t w[3];
-                w3dc__cand_record_vertices(record, d->conn.tris, p, w);
-                for (uint32_t i = 0; i < a->dim; i++)
-                    pred[i] = (int64_t)a->q[w[0] * a->stride + i] +
-                              a->q[w[1] * a->stride + i] - a->q[w[2] * a->stride + i];
-            } else {
-                w3dc__predict(&cand[p], a->q, a->stride, a->dim, pred);
-            }
-        } else if (v > 0 && cmode != W3DC_SC3DMC_PRED_NONE) {
-            for (uint32_t i = 0; i < a->dim; i++)
-                pred[i] = q[(ptrdiff_t)i - (ptrdiff_t)a->stride];
-        } else {
-            raw = 1;
-        }
-        for (uint32_t i = 0; i < a->dim; i++) {
-            uint64_t u;
-            int64_t x;
-            if (next_raw(&s, &ac, &u) != 0)
-                return array_error(d, s.ascii ? W3DC_SC3DMC_TRUNCATED : W3DC_SC3DMC_BAD_VALUE,
-                                   off, v, a, "value");
-            x = raw ? (int64_t)u : pred[i] + w3dc__unzz(u);
-            if (x < INT32_MIN || x > INT32_MAX)
-                return array_error(d, W3DC_SC3DMC_BAD_VALUE, off, v, a,
-                                   "value outside 32 bits");
-            q[i] = (int32_t)x;
-        }
-    }
-    if (s.ascii && (s.in.p != s.in.end || s.choices.p != s.choices.end))
-        return array_error(d, W3DC_SC3DMC_BAD_SECTION_SIZE, off, 0, a,
-                           "size differs from the values");
-    a->bytes = (uint32_t)(in->p - start);
-    return 0;
-}
 
 /* In place: quantized int32 -> float (§8.2). */
 static void dequantize(void *buf, uint32_t n, uint32_t dim, const float *min, const float *max,
@@ -546,6 +362,29 @@ static int surface_normals(struct decoder *d, float *normals, const int32_t *qco
 
 /* ---- driver ------------------------------------------------------------- */
 
+/* An array of the stream (struct w3dc__array): its fields of the decode. */
+static void array_init(struct w3dc__array *a, const struct decoder *d,
+                       struct w3dc__data_model *models, const char *name, uint32_t n,
+                       uint32_t dim, void *q)
+{
+    memset(a, 0, sizeof *a);
+    a->name = name;
+    a->n = n;
+    a->dim = dim;
+    a->stride = dim;
+    a->q = q;
+    a->tris = d->conn.tris;
+    a->v2t = &d->conn.v2t;
+    a->models = models;
+    a->base = d->base;
+    a->err = d->err;
+}
+
+static uint32_t array_bytes(const struct w3dc__array *a)
+{
+    return (uint32_t)(a->next - (a->base + a->offset));
+}
+
 static uint8_t *carve(uint8_t **p, uint64_t bytes)
 {
     uint8_t *r = *p;
@@ -564,7 +403,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     uint32_t maxv2t;
     size_t conn_off, n, front_limit;
     int rc;
-    struct array arr;
+    struct w3dc__array arr;
 
     memset(mesh, 0, sizeof *mesh);
     if (!allocator || !allocator->alloc)
@@ -632,25 +471,28 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     in.p = d.base + conn_off + (d.conn.ascii ? 6 : 5);  /* after mask and maxV2T */
     in.end = d.end;
     in.ascii = d.conn.ascii;
+    /* The coordinates are decoded with the connectivity (struct w3dc__conn). */
+    array_init(&arr, &d, d.conn.models + W3DC__CONN_MODELS, "coord", info.ncoord, 3,
+               mesh->coords);
+    arr.records = 1;
+    d.conn.coords = &arr;
     if ((rc = w3dc__conn_decode(&d.conn, &in, d.base, err)) != 0)
         goto fail;
     mesh->connectivity_bytes = (uint32_t)(in.p - (d.base + conn_off));
-
-    arr = (struct array){"coord", info.ncoord, 3, 3, (int32_t *)(void *)mesh->coords, 0, 0, 1, 0, 0};
-    if ((rc = decode_array(&d, &in, &arr)) != 0)
+    if ((rc = w3dc__array_close(&arr, &in)) != 0)
         goto fail;
-    mesh->coord_pred = arr.pred;
-    mesh->coord_bytes = arr.bytes;
+    mesh->coord_pred = arr.mode;
+    mesh->coord_bytes = array_bytes(&arr);
     if (info.nnormal || info.nfloat || info.nint)
         w3dc__conn_v2t(&d.conn);  /* the other arrays search the mesh */
     if (info.nnormal) {
-        arr = (struct array){"normal", info.nnormal, 3, 3, (int32_t *)(void *)mesh->normals,
-                             0, 1, 0, 0, 0};
-        if ((rc = decode_array(&d, &in, &arr)) != 0)
+        array_init(&arr, &d, d.conn.models, "normal", info.nnormal, 3, mesh->normals);
+        arr.is_normal = 1;
+        if ((rc = w3dc__array_decode(&arr, &in)) != 0)
             goto fail;
-        mesh->normal_pred = arr.pred;
-        mesh->normal_bytes = arr.bytes;
-        if (arr.pred == W3DC_SC3DMC_PRED_SURF_NORMALS)
+        mesh->normal_pred = arr.mode;
+        mesh->normal_bytes = array_bytes(&arr);
+        if (arr.mode == W3DC_SC3DMC_PRED_SURF_NORMALS)
             rc = surface_normals(&d, mesh->normals, (const int32_t *)(void *)mesh->coords,
                                  info.nnormal, info.normal_qbits);
         else
@@ -664,23 +506,23 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
         char name[32];
         snprintf(name, sizeof name, "float attribute %u", (unsigned)a);
-        arr = (struct array){name, info.ncoord, fa->dim, fa->dim, (int32_t *)(void *)fa->data,
-                             0, 0, 0, 0, 0};
-        if ((rc = decode_array(&d, &in, &arr)) != 0)
+        array_init(&arr, &d, d.conn.models, name, info.ncoord, fa->dim, fa->data);
+        if ((rc = w3dc__array_decode(&arr, &in)) != 0)
             goto fail;
-        fa->pred = arr.pred;
-        fa->section_bytes = arr.bytes;
+        fa->pred = arr.mode;
+        fa->section_bytes = array_bytes(&arr);
         dequantize(fa->data, info.ncoord, fa->dim, fa->min, fa->max, fa->qbits);
     }
     for (uint32_t a = 0; a < info.nint; a++) {
         struct w3dc_sc3dmc_int_attr *ia = &mesh->ints[a];
         char name[32];
         snprintf(name, sizeof name, "int attribute %u", (unsigned)a);
-        arr = (struct array){name, info.ncoord, ia->dim, ia->dim, ia->data, 1, 0, 0, 0, 0};
-        if ((rc = decode_array(&d, &in, &arr)) != 0)
+        array_init(&arr, &d, d.conn.models, name, info.ncoord, ia->dim, ia->data);
+        arr.is_int = 1;
+        if ((rc = w3dc__array_decode(&arr, &in)) != 0)
             goto fail;
-        ia->pred = arr.pred;
-        ia->section_bytes = arr.bytes;
+        ia->pred = arr.mode;
+        ia->section_bytes = array_bytes(&arr);
     }
     if (in.p != d.end) {
         rc = w3dc__fail(err, W3DC_SC3DMC_TRAILING_BYTES, (size_t)(in.p - d.base), 0,

@@ -295,6 +295,10 @@ struct w3dc__spoke {
     uint32_t y, c, t, k;
 };
 
+struct w3dc__array;
+
+#define W3DC__CONN_MODELS 5        /* the connectivity's coder models */
+
 struct w3dc__conn {
     uint32_t ncoord, ntri, maxv2t;
     int ascii, order_coded;
@@ -313,10 +317,16 @@ struct w3dc__conn {
     struct w3dc__v2t v2t;       /* w3dc__conn_v2t fills head (ncoord), next (2 ntri) */
     uint32_t *cand;             /* 3 ncoord: the vertices' records */
     unsigned cand_mode;         /* set by w3dc__conn_decode: the coord array's */
+    /* The coordinate array (q = cand), which follows the section (§3): its
+     * decoding waits on no more than each vertex's record, so it runs
+     * alongside, each focus's vertex in three steps spread over the
+     * focus's work, which its arithmetic decoder then overlaps (the
+     * coordinates' symbols depend only on each other). */
+    struct w3dc__array *coords;
     struct w3dc__spoke *spokes; /* 2 maxv2t + 2 */
     uint32_t *visited;          /* 2 visited_cap entries (list + scratch) */
     uint32_t visited_cap;       /* >= 2 maxv2t */
-    struct w3dc__data_model *models;  /* 5 */
+    struct w3dc__data_model *models;  /* W3DC__CONN_MODELS */
     const uint8_t *order_block; /* set by w3dc__conn_decode */
 };
 
@@ -325,9 +335,10 @@ struct w3dc__conn {
 #define W3DC__FRONT_BYTES (4 * W3DC__FRONT_HEADS + 8 * W3DC__FRONT_ENTRIES)
 
 /* Decodes the connectivity blocks after the mask and maxV2T fields; in->p
- * ends after the section.  With c->cand, also fills the candidate record of
- * every vertex for the prediction mode of the array that follows (the
- * coordinates, §3), which it peeks at. */
+ * ends after the section.  Opens c->coords there and decodes it alongside
+ * (its errors come after the connectivity's: the caller's
+ * w3dc__array_close returns them), with the candidate records of its
+ * prediction mode. */
 int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
                       struct w3dc_sc3dmc_error *err);
 /* The full vertex -> triangle lists of the decoded triangles into
@@ -413,6 +424,115 @@ static inline void w3dc__cand_record_vertices(const uint32_t record[3], const ui
 /* Prediction of candidate c for vertex components q (stride: ints apart). */
 void w3dc__predict(const struct w3dc__cand *c, const int32_t *q, size_t stride,
                    unsigned dim, int64_t *pred);
+
+/* ---- attribute arrays (SC3DMC.md §8) ------------------------------------ */
+
+/* An attribute array being decoded (sc3dmc_array.c).  The caller sets the
+ * first group and opens it; each vertex then takes w3dc__array_begin and
+ * one w3dc__array_value per component, in vertex order; w3dc__array_close
+ * ends it.  The steps take the binary coder apart from the array: the
+ * caller copies `ac` into a local of its loop, which so stays in
+ * registers.  The first error is kept (failed) and ends the steps. */
+struct w3dc__array {
+    const char *name;
+    uint32_t n, dim;        /* dim = coded components (open: 2 for mode-6 normals) */
+    size_t stride;          /* int32 elements between vertices in q */
+    int32_t *q;             /* out: the quantized values */
+    int is_int, is_normal;
+    int records;            /* q holds the candidate records (coordinates) */
+    const uint32_t *tris;   /* the triangles, for the records */
+    const struct w3dc__v2t *v2t;      /* the mesh, for the other arrays' candidates */
+    struct w3dc__data_model *models;  /* values, choices, normals' cube faces */
+    const uint8_t *base;    /* of the stream, for error offsets */
+    struct w3dc_sc3dmc_error *err;
+
+    /* Read by w3dc__array_open: */
+    size_t offset;          /* of the array in the stream */
+    const uint8_t *next;    /* the stream after it */
+    uint32_t mode;          /* its prediction mode byte */
+    unsigned cmode;         /* the mode its candidates are gathered for */
+    int ascii;
+    struct w3dc__ac_dec ac;
+    struct w3dc__bit_model b1;
+    struct w3dc__data_model *vals, *choice;
+    uint32_t M, exp_k;
+    struct w3dc__in in, choices;  /* ASCII: the values, the predictor choices */
+
+    int64_t pred[W3DC_SC3DMC_MAX_DIM];  /* of the vertex being decoded */
+    int raw;                /* its values are not predicted */
+    int failed;
+};
+
+/* Each returns 0 or the array's first error (set in err and failed). */
+int w3dc__array_open(struct w3dc__array *a, const struct w3dc__in *at);
+/* After the last vertex: also moves in past the array. */
+int w3dc__array_close(struct w3dc__array *a, struct w3dc__in *in);
+/* Opens, decodes every vertex, closes. */
+int w3dc__array_decode(struct w3dc__array *a, struct w3dc__in *in);
+int w3dc__array_fail(struct w3dc__array *a, int code, uint32_t v, const char *what)
+    __attribute__((cold));
+
+/* Vertex v's prediction (§8.3): from its candidates, with the predictor
+ * choice when it has two; else from vertex v - 1, or none. */
+static inline int w3dc__array_begin(struct w3dc__array *a, struct w3dc__ac_dec *ac, uint32_t v)
+{
+    const int32_t *q = a->q + v * a->stride;
+    const uint32_t *record = (const uint32_t *)q;  /* read before q is written */
+    struct w3dc__cand cand[2];
+    unsigned nc = a->records ? w3dc__cand_record_count(record)
+                             : w3dc__candidates(v, a->cmode, a->v2t, cand);
+    a->raw = 0;
+    if (nc >= 2) {
+        uint32_t p;
+        if (a->ascii) {
+            if (w3dc__in_u8(&a->choices, &p) != 0)
+                return w3dc__array_fail(a, W3DC_SC3DMC_TRUNCATED, v, "predictor choices");
+        } else {
+            p = w3dc__ac_dec_symbol(ac, a->choice);
+        }
+        if (p > 1)
+            return w3dc__array_fail(a, W3DC_SC3DMC_BAD_VALUE, v, "predictor choice");
+        if (a->records) {  /* the coordinates: 3 components */
+            uint32_t w[3];
+            w3dc__cand_record_vertices(record, a->tris, p, w);
+            for (uint32_t i = 0; i < 3; i++)
+                a->pred[i] = (int64_t)a->q[3 * (size_t)w[0] + i] + a->q[3 * (size_t)w[1] + i] -
+                             a->q[3 * (size_t)w[2] + i];
+        } else {
+            w3dc__predict(&cand[p], a->q, a->stride, a->dim, a->pred);
+        }
+    } else if (v > 0 && a->cmode != W3DC_SC3DMC_PRED_NONE) {
+        for (uint32_t i = 0; i < a->dim; i++)
+            a->pred[i] = q[(ptrdiff_t)i - (ptrdiff_t)a->stride];
+    } else {
+        a->raw = 1;
+    }
+    return 0;
+}
+
+/* Component i of vertex v, after w3dc__array_begin (§8.1). */
+static inline int w3dc__array_value(struct w3dc__array *a, struct w3dc__ac_dec *ac, uint32_t v,
+                                    uint32_t i)
+{
+    uint64_t u;
+    int64_t x;
+    if (a->ascii) {
+        uint32_t t;
+        if (w3dc__in_uv(&a->in, &t) != 0)
+            return w3dc__array_fail(a, W3DC_SC3DMC_TRUNCATED, v, "value");
+        u = t;
+    } else {
+        int64_t e = w3dc__ac_dec_escaped(ac, a->vals, a->M, a->exp_k, &a->b1);
+        if (e < 0)
+            return w3dc__array_fail(a, W3DC_SC3DMC_BAD_VALUE, v, "value");
+        u = (uint64_t)e;
+    }
+    x = a->raw ? (int64_t)u : a->pred[i] + w3dc__unzz(u);
+    if (x < INT32_MIN || x > INT32_MAX)
+        return w3dc__array_fail(a, W3DC_SC3DMC_BAD_VALUE, v, "value outside 32 bits");
+    a->q[v * a->stride + i] = (int32_t)x;
+    return 0;
+}
 
 /* ---- normals (SC3DMC.md §9) --------------------------------------------- */
 

@@ -533,6 +533,56 @@ TEST(sc3dmc_hostile_distinct_codes)
     free(c);
 }
 
+/* The coordinates are decoded alongside the connectivity, but their errors
+ * come after its own, as the stream orders them: an error in the coordinate
+ * array shows only when the connectivity decodes. */
+TEST(sc3dmc_coord_errors_after_connectivity)
+{
+    size_t size, start;
+    unsigned char *s = grid_stream(6, 5, 0, &size), *c = malloc(size);
+    struct w3dc_sc3dmc_mesh d;
+    struct w3dc_sc3dmc_error err;
+    uint32_t arrays, coord_bytes;
+    ASSERT(s && c);
+    ASSERT_EQ_INT(w3dc_sc3dmc_decode(s, size, NULL, NULL, &d, &err), 0);
+    arrays = d.coord_bytes + d.normal_bytes;
+    for (uint32_t a = 0; a < d.nfloat; a++)
+        arrays += d.floats[a].section_bytes;
+    for (uint32_t a = 0; a < d.nint; a++)
+        arrays += d.ints[a].section_bytes;
+    start = size - arrays;  /* the arrays end the stream */
+    coord_bytes = d.coord_bytes;
+    w3dc_sc3dmc_mesh_free(&d);
+
+    memcpy(c, s, size);
+    c[start + 4] |= 0x08;  /* a reserved bit of the coordinates' mask */
+    ASSERT_EQ_INT(w3dc_sc3dmc_decode(c, size, NULL, NULL, &d, &err), W3DC_SC3DMC_BAD_BINARIZATION);
+    ASSERT_EQ_INT((int)err.offset, (int)start);
+    ASSERT(strstr(err.message, "coord array") != NULL);
+    memcpy(c, s, size);
+    /* All ones after the code string's first bytes (the escape parameters):
+     * the coded values go out of range at a vertex past the first. */
+    memset(c + start + 9, 0xFF, coord_bytes - 9);
+    ASSERT_EQ_INT(w3dc_sc3dmc_decode(c, size, NULL, NULL, &d, &err), W3DC_SC3DMC_BAD_VALUE);
+    ASSERT(strstr(err.message, "coord array") != NULL && err.item > 0);
+
+    /* With one triangle fewer in the header, the connectivity fails at its
+     * end, and its error is the one told, whatever the coordinates hold. */
+    for (int bad_coords = 0; bad_coords < 3; bad_coords++) {
+        memcpy(c, s, size);
+        put_u32(c + 0x1e, 2 * 5 * 4 - 1);  /* ntriangles */
+        if (bad_coords == 1)
+            c[start + 4] |= 0x08;
+        if (bad_coords == 2)
+            memset(c + start + 9, 0xFF, coord_bytes - 9);
+        ASSERT_EQ_INT(w3dc_sc3dmc_decode(c, size, NULL, NULL, &d, &err),
+                      W3DC_SC3DMC_BAD_CONNECTIVITY);
+        ASSERT(strstr(err.message, "more triangles than ntriangles") != NULL);
+    }
+    free(s);
+    free(c);
+}
+
 /* Every prefix fails cleanly: as it is (the size field), and with the size
  * field patched so that the sections themselves run short. */
 TEST(sc3dmc_truncation_sweep)
