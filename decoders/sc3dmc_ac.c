@@ -59,19 +59,21 @@ void w3dc__data_model_update(struct w3dc__data_model *m)
             sum += m->count[k];
         }
     } else {
-        /* table[t] = largest symbol s with dist[s] <= t << table_shift */
-        uint32_t t = 0;
-        m->table[0] = 0;
+        /* table[t] = largest symbol s with dist[s] <= t << table_shift:
+         * symbol k goes to the first slot that starts at or above dist[k],
+         * then a running maximum fills the others, without a branch on
+         * the distribution (a loop per symbol mispredicts at its end). */
+        uint32_t round = (1u << m->table_shift) - 1, top = 0;
+        memset(m->table, 0, (m->table_size + 2) * sizeof *m->table);
         for (uint32_t k = 0; k < m->nsym; k++) {
-            uint32_t w;
             m->dist[k] = (scale * sum) >> (31 - DM_SHIFT);
             sum += m->count[k];
-            w = m->dist[k] >> m->table_shift;
-            while (t < w)
-                m->table[++t] = k - 1;
+            m->table[(m->dist[k] + round) >> m->table_shift] = k;  /* dist < 2^15 */
         }
-        while (t <= m->table_size)
-            m->table[++t] = m->nsym - 1;
+        for (uint32_t t = 0; t < m->table_size + 2; t++) {
+            top = m->table[t] > top ? m->table[t] : top;
+            m->table[t] = top;
+        }
     }
     m->cycle = (5 * m->cycle) >> 2;
     if (m->cycle > max_cycle)
@@ -96,6 +98,7 @@ void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym, int lookup
     }
     for (uint32_t k = 0; k < nsym; k++)
         m->count[k] = 1;
+    m->dist[nsym] = UINT32_MAX;
     m->total = 0;
     m->cycle = nsym;
     w3dc__data_model_update(m);

@@ -37,7 +37,7 @@ struct w3dc__bit_model {
 struct w3dc__data_model {
     uint32_t nsym, total, cycle, left;
     uint32_t table_shift, table_size;  /* lookup table; table_size 0 = none */
-    uint32_t dist[W3DC__DM_MAX_SYMBOLS];
+    uint32_t dist[W3DC__DM_MAX_SYMBOLS + 1];  /* dist[nsym]: above any value */
     uint32_t count[W3DC__DM_MAX_SYMBOLS];
     uint32_t table[W3DC__DM_TABLE_MAX];
 };
@@ -49,6 +49,7 @@ void w3dc__data_model_init(struct w3dc__data_model *m, uint32_t nsym, int lookup
 /* Decoder over [p, end); bytes past end read as 0 (SC3DMC.md §5.1). */
 struct w3dc__ac_dec {
     const uint8_t *p, *end;
+    uintptr_t last4;  /* the last p with 4 bytes before end (0: none) */
     uint32_t value, length;
 };
 
@@ -68,6 +69,7 @@ static inline void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p,
 {
     d->p = p;
     d->end = end;
+    d->last4 = end - p >= 4 ? (uintptr_t)(end - 4) : 0;
     d->length = W3DC__AC_MAX_LEN;
     d->value = 0;
     for (int i = 0; i < 4; i++)
@@ -90,7 +92,7 @@ static inline void w3dc__ac_dec_renorm_tail(struct w3dc__ac_dec *d)
 static inline void w3dc__ac_dec_renorm(struct w3dc__ac_dec *d)
 {
     uint32_t bits = (uint32_t)__builtin_clz(d->length | 1) & 24, word;
-    if (d->end - d->p < 4) {
+    if ((uintptr_t)d->p > d->last4) {
         w3dc__ac_dec_renorm_tail(d);
         return;
     }
@@ -150,12 +152,19 @@ static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__
         } else {
             s = m->table[t];
             hi = m->table[t + 1] + 1;
-            while (hi - s > 1) {  /* largest s with dist[s] <= dv */
-                uint32_t mid = (s + hi) >> 1;
-                if (m->dist[mid] > dv)
-                    hi = mid;
-                else
-                    s = mid;
+            if (hi - s <= 2) {
+                /* At most one boundary in the slot, dist[s + 1]: tested
+                 * without a branch (a misprediction here discards the work
+                 * that overlaps the coder). */
+                s += m->dist[s + 1] <= dv;
+            } else {
+                while (hi - s > 1) {  /* largest s with dist[s] <= dv */
+                    uint32_t mid = (s + hi) >> 1;
+                    if (m->dist[mid] > dv)
+                        hi = mid;
+                    else
+                        s = mid;
+                }
             }
         }
     } else {
