@@ -566,8 +566,8 @@ W3DC__HOT int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const
         if ((rc = syms_open(&order, in, base, err)) != 0)
             return rc;
     }
-    /* An array that does not open has no records: it is an error once the
-     * connectivity has none. */
+    /* A coordinate array that does not open gets no records; its error is
+     * returned if the connectivity has none (w3dc__array_close). */
     c->cand_mode = w3dc__array_open(c->coords, in) == 0 ? c->coords->cmode
                                                         : W3DC_SC3DMC_PRED_NONE;
     if ((rc = front_init(&r)) == 0)
