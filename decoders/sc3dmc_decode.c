@@ -7,11 +7,11 @@
  * (floats are dequantized in place afterwards: positions last, because the
  * surface-normal predictor needs them); the coordinate array first holds
  * each vertex's prediction candidates, gathered while the connectivity is
- * decoded, and each vertex's coordinates replace them alongside; scratch holds the coder models, the visited
- * list and the focus's spokes, the triangle lists of the connectivity's
- * front (which grow as it does, struct w3dc__conn), and the full vertex to
- * triangle lists only for streams with arrays besides the coordinates or
- * a triangle order. */
+ * decoded, and each vertex's coordinates replace them alongside.  Scratch
+ * holds the coder models, the visited list and the focus's spokes, the
+ * triangle lists of the connectivity's front (which grow as it does,
+ * struct w3dc__conn), and the full vertex to triangle lists only for
+ * streams with arrays besides the coordinates or a triangle order. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
