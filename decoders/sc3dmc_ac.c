@@ -16,6 +16,8 @@
 /* Lookup entries per symbol: enough that a slot rarely holds a symbol
  * boundary, so the search after the lookup rarely runs. */
 #define TABLE_PER_SYMBOL 4u
+/* The block of lookup slots a table rebuild writes at once (vector stores). */
+typedef uint16_t slot_block __attribute__((vector_size(2 * W3DC__DM_TABLE_BLOCK)));
 
 /* ---- models ------------------------------------------------------------- */
 
@@ -53,26 +55,25 @@ void w3dc__data_model_update(struct w3dc__data_model *m)
             m->total += (m->count[k] = (m->count[k] + 1) >> 1);
     }
     scale = 0x80000000u / m->total;
-    if (m->table_size == 0) {
-        for (uint32_t k = 0; k < m->nsym; k++) {
-            m->dist[k] = (scale * sum) >> (31 - DM_SHIFT);
-            sum += m->count[k];
-        }
-    } else {
-        /* table[t] = largest symbol s with dist[s] <= t << table_shift:
-         * symbol k goes to the first slot that starts at or above dist[k],
-         * then a running maximum fills the others, without a branch on
-         * the distribution (a loop per symbol mispredicts at its end). */
-        uint32_t round = (1u << m->table_shift) - 1, top = 0;
-        memset(m->table, 0, (m->table_size + 2) * sizeof *m->table);
-        for (uint32_t k = 0; k < m->nsym; k++) {
-            m->dist[k] = (scale * sum) >> (31 - DM_SHIFT);
-            sum += m->count[k];
-            m->table[(m->dist[k] + round) >> m->table_shift] = k;  /* dist < 2^15 */
-        }
-        for (uint32_t t = 0; t < m->table_size + 2; t++) {
-            top = m->table[t] > top ? m->table[t] : top;
-            m->table[t] = top;
+    for (uint32_t k = 0; k < m->nsym; k++) {
+        m->dist[k] = (scale * sum) >> (31 - DM_SHIFT);
+        sum += m->count[k];
+    }
+    if (m->table_size) {
+        /* table[t] = largest symbol s with dist[s] <= t << table_shift.
+         * Symbol k owns the slots from its first, the first that starts at
+         * or above dist[k], to the next symbol's.  Each symbol writes a
+         * block from its first slot (the next symbols overwrite what is
+         * not its own) and loops only when it owns more: no branch on the
+         * distribution but for the most frequent symbols. */
+        uint32_t round = (1u << m->table_shift) - 1, end = m->table_size + 2;
+        for (uint32_t k = 0, first = 0; k < m->nsym; k++) {
+            uint32_t next = k + 1 < m->nsym ? (m->dist[k + 1] + round) >> m->table_shift : end;
+            slot_block block = (slot_block){0} + (uint16_t)k;
+            memcpy(m->table + first, &block, sizeof block);
+            for (uint32_t t = first + W3DC__DM_TABLE_BLOCK; t < next; t++)
+                m->table[t] = (uint16_t)k;
+            first = next;
         }
     }
     m->cycle = (5 * m->cycle) >> 2;

@@ -321,17 +321,23 @@ struct decoder {
 static void dequantize(void *buf, uint32_t n, uint32_t dim, const float *min, const float *max,
                        uint32_t qbits)
 {
-    float idelta[W3DC_SC3DMC_MAX_DIM];
+    /* Blocks of 4 vertices: 4 * dim values, whole SIMD vectors that each
+     * meet the components in the same order. */
+    float step[4 * W3DC_SC3DMC_MAX_DIM], base[4 * W3DC_SC3DMC_MAX_DIM];
+    size_t block = 4 * (size_t)dim, total = (size_t)n * dim, k = 0;
     int32_t *q = buf;
     float *out = buf;
     for (uint32_t d = 0; d < dim; d++)
-        idelta[d] = w3dc__idelta(min[d], max[d], qbits);
-    for (size_t i = 0, k = 0; i < n; i++) {
-        for (uint32_t d = 0; d < dim; d++, k++) {
-            float x = (float)q[k] * idelta[d] + min[d];
-            out[k] = x;
-        }
+        step[d] = w3dc__idelta(min[d], max[d], qbits);
+    for (size_t j = 0; j < block; j++) {
+        step[j] = step[j % dim];
+        base[j] = min[j % dim];
     }
+    for (; k + block <= total; k += block)
+        for (size_t j = 0; j < block; j++)
+            out[k + j] = (float)q[k + j] * step[j] + base[j];
+    for (size_t j = 0; k < total; k++, j++)
+        out[k] = (float)q[k] * step[j] + base[j];
 }
 
 /* Mode-6 normals (§9): q holds (Q0, Q1, face symbol) per vertex. */

@@ -29,6 +29,8 @@
 #define W3DC__DM_TABLE_BITS 10u      /* at most 2^10 lookup entries */
 #define W3DC__DM_SMALL 4u            /* up to 4 symbols: counted, no lookup */
 #define W3DC__DM_TABLE_MAX ((1u << W3DC__DM_TABLE_BITS) + 2)
+/* Slots a table rebuild writes from each symbol's first one (past the end too). */
+#define W3DC__DM_TABLE_BLOCK 16u
 
 struct w3dc__bit_model {
     uint32_t c0, n, p0, cycle, left;
@@ -39,7 +41,7 @@ struct w3dc__data_model {
     uint32_t table_shift, table_size;  /* lookup table; table_size 0 = none */
     uint32_t dist[W3DC__DM_MAX_SYMBOLS + 1];  /* dist[nsym]: above any value */
     uint32_t count[W3DC__DM_MAX_SYMBOLS];
-    uint32_t table[W3DC__DM_TABLE_MAX];
+    uint16_t table[W3DC__DM_TABLE_MAX + W3DC__DM_TABLE_BLOCK];
 };
 
 void w3dc__bit_model_init(struct w3dc__bit_model *m);

@@ -84,6 +84,35 @@ TEST(sc3dmc_ac_symbols_round_trip)
     }
 }
 
+TEST(sc3dmc_lookup_table_matches_distribution)
+{
+    /* After each update, every slot holds the largest symbol whose dist
+     * is at or below the slot's start: skewed counts (one symbol owning
+     * many slots) and flat ones (many owning none). */
+    static const uint32_t sizes[] = {5, 17, 258, 300, 2048};
+    static struct w3dc__data_model m;
+    for (size_t z = 0; z < sizeof sizes / sizeof sizes[0]; z++) {
+        uint32_t n = sizes[z], updates = 0;
+        w3dc__data_model_init(&m, n, 1);
+        ASSERT(m.table_size > 0);
+        for (int i = 0; updates < 40 && i < 4000000; i++) {
+            uint32_t s = i % 2 ? rnd() % n : (rnd() % 8 ? rnd() % 3 : rnd() % n);
+            uint32_t left = m.left;
+            w3dc__data_model_count(&m, s);
+            if (left != 1)
+                continue;
+            updates++;
+            for (uint32_t t = 0; t < m.table_size + 2; t++) {
+                uint32_t want = 0;
+                while (want + 1 < n && m.dist[want + 1] <= t << m.table_shift)
+                    want++;
+                ASSERT_EQ_INT(m.table[t], want);
+            }
+        }
+        ASSERT_EQ_INT(updates, 40);
+    }
+}
+
 TEST(sc3dmc_expgolomb_and_escapes)
 {
     static const uint32_t values[] = {0, 1, 2, 3, 7, 8, 255, 256, 257, 1000, 65535, 1u << 20,
