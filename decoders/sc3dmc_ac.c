@@ -62,17 +62,19 @@ void w3dc__data_model_update(struct w3dc__data_model *m)
     if (m->table_size) {
         /* table[t] = largest symbol s with dist[s] <= t << table_shift.
          * Symbol k owns the slots from its first, the first that starts at
-         * or above dist[k], to the next symbol's.  Each symbol writes a
-         * block from its first slot (the next symbols overwrite what is
-         * not its own) and loops only when it owns more: no branch on the
-         * distribution but for the most frequent symbols. */
+         * or above dist[k], to the next symbol's.  It writes whole blocks
+         * from its first slot, at least one (the next symbols overwrite
+         * what is not its own): no branch on the distribution but for the
+         * symbols that own more than a block. */
         uint32_t round = (1u << m->table_shift) - 1, end = m->table_size + 2;
         for (uint32_t k = 0, first = 0; k < m->nsym; k++) {
             uint32_t next = k + 1 < m->nsym ? (m->dist[k + 1] + round) >> m->table_shift : end;
             slot_block block = (slot_block){0} + (uint16_t)k;
-            memcpy(m->table + first, &block, sizeof block);
-            for (uint32_t t = first + W3DC__DM_TABLE_BLOCK; t < next; t++)
-                m->table[t] = (uint16_t)k;
+            uint32_t t = first;
+            do {
+                memcpy(m->table + t, &block, sizeof block);
+                t += W3DC__DM_TABLE_BLOCK;
+            } while (t < next);
             first = next;
         }
     }
