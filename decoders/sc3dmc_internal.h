@@ -89,11 +89,13 @@ static inline void w3dc__ac_dec_renorm_tail(struct w3dc__ac_dec *d)
 
 /* Shifts in the bytes that bring length back to 2^24 or more (FastAC's
  * renormalisation loop, §5.1) without a data-dependent branch: the number
- * of bits, 0 to 24, is the leading zeros of length (never 0) rounded down
- * to whole bytes. */
+ * of bits, 0 to 24, is the leading zeros of length rounded down to whole
+ * bytes.  Length is never 0: from a length of 2^24 or more, a symbol keeps
+ * at least length >> 15 (its dist width is at least 1: counts are at least
+ * 1, their total at most 2^15) and a bit at least length >> 13. */
 static inline void w3dc__ac_dec_renorm(struct w3dc__ac_dec *d)
 {
-    uint32_t bits = (uint32_t)__builtin_clz(d->length | 1) & 24, word;
+    uint32_t bits = (uint32_t)__builtin_clz(d->length) & 24, word;
     if ((uintptr_t)d->p > d->last4) {
         w3dc__ac_dec_renorm_tail(d);
         return;
@@ -122,9 +124,37 @@ static inline unsigned w3dc__ac_dec_bit_p0(struct w3dc__ac_dec *d, uint32_t p0)
     return bit;
 }
 
-static inline unsigned w3dc__ac_dec_bit_static(struct w3dc__ac_dec *d)
+/* k static bits (probability 1/2, §5.2), the first the most significant.
+ * Their split point x = 2^12 (length >> 13) is a whole number of units of
+ * 2^12, so a bit needs only the units of length and value: it halves the
+ * length's units u (the upper part keeps the odd one and the length's low
+ * 12 bits) and compares the value's units w.  The length is below 2^24
+ * exactly when u is below 2^12: only then is the whole state rebuilt and
+ * renormalised. */
+static inline uint64_t w3dc__ac_dec_bits_static(struct w3dc__ac_dec *d, uint32_t k)
 {
-    return w3dc__ac_dec_bit_p0(d, 1u << (W3DC__BM_SHIFT - 1));
+    uint32_t u = d->length >> 12, f = d->length & 0xFFF;
+    uint32_t w = d->value >> 12, low = d->value & 0xFFF;  /* value - x never borrows */
+    uint64_t r = 0;
+    while (k-- > 0) {
+        uint32_t h = u >> 1, bit = w >= h, ones = 0u - bit;
+        w -= h & ones;
+        u = ((u - h) & ones) | (h & ~ones);
+        f &= ones;
+        r = r << 1 | bit;
+        if (u < 0x1000) {
+            d->length = u << 12 | f;
+            d->value = w << 12 | low;
+            w3dc__ac_dec_renorm(d);
+            u = d->length >> 12;
+            f = d->length & 0xFFF;
+            w = d->value >> 12;
+            low = d->value & 0xFFF;
+        }
+    }
+    d->length = u << 12 | f;
+    d->value = w << 12 | low;
+    return r;
 }
 
 static inline unsigned w3dc__ac_dec_bit(struct w3dc__ac_dec *d, struct w3dc__bit_model *m)
@@ -193,15 +223,13 @@ static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__
 static inline int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
                                              struct w3dc__bit_model *b1)
 {
-    uint64_t v = 0, r = 0;
+    uint64_t v = 0;
     while (w3dc__ac_dec_bit(d, b1)) {
         v += (uint64_t)1 << k;
         if (++k > 32)
             return -1;
     }
-    while (k > 0)
-        r |= (uint64_t)w3dc__ac_dec_bit_static(d) << --k;
-    v += r;
+    v += w3dc__ac_dec_bits_static(d, k);
     return v > UINT32_MAX ? -1 : (int64_t)v;
 }
 

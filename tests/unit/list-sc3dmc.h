@@ -1,5 +1,6 @@
 /* Unit tests of the sc3dmc module: X(name) for each TEST(name). */
 X(sc3dmc_ac_bits_round_trip)
+X(sc3dmc_ac_static_bit_runs)
 X(sc3dmc_ac_symbols_round_trip)
 X(sc3dmc_lookup_table_matches_distribution)
 X(sc3dmc_expgolomb_and_escapes)

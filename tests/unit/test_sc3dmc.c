@@ -44,8 +44,66 @@ TEST(sc3dmc_ac_bits_round_trip)
     w3dc__ac_dec_init(&d, buf.data, buf.data + buf.size);
     w3dc__bit_model_init(&dm);
     for (int i = 0; i < N; i++) {
-        unsigned b = i % 3 == 0 ? w3dc__ac_dec_bit_static(&d) : w3dc__ac_dec_bit(&d, &dm);
+        unsigned b = i % 3 == 0 ? (unsigned)w3dc__ac_dec_bits_static(&d, 1)
+                                : w3dc__ac_dec_bit(&d, &dm);
         ASSERT_EQ_INT(b, bits[i]);
+    }
+    free(buf.data);
+}
+
+/* One static bit as SC3DMC.md §5.2 states it: x = p0 (length >> 13) with
+ * p0 = 2^12, then renormalisation; the reference for runs of them. */
+static unsigned static_bit_by_spec(struct w3dc__ac_dec *d)
+{
+    uint32_t x = (1u << 12) * (d->length >> 13);
+    unsigned bit = d->value >= x;
+    if (bit) {
+        d->value -= x;
+        d->length -= x;
+    } else {
+        d->length = x;
+    }
+    w3dc__ac_dec_renorm(d);
+    return bit;
+}
+
+TEST(sc3dmc_ac_static_bit_runs)
+{
+    /* Runs of 1 to 32 static bits between adaptive bits, which move the
+     * length to every range a run can start from; the whole decoder state
+     * must match the bit-by-bit reference after every run. */
+    enum { RUNS = 4000 };
+    static uint32_t len[RUNS], val[RUNS];
+    struct w3dc__buf buf = {0};
+    struct w3dc__ac_enc e;
+    struct w3dc__ac_dec d, ref;
+    struct w3dc__bit_model em, dm, rm;
+    w3dc__ac_enc_init(&e, &buf);
+    w3dc__bit_model_init(&em);
+    for (int i = 0; i < RUNS; i++) {
+        len[i] = 1 + rnd() % 32;
+        val[i] = rnd() >> (32 - len[i]);
+        w3dc__ac_enc_bit(&e, i % 5 == 0, &em);
+        for (uint32_t k = len[i]; k-- > 0;)
+            w3dc__ac_enc_bit_static(&e, (val[i] >> k) & 1);
+    }
+    w3dc__ac_enc_finish(&e);
+    ASSERT(!buf.failed);
+    w3dc__ac_dec_init(&d, buf.data, buf.data + buf.size);
+    ref = d;
+    w3dc__bit_model_init(&dm);
+    w3dc__bit_model_init(&rm);
+    for (int i = 0; i < RUNS; i++) {
+        uint64_t r = 0;
+        ASSERT_EQ_INT(w3dc__ac_dec_bit(&d, &dm), i % 5 == 0);
+        ASSERT_EQ_INT(w3dc__ac_dec_bit(&ref, &rm), i % 5 == 0);
+        for (uint32_t k = 0; k < len[i]; k++)
+            r = r << 1 | static_bit_by_spec(&ref);
+        ASSERT_EQ_INT(r, val[i]);
+        ASSERT_EQ_INT(w3dc__ac_dec_bits_static(&d, len[i]), val[i]);
+        ASSERT_EQ_INT(d.value, ref.value);
+        ASSERT_EQ_INT(d.length, ref.length);
+        ASSERT(d.p == ref.p);
     }
     free(buf.data);
 }
