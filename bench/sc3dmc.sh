@@ -41,6 +41,26 @@ instructions() {
 }
 # verdict VALUE OP TARGET (OP is >= or <=): whether the target is met.
 verdict() { [ "$(echo "$1 $2 $3" | bc -l)" = 1 ] && echo met || echo MISSED; }
+# median_round LINE...: of one codec's rounds, the one with the median decode_ms.
+median_round() {
+    local n=$#
+    printf '%s\n' "$@" | while read -r l; do echo "$(field decode_ms "$l") $l"; done |
+        sort -n | sed -n "$(((n + 1) / 2))p" | cut -d' ' -f2-
+}
+
+# Both codecs run on the same CPU (the last this shell may use), in
+# alternating rounds: on a virtual machine, CPUs differ in speed by a few
+# per cent, which would otherwise land in the ratio.
+rounds=${BENCH_ROUNDS:-3}
+pin=()
+if command -v taskset >/dev/null; then
+    cpu=$(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
+        awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); i++) print i }' | tail -1)
+    pin=(taskset -c "$cpu")
+    echo "both codecs on CPU $cpu, $rounds alternating rounds; each figure from the median round"
+else
+    echo "taskset missing: the codecs run on any CPU, $rounds alternating rounds"
+fi
 
 echo "SC3DMC (w3dc) vs Draco: median per encode/decode of thread CPU time (cpu_ms; steady on a"
 echo "shared machine) and of wall time (wall_ms; includes waiting for the CPU and page faults);"
@@ -52,14 +72,24 @@ for model in bunny dragon; do
     dragon) ply=$W3DC_SHARED/content/static/stanford_dragon/dragon_vrip.ply.gz runs=5 ;;
     esac
     for bits in 12 14; do
-        ours=$("$out/sc3dmc_bench" "$ply" "$bits" "$runs" "$out/$model.raw") || { echo "sc3dmc_bench failed"; exit 1; }
+        ours_rounds=() draco_rounds=()
+        for _ in $(seq "$rounds"); do
+            ours=$("${pin[@]}" "$out/sc3dmc_bench" "$ply" "$bits" "$runs" "$out/$model.raw") ||
+                { echo "sc3dmc_bench failed"; exit 1; }
+            ours_rounds+=("$ours")
+            if [ $have_draco = 1 ] && draco=$("${pin[@]}" "$out/draco_bench" "$out/$model.raw" "$bits" "$runs"); then
+                draco_rounds+=("$draco")
+            fi
+        done
+        ours=$(median_round "${ours_rounds[@]}")
         printf '%-8s %4s %9s %7s %9s %11s %11s %8s %9.2f %9.2f  %s\n' "$model" "$bits" \
             "$(field bytes "$ours")" "$(field bpv "$ours")" "$(field encode_ms "$ours")" \
             "$(field decode_ms "$ours")" "$(field decode_wall_ms "$ours")" "$(field mtri_per_s "$ours")" \
             "$(echo "$(field peak_bytes "$ours") / 1048576" | bc -l)" \
             "$(echo "$(field arrays_bytes "$ours") / 1048576" | bc -l)" "sc3dmc (w3dc)"
         mem=$(echo "$(field peak_bytes "$ours") / $(field arrays_bytes "$ours")" | bc -l)
-        if [ $have_draco = 1 ] && draco=$("$out/draco_bench" "$out/$model.raw" "$bits" "$runs"); then
+        if [ ${#draco_rounds[@]} = "$rounds" ]; then
+            draco=$(median_round "${draco_rounds[@]}")
             printf '%-8s %4s %9s %7s %9s %11s %11s %8s %9.2f %9s  %s\n' "$model" "$bits" \
                 "$(field bytes "$draco")" "$(field bpv "$draco")" "$(field encode_ms "$draco")" \
                 "$(field decode_ms "$draco")" "$(field decode_wall_ms "$draco")" "$(field mtri_per_s "$draco")" \
