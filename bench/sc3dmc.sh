@@ -41,6 +41,14 @@ instructions() {
 }
 # verdict VALUE OP TARGET (OP is >= or <=): whether the target is met.
 verdict() { [ "$(echo "$1 $2 $3" | bc -l)" = 1 ] && echo met || echo MISSED; }
+# round_times LINE...: each round's decode_ms, and a warning when the slowest
+# is over 5 % above the fastest (the host was busy: see below).
+round_times() {
+    local t
+    t=$(for l in "$@"; do field decode_ms "$l"; done | tr '\n' ' ')
+    echo "$t$(echo "$t" | tr ' ' '\n' | sort -n | sed '/^$/d' | sed -n '1p;$p' | tr '\n' ' ' |
+        awk '$2 > 1.05 * $1 { printf "(rounds differ by %.0f %%: a busy host)", 100 * ($2 / $1 - 1) }')"
+}
 # median_round LINE...: of one codec's rounds, the one with the median decode_ms.
 median_round() {
     local n=$#
@@ -50,7 +58,13 @@ median_round() {
 
 # Both codecs run on the same CPU (the last this shell may use), in
 # alternating rounds: on a virtual machine, CPUs differ in speed by a few
-# per cent, which would otherwise land in the ratio.
+# per cent, which would otherwise land in the ratio.  A busy host (another
+# guest on the same core) slows the w3dc decoder more than Draco's: it runs
+# about 10 % more instructions than Draco (SC3DMC_BENCH_INSTR=1) and gains
+# its speed from doing more of them at once, which a shared core allows
+# less.  Seen here: bunny 14 bits at 5.2 against 6.8 ms in a busy spell,
+# 3.2 against 4.9 ms when quiet.  The rounds' times are printed; a spell
+# that starts or ends within a run makes them differ.
 rounds=${BENCH_ROUNDS:-3}
 pin=()
 if command -v taskset >/dev/null; then
@@ -96,6 +110,8 @@ for model in bunny dragon; do
                 "$(echo "$(field peak_bytes "$draco") / 1048576" | bc -l)" "" "draco (cl 7)"
             cpu=$(echo "$(field decode_ms "$draco") / $(field decode_ms "$ours")" | bc -l)
             wall=$(echo "$(field decode_wall_ms "$draco") / $(field decode_wall_ms "$ours")" | bc -l)
+            printf '%-8s %4s   decode cpu_ms of the rounds: sc3dmc %s; draco %s\n' "$model" "$bits" \
+                "$(round_times "${ours_rounds[@]}")" "$(round_times "${draco_rounds[@]}")"
             printf '%-8s %4s   decode speed sc3dmc/draco: %.2fx CPU (%s), %.2fx wall (%s), target >= 1.5; size %.2fx\n' \
                 "$model" "$bits" "$cpu" "$(verdict "$cpu" ">=" 1.5)" "$wall" "$(verdict "$wall" ">=" 1.5)" \
                 "$(echo "$(field bytes "$ours") / $(field bytes "$draco")" | bc -l)"
