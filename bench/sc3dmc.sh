@@ -68,10 +68,10 @@ median_round() {
 rounds=${BENCH_ROUNDS:-3}
 pin=()
 if command -v taskset >/dev/null; then
-    cpu=$(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
+    bench_cpu=$(taskset -cp $$ | sed 's/.*: //' | tr ',' '\n' |
         awk -F- '{ for (i = $1; i <= ($2 == "" ? $1 : $2); i++) print i }' | tail -1)
-    pin=(taskset -c "$cpu")
-    echo "both codecs on CPU $cpu, $rounds alternating rounds; each figure from the median round"
+    pin=(taskset -c "$bench_cpu")
+    echo "both codecs on CPU $bench_cpu, $rounds alternating rounds; each figure from the median round"
 else
     echo "taskset missing: the codecs run on any CPU, $rounds alternating rounds"
 fi
