@@ -44,10 +44,9 @@ verdict() { [ "$(echo "$1 $2 $3" | bc -l)" = 1 ] && echo met || echo MISSED; }
 # round_times LINE...: each round's decode_ms, and a warning when the slowest
 # is over 5 % above the fastest (the host was busy: see below).
 round_times() {
-    local t
-    t=$(for l in "$@"; do field decode_ms "$l"; done | tr '\n' ' ')
-    echo "$t$(echo "$t" | tr ' ' '\n' | sort -n | sed '/^$/d' | sed -n '1p;$p' | tr '\n' ' ' |
-        awk '$2 > 1.05 * $1 { printf "(rounds differ by %.0f %%: a busy host)", 100 * ($2 / $1 - 1) }')"
+    for l in "$@"; do field decode_ms "$l"; done | awk '
+        { times = times $1 " "; if (NR == 1 || $1 < lo) lo = $1; if ($1 > hi) hi = $1 }
+        END { printf "%s", times; if (hi > 1.05 * lo) printf "(rounds differ by %.0f %%: a busy host)", 100 * (hi / lo - 1) }'
 }
 # median_round LINE...: of one codec's rounds, the one with the median decode_ms.
 median_round() {

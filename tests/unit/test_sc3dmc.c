@@ -51,27 +51,12 @@ TEST(sc3dmc_ac_bits_round_trip)
     free(buf.data);
 }
 
-/* One static bit as SC3DMC.md §5.2 states it: x = p0 (length >> 13) with
- * p0 = 2^12, then renormalisation; the reference for runs of them. */
-static unsigned static_bit_by_spec(struct w3dc__ac_dec *d)
-{
-    uint32_t x = (1u << 12) * (d->length >> 13);
-    unsigned bit = d->value >= x;
-    if (bit) {
-        d->value -= x;
-        d->length -= x;
-    } else {
-        d->length = x;
-    }
-    w3dc__ac_dec_renorm(d);
-    return bit;
-}
-
 TEST(sc3dmc_ac_static_bit_runs)
 {
     /* Runs of 1 to 32 static bits between adaptive bits, which move the
      * length to every range a run can start from; the whole decoder state
-     * must match the bit-by-bit reference after every run. */
+     * must match that of the one-bit step of §5.2 (probability 2^12 of
+     * 2^13, the adaptive bits' step) after every run. */
     enum { RUNS = 4000 };
     static uint32_t len[RUNS], val[RUNS];
     struct w3dc__buf buf = {0};
@@ -98,7 +83,7 @@ TEST(sc3dmc_ac_static_bit_runs)
         ASSERT_EQ_INT(w3dc__ac_dec_bit(&d, &dm), i % 5 == 0);
         ASSERT_EQ_INT(w3dc__ac_dec_bit(&ref, &rm), i % 5 == 0);
         for (uint32_t k = 0; k < len[i]; k++)
-            r = r << 1 | static_bit_by_spec(&ref);
+            r = r << 1 | w3dc__ac_dec_bit_p0(&ref, 1u << (W3DC__BM_SHIFT - 1));
         ASSERT_EQ_INT(r, val[i]);
         ASSERT_EQ_INT(w3dc__ac_dec_bits_static(&d, len[i]), val[i]);
         ASSERT_EQ_INT(d.value, ref.value);
