@@ -1,42 +1,60 @@
-// What this client can do, measured rather than guessed: which JS decoders
-// import and run inside a module Worker, which WebGL the canvas gives, and
-// the device hints the manifest policy uses (docs/HTTP.md, client profile).
+// What this client can do: the decoders it declares (and the decode Worker
+// that loads them), which WebGL the canvas gives, and the device hints the
+// manifest policy uses (docs/HTTP.md, client profile).
 
 // Generous: a loaded phone (or a test machine) may take seconds to start it.
 const PROBE_TIMEOUT_MS = 15000;
+const ALL_DECODERS = ['sc3dmc', 'anm', 'bba'];
 
-// Starts the decode Worker and asks it to import the decoders.  Resolves to
-// { worker, decoders: ['sc3dmc', 'anm', 'bba'], failures: {name: message} };
-// worker is null when module Workers are not available here.  skip: report
-// no decoders (the test flag ?nojsdecoders=1), the Worker still starts.
+// The decoders this client declares before the Worker has loaded them, so
+// that the manifest is asked for at once: every one, unless skip (the test
+// flag ?nojsdecoders=1).  A decoder that then fails to load fails the
+// decode with a clear error, whose panel offers the server path.
+export function expectedDecoders(skip) {
+    return skip ? [] : ALL_DECODERS;
+}
+
+// Starts the decode Worker, which loads its decoders at once.  Returns
+// { worker, probe }: worker is null when module Workers are not available
+// here (decoding then runs on the page); probe resolves to { decoders,
+// engine ('wasm' | 'js'), failures: {name: message} } once they loaded.
+// skip: report no decoders, the Worker still starts.
 export function startWorker(skip) {
     let worker;
     try {
         worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module', name: 'w3dc-decode' });
     } catch (e) {
-        return Promise.resolve({ worker: null, decoders: [], failures: { worker: e.message } });
+        return { worker: null, probe: loadOnPage(skip, { worker: e.message }) };
     }
-    return new Promise(resolve => {
+    const probe = new Promise(resolve => {
         const done = result => {
             clearTimeout(timer);
             worker.removeEventListener('message', onMessage);
             resolve(result);
         };
         const onMessage = e => {
-            if (e.data && e.data.op === 'probe') done({ worker, decoders: e.data.decoders, failures: e.data.failures });
+            if (e.data && e.data.op === 'probe') done({ decoders: e.data.decoders, engine: e.data.engine, failures: e.data.failures });
         };
         const timer = setTimeout(() => {
             worker.terminate();
-            done({ worker: null, decoders: [], failures: { worker: 'no answer from the decode Worker' } });
+            done({ decoders: [], engine: null, failures: { worker: 'no answer from the decode Worker' } });
         }, PROBE_TIMEOUT_MS);
         worker.addEventListener('message', onMessage);
         worker.addEventListener('error', e => {
             e.preventDefault();
             worker.terminate();
-            done({ worker: null, decoders: [], failures: { worker: e.message || 'the module Worker failed to start' } });
+            done({ decoders: [], engine: null, failures: { worker: e.message || 'the module Worker failed to start' } });
         }, { once: true });
         worker.postMessage({ op: 'probe', skip });
     });
+    return { worker, probe };
+}
+
+// Without a Worker, the page loads the decoders itself.
+async function loadOnPage(skip, failures) {
+    if (skip) return { decoders: [], engine: null, failures: { ...failures, all: 'disabled by ?nojsdecoders=1' } };
+    const loaded = await (await import('./decode.js')).loadDecoders();
+    return { ...loaded, failures: { ...failures, ...loaded.failures } };
 }
 
 // The profile of docs/HTTP.md as URL query parameters.  A path forced by
@@ -50,14 +68,22 @@ export function profileQuery(caps) {
     if (caps.cores) q.set('cores', String(caps.cores));
     if (caps.memory) q.set('memory', String(caps.memory));
     if (caps.saveData) q.set('save_data', '1');
+    if (caps.engine) q.set('engine', caps.engine);
+    if (caps.downlink) q.set('downlink', String(caps.downlink));
     return q.toString();
 }
 
+// The device and network as the browser reports them (Network Information
+// API where it exists: downlink in Mbit/s), and the decoder engine expected
+// here: WebAssembly where the page may compile it (decode.js falls back to
+// the JS decoders otherwise).
 export function deviceHints() {
     const c = navigator.connection;
     return {
         cores: navigator.hardwareConcurrency || 0,
         memory: navigator.deviceMemory || 0,
         saveData: !!(c && c.saveData),
+        downlink: c && c.downlink > 0 ? c.downlink : 0,
+        engine: typeof WebAssembly === 'object' ? 'wasm' : 'js',
     };
 }

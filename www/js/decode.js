@@ -20,7 +20,7 @@ async function need(name) {
 }
 
 // Imports every decoder module; returns the profile's decoder names that
-// work here, and why the others do not.
+// work here, the engine that runs them, and why the others do not.
 export async function loadDecoders() {
     const failures = {};
     await Promise.all(MODULES.map(async name => {
@@ -31,7 +31,7 @@ export async function loadDecoders() {
         }
     }));
     const decoders = Object.keys(NEEDS).filter(d => NEEDS[d].every(m => modules[m]));
-    return { decoders, failures };
+    return { decoders, engine: 'js', failures };
 }
 
 class DecodeError extends Error {

@@ -28,31 +28,49 @@ export function createContext(canvas, want = 2) {
     return null;
 }
 
-function compile(gl, type, source) {
-    const sh = gl.createShader(type);
-    gl.shaderSource(sh, source);
-    gl.compileShader(sh);
-    if (!gl.getShaderParameter(sh, gl.COMPILE_STATUS) && !gl.isContextLost())
-        throw new Error('shader compile failed: ' + gl.getShaderInfoLog(sh));
-    return sh;
-}
-
+// Compiles and links without waiting for the result: the GPU process works
+// on it while the page goes on (downloads, decoding), since only a status
+// query blocks.  The first use (program.u) checks it and reads the uniforms.
 function program(gl, vs, fs, attribs) {
     const p = gl.createProgram();
-    gl.attachShader(p, compile(gl, gl.VERTEX_SHADER, vs));
-    gl.attachShader(p, compile(gl, gl.FRAGMENT_SHADER, fs));
+    const shaders = [[gl.VERTEX_SHADER, vs], [gl.FRAGMENT_SHADER, fs]].map(([type, source]) => {
+        const sh = gl.createShader(type);
+        gl.shaderSource(sh, source);
+        gl.compileShader(sh);
+        gl.attachShader(p, sh);
+        return sh;
+    });
     attribs.forEach((name, i) => gl.bindAttribLocation(p, i, name));
     gl.linkProgram(p);
-    if (!gl.getProgramParameter(p, gl.LINK_STATUS) && !gl.isContextLost())
-        throw new Error('shader link failed: ' + gl.getProgramInfoLog(p));
+    let uniforms = null;
+    return {
+        p,
+        get u() {
+            return uniforms ||= linked(gl, p, shaders);
+        },
+    };
+}
+
+// The uniforms of a linked program; throws with the compiler's log.
+function linked(gl, p, shaders) {
+    if (!gl.getProgramParameter(p, gl.LINK_STATUS) && !gl.isContextLost()) {
+        const logs = shaders.filter(sh => !gl.getShaderParameter(sh, gl.COMPILE_STATUS)).map(sh => gl.getShaderInfoLog(sh));
+        throw new Error(logs.length ? 'shader compile failed: ' + logs.join(' ') : 'shader link failed: ' + gl.getProgramInfoLog(p));
+    }
     const uniforms = {};
     const n = gl.getProgramParameter(p, gl.ACTIVE_UNIFORMS);
     for (let i = 0; i < n; i++) {
         const info = gl.getActiveUniform(p, i);
-        const name = info.name.replace(/\[0\]$/, '');
-        uniforms[name] = gl.getUniformLocation(p, info.name);
+        uniforms[info.name.replace(/\[0\]$/, '')] = gl.getUniformLocation(p, info.name);
     }
-    return { p, u: uniforms };
+    return uniforms;
+}
+
+// Makes prog current; returns its uniforms.
+function use(gl, prog) {
+    const u = prog.u;
+    gl.useProgram(prog.p);
+    return u;
 }
 
 const MODEL_ATTRIBS = ['aPosition', 'aNormal', 'aUV', 'aJoints', 'aWeights'];
@@ -112,8 +130,9 @@ export class Renderer {
         return this.canPaletteTexture ? 'texture' : 'cpu';
     }
 
-    // Compiles the programs a scene will likely need before it is decoded:
-    // the static one, and the palette one of a skeleton that fits uniforms.
+    // Starts compiling the programs a scene will likely need before it is
+    // decoded: the static one, and the palette one of a skeleton that fits
+    // uniforms.
     warm(skinned) {
         this.modelProgram('static');
         if (skinned) this.modelProgram(this.paletteMode(1));
@@ -231,28 +250,27 @@ export class Renderer {
     }
 
     drawBackground(aspect) {
-        const gl = this.gl, b = this.background;
+        const gl = this.gl;
         gl.disable(gl.DEPTH_TEST);
         gl.disable(gl.BLEND);
-        gl.useProgram(b.p);
-        gl.uniform1f(b.u.uAspect, aspect);
+        gl.uniform1f(use(gl, this.background).uAspect, aspect);
         this.bindAttrib(0, this.triangle, 2, gl.FLOAT);
         this.disableAttribs(1);
         gl.drawArrays(gl.TRIANGLES, 0, 3);
     }
 
     drawGround(scene) {
-        const gl = this.gl, g = this.ground, b = scene.bounds;
+        const gl = this.gl, b = scene.bounds;
         gl.enable(gl.BLEND);
         gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
-        gl.useProgram(g.p);
+        const u = use(gl, this.ground);
         const size = [b.max[0] - b.min[0], b.max[2] - b.min[2]];
         const extent = Math.max(size[0], size[1], b.max[1] - b.min[1]) * 2.5;
-        gl.uniformMatrix4fv(g.u.uViewProj, false, this.viewProj);
-        gl.uniform3f(g.u.uCenter, (b.min[0] + b.max[0]) / 2, b.min[1], (b.min[2] + b.max[2]) / 2);
-        gl.uniform1f(g.u.uExtent, extent);
-        gl.uniform2f(g.u.uShadow, size[0] / 2, size[1] / 2);
-        gl.uniform1f(g.u.uCell, 10 ** Math.round(Math.log10(extent / 8)));
+        gl.uniformMatrix4fv(u.uViewProj, false, this.viewProj);
+        gl.uniform3f(u.uCenter, (b.min[0] + b.max[0]) / 2, b.min[1], (b.min[2] + b.max[2]) / 2);
+        gl.uniform1f(u.uExtent, extent);
+        gl.uniform2f(u.uShadow, size[0] / 2, size[1] / 2);
+        gl.uniform1f(u.uCell, 10 ** Math.round(Math.log10(extent / 8)));
         this.bindAttrib(0, this.quad, 2, gl.FLOAT);
         this.disableAttribs(1);
         gl.drawArrays(gl.TRIANGLE_STRIP, 0, 4);
@@ -317,9 +335,7 @@ export class Renderer {
 
     bindShape(shape, palette, cpuSkin, camera, key, fill) {
         const gl = this.gl, g = shape.gpu;
-        const prog = this.modelProgram(g.mode);
-        gl.useProgram(prog.p);
-        const u = prog.u;
+        const u = use(gl, this.modelProgram(g.mode));
         gl.uniformMatrix4fv(u.uModel, false, shape.transform);
         gl.uniformMatrix4fv(u.uViewProj, false, this.viewProj);
         gl.uniformMatrix3fv(u.uNormalMatrix, false, normalMatrix(this.normal3, shape.transform));

@@ -100,8 +100,3 @@ export function sceneBounds(shapes) {
     }
     return { min, max };
 }
-
-// The names of the clips the shapes play, in order of first use.
-export function clipNames(shapes) {
-    return [...new Set(shapes.flatMap(s => s.clips.map(c => c.name)))];
-}

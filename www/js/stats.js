@@ -2,7 +2,7 @@
 // hook reports (window.__w3dc.stats).
 
 const LABELS = {
-    path: 'Path', reason: 'Why', webgl: 'Renderer', decoders: 'JS decoders', fetched: 'Fetched',
+    path: 'Path', reason: 'Why', webgl: 'Renderer', decoders: 'Decoders', fetched: 'Fetched',
     download: 'Download', decode: 'Decode', prepare: 'Prepare', ttff: 'First frame', fps: 'FPS',
     triangles: 'Triangles', vertices: 'Vertices', draws: 'Draw calls', skinning: 'Skinning',
 };

@@ -2,11 +2,11 @@
 // decode (client Worker or server) → GPU upload → animated, orbitable view.
 // Everything a test needs to observe is published on window.__w3dc.
 
-import { startWorker, profileQuery, deviceHints } from './caps.js';
+import { startWorker, expectedDecoders, profileQuery, deviceHints } from './caps.js';
 import { fetchJSON, fetchBytes, serverTiming, formatBytes, LoadError } from './fetch.js';
 import { createContext, Renderer } from './renderer.js';
 import { OrbitCamera } from './camera.js';
-import { buildShape, sceneBounds, clipNames } from './scene.js';
+import { buildShape, sceneBounds } from './scene.js';
 import { transformPoint } from './mat4.js';
 import { clipPosition, clipDuration, skinVertices } from './skin.js';
 import { Stats } from './stats.js';
@@ -17,6 +17,7 @@ const RAW_FORMATS = { mesh: 'sc3dmc', skeleton: 'anm', clip: 'bba' };
 const DECODED_FORMATS = { mesh: 'w3dv', skeleton: 'w3ds', clip: 'w3da' };
 // Seconds of a clip received before it starts playing while it arrives.
 const BUFFER_S = 0.5;
+const ENGINES = { wasm: 'WebAssembly', js: 'JavaScript' };
 
 // The test hook (tests/browser): state plus a few controls.
 const hook = window.__w3dc = {
@@ -107,21 +108,27 @@ class Viewer {
 
     async start() {
         $('loading').hidden = false;
-        this.step('Checking this browser');
-        // The Worker imports the decoders while the GPU context comes up.
-        const probing = startWorker(this.noJsDecoders);
-        const context = this.wantWebGL > 0 ? createContext(this.canvas, this.wantWebGL) : null;
-        const probe = await probing;
-        this.worker = probe.worker;
-        const caps = { decoders: probe.decoders, webgl: context ? context.version : 0, force: this.force,
-                       ...deviceHints() };
-        hook.caps = { ...caps, failures: probe.failures };
-        this.stats.set('webgl', context ? `WebGL${context.version}` : 'none');
-        this.stats.set('decoders', caps.decoders.length ? caps.decoders.join(', ') : 'none');
-
         this.step('Asking the server what to fetch');
-        const manifest = await fetchJSON(`/api/objects/${encodeURIComponent(this.id)}/manifest?${profileQuery(caps)}`,
-                                         'manifest');
+        // Nothing waits for what it does not need: the decode Worker loads
+        // its decoders, the GL context starts compiling its shaders and the
+        // manifest is asked for, all at once; only the first decode waits
+        // for the Worker's decoders.
+        const { worker, probe } = startWorker(this.noJsDecoders);
+        this.worker = worker;
+        const context = this.wantWebGL > 0 ? createContext(this.canvas, this.wantWebGL) : null;
+        const caps = { decoders: expectedDecoders(this.noJsDecoders), webgl: context ? context.version : 0,
+                       force: this.force, ...deviceHints() };
+        hook.caps = { ...caps, failures: {} };
+        const asked = fetchJSON(`/api/objects/${encodeURIComponent(this.id)}/manifest?${profileQuery(caps)}`, 'manifest');
+        if (context) this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
+        this.stats.set('webgl', context ? `WebGL${context.version}` : 'none');
+        this.probe = probe.then(p => {
+            Object.assign(hook.caps, { decoders: p.decoders, engine: p.engine, failures: p.failures });
+            this.stats.set('decoders', p.decoders.length ? `${ENGINES[p.engine] || p.engine} · ${p.decoders.join(', ')}` : 'none');
+            return p;
+        });
+
+        const manifest = await asked;
         this.manifest = manifest;
         $('title').textContent = manifest.name || this.id;
         document.title = `${manifest.name || this.id} · w3dc`;
@@ -146,12 +153,15 @@ class Viewer {
         badge.textContent = path === 'client' ? 'decoded here' : 'decoded on server';
         badge.classList.toggle('badge-server', path === 'server');
         this.showPlaceholder(manifest);
+        this.renderer.warm(shapes.some(s => s.skeleton));
 
         // Downloads, all at once, each URL once (shapes may share a texture
         // or, as instances, a mesh); the bar counts body bytes against the
         // manifest's sizes.  A clip is fetched and decoded where decoding
         // runs as its bytes arrive (streamClip), so that it plays before its
         // body ends: a raw BBA with a raw skeleton, or a W3DA with a W3DS.
+        // Only the clip that plays first is fetched now; the others when
+        // they are chosen (loadClip).
         const files = new Map();
         const file = (r, what) => {
             if (!r || !r.url) return null;
@@ -161,17 +171,23 @@ class Viewer {
             return f;
         };
         // One stream per clip and skeleton (instances share it).
-        const streams = new Map();
+        const streams = this.streams = new Map();
+        const firstClip = shapes.flatMap(s => s.skeleton ? s.clips.map(c => c.name) : [])[0];
+        this.clipName = firstClip || null;
         const jobs = shapes.map((s, i) => {
             const skeleton = file(s.skeleton, `skeleton of shape ${i}`);
-            const clips = s.clips.map(c => {
+            const clips = [];
+            for (const c of s.clips) {
                 const what = `clip "${c.name}" of shape ${i}`;
                 const streamed = skeleton && ((c.format === 'bba' && skeleton.format === 'anm') || (c.format === 'w3da' && skeleton.format === 'w3ds'));
-                if (!c.url || !streamed) return { name: c.name, file: file(c, what) };
+                if (!c.url || !streamed) {
+                    clips.push({ name: c.name, file: file(c, what) });
+                    continue;
+                }
                 const key = `${skeleton.url} ${c.url} ${c.name}`;
                 if (!streams.has(key)) streams.set(key, { url: c.url, bytes: c.bytes || 0, name: c.name, what, format: c.format, skeleton });
-                return { name: c.name, stream: streams.get(key) };
-            });
+                clips.push({ name: c.name, stream: streams.get(key) });
+            }
             // The skeleton is read for the streams too: not transferred.
             if (clips.some(c => c.stream)) skeleton.uses++;
             return {
@@ -180,35 +196,35 @@ class Viewer {
                 materials: s.materials.length,
             };
         });
-        const downloading = [...files.values(), ...streams.values()];
-        let total = downloading.reduce((n, f) => n + f.bytes, 0), done = 0;
-        const counted = n => {
-            done += n;
-            this.progress(done, total);
+        this.shapeJobs = jobs;
+        const firstStreams = [...streams.values()].filter(st => st.name === firstClip);
+        const downloading = [...files.values(), ...firstStreams];
+        const bytes = this.bytes = { done: 0, total: downloading.reduce((n, f) => n + f.bytes, 0) };
+        const counted = this.counted = n => {
+            bytes.done += n;
+            this.progress(bytes.done, bytes.total);
         };
-        this.progress(0, total);
+        const sized = n => { bytes.total += n; };  // a Content-Length the manifest did not give
+        this.progress(0, bytes.total);
         this.step(`Downloading ${downloading.length} file${downloading.length > 1 ? 's' : ''}`);
         const t0 = performance.now();
         for (const f of files.values()) {
-            f.done = fetchBytes(f.url, f.bytes, counted, f.what, n => { total += n; }).then(got => {
+            f.done = fetchBytes(f.url, f.bytes, counted, f.what, sized).then(got => {
                 f.buffer = got.buffer;
                 f.serverMs = serverTiming(got.response);
             }, e => {
                 throw e instanceof LoadError ? e : new LoadError(f.what, e.message, 'Re-pack the model or try the server decode path.');
             });
         }
-        for (const s of streams.values()) {
-            this.streamClip(s, counted, n => { total += n; });
+        for (const s of firstStreams) {
+            this.streamClip(s, counted, sized);
             s.finished.catch(() => {});  // awaited below; failing first is not unhandled
         }
-        const downloads = Promise.all([...files.values(), ...streams.values()].map(f => f.done || f.finished)).then(() => {
+        const downloads = Promise.all([...files.values(), ...firstStreams].map(f => f.done || f.finished)).then(() => {
             this.stats.set('download', `${(performance.now() - t0).toFixed(0)} ms`);
             $('topline-fill').classList.add('done');
         });
         downloads.catch(() => {});  // awaited below, after the shapes
-        // Shaders compile while the bytes arrive (slow on software GPUs).
-        this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
-        this.renderer.warm(shapes.some(s => s.skeleton));
 
         const td = performance.now();
         const bitmaps = new Map();
@@ -233,19 +249,20 @@ class Viewer {
         };
         const pending = jobs.map(j => Promise.all([decodeOf(j), Promise.all(j.textures.map(f => f && image(f)))]));
         pending.forEach(p => p.catch(() => {}));  // awaited in order below
-        // Shapes appear in package order, each as soon as it is decoded and
-        // its streamed clips have their first frame (the bounds and the pose
-        // at t = 0 need it); the animation waits for a short buffer (tick).
+        // Each shape appears as soon as it is decoded, its textures are in
+        // and its streamed clip has a first frame (the bounds and the pose at
+        // t = 0 need it), in whatever order that happens; the animation
+        // waits for a short buffer (tick).
         this.scene = { shapes: [], bounds: sceneBounds([]), clipNames: [], warnings: [], hidden: false };
-        for (let i = 0; i < jobs.length; i++) {
+        await Promise.all(jobs.map(async (j, i) => {
             const [d, images] = await pending[i];
-            const waiting = jobs[i].clips.filter(c => c.stream).map(c => c.stream);
-            await Promise.all(waiting.map(s => Promise.race([s.firstFrame, s.finished])));
+            const started = j.clips.filter(c => c.stream && c.stream.finished).map(c => c.stream);
+            await Promise.all(started.map(st => Promise.race([st.firstFrame, st.finished])));
             const decodedClips = [...d.clips];
-            const clips = jobs[i].clips.map(c => c.stream ? c.stream.clip : decodedClips.shift());
+            const clips = j.clips.map(c => c.stream ? c.stream.clip : decodedClips.shift()).filter(Boolean);
             this.addShape(buildShape(manifest.shapes[i], i, { ...d, clips }, images, this.scene.warnings));
-        }
-        const [streamed] = await Promise.all([Promise.all([...streams.values()].map(s => s.finished)), downloads]);
+        }));
+        const [streamed] = await Promise.all([Promise.all(firstStreams.map(st => st.finished)), downloads]);
         hook.clipsCompleteAt = performance.now();
         const uniqueDecodes = await Promise.all(decodes.values());
         const clientMs = [...uniqueDecodes, ...streamed].reduce((n, d) => n + d.ms, 0);
@@ -253,9 +270,9 @@ class Viewer {
         // Where the streams were decoded: by their formats, since a server
         // may leave some raw on its path.
         const here = this.worker ? 'client Worker' : 'client main thread';
-        const all = [...files.values(), ...streams.values()];
+        const all = [...files.values(), ...firstStreams];
         const raw = all.filter(f => Object.values(RAW_FORMATS).includes(f.format)).length;
-        hook.streams = [...streams.values()].map((s, k) => ({
+        hook.streams = firstStreams.map((s, k) => ({
             url: s.url, where: here, ms: streamed[k].ms, frames: s.clip.frameCount,
             bodyEnd: streamed[k].bodyEnd - performance.timeOrigin,  // page clock
         }));
@@ -269,7 +286,7 @@ class Viewer {
             raw ? `${serverText} + ${clientMs.toFixed(1)} ms · ${here}` : serverText);
         this.stats.set('prepare', `${(performance.now() - td).toFixed(0)} ms`);
         for (const w of this.scene.warnings) console.warn('w3dc:', w);
-        // Ready: every shape drawn, every clip whole (the tests seek in it).
+        // Ready: every shape drawn, the clip it plays whole (the tests seek in it).
         hook.ready = true;
         if (this.liveClip) await this.startLive(shapes);
     }
@@ -293,7 +310,7 @@ class Viewer {
             { uniform: 'GPU uniforms', texture: 'GPU texture', cpu: 'CPU' }[skinned.gpu.mode]} · ${skinned.skin.boneCount} bones` : 'none (static)');
         this.stats.values.paletteMode = skinned ? skinned.gpu.mode : 'static';
         hook.shapes = scene.shapes.length;
-        const names = clipNames(scene.shapes);
+        const names = [...new Set(scene.shapes.filter(s => s.skin).flatMap(s => this.shapeJobs[s.index].clips.map(c => c.name)))];
         if (names.length !== scene.clipNames.length) {
             scene.clipNames = names;
             this.setupControls();
@@ -392,6 +409,13 @@ class Viewer {
     async decode(job) {
         const part = f => f && { format: f.format, buffer: f.buffer, what: f.what };
         const clips = job.clips.filter(c => !c.stream);  // the streamed ones decode as they arrive
+        const { decoders, failures } = await this.probe;
+        const raw = [job.mesh, job.skeleton, ...clips.map(c => c.file)]
+            .find(f => f && Object.values(RAW_FORMATS).includes(f.format) && !decoders.includes(f.format));
+        if (raw) {
+            const why = failures[raw.format] || failures.worker || failures.all || 'no reason given';
+            throw new LoadError(raw.what, `the ${raw.format} decoder did not load in this browser (${why})`, 'Try the server decode path.');
+        }
         const message = {
             mesh: part(job.mesh), skeleton: part(job.skeleton), materials: job.materials,
             clips: clips.map(c => ({ ...part(c.file), name: c.name })),
@@ -491,20 +515,19 @@ class Viewer {
         const select = $('clip');
         select.replaceChildren(...names.map(n => new Option(n, n)),
                                ...(this.manifest.live || []).map(n => this.linkOption(`${n} (live)`, this.pageUrl(n))));
-        if (this.clipName) {
-            select.value = this.clipName;
+        if (this.controlsReady) {
+            select.value = this.nextClip || this.clipName;
             return;
         }
-        this.clipName = names[0];
+        this.controlsReady = true;
+        select.value = this.clipName;
         select.addEventListener('change', () => {
             const href = select.selectedOptions[0].dataset.href;
             if (href) {
                 location.assign(href);
                 return;
             }
-            this.clipName = select.value;
-            this.time = 0;
-            this.dirty = true;
+            this.chooseClip(select.value);
         });
         $('speed').addEventListener('change', e => { this.speed = Number(e.target.value) || 1; });
         $('play').addEventListener('click', () => this.setPlaying(!this.playing));
@@ -520,18 +543,45 @@ class Viewer {
         $('controls').hidden = false;
     }
 
+    // Plays clip `name`: at once when its frames are here, else once
+    // loadClip has brought a buffer of them (the current clip plays on).
+    chooseClip(name) {
+        this.loadClip(name);
+        this.nextClip = name;
+        this.dirty = true;
+    }
+
+    // Starts the streams of clip `name` that are not fetched yet, and gives
+    // each shape of the scene its clip of that name.
+    loadClip(name) {
+        for (const st of this.streams.values()) {
+            if (st.name !== name || st.finished) continue;
+            this.bytes.total += st.bytes;
+            this.streamClip(st, this.counted, n => { this.bytes.total += n; });
+            st.finished.catch(e => this.fail(e));
+        }
+        for (const shape of this.scene.shapes) {
+            if (!shape.skin || shape.clips.some(c => c.name === name)) continue;
+            const c = this.shapeJobs[shape.index].clips.find(k => k.name === name && k.stream);
+            if (c) shape.clips.push(c.stream.clip);
+        }
+    }
+
+    // A clip has its first BUFFER_S of frames (or all of a shorter one).
+    static buffered(c) {
+        const want = Math.ceil(BUFFER_S * c.fpsNum / c.fpsDen);
+        return c.buffered ||= c.complete || c.framesReady >= (c.sized ? Math.min(c.frameCount, want) : want);
+    }
+
     // How far playback may go (seconds) in the clips still arriving: not
-    // past their last frame received, and not at all before a clip has
-    // BUFFER_S of frames (or all of a shorter one).  Infinity when every
-    // clip played is whole.
+    // past their last frame received, and not at all before a clip is
+    // buffered.  Infinity when every clip played is whole.
     playableUntil() {
         let until = Infinity;
         for (const s of this.scene.shapes) {
             const c = this.clipOf(s);
             if (!c || c.complete) continue;
-            const fps = c.fpsNum / c.fpsDen, want = Math.ceil(BUFFER_S * fps);
-            c.buffered ||= c.framesReady >= (c.sized ? Math.min(c.frameCount, want) : want);
-            until = Math.min(until, c.buffered ? (c.framesReady - 1) / fps : 0);
+            until = Math.min(until, Viewer.buffered(c) ? (c.framesReady - 1) * c.fpsDen / c.fpsNum : 0);
         }
         return until;
     }
@@ -572,6 +622,12 @@ class Viewer {
         // the first tick's start, hence the floor at 0).
         const dt = Math.max(0, (now - this.last) / 1000);
         this.last = now;
+        if (this.nextClip && this.scene.shapes.every(s => !s.skin || !s.clips.some(c => c.name === this.nextClip) ||
+                                                          Viewer.buffered(s.clips.find(c => c.name === this.nextClip)))) {
+            this.clipName = this.nextClip;
+            this.nextClip = null;
+            this.time = 0;
+        }
         const d = this.duration();
         if (this.playing && d > 0) {
             const until = this.playableUntil(), t = this.time + dt * this.speed;

@@ -31,9 +31,9 @@ async function stream(msg) {
 self.addEventListener('message', async e => {
     const msg = e.data;
     if (msg.op === 'probe') {
-        const { decoders, failures } = msg.skip ? { decoders: [], failures: { all: 'disabled by ?nojsdecoders=1' } }
-                                                : await loadDecoders();
-        self.postMessage({ op: 'probe', decoders, failures });
+        const loaded = msg.skip ? { decoders: [], engine: null, failures: { all: 'disabled by ?nojsdecoders=1' } }
+                                : await loadDecoders();
+        self.postMessage({ op: 'probe', ...loaded });
     } else if (msg.op === 'decode') {
         const t = performance.now();
         try {
