@@ -58,7 +58,10 @@ static const struct option options[] = {
     STR("cache_control.www", cache_control.www),
     LIST("cors.origins", cors.origins, cors.norigins),
     ENUM("policy.mode", policy.mode, policy_names),
-    NUM("policy.large_triangles", OPT_UINT, policy.large_triangles, 0, 4294967295.0),
+    NUM("policy.wasm_triangles_per_s", OPT_DOUBLE, policy.wasm_triangles_per_s, 1000, 1e12),
+    NUM("policy.js_triangles_per_s", OPT_DOUBLE, policy.js_triangles_per_s, 1000, 1e12),
+    NUM("policy.weak_slowdown", OPT_DOUBLE, policy.weak_slowdown, 1, 1000),
+    NUM("policy.downlink_mbps", OPT_DOUBLE, policy.downlink_mbps, 0.01, 1e6),
     NUM("policy.weak_cores", OPT_UINT, policy.weak_cores, 0, 1024),
     NUM("policy.weak_memory_gb", OPT_DOUBLE, policy.weak_memory_gb, 0, 1024),
     STR("live.token", live.token),
@@ -99,7 +102,13 @@ void w3dc_config_defaults(struct w3dc_config *c)
     snprintf(c->cache_control.api, sizeof c->cache_control.api, "no-cache");
     snprintf(c->cache_control.www, sizeof c->cache_control.www, "no-cache");
     c->policy.mode = W3DC_POLICY_AUTO;
-    c->policy.large_triangles = 50000;
+    /* Cold first decodes on one desktop core, as bench/wasm.sh and
+     * bench/js.sh measure them (the dragon's 871k triangles: ~150 ms in
+     * WebAssembly, ~430 ms in JavaScript), rounded down. */
+    c->policy.wasm_triangles_per_s = 5e6;
+    c->policy.js_triangles_per_s = 2e6;
+    c->policy.weak_slowdown = 4;
+    c->policy.downlink_mbps = 10;
     c->policy.weak_cores = 2;
     c->policy.weak_memory_gb = 2;
     c->nproxies = 1;

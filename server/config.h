@@ -51,9 +51,12 @@ struct w3dc_config {
 
     struct {
         enum w3dc_policy_mode mode;
-        uint32_t large_triangles;    /* a mesh at least this big is large */
+        double wasm_triangles_per_s; /* a client's decode rate, WebAssembly */
+        double js_triangles_per_s;   /* and JavaScript */
+        double weak_slowdown;        /* how much slower a weak client decodes */
         unsigned weak_cores;         /* cores <= this is a weak client */
         double weak_memory_gb;       /* memory <= this is a weak client */
+        double downlink_mbps;        /* assumed when the client does not say */
     } policy;
 
     struct w3dc_live_config {

@@ -71,6 +71,21 @@ int w3dc_profile_parse(const struct w3dc_request *req, struct w3dc_profile *p,
         }
         p->memory_gb = d;
     }
+    if ((v = w3dc_request_arg(req, "engine"))) {
+        p->given = 1;
+        if (strcmp(v, "wasm") && strcmp(v, "js")) {
+            snprintf(err, errsize, "engine: expected wasm or js");
+            return -1;
+        }
+        p->engine = v[0] == 'w' ? W3DC_ENGINE_WASM : W3DC_ENGINE_JS;
+    }
+    if ((v = w3dc_request_arg(req, "downlink"))) {
+        p->given = 1;
+        if (parse_number(v, 0.01, 1e6, &p->downlink_mbps)) {
+            snprintf(err, errsize, "downlink: expected Mbit/s in 0.01..1000000");
+            return -1;
+        }
+    }
     if ((v = w3dc_request_arg(req, "save_data"))) {
         p->given = 1;
         if (strcmp(v, "0") && strcmp(v, "1")) {
@@ -82,9 +97,42 @@ int w3dc_profile_parse(const struct w3dc_request *req, struct w3dc_profile *p,
     return 0;
 }
 
-enum w3dc_decision w3dc_policy_choose(const struct w3dc_config *cfg,
-                                      const struct w3dc_profile *p, unsigned needs,
-                                      uint32_t triangles, char *reason, size_t size)
+struct w3dc_policy_object w3dc_policy_object(const struct w3dc_object *o)
+{
+    struct w3dc_policy_object po = {W3DC_DECODER_SC3DMC, o->vertices, o->triangles, 0};
+    for (size_t i = 0; i < o->nshapes; i++) {
+        if (o->shapes[i].skeleton >= 0)
+            po.needs |= W3DC_DECODER_ANM;
+        if (o->shapes[i].nclips)
+            po.needs |= W3DC_DECODER_BBA;
+    }
+    for (size_t i = 1; i < o->nfiles; i++)
+        if (o->files[i].kind != W3DC_KIND_TEXTURE)
+            po.stream_bytes += o->files[i].size;
+    return po;
+}
+
+/* The fewest bytes decoded buffers can take: positions and normals as
+ * f32x3 and the indices, u16 when they fit (docs/VBUF.md); texture
+ * coordinates, skins and sampled clips only add to it. */
+static double decoded_bytes_at_least(const struct w3dc_policy_object *o)
+{
+    double index = o->vertices > 65536 ? 4 : 2;
+    return 24.0 * o->vertices + 3 * index * o->triangles;
+}
+
+/* "12.3 KB", "4.5 MB": sizes in reasons. */
+static void format_bytes(char *out, size_t size, double bytes)
+{
+    if (bytes >= 1e6)
+        snprintf(out, size, "%.1f MB", bytes / 1e6);
+    else
+        snprintf(out, size, "%.1f KB", bytes / 1e3);
+}
+
+enum w3dc_decision w3dc_policy_choose(const struct w3dc_config *cfg, const struct w3dc_profile *p,
+                                      const struct w3dc_policy_object *o, char *reason,
+                                      size_t size)
 {
     if (p->webgl == 0) {
         snprintf(reason, size, "client has no WebGL");
@@ -102,21 +150,35 @@ enum w3dc_decision w3dc_policy_choose(const struct w3dc_config *cfg,
         snprintf(reason, size, "no client profile; decoded buffers work everywhere");
         return W3DC_DECIDE_SERVER;
     }
-    if ((p->decoders & needs) != needs) {
+    if ((p->decoders & o->needs) != o->needs) {
         snprintf(reason, size, "client lacks a decoder this object needs");
         return W3DC_DECIDE_SERVER;
     }
+    double extra = decoded_bytes_at_least(o) - (double)o->stream_bytes;
+    char bytes[32];
+    format_bytes(bytes, sizeof bytes, extra > 0 ? extra : 0);
+    if (p->save_data) {
+        snprintf(reason, size, "Save-Data: the compressed streams save at least %s", bytes);
+        return W3DC_DECIDE_CLIENT;
+    }
     int weak = (p->cores && p->cores <= cfg->policy.weak_cores) ||
                (p->memory_gb > 0 && p->memory_gb <= cfg->policy.weak_memory_gb);
-    int large = triangles >= cfg->policy.large_triangles;
-    if (weak && large && !p->save_data) {
-        snprintf(reason, size, "weak client (cores %u, memory %g GB) and a large mesh of %u triangles",
-                 p->cores, p->memory_gb, triangles);
+    int wasm = p->engine == W3DC_ENGINE_WASM;
+    double rate = wasm ? cfg->policy.wasm_triangles_per_s : cfg->policy.js_triangles_per_s;
+    if (weak)
+        rate /= cfg->policy.weak_slowdown;
+    double decode_ms = 1e3 * o->triangles / rate;
+    double mbps = p->downlink_mbps > 0 ? p->downlink_mbps : cfg->policy.downlink_mbps;
+    double transfer_ms = extra > 0 ? 1e3 * extra * 8 / (mbps * 1e6) : 0;
+    const char *engine = wasm ? "WebAssembly" : "JavaScript";
+    if (decode_ms > transfer_ms) {
+        snprintf(reason, size, "decoding %u triangles in %s%s would take ~%.0f ms, the %s more of "
+                 "decoded buffers ~%.0f ms at %g Mbit/s", o->triangles, engine,
+                 weak ? " on a weak device" : "", decode_ms, bytes, transfer_ms, mbps);
         return W3DC_DECIDE_SERVER;
     }
-    snprintf(reason, size, "%s; mesh of %u triangles",
-             weak && large ? "Save-Data: the compressed streams are smaller"
-                           : "client has the decoders",
-             triangles);
+    snprintf(reason, size, "decoding %u triangles in %s%s takes ~%.1f ms, the %s more of decoded "
+             "buffers ~%.0f ms at %g Mbit/s", o->triangles, engine, weak ? " on a weak device" : "",
+             decode_ms, bytes, transfer_ms, mbps);
     return W3DC_DECIDE_CLIENT;
 }

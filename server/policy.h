@@ -2,26 +2,30 @@
  * object, which representation the manifest sends.  Pure functions.
  *
  * The profile comes from the manifest's query (docs/HTTP.md):
- * decoders=sc3dmc,anm,bba  webgl=2|1|0  cores=N  memory=GB  save_data=1.
+ * decoders=sc3dmc,anm,bba  engine=wasm|js  webgl=2|1|0  cores=N
+ * memory=GB  save_data=1  downlink=Mbit/s.
  *
- * Policy `auto` (the default) serves each client what costs it least:
+ * Policy `auto` (the default) serves each client what gets its first
+ * frame soonest:
  *   - no WebGL → the poster;
  *   - a decoder the object needs is missing (or the client sent no
  *     profile at all, so nothing is known) → decoded buffers;
- *   - a weak client (cores ≤ weak_cores or memory ≤ weak_memory_gb) with a
- *     large mesh (≥ large_triangles) → decoded buffers: decoding would
- *     stall its main thread longer than the extra bytes take;
- *   - otherwise the compressed streams, decoded by the client.  Save-Data
- *     keeps a weak client on the compressed streams: the user asked for
- *     fewer bytes, and the streams are several times smaller.
+ *   - Save-Data → the compressed streams: the user asked for fewer bytes;
+ *   - otherwise the estimated time to decode on the client (triangles at
+ *     the engine's rate, slower on a weak device) is weighed against the
+ *     time the extra bytes of decoded buffers take at the client's
+ *     downlink (or the configured one when the browser does not say):
+ *     decoded buffers only when decoding would take longer.
  * `client` and `server` force the streams / the decoded buffers (the
- * poster still goes to clients without WebGL). */
+ * poster still goes to clients without WebGL).  docs/SERVER.md gives the
+ * rule with its defaults. */
 #ifndef W3DC_POLICY_H
 #define W3DC_POLICY_H
 
 #include <stddef.h>
 #include <stdint.h>
 
+#include "catalog.h"
 #include "config.h"
 #include "http.h"
 
@@ -31,13 +35,24 @@ enum {
     W3DC_DECODER_BBA = 1 << 2,
 };
 
+enum w3dc_engine { W3DC_ENGINE_UNKNOWN, W3DC_ENGINE_WASM, W3DC_ENGINE_JS };
+
 struct w3dc_profile {
-    int given;          /* any profile parameter present */
-    unsigned decoders;  /* W3DC_DECODER_* bits */
-    int webgl;          /* 0, 1, 2; -1 unknown */
-    unsigned cores;     /* 0 unknown */
-    double memory_gb;   /* 0 unknown */
+    int given;            /* any profile parameter present */
+    unsigned decoders;    /* W3DC_DECODER_* bits */
+    enum w3dc_engine engine;
+    int webgl;            /* 0, 1, 2; -1 unknown */
+    unsigned cores;       /* 0 unknown */
+    double memory_gb;     /* 0 unknown */
+    double downlink_mbps; /* 0 unknown */
     int save_data;
+};
+
+/* What the policy weighs of an object. */
+struct w3dc_policy_object {
+    unsigned needs;                   /* W3DC_DECODER_* its streams need */
+    uint32_t vertices, triangles;
+    uint64_t stream_bytes;            /* its meshes, skeletons and clips as stored */
 };
 
 enum w3dc_decision { W3DC_DECIDE_CLIENT, W3DC_DECIDE_SERVER, W3DC_DECIDE_POSTER };
@@ -48,10 +63,11 @@ const char *w3dc_decision_name(enum w3dc_decision d);
  * parameter and what it expects in err (the manifest answers 400). */
 int w3dc_profile_parse(const struct w3dc_request *req, struct w3dc_profile *p,
                        char *err, size_t errsize);
-/* The choice for an object that needs the decoders `needs` and has
- * `triangles` triangles; reason gets one sentence for the manifest. */
-enum w3dc_decision w3dc_policy_choose(const struct w3dc_config *cfg,
-                                      const struct w3dc_profile *p, unsigned needs,
-                                      uint32_t triangles, char *reason, size_t size);
+/* The policy's view of a catalog object. */
+struct w3dc_policy_object w3dc_policy_object(const struct w3dc_object *o);
+/* The choice for object o; reason gets one sentence for the manifest. */
+enum w3dc_decision w3dc_policy_choose(const struct w3dc_config *cfg, const struct w3dc_profile *p,
+                                      const struct w3dc_policy_object *o, char *reason,
+                                      size_t size);
 
 #endif

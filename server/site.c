@@ -791,19 +791,6 @@ static cJSON *build_manifest(const struct w3dc_site *s, const struct w3dc_object
     return doc;
 }
 
-/* What an object needs on the client to decode it there. */
-static unsigned needed_decoders(const struct w3dc_object *o)
-{
-    unsigned needs = W3DC_DECODER_SC3DMC;
-    for (size_t i = 0; i < o->nshapes; i++) {
-        if (o->shapes[i].skeleton >= 0)
-            needs |= W3DC_DECODER_ANM;
-        if (o->shapes[i].nclips)
-            needs |= W3DC_DECODER_BBA;
-    }
-    return needs;
-}
-
 /* rest = "{id}/manifest" */
 static int handle_manifest(struct ctx *c)
 {
@@ -819,8 +806,8 @@ static int handle_manifest(struct ctx *c)
     char reason[200];
     if (w3dc_profile_parse(c->req, &p, reason, sizeof reason))
         return w3dc_reply_error(c->r, 400, "%s", reason);
-    enum w3dc_decision d = w3dc_policy_choose(&c->s->cfg, &p, needed_decoders(o), o->triangles,
-                                              reason, sizeof reason);
+    struct w3dc_policy_object po = w3dc_policy_object(o);
+    enum w3dc_decision d = w3dc_policy_choose(&c->s->cfg, &p, &po, reason, sizeof reason);
     /* A decoded size is known once the file has been decoded: each missing
      * one is decoded in turn (the request waits for one job at a time). */
     int missing, before = -1;
@@ -834,8 +821,7 @@ static int handle_manifest(struct ctx *c)
         if (status == 422 && d == W3DC_DECIDE_SERVER) {
             /* The server refuses to decode it (a limit, a corrupt stream):
              * the client may still manage, or at least show the poster. */
-            d = (p.decoders & needed_decoders(o)) == needed_decoders(o) ? W3DC_DECIDE_CLIENT
-                                                                      : W3DC_DECIDE_POSTER;
+            d = (p.decoders & po.needs) == po.needs ? W3DC_DECIDE_CLIENT : W3DC_DECIDE_POSTER;
             snprintf(reason, sizeof reason, "the server cannot decode %.100s; %s", o->files[missing].name,
                      d == W3DC_DECIDE_CLIENT ? "the client decodes it" : "the poster is shown");
             continue;

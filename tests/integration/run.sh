@@ -73,7 +73,7 @@ config() {  # config EXTRA-JSON-FIELDS
 {"www": "$tmp/www", "access_log": "$tmp/access.log", "log_level": "info",
  "threads": 3, "decode_jobs": 2,
  "limits": {"decode_vertices": 20000, "shutdown_s": 10},
- "policy": {"large_triangles": 10000, "weak_cores": 2, "weak_memory_gb": 2},
+ "policy": {"weak_cores": 2, "weak_memory_gb": 2},
  "watch_debounce_ms": 50 ${1:+, $1}}
 EOF
 }
@@ -337,9 +337,9 @@ manifest cube "decoders=sc3dmc&webgl=0"
 t_check "manifest: no WebGL -> poster" test "$decision" = poster -a "$(json "d['poster']['type']")" = image/png
 manifest cube "decoders=&webgl=2&cores=8"
 t_check "manifest: no decoders -> server" test "$decision" = server
-manifest grid "decoders=sc3dmc&webgl=1&cores=2&memory=1"
-t_check "manifest: weak client, large mesh -> server" test "$decision" = server -a "$(json "d['shapes'][0]['mesh']['format']")" = w3dv
-manifest huge "decoders=sc3dmc&webgl=1&cores=2&memory=1"
+manifest grid "decoders=sc3dmc&webgl=1&cores=2&memory=1&downlink=100"
+t_check "manifest: weak client, JS decoders, fast network -> server" test "$decision" = server -a "$(json "d['shapes'][0]['mesh']['format']")" = w3dv
+manifest huge "decoders=sc3dmc&webgl=1&cores=2&memory=1&downlink=100"
 t_check "manifest: too large for the server -> client" test "$decision" = client -a "$(json "d['reason'].startswith('the server cannot decode huge.s3d')")" = True
 manifest huge "webgl=2"
 t_check "manifest: too large, no decoders -> poster" test "$decision" = poster
@@ -347,8 +347,12 @@ manifest cube "decoders=sc3dmc&webgl=1&cores=2&memory=1"
 t_check "manifest: weak client, small mesh -> client" test "$decision" = client
 manifest grid "decoders=sc3dmc&webgl=2&cores=2&memory=1&save_data=1"
 t_check "manifest: weak, large, Save-Data -> client (fewer bytes)" test "$decision" = client
-manifest grid "decoders=sc3dmc&webgl=2&cores=16&memory=16"
-t_check "manifest: strong client, large mesh -> client" test "$decision" = client
+manifest grid "decoders=sc3dmc&webgl=2&cores=16&memory=16&downlink=100"
+t_check "manifest: strong client, fast network -> client" test "$decision" = client
+manifest grid "decoders=sc3dmc&engine=wasm&webgl=2&cores=2&memory=1&downlink=100"
+t_check "manifest: weak client, WebAssembly, fast network -> client" test "$decision" = client
+manifest grid "decoders=sc3dmc&webgl=2&cores=2&memory=1"
+t_check "manifest: weak client, default downlink -> client" test "$decision" = client
 manifest cube "cores=lots"
 t_check "manifest: bad profile is a 400 naming it" test "$code" = 400 -a "$(json "d['error']['message'].startswith('cores')")" = True
 manifest nothing ""

@@ -262,7 +262,9 @@ TEST(server_flags_override_the_file)
     ASSERT_EQ_STR(err, "--port: unknown flag");
 }
 
-/* The decision for a query, or -1 when the profile is refused. */
+/* The decision for a query, or -1 when the profile is refused, for an
+ * object of `triangles` triangles, half as many vertices and a byte of
+ * stream per triangle. */
 static int choose(const char *query, uint32_t triangles, unsigned needs)
 {
     struct w3dc_config c;
@@ -273,7 +275,8 @@ static int choose(const char *query, uint32_t triangles, unsigned needs)
     snprintf(target, sizeof target, "/api/objects/x/manifest%s%s", *query ? "?" : "", query);
     if (parse(&req, target) != W3DC_TARGET_OK || w3dc_profile_parse(&req, &p, err, sizeof err))
         return -1;
-    return (int)w3dc_policy_choose(&c, &p, needs, triangles, reason, sizeof reason);
+    struct w3dc_policy_object o = {needs, triangles / 2, triangles, triangles};
+    return (int)w3dc_policy_choose(&c, &p, &o, reason, sizeof reason);
 }
 
 TEST(server_policy_serves_each_client_best)
@@ -284,15 +287,25 @@ TEST(server_policy_serves_each_client_best)
     ASSERT_EQ_INT(choose("decoders=sc3dmc&webgl=2&cores=8", 100, skinned), W3DC_DECIDE_SERVER);
     ASSERT_EQ_INT(choose("decoders=sc3dmc,anm,bba,future&webgl=1", 100, skinned), W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("decoders=sc3dmc&webgl=0", 100, mesh), W3DC_DECIDE_POSTER);
-    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2", 100000, mesh), W3DC_DECIDE_SERVER);
-    ASSERT_EQ_INT(choose("decoders=sc3dmc&memory=1", 100000, mesh), W3DC_DECIDE_SERVER);
-    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2", 1000, mesh), W3DC_DECIDE_CLIENT);
-    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2&save_data=1", 100000, mesh), W3DC_DECIDE_CLIENT);
-    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=16&memory=16", 100000, mesh), W3DC_DECIDE_CLIENT);
+    /* 100k triangles: JavaScript on a weak device ~200 ms, WebAssembly ~80
+     * ms, a strong one ~50 ms; at least 1.7 MB more decoded, ~136 ms at
+     * 100 Mbit/s and ~1.4 s at the default 10. */
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2&downlink=100", 100000, mesh), W3DC_DECIDE_SERVER);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&memory=1&downlink=100", 100000, mesh), W3DC_DECIDE_SERVER);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&engine=wasm&cores=2&downlink=100", 100000, mesh),
+                  W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=16&memory=16&downlink=100", 100000, mesh),
+                  W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2", 100000, mesh), W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2&downlink=10", 1000, mesh), W3DC_DECIDE_CLIENT);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2&downlink=100&save_data=1", 100000, mesh),
+                  W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("webgl=3", 100, mesh), -1);
     ASSERT_EQ_INT(choose("cores=0", 100, mesh), -1);
     ASSERT_EQ_INT(choose("memory=x", 100, mesh), -1);
     ASSERT_EQ_INT(choose("save_data=yes", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("engine=asm", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("downlink=0", 100, mesh), -1);
 }
 
 static struct w3dc_buf *filled(size_t n, int c)
