@@ -99,9 +99,9 @@ try {
           `samples with the poster shown: ${postered.before} before the first shape, ${postered.after} after`);
     check(`${NAME}: no frame drawn before it was received`, samples > 0 && !overruns.length,
           samples ? overruns.slice(0, 3).join('; ') : 'no sample with a clip');
-    // The clip is fetched and decoded in the decode Worker (its resource
-    // timing is the Worker's, not the page's): the hook says where, and when
-    // its body ended, on the page clock.
+    // A raw clip is fetched and decoded in the decode Worker (its resource
+    // timing is the Worker's, not the page's), the server's W3DA read on the
+    // page: the hook says where, and when its body ended, on the page clock.
     const t = await page.evaluate(() => {
         const clip = __w3dc.streams && __w3dc.streams[0];
         return { firstShape: __w3dc.firstShapeAt, animated: __w3dc.animatedAt, complete: __w3dc.clipsCompleteAt,
@@ -109,11 +109,12 @@ try {
                  decodeWhere: __w3dc.stats.decodeWhere, onPage: performance.getEntriesByType('resource').some(e => /\.bba(\?|$)/.test(e.name)),
                  frames: __w3dc.viewer.scene.shapes[0].clips[0].frameCount };
     });
-    // (On the server path the Worker only reads the W3DA's frames: its
-    // time may round to 0, so only the client path's is checked.)
-    check(`${NAME}: the clip was fetched and read in the decode Worker`, ready && t.where === 'client Worker' &&
-          t.decodeWhere === (DECODE === 'server' ? 'server' : 'client Worker') && !t.onPage &&
-          (DECODE === 'server' || t.decodeMs > 0), JSON.stringify(t));
+    // (Reading the W3DA's frames may round to 0 ms, so only the client
+    // path's time is checked.)
+    const server = DECODE === 'server';
+    check(`${NAME}: the clip was fetched and read ${server ? 'on the page' : 'in the decode Worker'}`, ready &&
+          t.where === (server ? 'client main thread' : 'client Worker') && t.decodeWhere === (server ? 'server' : 'client Worker') &&
+          t.onPage === server && (server || t.decodeMs > 0), JSON.stringify(t));
     if (ready && t.end && t.animated !== null) {
         out(`${NAME}: clip of ${t.frames} frames, decoded in ${t.decodeMs.toFixed(0)} ms (${t.where}); body end at ${t.end.toFixed(0)} ms;` +
             ` first shape drawn at ${t.firstShape.toFixed(0)} ms, first animated frame at ${t.animated.toFixed(0)} ms,` +

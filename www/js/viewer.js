@@ -113,7 +113,8 @@ class Viewer {
         // its decoders, the GL context starts compiling its shaders and the
         // manifest is asked for, all at once; only the first decode waits
         // for the Worker's decoders.
-        const { worker, probe } = startWorker(this.noJsDecoders);
+        const { worker, probe } = this.force === 'server' ? noWorker('not needed: ?decode=server')
+                                                          : startWorker(this.noJsDecoders);
         this.worker = worker;
         const context = this.wantWebGL > 0 ? createContext(this.canvas, this.wantWebGL) : null;
         const caps = { decoders: expectedDecoders(this.noJsDecoders), webgl: context ? context.version : 0,
@@ -269,11 +270,14 @@ class Viewer {
         const serverMs = [...files.values()].reduce((n, f) => n + (f.serverMs || 0), 0);
         // Where the streams were decoded: by their formats, since a server
         // may leave some raw on its path.
-        const here = this.worker ? 'client Worker' : 'client main thread';
+        const isRaw = f => f && Object.values(RAW_FORMATS).includes(f.format);
+        const rawWhere = [...jobs.filter(j => [j.mesh, j.skeleton, ...j.clips.map(c => c.file)].some(isRaw)).map(j => j.where),
+                          ...firstStreams.filter(isRaw).map(st => st.where)];
+        const here = rawWhere.includes('client Worker') ? 'client Worker' : 'client main thread';
         const all = [...files.values(), ...firstStreams];
         const raw = all.filter(f => Object.values(RAW_FORMATS).includes(f.format)).length;
         hook.streams = firstStreams.map((s, k) => ({
-            url: s.url, where: here, ms: streamed[k].ms, frames: s.clip.frameCount,
+            url: s.url, where: s.where, ms: streamed[k].ms, frames: s.clip.frameCount,
             bodyEnd: streamed[k].bodyEnd - performance.timeOrigin,  // page clock
         }));
         const decodedThere = all.filter(f => Object.values(DECODED_FORMATS).includes(f.format)).length;
@@ -377,7 +381,10 @@ class Viewer {
         };
         const skeleton = s.skeleton.done.then(() => s.skeleton.buffer);
         const request = { url: s.url, bytes: s.bytes, name: s.name, what: s.what, format: s.format };
-        if (!this.worker) {
+        // The server's W3DA needs no decoder: its frames are read here,
+        // without waiting for the Worker to start.
+        s.where = this.worker && s.format !== 'w3da' ? 'client Worker' : 'client main thread';
+        if (s.where === 'client main thread') {
             s.finished = streamClip(request, skeleton, onProgress);
             return;
         }
@@ -402,32 +409,34 @@ class Viewer {
         s.finished = Promise.all([finished, skeleton]).then(([result]) => result);
     }
 
-    // Decodes one shape's streams: in the Worker when there is one (either
-    // path: the server path only wraps the containers), else here; its
-    // clips but the streamed ones.  A buffer only this job uses is
+    // Decodes one shape's streams (its clips but the streamed ones): raw
+    // streams in the Worker when there is one, else here; the server's
+    // decoded containers here, where reading them is only making views and
+    // needs no Worker start-up.  A buffer only this job uses is
     // transferred, a shared one copied.
     async decode(job) {
         const part = f => f && { format: f.format, buffer: f.buffer, what: f.what };
         const clips = job.clips.filter(c => !c.stream);  // the streamed ones decode as they arrive
-        const { decoders, failures } = await this.probe;
-        const raw = [job.mesh, job.skeleton, ...clips.map(c => c.file)]
-            .find(f => f && Object.values(RAW_FORMATS).includes(f.format) && !decoders.includes(f.format));
-        if (raw) {
-            const why = failures[raw.format] || failures.worker || failures.all || 'no reason given';
-            throw new LoadError(raw.what, `the ${raw.format} decoder did not load in this browser (${why})`, 'Try the server decode path.');
-        }
         const message = {
             mesh: part(job.mesh), skeleton: part(job.skeleton), materials: job.materials,
             clips: clips.map(c => ({ ...part(c.file), name: c.name })),
         };
-        if (!this.worker) {
+        const files = [job.mesh, job.skeleton, ...clips.map(c => c.file)].filter(Boolean);
+        const onPage = !this.worker || files.every(f => Object.values(DECODED_FORMATS).includes(f.format));
+        job.where = onPage ? 'client main thread' : 'client Worker';
+        if (onPage) {
             const t = performance.now();
             const result = await decodeShape(message);
             return { ...result, ms: performance.now() - t };
         }
+        const { decoders, failures } = await this.probe;
+        const raw = files.find(f => Object.values(RAW_FORMATS).includes(f.format) && !decoders.includes(f.format));
+        if (raw) {
+            const why = failures[raw.format] || failures.worker || failures.all || 'no reason given';
+            throw new LoadError(raw.what, `the ${raw.format} decoder did not load in this browser (${why})`, 'Try the server decode path.');
+        }
         const id = ++this.jobs;
-        const transfer = [job.mesh, job.skeleton, ...clips.map(c => c.file)]
-            .filter(f => f && f.uses === 1).map(f => f.buffer);
+        const transfer = files.filter(f => f.uses === 1).map(f => f.buffer);
         return new Promise((resolve, reject) => {
             const onMessage = e => {
                 if (!e.data || e.data.op !== 'decoded' || e.data.id !== id) return;
@@ -449,6 +458,7 @@ class Viewer {
         const img = $('poster');
         img.alt = `Poster of ${manifest.name || this.id}`;
         img.addEventListener('error', () => { img.hidden = true; }, { once: true });
+        img.fetchPriority = 'low';  // behind the model's own files
         img.src = manifest.poster.url;
         img.hidden = false;
     }
@@ -692,6 +702,11 @@ class Viewer {
         panel.hidden = false;
         hook.error = { what, message: e && e.message || String(e) };
     }
+}
+
+// What startWorker gives where no Worker runs.
+function noWorker(why) {
+    return { worker: null, probe: Promise.resolve({ decoders: [], engine: null, failures: { worker: why } }) };
 }
 
 // The representation of a manifest shape: as the manifest says, or (remap)
