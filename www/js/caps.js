@@ -14,17 +14,18 @@ export function expectedDecoders(skip) {
     return skip ? [] : ALL_DECODERS;
 }
 
-// Starts the decode Worker, which loads its decoders at once.  Returns
-// { worker, probe }: worker is null when module Workers are not available
-// here (decoding then runs on the page); probe resolves to { decoders,
-// engine ('wasm' | 'js'), failures: {name: message} } once they loaded.
-// skip: report no decoders, the Worker still starts.
-export function startWorker(skip) {
+// Starts the decode Worker, which loads its decoders at once (engine: 'js'
+// for the JS decoders, else WebAssembly where it can).  Returns { worker,
+// probe }: worker is null when module Workers are not available here
+// (decoding then runs on the page); probe resolves to { decoders, engine
+// ('wasm' | 'js'), failures: {name: message} } once they loaded.  skip:
+// report no decoders, the Worker still starts.
+export function startWorker(skip, engine) {
     let worker;
     try {
         worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module', name: 'w3dc-decode' });
     } catch (e) {
-        return { worker: null, probe: loadOnPage(skip, { worker: e.message }) };
+        return { worker: null, probe: loadOnPage(skip, engine, { worker: e.message }) };
     }
     const probe = new Promise(resolve => {
         const done = result => {
@@ -45,15 +46,15 @@ export function startWorker(skip) {
             worker.terminate();
             done({ decoders: [], engine: null, failures: { worker: e.message || 'the module Worker failed to start' } });
         }, { once: true });
-        worker.postMessage({ op: 'probe', skip });
+        worker.postMessage({ op: 'probe', skip, engine });
     });
     return { worker, probe };
 }
 
 // Without a Worker, the page loads the decoders itself.
-async function loadOnPage(skip, failures) {
+async function loadOnPage(skip, engine, failures) {
     if (skip) return { decoders: [], engine: null, failures: { ...failures, all: 'disabled by ?nojsdecoders=1' } };
-    const loaded = await (await import('./decode.js')).loadDecoders();
+    const loaded = await (await import('./decode.js')).loadDecoders(engine);
     return { ...loaded, failures: { ...failures, ...loaded.failures } };
 }
 
@@ -75,15 +76,15 @@ export function profileQuery(caps) {
 
 // The device and network as the browser reports them (Network Information
 // API where it exists: downlink in Mbit/s), and the decoder engine expected
-// here: WebAssembly where the page may compile it (decode.js falls back to
-// the JS decoders otherwise).
-export function deviceHints() {
+// here: WebAssembly where the browser has it, unless engine is 'js'
+// (decode.js falls back to the JS decoders where it does not load).
+export function deviceHints(engine) {
     const c = navigator.connection;
     return {
         cores: navigator.hardwareConcurrency || 0,
         memory: navigator.deviceMemory || 0,
         saveData: !!(c && c.saveData),
         downlink: c && c.downlink > 0 ? c.downlink : 0,
-        engine: typeof WebAssembly === 'object' ? 'wasm' : 'js',
+        engine: engine !== 'js' && typeof WebAssembly === 'object' ? 'wasm' : 'js',
     };
 }

@@ -4,8 +4,11 @@
 // (w3dv/w3ds/w3da, docs/VBUF.md) through ./decoders/vbuf.js.  Runs in the
 // decode Worker, or on the page when there is no Worker.
 //
-// The decoders are imported on demand, so a decoder that fails to load (an
-// old browser, a missing file) only removes that decoder from the client's
+// The decoders are the C ones compiled to WebAssembly (./decoders/wasm.js)
+// where the page may compile them, else the JS decoders, which mirror them
+// result for result.  They are imported on demand, so a decoder that fails
+// to load (an old browser, a missing file, a CSP without
+// 'wasm-unsafe-eval') only removes that engine or decoder from the client's
 // profile instead of breaking the page.
 
 const MODULES = ['sc3dmc', 'anm', 'bba', 'pose', 'vbuf'];
@@ -19,10 +22,21 @@ async function need(name) {
     return modules[name];
 }
 
-// Imports every decoder module; returns the profile's decoder names that
-// work here, the engine that runs them, and why the others do not.
-export async function loadDecoders() {
+// Imports every decoder module, the WebAssembly ones first unless engine
+// is 'js'; returns the profile's decoder names that work here, the engine
+// that runs them ('wasm' or 'js'), and why the others do not.
+export async function loadDecoders(engine = 'wasm') {
     const failures = {};
+    let ran = 'js';
+    if (engine === 'wasm') {
+        try {
+            const wasm = await (await import('./decoders/wasm.js')).loadDecoders();
+            for (const name of ['sc3dmc', 'anm', 'bba']) modules[name] = wasm[name];
+            ran = 'wasm';
+        } catch (e) {
+            failures.wasm = e.message || String(e);
+        }
+    }
     await Promise.all(MODULES.map(async name => {
         try {
             await need(name);
@@ -31,7 +45,7 @@ export async function loadDecoders() {
         }
     }));
     const decoders = Object.keys(NEEDS).filter(d => NEEDS[d].every(m => modules[m]));
-    return { decoders, engine: 'js', failures };
+    return { decoders, engine: ran, failures };
 }
 
 class DecodeError extends Error {

@@ -4,7 +4,9 @@
 //   webgl=2|1|0                 use at most this WebGL (0: the poster)
 //   palette=auto|texture|cpu    where skinning happens (testing; auto uses
 //                               uniforms when the bones fit)
-//   nojsdecoders=1              report no JS decoders (testing the server path)
+//   engine=wasm|js              the decoders: WebAssembly (the default, where
+//                               the browser has it) or the JS ones
+//   nojsdecoders=1              report no decoders (testing the server path)
 
 import { showCatalog } from './catalog.js';
 import { showObject } from './viewer.js';

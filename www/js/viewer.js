@@ -76,6 +76,7 @@ class Viewer {
         this.id = id;
         this.force = ['client', 'server'].includes(params.get('decode')) ? params.get('decode') : null;
         this.noJsDecoders = params.get('nojsdecoders') === '1';
+        this.engine = params.get('engine') === 'js' ? 'js' : 'wasm';
         this.wantWebGL = params.has('webgl') ? Number(params.get('webgl')) : 2;
         this.palette = params.get('palette') || 'auto';
         this.liveClip = params.get('live');
@@ -114,11 +115,11 @@ class Viewer {
         // manifest is asked for, all at once; only the first decode waits
         // for the Worker's decoders.
         const { worker, probe } = this.force === 'server' ? noWorker('not needed: ?decode=server')
-                                                          : startWorker(this.noJsDecoders);
+                                                          : startWorker(this.noJsDecoders, this.engine);
         this.worker = worker;
         const context = this.wantWebGL > 0 ? createContext(this.canvas, this.wantWebGL) : null;
         const caps = { decoders: expectedDecoders(this.noJsDecoders), webgl: context ? context.version : 0,
-                       force: this.force, ...deviceHints() };
+                       force: this.force, ...deviceHints(this.engine) };
         hook.caps = { ...caps, failures: {} };
         const asked = fetchJSON(`/api/objects/${encodeURIComponent(this.id)}/manifest?${profileQuery(caps)}`, 'manifest');
         if (context) this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });

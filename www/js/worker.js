@@ -32,7 +32,7 @@ self.addEventListener('message', async e => {
     const msg = e.data;
     if (msg.op === 'probe') {
         const loaded = msg.skip ? { decoders: [], engine: null, failures: { all: 'disabled by ?nojsdecoders=1' } }
-                                : await loadDecoders();
+                                : await loadDecoders(msg.engine);
         self.postMessage({ op: 'probe', ...loaded });
     } else if (msg.op === 'decode') {
         const t = performance.now();
