@@ -107,14 +107,15 @@ struct w3dc_policy_object w3dc_policy_object(const struct w3dc_object *o)
             po.needs |= W3DC_DECODER_BBA;
     }
     for (size_t i = 1; i < o->nfiles; i++)
-        if (o->files[i].kind != W3DC_KIND_TEXTURE)
-            po.stream_bytes += o->files[i].size;
+        if (o->files[i].kind == W3DC_KIND_MESH)
+            po.mesh_bytes += o->files[i].size;
     return po;
 }
 
-/* The fewest bytes decoded buffers can take: positions and normals as
+/* The fewest bytes decoded meshes can take: positions and normals as
  * f32x3 and the indices, u16 when they fit (docs/VBUF.md); texture
- * coordinates, skins and sampled clips only add to it. */
+ * coordinates, skins and sampled clips only add to what decoded buffers
+ * cost more than the streams. */
 static double decoded_bytes_at_least(const struct w3dc_policy_object *o)
 {
     double index = o->vertices > 65536 ? 4 : 2;
@@ -154,7 +155,7 @@ enum w3dc_decision w3dc_policy_choose(const struct w3dc_config *cfg, const struc
         snprintf(reason, size, "client lacks a decoder this object needs");
         return W3DC_DECIDE_SERVER;
     }
-    double extra = decoded_bytes_at_least(o) - (double)o->stream_bytes;
+    double extra = decoded_bytes_at_least(o) - (double)o->mesh_bytes;
     char bytes[32];
     format_bytes(bytes, sizeof bytes, extra > 0 ? extra : 0);
     if (p->save_data) {

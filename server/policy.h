@@ -52,7 +52,7 @@ struct w3dc_profile {
 struct w3dc_policy_object {
     unsigned needs;                   /* W3DC_DECODER_* its streams need */
     uint32_t vertices, triangles;
-    uint64_t stream_bytes;            /* its meshes, skeletons and clips as stored */
+    uint64_t mesh_bytes;              /* its meshes as stored */
 };
 
 enum w3dc_decision { W3DC_DECIDE_CLIENT, W3DC_DECIDE_SERVER, W3DC_DECIDE_POSTER };

@@ -271,7 +271,7 @@ TEST(server_flags_override_the_file)
 
 /* The decision for a query, or -1 when the profile is refused, for an
  * object of `triangles` triangles, half as many vertices and a byte of
- * stream per triangle. */
+ * mesh stream per triangle. */
 static int choose(const char *query, uint32_t triangles, unsigned needs)
 {
     struct w3dc_config c;
