@@ -8,7 +8,7 @@
 // CHROMIUM (the browser binary).
 
 import { chromium } from 'playwright-core';
-import { writeFileSync, mkdtempSync, rmSync } from 'node:fs';
+import { writeFileSync, mkdtempSync, rmSync, existsSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
@@ -378,6 +378,71 @@ async function testPosterMatch(context) {
     }
 }
 
+// The decoder engines: the C decoders compiled to WebAssembly by default,
+// the JS decoders with ?engine=js, and the JS decoders again where the
+// page's CSP forbids compiling WebAssembly (no 'wasm-unsafe-eval') and
+// where the browser has no WebAssembly at all (removed from the page and
+// the Worker: Chromium's --noexpose_wasm does not take here), on both
+// paths.  Each draws the same picture and the pose of `w3dc pose`.
+async function testEngines(context) {
+    const o = OBJECTS.find(x => x.kind === 'skinned') || OBJECTS[0];
+    const wasmBuilt = existsSync(new URL('../../www/wasm/decoders.js', import.meta.url));
+    const run = async (ctx, query, name) => {
+        const { page, errors, state } = await open(ctx, `/?object=${encodeURIComponent(o.id)}${query}`);
+        let shot = null;
+        if (state.ready) {
+            await page.evaluate(t => __w3dc.seek(t), T_SHOT);
+            shot = await canvasShot(page, `${o.id}-engine-${name}`);
+            if (o.kind === 'skinned' && state.path === 'client') await poseMatches(page, o, `engine ${name}`);
+        }
+        await page.close();
+        return { state, errors, shot };
+    };
+    const agree = (a, b) => a.shot && b.shot && diffImages(a.shot, b.shot).fraction < 0.005;
+    const js = await run(context, '&decode=client&engine=js', 'js');
+    check('?engine=js decodes with the JS decoders', js.state.ready && js.state.caps.engine === 'js' && !js.errors.length,
+          `ready ${js.state.ready}, caps ${JSON.stringify(js.state.caps)}, errors ${js.errors.join(' | ')}`);
+    if (!wasmBuilt) {
+        skip('the default engine is WebAssembly', 'no www/wasm/decoders.js: the wasm32 toolchain was not there at make time');
+    } else {
+        const wasm = await run(context, '&decode=client', 'wasm');
+        check('the default engine is WebAssembly and draws as the JS decoders', wasm.state.ready &&
+              wasm.state.caps.engine === 'wasm' && !wasm.errors.length && agree(wasm, js),
+              `ready ${wasm.state.ready}, caps ${JSON.stringify(wasm.state.caps)}, errors ${wasm.errors.join(' | ')}`);
+    }
+    const www = `${BASE}/www/**`;
+    await context.route(www, async route => {
+        const res = await route.fetch();
+        const headers = res.headers();
+        if (headers['content-security-policy'])
+            headers['content-security-policy'] = headers['content-security-policy'].replace(/ ?'wasm-unsafe-eval'/g, '');
+        await route.fulfill({ response: res, headers });
+    });
+    const csp = await run(context, '&decode=client', 'csp');
+    await context.unroute(www);
+    check('a CSP without wasm-unsafe-eval falls back to the JS decoders', csp.state.ready &&
+          csp.state.caps.engine === 'js' && /wasm/i.test(csp.state.caps.failures.wasm || '') && agree(csp, js),
+          `ready ${csp.state.ready}, caps ${JSON.stringify(csp.state.caps)}`);
+    const b = await launch();
+    try {
+        await b.context.addInitScript(() => { delete globalThis.WebAssembly; });
+        await b.context.route(`${BASE}/www/js/worker.js`, async route => {
+            const res = await route.fetch();
+            await route.fulfill({ response: res, body: 'delete globalThis.WebAssembly;\n' + await res.text() });
+        });
+        for (const path of ['client', 'server']) {
+            const bare = await run(b.context, `&decode=${path}`, `nowasm-${path}`);
+            check(`without WebAssembly the ${path} path draws${path === 'client' ? ' with the JS decoders' : ''}`,
+                  bare.state.ready && bare.state.path === path && !bare.errors.length && agree(bare, js) &&
+                  (path === 'server' || bare.state.caps.engine === 'js'),
+                  `ready ${bare.state.ready}, path ${bare.state.path}, caps ${JSON.stringify(bare.state.caps)}, ` +
+                  `errors ${bare.errors.join(' | ')}`);
+        }
+    } finally {
+        await b.close();
+    }
+}
+
 async function testPoster() {
     const skinned = OBJECTS.find(o => o.kind === 'skinned') || OBJECTS[0];
     const poster = await fetch(`${BASE}/objects/${encodeURIComponent(skinned.id)}/poster.png?w=64&h=64`, { method: 'HEAD' });
@@ -404,6 +469,7 @@ try {
     await testCatalog(b.context);
     await testPaths(b.context);
     await testFallbacks(b.context);
+    await testEngines(b.context);
     await testPosterMatch(b.context);
 } catch (e) {
     fail('browser run', e.stack || e.message);
