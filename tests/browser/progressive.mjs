@@ -67,7 +67,7 @@ try {
             const s = await page.evaluate(() => window.__w3dc && {
                 ready: __w3dc.ready, error: __w3dc.error, shapes: __w3dc.shapes, frame: __w3dc.frame,
                 got: __w3dc.framesReady, time: __w3dc.time, animated: __w3dc.animatedAt,
-                poster: !document.getElementById('poster').hidden,
+                poster: !document.querySelector('w3dc-model').shadowRoot.getElementById('poster').hidden,
             });
             if (s && s.poster) postered[s.shapes ? 'after' : 'before']++;
             if (s && s.shapes && s.got) {

@@ -2,8 +2,9 @@
 # Suite "browser": the viewer in headless Chromium (SwiftShader GPU) against
 # the real w3dc-server, with packages built by `w3dc pack` from
 # ../shared/content in a temporary folder.  Cases: tests/browser/viewer.mjs,
-# live clips (a `w3dc live` publisher): tests/browser/live.mjs, and
-# progressive playback of a large clip: tests/browser/progressive.mjs.
+# live clips (a `w3dc live` publisher): tests/browser/live.mjs,
+# progressive playback of a large clip: tests/browser/progressive.mjs, and
+# <w3dc-model> in a page of another origin: tests/browser/embed.mjs.
 # Screenshots go to build/test-logs/browser/.
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
@@ -65,7 +66,10 @@ fi
 
 port=$(t_free_port)
 live_token=browser-live-token
-echo "{\"live\": {\"token\": \"$live_token\"}}" >"$work/w3dc.json"
+# embed.mjs serves its page on page_port: the origin cors.origins grants.
+page_port=$(t_free_port)
+while [ "$page_port" = "$port" ]; do page_port=$(t_free_port); done
+echo "{\"live\": {\"token\": \"$live_token\"}, \"cors\": {\"origins\": [\"http://127.0.0.1:$page_port\"]}}" >"$work/w3dc.json"
 (cd "$root" && exec "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" --listen "127.0.0.1:$port" --content "$work/content" \
     --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
 server_pid=$!
@@ -113,6 +117,15 @@ if [ -n "$long" ]; then
     cases progressive.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_OBJECT=$long W3DC_DECODE=server
 else
     t_skip "browser progressive: no CesiumMan package"
+fi
+# <w3dc-model> (embed.mjs): a skinned and a static object in someone's page.
+skinned_id=$(echo "$objects" | tr ' ' '\n' | sed -n 's/:skinned$//p' | head -n 1)
+static_id=$(echo "$objects" | tr ' ' '\n' | sed -n 's/:static$//p' | head -n 1)
+if [ -n "$skinned_id" ] && [ -n "$static_id" ]; then
+    cases embed.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_PAGE_PORT=$page_port W3DC_SHOTS="$shots" \
+        W3DC_SKINNED=$skinned_id W3DC_STATIC=$static_id
+else
+    t_skip "browser embed: needs a skinned and a static object (packed:$objects)"
 fi
 if grep -qiE 'AddressSanitizer|runtime error' "$work/server.log"; then
     t_fail "browser: the server log shows a sanitizer report"

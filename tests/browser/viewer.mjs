@@ -65,9 +65,10 @@ async function open(context, url) {
     return { page, errors, state };
 }
 
-// The canvas's own pixels (no overlay panels), as drawn last.
+// The canvas's own pixels (no overlay panels), as drawn last: the canvas
+// of the page's <w3dc-model>, in its shadow root.
 async function canvasShot(page, name) {
-    const url = await page.evaluate(() => document.getElementById('canvas').toDataURL('image/png'));
+    const url = await page.evaluate(() => document.querySelector('w3dc-model').shadowRoot.getElementById('canvas').toDataURL('image/png'));
     const png = Buffer.from(url.slice(url.indexOf(',') + 1), 'base64');
     writeFileSync(join(SHOTS, name + '.png'), png);
     return readPng(png);
@@ -341,7 +342,7 @@ async function testPosterMatch(context) {
             continue;
         }
         await page.evaluate(({ width, height }) => {
-            const c = document.getElementById('canvas');
+            const c = document.querySelector('w3dc-model').shadowRoot.getElementById('canvas');
             c.style.setProperty('width', `${width}px`, 'important');
             c.style.setProperty('height', `${height}px`, 'important');
         }, POSTER_SIZE);
@@ -387,8 +388,8 @@ async function testPoster() {
     try {
         const { page, state } = await open(b.context, `/?object=${encodeURIComponent(skinned.id)}`);
         const shown = state.ready && await page.evaluate(() => {
-            const img = document.getElementById('poster');
-            return !img.hidden && img.naturalWidth > 0 && document.getElementById('canvas').hidden;
+            const root = document.querySelector('w3dc-model').shadowRoot, img = root.getElementById('poster');
+            return !img.hidden && img.naturalWidth > 0 && root.getElementById('canvas').hidden;
         });
         await page.screenshot({ path: join(SHOTS, 'poster-no-webgl.png') });
         check('without WebGL the poster is shown', state.ready && state.path === 'poster' && shown,

@@ -14,15 +14,40 @@ export function expectedDecoders(skip) {
     return skip ? [] : ALL_DECODERS;
 }
 
+// The decode Worker and its decoders, one per page (and per skip): every
+// viewer of the page (several <w3dc-model>s) shares them, so the decoders
+// load and compile once.  Returns { worker, probe } as startWorker does.
+const shared = new Map();
+export function sharedWorker(skip) {
+    if (!shared.has(skip)) shared.set(skip, startWorker(skip));
+    return shared.get(skip);
+}
+
+// A module Worker must be of the page's origin.  On our own page it is
+// worker.js itself (the viewer's CSP allows only 'self' workers); on
+// another origin (a <w3dc-model> whose script comes from the server) it is
+// a blob: module of the page's origin that imports worker.js from the
+// server, which the server's CORS (cors.origins) lets in like element.js
+// itself.  A page whose CSP refuses blob: workers makes the constructor
+// throw: the decoders then run on the page.  The shim's URL stays valid
+// (one per page).
+function newWorker() {
+    const url = new URL('./worker.js', import.meta.url);
+    const options = { type: 'module', name: 'w3dc-decode' };
+    if (url.origin === location.origin) return new Worker(url, options);
+    const shim = new Blob([`import ${JSON.stringify(url.href)};`], { type: 'text/javascript' });
+    return new Worker(URL.createObjectURL(shim), options);
+}
+
 // Starts the decode Worker, which loads its decoders at once.  Returns
 // { worker, probe }: worker is null when module Workers are not available
 // here (decoding then runs on the page); probe resolves to { decoders,
 // engine ('wasm' | 'js'), failures: {name: message} } once they loaded.
 // skip: report no decoders, the Worker still starts.
-export function startWorker(skip) {
+function startWorker(skip) {
     let worker;
     try {
-        worker = new Worker(new URL('./worker.js', import.meta.url), { type: 'module', name: 'w3dc-decode' });
+        worker = newWorker();
     } catch (e) {
         return { worker: null, probe: loadOnPage(skip, { worker: e.message }) };
     }

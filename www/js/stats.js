@@ -1,5 +1,5 @@
-// The stats panel: labelled values in a <dl>, and the raw numbers the test
-// hook reports (window.__w3dc.stats).
+// The stats panel: labelled values in a <dl> (if there is one), and the
+// raw numbers the test hook reports (window.__w3dc.stats).
 
 const LABELS = {
     path: 'Path', reason: 'Why', webgl: 'Renderer', decoders: 'Decoders', fetched: 'Fetched',
@@ -9,11 +9,11 @@ const LABELS = {
 
 export class Stats {
     constructor(list) {
-        this.list = list;
         this.rows = new Map();
         this.values = { fps: 0, ttffMs: null, frames: 0 };
         this.window = [];
-        for (const key of Object.keys(LABELS)) {
+        if (list) list.replaceChildren();  // a view loaded again starts afresh
+        for (const key of list ? Object.keys(LABELS) : []) {
             const dt = document.createElement('dt'), dd = document.createElement('dd');
             dt.textContent = LABELS[key];
             dd.textContent = '–';
@@ -25,6 +25,7 @@ export class Stats {
 
     set(key, text) {
         const row = this.rows.get(key);
+        if (!row) return;
         row.dd.textContent = text;
         row.dd.title = text;
         row.dt.hidden = row.dd.hidden = false;

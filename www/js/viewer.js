@@ -1,8 +1,11 @@
-// The object page: capabilities → manifest → byte-counted downloads →
+// The view of one object: capabilities → manifest → byte-counted downloads →
 // decode (client Worker or server) → GPU upload → animated, orbitable view.
-// Everything a test needs to observe is published on window.__w3dc.
+// It draws into the shadow parts of a <w3dc-model> (element.js: canvas,
+// poster, loading bar, error panel), tells the element what happens
+// (host.emit: the element's events) and keeps what a test observes in its
+// state (newState: the page's window.__w3dc).
 
-import { startWorker, expectedDecoders, profileQuery, deviceHints } from './caps.js';
+import { sharedWorker, expectedDecoders, profileQuery, deviceHints } from './caps.js';
 import { fetchJSON, fetchBytes, serverTiming, formatBytes, LoadError } from './fetch.js';
 import { createContext, Renderer } from './renderer.js';
 import { OrbitCamera } from './camera.js';
@@ -12,127 +15,164 @@ import { clipPosition, clipDuration, skinVertices } from './skin.js';
 import { Stats } from './stats.js';
 import { decodeShape, streamClip, newClip, appendFrames } from './decode.js';
 
-const $ = id => document.getElementById(id);
 const RAW_FORMATS = { mesh: 'sc3dmc', skeleton: 'anm', clip: 'bba' };
 const DECODED_FORMATS = { mesh: 'w3dv', skeleton: 'w3ds', clip: 'w3da' };
 // Seconds of a clip received before it starts playing while it arrives.
 const BUFFER_S = 0.5;
 const ENGINES = { wasm: 'WebAssembly', js: 'JavaScript' };
 
-// The test hook (tests/browser): state plus a few controls.
-const hook = window.__w3dc = {
-    ready: false, path: null, frame: 0, time: 0, clip: null, stats: null, error: null, caps: null,
-    live: null,  // ?live=CLIP: { clip, frames received, connects }
-    // Progressive load: shapes drawn; performance.now() of the first shape
-    // drawn, of the first animated frame drawn in play, of every clip
-    // whole; framesReady: frames received of the clip `frame` is from.
-    shapes: 0, firstShapeAt: null, animatedAt: null, clipsCompleteAt: null, framesReady: 0,
-};
+// Worker message ids: the viewers of a page share one Worker (caps.js
+// sharedWorker), so ids are unique across them.
+let lastJob = 0;
 
-export async function showObject(id, params) {
-    const view = new Viewer(id, params);
-    hook.viewer = view;
-    // The CPU mirror of the skinned positions drawn (flat x,y,z array).
-    hook.skinnedPositions = i => view.skinnedPositions(i);
-    // Pauses and draws the pose at t seconds; returns the frame shown.
-    hook.seek = t => {
-        view.setPlaying(false);
-        view.time = t;
-        view.renderFrame();
-        return { frame: hook.frame, time: hook.time };
+// The state of one view: what the tests (tests/browser) observe.
+export function newState() {
+    return {
+        ready: false, path: null, frame: 0, time: 0, clip: null, stats: null, error: null, caps: null,
+        live: null,  // live clip: { clip, frames received, connects }
+        // Progressive load: shapes drawn; performance.now() of the first shape
+        // drawn, of the first animated frame drawn in play, of every clip
+        // whole; framesReady: frames received of the clip `frame` is from.
+        shapes: 0, firstShapeAt: null, animatedAt: null, clipsCompleteAt: null, framesReady: 0,
     };
-    hook.play = () => view.setPlaying(true);
-    // Pauses and draws what GET /objects/{id}/poster.png?t= shows (render.h):
-    // the pose at t seconds, framed and grounded by the box of that pose, at
-    // yaw and pitch (degrees; the poster's 30 and 12 by default).
-    hook.posterView = (t, yaw = 30, pitch = 12) => {
-        hook.seek(t);
-        const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity];
-        view.scene.shapes.forEach((s, i) => {
-            const p = view.skinnedPositions(i);
-            for (let v = 0; v < p.length; v++) {
-                min[v % 3] = Math.min(min[v % 3], p[v]);
-                max[v % 3] = Math.max(max[v % 3], p[v]);
-            }
-        });
-        view.scene.bounds = { min, max };
-        view.camera.frame(min, max, yaw * Math.PI / 180, pitch * Math.PI / 180);
-        view.renderFrame();
-    };
-    // Draws without the model (background and ground only) or with it.
-    hook.setModelVisible = on => {
-        view.scene.hidden = !on;
-        view.renderFrame();
-    };
-    try {
-        await view.start();
-    } catch (e) {
-        view.fail(e);
-    }
 }
 
-class Viewer {
-    constructor(id, params) {
-        this.id = id;
-        this.force = ['client', 'server'].includes(params.get('decode')) ? params.get('decode') : null;
-        this.noJsDecoders = params.get('nojsdecoders') === '1';
-        this.wantWebGL = params.has('webgl') ? Number(params.get('webgl')) : 2;
-        this.palette = params.get('palette') || 'auto';
-        this.liveClip = params.get('live');
+export class Viewer {
+    // host: the element (host.part(id): a shadow part; host.emit(type,
+    // detail): one of its events).  options: { server (base URL), id,
+    // force ('client' | 'server' | null), noJsDecoders, wantWebGL (2, 1, 0),
+    // palette, liveClip, autoplay, clip (the clip to play first, or null),
+    // poster ('manifest': the manifest's, low priority; else shown already),
+    // statsList (a <dl> for the stats rows, or null) }.  state: newState(),
+    // which also gets the test controls.
+    constructor(host, options, state) {
+        this.host = host;
+        this.$ = id => host.part(id);
+        this.server = options.server;
+        this.id = options.id;
+        this.force = options.force;
+        this.noJsDecoders = options.noJsDecoders;
+        this.wantWebGL = options.wantWebGL;
+        this.palette = options.palette;
+        this.liveClip = options.liveClip;
+        this.wantClip = options.clip;
+        this.posterFirst = options.poster !== 'manifest';
         this.live = null;
-        this.canvas = $('canvas');
-        this.stats = new Stats($('stats-list'));
-        hook.stats = this.stats.values;
-        this.playing = true;
+        this.canvas = this.$('canvas');
+        this.stats = new Stats(options.statsList);
+        this.state = state;
+        state.stats = this.stats.values;
+        this.playing = options.autoplay;
         this.speed = 1;
         this.time = 0;
         this.clipName = null;
         this.palettes = [];
-        this.jobs = 0;
+        this.controls(state);
+    }
+
+    // The test controls on the state.
+    controls(state) {
+        state.viewer = this;
+        // The CPU mirror of the skinned positions drawn (flat x,y,z array).
+        state.skinnedPositions = i => this.skinnedPositions(i);
+        // Pauses and draws the pose at t seconds; returns the frame shown.
+        state.seek = t => {
+            this.setPlaying(false);
+            this.time = t;
+            this.renderFrame();
+            return { frame: state.frame, time: state.time };
+        };
+        state.play = () => this.setPlaying(true);
+        // Pauses and draws what GET /objects/{id}/poster.png?t= shows (render.h):
+        // the pose at t seconds, framed and grounded by the box of that pose, at
+        // yaw and pitch (degrees; the poster's 30 and 12 by default).
+        state.posterView = (t, yaw = 30, pitch = 12) => {
+            state.seek(t);
+            const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity];
+            this.scene.shapes.forEach((s, i) => {
+                const p = this.skinnedPositions(i);
+                for (let v = 0; v < p.length; v++) {
+                    min[v % 3] = Math.min(min[v % 3], p[v]);
+                    max[v % 3] = Math.max(max[v % 3], p[v]);
+                }
+            });
+            this.scene.bounds = { min, max };
+            this.camera.frame(min, max, yaw * Math.PI / 180, pitch * Math.PI / 180);
+            this.renderFrame();
+        };
+        // Draws without the model (background and ground only) or with it.
+        state.setModelVisible = on => {
+            this.scene.hidden = !on;
+            this.renderFrame();
+        };
+    }
+
+    async run() {
+        try {
+            await this.start();
+        } catch (e) {
+            this.fail(e);
+        }
+    }
+
+    // Stops drawing for good (the element loads something else): no more
+    // frames or events, the GL context released.
+    stop() {
+        this.stopped = true;
+        const lose = this.renderer && this.renderer.gl.getExtension('WEBGL_lose_context');
+        if (lose) lose.loseContext();
+    }
+
+    emit(type, detail) {
+        if (!this.stopped) this.host.emit(type, detail);
+    }
+
+    // The server's URL of a path (the manifest's URLs are absolute paths).
+    url(path) {
+        return new URL(path, this.server).href;
     }
 
     step(text) {
-        $('loading-step').textContent = text;
+        this.$('loading-step').textContent = text;
     }
 
     progress(done, total) {
         const pct = total ? Math.min(100, (100 * done) / total) : 0;
-        $('meter-fill').style.width = pct.toFixed(1) + '%';
-        $('topline-fill').style.width = pct.toFixed(1) + '%';
-        $('loading-pct').textContent = Math.floor(pct) + '%';
-        $('loading-detail').textContent = `${formatBytes(done)} of ${formatBytes(total)}`;
+        this.$('meter-fill').style.width = pct.toFixed(1) + '%';
+        this.$('topline-fill').style.width = pct.toFixed(1) + '%';
+        this.$('loading-pct').textContent = Math.floor(pct) + '%';
+        this.$('loading-detail').textContent = `${formatBytes(done)} of ${formatBytes(total)}`;
         this.stats.set('fetched', total ? `${formatBytes(done)} · ${Math.floor(100 * done / total)}%` : formatBytes(done));
         this.stats.values.bytesFetched = done;
         this.stats.values.bytesTotal = total;
+        this.emit('progress', { loaded: done, total });
     }
 
     async start() {
-        $('loading').hidden = false;
+        this.$('loading').hidden = false;
         this.step('Asking the server what to fetch');
         // Nothing waits for what it does not need: the decode Worker loads
         // its decoders, the GL context starts compiling its shaders and the
         // manifest is asked for, all at once; only the first decode waits
         // for the Worker's decoders.
         const { worker, probe } = this.force === 'server' ? noWorker('not needed: ?decode=server')
-                                                          : startWorker(this.noJsDecoders);
+                                                          : sharedWorker(this.noJsDecoders);
         this.worker = worker;
         const context = this.wantWebGL > 0 ? createContext(this.canvas, this.wantWebGL) : null;
         const caps = { decoders: expectedDecoders(this.noJsDecoders), webgl: context ? context.version : 0,
                        force: this.force, ...deviceHints() };
-        hook.caps = { ...caps, failures: {} };
-        const asked = fetchJSON(`/api/objects/${encodeURIComponent(this.id)}/manifest?${profileQuery(caps)}`, 'manifest');
+        this.state.caps = { ...caps, failures: {} };
+        const asked = fetchJSON(this.url(`/api/objects/${encodeURIComponent(this.id)}/manifest?${profileQuery(caps)}`), 'manifest');
         if (context) this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
         this.stats.set('webgl', context ? `WebGL${context.version}` : 'none');
         this.probe = probe.then(p => {
-            Object.assign(hook.caps, { decoders: p.decoders, engine: p.engine, failures: p.failures });
+            Object.assign(this.state.caps, { decoders: p.decoders, engine: p.engine, failures: p.failures });
             this.stats.set('decoders', p.decoders.length ? `${ENGINES[p.engine] || p.engine} · ${p.decoders.join(', ')}` : 'none');
             return p;
         });
 
-        const manifest = await asked;
+        const manifest = resolveUrls(await asked, this.server);
         this.manifest = manifest;
-        $('title').textContent = manifest.name || this.id;
-        document.title = `${manifest.name || this.id} · w3dc`;
         if (!context || manifest.decode === 'poster') {
             this.showPoster(manifest, context ? manifest.reason : 'this browser has no WebGL');
             return;
@@ -146,13 +186,11 @@ class Viewer {
         const remap = path !== manifest.decode;
         const shapes = manifest.shapes.map(s => representation(s, path, remap));
         this.path = path;
-        hook.path = path;
+        this.state.path = path;
+        const reason = this.force ? `forced by decode=${this.force}` : manifest.reason || '–';
         this.stats.set('path', path === 'client' ? 'client decode' : 'server decode');
-        this.stats.set('reason', this.force ? `forced by ?decode=${this.force}` : manifest.reason || '–');
-        const badge = $('path-badge');
-        badge.hidden = false;
-        badge.textContent = path === 'client' ? 'decoded here' : 'decoded on server';
-        badge.classList.toggle('badge-server', path === 'server');
+        this.stats.set('reason', reason);
+        this.emit('manifest', { name: manifest.name || this.id, path, reason });
         this.showPlaceholder(manifest);
         this.renderer.warm(shapes.some(s => s.skeleton));
 
@@ -173,7 +211,8 @@ class Viewer {
         };
         // One stream per clip and skeleton (instances share it).
         const streams = this.streams = new Map();
-        const firstClip = shapes.flatMap(s => s.skeleton ? s.clips.map(c => c.name) : [])[0];
+        const clipNames = shapes.flatMap(s => s.skeleton ? s.clips.map(c => c.name) : []);
+        const firstClip = clipNames.includes(this.wantClip) ? this.wantClip : clipNames[0];
         this.clipName = firstClip || null;
         const jobs = shapes.map((s, i) => {
             const skeleton = file(s.skeleton, `skeleton of shape ${i}`);
@@ -223,7 +262,7 @@ class Viewer {
         }
         const downloads = Promise.all([...files.values(), ...firstStreams].map(f => f.done || f.finished)).then(() => {
             this.stats.set('download', `${(performance.now() - t0).toFixed(0)} ms`);
-            $('topline-fill').classList.add('done');
+            this.$('topline-fill').classList.add('done');
         });
         downloads.catch(() => {});  // awaited below, after the shapes
 
@@ -264,7 +303,7 @@ class Viewer {
             this.addShape(buildShape(manifest.shapes[i], i, { ...d, clips }, images, this.scene.warnings));
         }));
         const [streamed] = await Promise.all([Promise.all(firstStreams.map(st => st.finished)), downloads]);
-        hook.clipsCompleteAt = performance.now();
+        this.state.clipsCompleteAt = performance.now();
         const uniqueDecodes = await Promise.all(decodes.values());
         const clientMs = [...uniqueDecodes, ...streamed].reduce((n, d) => n + d.ms, 0);
         const serverMs = [...files.values()].reduce((n, f) => n + (f.serverMs || 0), 0);
@@ -276,7 +315,7 @@ class Viewer {
         const here = rawWhere.includes('client Worker') ? 'client Worker' : 'client main thread';
         const all = [...files.values(), ...firstStreams];
         const raw = all.filter(f => Object.values(RAW_FORMATS).includes(f.format)).length;
-        hook.streams = firstStreams.map((s, k) => ({
+        this.state.streams = firstStreams.map((s, k) => ({
             url: s.url, where: s.where, ms: streamed[k].ms, frames: s.clip.frameCount,
             bodyEnd: streamed[k].bodyEnd - performance.timeOrigin,  // page clock
         }));
@@ -291,7 +330,8 @@ class Viewer {
         this.stats.set('prepare', `${(performance.now() - td).toFixed(0)} ms`);
         for (const w of this.scene.warnings) console.warn('w3dc:', w);
         // Ready: every shape drawn, the clip it plays whole (the tests seek in it).
-        hook.ready = true;
+        this.state.ready = true;
+        this.emit('load', { path, shapes: this.scene.shapes.length, clips: this.scene.clipNames });
         if (this.liveClip) await this.startLive(shapes);
     }
 
@@ -313,11 +353,11 @@ class Viewer {
         this.stats.set('skinning', skinned ? `${
             { uniform: 'GPU uniforms', texture: 'GPU texture', cpu: 'CPU' }[skinned.gpu.mode]} · ${skinned.skin.boneCount} bones` : 'none (static)');
         this.stats.values.paletteMode = skinned ? skinned.gpu.mode : 'static';
-        hook.shapes = scene.shapes.length;
+        this.state.shapes = scene.shapes.length;
         const names = [...new Set(scene.shapes.filter(s => s.skin).flatMap(s => this.shapeJobs[s.index].clips.map(c => c.name)))];
         if (names.length !== scene.clipNames.length) {
             scene.clipNames = names;
-            this.setupControls();
+            this.emit('clips', { clips: names, live: this.manifest.live || [] });
         }
         if (first) {
             this.camera = new OrbitCamera(this.canvas, () => { this.dirty = true; });
@@ -326,41 +366,38 @@ class Viewer {
                 e.preventDefault();
                 this.fail(new LoadError('rendering', 'the WebGL context was lost', 'Reload the page; close other GPU-heavy tabs.'));
             });
-            window.addEventListener('resize', () => { this.dirty = true; });
+            new ResizeObserver(() => { this.dirty = true; }).observe(this.canvas);
+            this.canvas.addEventListener('keydown', e => {
+                if (e.key === ' ') { this.setPlaying(!this.playing); e.preventDefault(); }
+            });
         }
         if (!this.userMoved) this.camera.frame(scene.bounds.min, scene.bounds.max);
         this.renderFrame();
         if (first) {
             this.stats.firstFrame(performance.now());
-            hook.firstShapeAt = performance.now();
-            $('loading').hidden = true;
-            $('poster').hidden = true;
-            setTimeout(() => $('hint').classList.add('faded'), 4000);
+            this.state.firstShapeAt = performance.now();
+            this.$('loading').hidden = true;
+            this.$('poster').hidden = true;
             this.last = performance.now();
             requestAnimationFrame(t => this.tick(t));
         }
     }
 
-    // ?live=CLIP: the pose of the skinned shapes follows the live stream
-    // (liveplay.js) instead of the packaged clips, from its first frame on.
+    // A live clip (liveClip): the pose of the skinned shapes follows the
+    // live stream (liveplay.js) instead of the packaged clips, from its
+    // first frame on; state.live counts its frames.
     async startLive(shapes) {
         const withSkeleton = shapes.find(s => s.skeleton);
-        if (!withSkeleton) throw new LoadError('live clip', 'this object has no skeleton to animate', 'Open it without ?live=.');
+        if (!withSkeleton) throw new LoadError('live clip', 'this object has no skeleton to animate', 'Open it without a live clip.');
         const { LivePlayer } = await import('./liveplay.js');
-        const url = `/live/${encodeURIComponent(this.id)}/${encodeURIComponent(this.liveClip)}`;
+        const url = this.url(`/live/${encodeURIComponent(this.id)}/${encodeURIComponent(this.liveClip)}`);
         const live = new LivePlayer(url, withSkeleton.skeleton.url, () => {
-            hook.live.frames = live.frames;
-            hook.live.connects = live.connects;
-            $('clock').textContent = `LIVE · ${live.frames}`;
+            this.state.live.frames = live.frames;
+            this.state.live.connects = live.connects;
             this.dirty = true;
         });
         this.live = live;
-        hook.live = { clip: this.liveClip, frames: 0, connects: 0 };
-        $('controls').hidden = false;
-        $('scrub').hidden = true;
-        $('clip').replaceChildren(new Option(`${this.liveClip} (live)`, ''),
-                                  ...this.scene.clipNames.map(n => this.linkOption(n, this.pageUrl(null))));
-        $('clock').textContent = 'LIVE';
+        this.state.live = { clip: this.liveClip, frames: 0, connects: 0 };
         await live.run();
     }
 
@@ -388,7 +425,7 @@ class Viewer {
             s.finished = streamClip(request, skeleton, onProgress);
             return;
         }
-        const id = ++this.jobs;
+        const id = ++lastJob;
         const finished = new Promise((resolve, reject) => {
             const onMessage = e => {
                 if (!e.data || e.data.id !== id) return;
@@ -435,7 +472,7 @@ class Viewer {
             const why = failures[raw.format] || failures.worker || failures.all || 'no reason given';
             throw new LoadError(raw.what, `the ${raw.format} decoder did not load in this browser (${why})`, 'Try the server decode path.');
         }
-        const id = ++this.jobs;
+        const id = ++lastJob;
         const transfer = files.filter(f => f.uses === 1).map(f => f.buffer);
         return new Promise((resolve, reject) => {
             const onMessage = e => {
@@ -452,10 +489,10 @@ class Viewer {
 
     // The server's poster (the same framing as the view, camera.js) stands
     // in until the first shape is drawn; it is only a picture: without one
-    // the stage stays empty.
+    // the stage stays empty.  Shown already when the element puts it first.
     showPlaceholder(manifest) {
-        if (!manifest.poster || !manifest.poster.url) return;
-        const img = $('poster');
+        if (this.posterFirst || !manifest.poster || !manifest.poster.url) return;
+        const img = this.$('poster');
         img.alt = `Poster of ${manifest.name || this.id}`;
         img.addEventListener('error', () => { img.hidden = true; }, { once: true });
         img.fetchPriority = 'low';  // behind the model's own files
@@ -463,31 +500,30 @@ class Viewer {
         img.hidden = false;
     }
 
+    // Instead of the 3D view (no WebGL, or the manifest says "poster").
     showPoster(manifest, reason) {
-        const img = $('poster');
+        const img = this.$('poster');
         const url = manifest && manifest.poster && manifest.poster.url ||
-                    `/objects/${encodeURIComponent(this.id)}/poster.png`;
+                    this.url(`/objects/${encodeURIComponent(this.id)}/poster.png`);
         this.canvas.hidden = true;
-        $('loading').hidden = true;
-        $('controls').hidden = true;
-        $('reset-view').hidden = true;
-        $('hint').hidden = true;
+        this.$('loading').hidden = true;
         img.alt = `Poster of ${manifest && manifest.name || this.id}`;
         img.hidden = false;
-        img.addEventListener('load', () => { hook.ready = true; }, { once: true });
+        img.addEventListener('load', () => {
+            this.state.ready = true;
+            this.emit('load', { path: 'poster', shapes: 0, clips: [] });
+        }, { once: true });
         img.addEventListener('error', () => {
             img.hidden = true;
             this.fail(new LoadError('poster', `no poster at ${url}`,
                 'This browser cannot render 3D and the server has no poster for this object.'));
         }, { once: true });
-        img.src = url;
-        hook.path = 'poster';
+        if (img.src !== url) img.src = url;
+        else if (img.complete && img.naturalWidth) img.dispatchEvent(new Event('load'));
+        this.state.path = 'poster';
         this.stats.set('path', 'poster');
         this.stats.set('reason', reason || '–');
-        const badge = $('path-badge');
-        badge.hidden = false;
-        badge.textContent = 'poster';
-        badge.classList.add('badge-poster');
+        this.emit('manifest', { name: manifest && manifest.name || this.id, path: 'poster', reason: reason || '' });
     }
 
     clipOf(shape) {
@@ -497,60 +533,6 @@ class Viewer {
     duration() {
         const durations = this.scene.shapes.map(s => this.clipOf(s)).filter(Boolean).map(clipDuration);
         return durations.length ? Math.max(...durations) : 0;
-    }
-
-    // The page of this object playing live clip `live` (null: the packaged
-    // clips), in the same decode path.
-    pageUrl(live) {
-        const q = new URLSearchParams(location.search);
-        if (live) q.set('live', live);
-        else q.delete('live');
-        return `${location.pathname}?${q}`;
-    }
-
-    // A menu entry that opens another page (a live clip, or back from one).
-    linkOption(text, href) {
-        const option = new Option(text, '');
-        option.dataset.href = href;
-        return option;
-    }
-
-    // The clip menu, again whenever a shape brings new clip names; the
-    // first call installs the controls.  The clips published live now (the
-    // manifest's "live") follow the packaged ones: choosing one opens
-    // ?live=CLIP (startLive).
-    setupControls() {
-        const names = this.scene.clipNames;
-        if (!names.length) return;
-        const select = $('clip');
-        select.replaceChildren(...names.map(n => new Option(n, n)),
-                               ...(this.manifest.live || []).map(n => this.linkOption(`${n} (live)`, this.pageUrl(n))));
-        if (this.controlsReady) {
-            select.value = this.nextClip || this.clipName;
-            return;
-        }
-        this.controlsReady = true;
-        select.value = this.clipName;
-        select.addEventListener('change', () => {
-            const href = select.selectedOptions[0].dataset.href;
-            if (href) {
-                location.assign(href);
-                return;
-            }
-            this.chooseClip(select.value);
-        });
-        $('speed').addEventListener('change', e => { this.speed = Number(e.target.value) || 1; });
-        $('play').addEventListener('click', () => this.setPlaying(!this.playing));
-        const scrub = $('scrub');
-        scrub.addEventListener('input', () => {
-            this.setPlaying(false);
-            this.time = (scrub.value / 1000) * this.duration();
-            this.dirty = true;
-        });
-        this.canvas.addEventListener('keydown', e => {
-            if (e.key === ' ') { this.setPlaying(!this.playing); e.preventDefault(); }
-        });
-        $('controls').hidden = false;
     }
 
     // Plays clip `name`: at once when its frames are here, else once
@@ -598,8 +580,7 @@ class Viewer {
 
     setPlaying(on) {
         this.playing = on;
-        $('play-icon').setAttribute('href', on ? '#i-pause' : '#i-play');
-        $('play').setAttribute('aria-label', on ? 'Pause' : 'Play');
+        this.dirty = true;
     }
 
     // Poses every skinned shape at this.time and draws.
@@ -619,15 +600,17 @@ class Viewer {
                            (shape, positions, normals) => skinVertices(shape.mesh, this.palettes[shape.index], positions, normals));
         // The first frame of an animation drawn in play (the browser tests
         // compare it with the clip body's end).
-        if (frame > 0 && this.playing && !hook.animatedAt) hook.animatedAt = performance.now();
-        hook.frame = frame;
-        hook.framesReady = ready;
-        hook.time = this.time;
-        hook.clip = this.clipName;
+        const state = this.state;
+        if (frame > 0 && this.playing && !state.animatedAt) state.animatedAt = performance.now();
+        state.frame = frame;
+        state.framesReady = ready;
+        state.time = this.time;
+        state.clip = this.clipName;
         this.dirty = false;
     }
 
     tick(now) {
+        if (this.stopped) return;
         // Wall-clock time, however slowly frames come (rAF times may precede
         // the first tick's start, hence the floor at 0).
         const dt = Math.max(0, (now - this.last) / 1000);
@@ -643,10 +626,6 @@ class Viewer {
             const until = this.playableUntil(), t = this.time + dt * this.speed;
             this.time = until === Infinity ? t % d : Math.max(this.time, Math.min(t, until));
             this.dirty = true;
-        }
-        if (d > 0 && !this.live) {
-            $('scrub').value = String(Math.round((this.time / d) * 1000));
-            $('clock').textContent = `${this.time.toFixed(2)} s`;
         }
         // Static scenes draw only when the camera moves; the fps counter
         // then reads the frames actually drawn.
@@ -668,43 +647,26 @@ class Viewer {
         return out;
     }
 
+    // Shows e in the error panel (the host may slot its own actions there)
+    // and tells the host.
     fail(e) {
         console.error('w3dc:', e);
-        $('loading').hidden = true;
-        const panel = $('error-panel');
+        this.$('loading').hidden = true;
         const what = e instanceof LoadError ? e.what : 'viewer';
-        $('error-title').textContent = what === 'manifest' ? 'Could not open this object' :
-                                       what === 'rendering' ? 'Rendering stopped' : `Could not load the ${what}`;
-        $('hint').hidden = true;
-        $('reset-view').hidden = true;
-        if (!hook.ready) this.canvas.hidden = true;  // nothing drawn yet: show the stage, not a black canvas
-        $('error-message').textContent = e instanceof LoadError ? e.detail : String(e && e.message || e);
-        $('error-hint').textContent = e instanceof LoadError && e.hint ? e.hint : 'Reload the page; if it persists, try the other decode path.';
-        const actions = [];
-        const link = (text, href, primary) => {
-            const a = document.createElement('a');
-            a.textContent = text;
-            a.href = href;
-            if (primary) a.className = 'primary';
-            actions.push(a);
-        };
-        const here = new URLSearchParams(location.search);
-        link('Retry', location.pathname + location.search, true);
-        // The other decode path helps when a stream failed, not when the
-        // object itself is unknown.
-        for (const other of what === 'manifest' || what === 'poster' ? [] : ['client', 'server']) {
-            if (this.path === other || here.get('decode') === other) continue;
-            here.set('decode', other);
-            link(`Decode on the ${other}`, '/?' + here.toString());
-        }
-        link('Back to the catalog', '/');
-        $('error-actions').replaceChildren(...actions);
-        panel.hidden = false;
-        hook.error = { what, message: e && e.message || String(e) };
+        this.$('error-title').textContent = what === 'manifest' ? 'Could not open this object' :
+                                            what === 'rendering' ? 'Rendering stopped' : `Could not load the ${what}`;
+        if (!this.state.ready) this.canvas.hidden = true;  // nothing drawn yet: show the stage, not a black canvas
+        const message = e instanceof LoadError ? e.detail : String(e && e.message || e);
+        const hint = e instanceof LoadError && e.hint ? e.hint : 'Reload the page; if it persists, try the other decode path.';
+        this.$('error-message').textContent = message;
+        this.$('error-hint').textContent = hint;
+        this.$('error-panel').hidden = false;
+        this.state.error = { what, message: e && e.message || String(e) };
+        this.emit('error', { what, message, hint, path: this.path || null });
     }
 }
 
-// What startWorker gives where no Worker runs.
+// What sharedWorker gives where no Worker runs.
 function noWorker(why) {
     return { worker: null, probe: Promise.resolve({ decoders: [], engine: null, failures: { worker: why } }) };
 }
@@ -728,4 +690,17 @@ function representation(shape, path, remap) {
         clips: (shape.clips || []).map(c => map(c, 'clip')),
         materials: shape.materials || [],
     };
+}
+
+// The manifest with every URL absolute on the server (base): the page, the
+// decode Worker (a blob: one on another origin) and the live stream all
+// fetch them.
+function resolveUrls(manifest, base) {
+    const abs = r => { if (r && r.url) r.url = new URL(r.url, base).href; };
+    abs(manifest.poster);
+    for (const s of manifest.shapes || []) {
+        [s.mesh, s.skeleton, ...(s.clips || [])].forEach(abs);
+        for (const m of s.materials || []) abs(m && m.texture);
+    }
+    return manifest;
 }
