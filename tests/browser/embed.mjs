@@ -124,15 +124,19 @@ try {
         check(`embed: the ${id} element draws its model`, fraction > 0.02 && fraction < 0.9,
               `${(100 * fraction).toFixed(2)}% of the canvas differs from the background`);
     }
-    // The element that failed, given an object it can show, loads it.
-    await page.evaluate(id => document.getElementById('missing').setAttribute('object', id), SKINNED);
-    const reloaded = await page.waitForFunction(() => document.getElementById('missing').state.ready, null, { timeout: READY_MS })
-        .then(() => true, () => false);
-    const after = await page.evaluate(() => ({ events: window.events.filter(e => e.id === 'missing' && e.type !== 'progress').map(e => e.type),
-                                               error: document.getElementById('missing').state.error,
-                                               panel: !document.getElementById('missing').shadowRoot.getElementById('error-panel').hidden }));
-    check('embed: a new object attribute loads that object', reloaded && !after.error && !after.panel &&
-          after.events.join(' ') === 'error load', JSON.stringify(after));
+    // A new object attribute loads that object: in the element that
+    // failed, and in one that was drawing (its view stopped, its context
+    // released without an error).
+    await page.evaluate(id => ['missing', 'static'].forEach(e => document.getElementById(e).setAttribute('object', id)), SKINNED);
+    const reloaded = await page.waitForFunction(() => ['missing', 'static'].every(id => document.getElementById(id).state.ready),
+                                                null, { timeout: READY_MS }).then(() => true, () => false);
+    const after = await page.evaluate(() => Object.fromEntries(['missing', 'static'].map(id => {
+        const el = document.getElementById(id);
+        return [id, { events: window.events.filter(e => e.id === id && e.type !== 'progress').map(e => e.type).join(' '),
+                      error: el.state.error, panel: !el.shadowRoot.getElementById('error-panel').hidden }];
+    })));
+    check('embed: a new object attribute loads that object', reloaded && !after.missing.error && !after.missing.panel &&
+          after.missing.events === 'error load' && after.static.events === 'load load', JSON.stringify(after));
     await page.screenshot({ path: join(SHOTS, 'embed-page.png') });
     const others = errors.filter(e => !e.includes('no-such-object'));
     check('embed: no console errors but the unknown object\'s', others.length === 0, others.join(' | '));

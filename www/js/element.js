@@ -174,7 +174,7 @@ export class W3DCModel extends HTMLElement {
             liveClip: this.getAttribute('live'),
             autoplay: this.hasAttribute('autoplay'),
             clip: this.getAttribute('clip'),
-            poster: poster === null ? 'manifest' : 'first',
+            posterFirst: poster !== null,
             statsList: this.statsList,
         }, this.current);
         this.viewer.run();

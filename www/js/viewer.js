@@ -42,7 +42,8 @@ export class Viewer {
     // detail): one of its events).  options: { server (base URL), id,
     // force ('client' | 'server' | null), noJsDecoders, wantWebGL (2, 1, 0),
     // palette, liveClip, autoplay, clip (the clip to play first, or null),
-    // poster ('manifest': the manifest's, low priority; else shown already),
+    // posterFirst (the element shows a poster already; else the manifest's
+    // comes, at low priority),
     // statsList (a <dl> for the stats rows, or null) }.  state: newState(),
     // which also gets the test controls.
     constructor(host, options, state) {
@@ -56,7 +57,7 @@ export class Viewer {
         this.palette = options.palette;
         this.liveClip = options.liveClip;
         this.wantClip = options.clip;
-        this.posterFirst = options.poster !== 'manifest';
+        this.posterFirst = options.posterFirst;
         this.live = null;
         this.canvas = this.$('canvas');
         this.stats = new Stats(options.statsList);
@@ -650,6 +651,7 @@ export class Viewer {
     // Shows e in the error panel (the host may slot its own actions there)
     // and tells the host.
     fail(e) {
+        if (this.stopped) return;  // the context lost by stop(), or a load no one waits for
         console.error('w3dc:', e);
         this.$('loading').hidden = true;
         const what = e instanceof LoadError ? e.what : 'viewer';
