@@ -177,7 +177,9 @@ export class Viewer {
         const manifest = resolveUrls(await asked, this.server);
         this.manifest = manifest;
         if (!context || manifest.decode === 'poster') {
-            this.showPoster(manifest, context ? manifest.reason : 'this browser has no WebGL');
+            // (The page's parameters and the element's attributes share names.)
+            this.showPoster(manifest, context ? manifest.reason :
+                this.wantWebGL === 0 ? 'forced by ?webgl=0' : 'this browser has no WebGL');
             return;
         }
         const path = this.force || manifest.decode;
@@ -190,7 +192,7 @@ export class Viewer {
         const shapes = manifest.shapes.map(s => representation(s, path, remap));
         this.path = path;
         this.state.path = path;
-        const reason = this.force ? `forced by decode=${this.force}` : manifest.reason || '–';
+        const reason = this.force ? `forced by ?decode=${this.force}` : manifest.reason || '–';
         this.stats.set('path', path === 'client' ? 'client decode' : 'server decode');
         this.stats.set('reason', reason);
         this.emit('manifest', { name: manifest.name || this.id, path, reason });
