@@ -422,7 +422,7 @@ async function testEngines(context) {
     const csp = await run(context, '&decode=client', 'csp');
     await context.unroute(www);
     check('a CSP without wasm-unsafe-eval falls back to the JS decoders', csp.state.ready &&
-          csp.state.caps.engine === 'js' && /wasm/i.test(csp.state.caps.failures.wasm || '') && agree(csp, js),
+          csp.state.caps.engine === 'js' && /WebAssembly/.test(csp.state.caps.failures.wasm || '') && agree(csp, js),
           `ready ${csp.state.ready}, caps ${JSON.stringify(csp.state.caps)}`);
     const b = await launch();
     try {
