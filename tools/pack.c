@@ -184,6 +184,9 @@ static void report_limits(const struct w3dc_pack_scene *sc, struct w3dc_pack_log
     if (st->skinned_meshes > 1)
         w3dc_pack_warn(log, "%u skinned meshes merged into one animated mesh (one per "
                        "package)", st->skinned_meshes);
+    if (st->animated_nodes)
+        w3dc_pack_warn(log, "%u animated nodes outside the skins made bones of the skeleton",
+                       st->animated_nodes);
     if (st->rigid_merged)
         w3dc_pack_warn(log, "%u rigid meshes under bones merged into the animated mesh, "
                        "weighted 1 to their bone", st->rigid_merged);
@@ -199,8 +202,8 @@ static void report_limits(const struct w3dc_pack_scene *sc, struct w3dc_pack_log
         w3dc_pack_warn(log, "%u morph or vertex animation channels left out",
                        st->morph_channels + st->mesh_channels);
     if (st->outside_channels)
-        w3dc_pack_warn(log, "%u animation channels move nodes outside the skeleton: left "
-                       "out", st->outside_channels);
+        w3dc_pack_warn(log, "%u animation channels move nodes that move no mesh: left out",
+                       st->outside_channels);
     if (st->cameras)
         w3dc_pack_warn(log, "%u cameras left out", st->cameras);
     if (st->lights)
@@ -243,8 +246,11 @@ static void print_text(const struct w3dc_pack_options *opt, const struct w3dc_pa
     printf("  shapes     %u (%u streams), %u sub-meshes, %u vertices, %u triangles\n",
            sc->nshapes, t.streams, t.submeshes, t.vertices, t.triangles);
     if (sc->animated >= 0)
-        printf("  animated   %u skinned + %u rigid meshes, %u bones\n", st->skinned_meshes,
-               st->rigid_merged, sc->nbones);
+        printf("  animated   %u skinned + %u rigid meshes, %u bones (%u animated nodes made "
+               "bones)\n", st->skinned_meshes, st->rigid_merged, sc->nbones, st->animated_nodes);
+    for (uint32_t i = 0; i < st->rigid_merged; i++)
+        printf("    %-20s merged, weighted 1 to bone %s\n", sc->merged[i].mesh,
+               sc->bones[sc->merged[i].bone].name);
     printf("  weights    %u vertices cut to 4, %u renormalised, %u unweighted\n",
            st->weights_cut, st->weights_renormalised, st->unweighted);
     printf("  clips      %u of %u\n", sc->nclips, st->source_clips);
@@ -257,7 +263,7 @@ static void print_text(const struct w3dc_pack_options *opt, const struct w3dc_pa
         printf("    %-20s %dx%d, %s\n", sc->textures[i].name, sc->textures[i].width,
                sc->textures[i].height, sc->textures[i].converted ? "converted to PNG" : "copied");
     printf("  left out   %u morph-target meshes, %u cameras, %u lights, %u point/line meshes,"
-           " %u extra texture layers, %u channels outside the skeleton\n",
+           " %u extra texture layers, %u channels of nodes that move no mesh\n",
            st->morph_meshes, st->cameras, st->lights, st->non_triangle_meshes,
            st->extra_texture_layers, st->outside_channels);
     if (st->dropped_triangles)
@@ -290,6 +296,7 @@ static void print_json(const struct w3dc_pack_options *opt, const struct w3dc_pa
             {"vertices", t.vertices}, {"triangles", t.triangles}, {"bones", sc->nbones},
             {"clips", sc->nclips}, {"source_clips", st->source_clips},
             {"skinned_meshes", st->skinned_meshes}, {"rigid_merged", st->rigid_merged},
+            {"animated_nodes", st->animated_nodes},
             {"static_meshes", st->static_meshes}, {"weights_cut", st->weights_cut},
             {"weights_renormalised", st->weights_renormalised}, {"unweighted", st->unweighted},
             {"textures", sc->ntextures}, {"morph_meshes", st->morph_meshes},

@@ -88,8 +88,15 @@ struct w3dc_pack_stats {
     uint32_t cameras, lights, non_triangle_meshes;
     uint32_t extra_texture_layers;/* texture slots beyond one per sub-mesh */
     uint32_t untextured_uvs;      /* textured sub-meshes without texcoords */
-    uint32_t outside_channels;    /* animated nodes outside the skeleton */
+    uint32_t animated_nodes;      /* animated nodes made bones for their rigid meshes */
+    uint32_t outside_channels;    /* channels of nodes that move no mesh */
     uint32_t dropped_triangles;   /* repeated-vertex triangles (encoder) */
+};
+
+/* A rigid mesh merged into the animated shape, weighted 1 to one bone. */
+struct w3dc_pack_merge {
+    char *mesh;                   /* its name, or its node's */
+    uint32_t bone;                /* index in scene->bones */
 };
 
 struct w3dc_pack_scene {
@@ -103,6 +110,7 @@ struct w3dc_pack_scene {
     uint32_t nclips;
     struct w3dc_pack_texture *textures;
     uint32_t ntextures;
+    struct w3dc_pack_merge *merged;  /* stats.rigid_merged */
     struct w3dc_pack_stats stats;
 };
 

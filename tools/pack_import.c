@@ -11,16 +11,21 @@
  *  - a shape's meshes are grouped into one sub-mesh per material; sub-meshes
  *    never share vertices (assimp keeps each mesh's vertices apart);
  *  - at most 4 weights per vertex: the 4 largest, renormalised;
+ *  - node animation outside the skins (a prop's own motion, the wheels of a
+ *    static model) goes the same way: an animated node with a rigid mesh
+ *    below it becomes a bone, and its meshes are merged and weighted 1 to it;
  *  - what the package cannot carry (morph targets, cameras, lights, points
- *    and lines, node animation outside the skeleton) is counted and left out.
+ *    and lines, animation of nodes that move no mesh) is counted and left out.
  *
- * The skeleton is the smallest subtree holding every joint: from the lowest
- * common ancestor of the joints (raised to the highest animated ancestor, so
- * no motion is lost) down to each joint.  The static transform above it is
- * folded into the root bone.  The initial pose is the bind pose: a joint's
+ * The skeleton is the smallest subtree holding every joint and every animated
+ * node that moves a rigid mesh: from their lowest common ancestor (raised to
+ * the highest animated ancestor, so no motion is lost) down to each of them.
+ * The static transform above it is folded into the root bone.  The initial pose is the bind pose: a joint's
  * global initial matrix is the inverse of its offset (inverse bind) matrix,
  * so the mesh keeps its source coordinates and K = G(t) * offset exactly as
- * assimp defines skinning.  Other skeleton nodes take their rest transform. */
+ * assimp defines skinning.  Other skeleton nodes take their rest transform.
+ * A model without skins whose animation moves meshes (the milk truck's
+ * wheels) gets a skeleton this way too. */
 #include "pack.h"
 
 #include <assimp/cimport.h>
@@ -54,6 +59,7 @@ struct node {
     struct aiMatrix4x4 initial;  /* skeleton nodes: global initial pose */
     int joint;                   /* an offset matrix was found */
     int animated;                /* a channel of any clip moves it */
+    int rigid_below;             /* it or a descendant holds a rigid mesh */
     int bone;                    /* index in scene->bones, -1 */
     int depth;
 };
@@ -67,7 +73,7 @@ struct importer {
     struct node *nodes;
     uint32_t nnodes;
     int root;                     /* skeleton root node, -1 */
-    int *mesh_merged;             /* per aiMesh: merged into the animated shape */
+    int *skin_merged;             /* per skinned aiMesh: in the animated shape */
     int *material_texture;        /* per aiMaterial: texture index, -1, UNREAD */
     uint32_t *shape_node;         /* per static shape: its node */
 };
@@ -193,8 +199,40 @@ static int mesh_usable(const struct aiMesh *m)
            m->mNumFaces > 0 && m->mNumVertices > 0;
 }
 
-/* Marks joints and animated nodes, finds the skeleton root, orders the
- * skeleton's nodes as bones (parents first) and computes the initial pose. */
+static int common_ancestor(const struct importer *im, int a, int b)
+{
+    if (b < 0)
+        return a;
+    while (a != b) {
+        if (im->nodes[a].depth >= im->nodes[b].depth)
+            a = im->nodes[a].parent;
+        else
+            b = im->nodes[b].parent;
+    }
+    return a;
+}
+
+/* A node the skeleton must hold: a joint of a skin, or an animated node
+ * that moves a rigid mesh (its own or a descendant's). */
+static int needs_bone(const struct node *nd)
+{
+    return nd->joint || (nd->animated && nd->rigid_below);
+}
+
+/* Marks the path from node n up to the skeleton root as skeleton nodes
+ * (bone = 0 for "in the skeleton", numbered later). */
+static void mark_path(struct importer *im, int n)
+{
+    for (int a = n; a >= 0 && im->nodes[a].bone < 0; a = im->nodes[a].parent) {
+        im->nodes[a].bone = 0;
+        if (a == im->root)
+            break;
+    }
+}
+
+/* Marks joints, animated nodes and the nodes above rigid meshes, finds the
+ * skeleton root, orders the skeleton's nodes as bones (parents first) and
+ * computes the initial pose. */
 static int build_skeleton(struct importer *im)
 {
     const struct aiScene *ai = im->ai;
@@ -214,15 +252,6 @@ static int build_skeleton(struct importer *im)
                 im->nodes[n].joint = 1;
                 im->nodes[n].initial = mat_inverse(&m->mBones[b]->mOffsetMatrix);
             }
-            /* Lowest common ancestor, by walking the deeper one up. */
-            int a = n, r = root < 0 ? n : root;
-            while (a != r) {
-                if (im->nodes[a].depth >= im->nodes[r].depth)
-                    a = im->nodes[a].parent;
-                else
-                    r = im->nodes[r].parent;
-            }
-            root = a;
         }
     }
     for (unsigned k = 0; k < ai->mNumAnimations; k++)
@@ -231,6 +260,23 @@ static int build_skeleton(struct importer *im)
             if (n >= 0)
                 im->nodes[n].animated = 1;
         }
+    /* A skinned mesh ignores its node (glTF 2.0 §3.7.3.1); a rigid one
+     * moves with every ancestor.  Children follow their parents in the
+     * table, so one pass from the end reaches every ancestor. */
+    for (uint32_t i = 0; i < im->nnodes; i++) {
+        const struct aiNode *an = im->nodes[i].ai;
+        for (unsigned k = 0; k < an->mNumMeshes; k++) {
+            unsigned mi = an->mMeshes[k];
+            if (mi < ai->mNumMeshes && mesh_usable(ai->mMeshes[mi]) && ai->mMeshes[mi]->mNumBones == 0)
+                im->nodes[i].rigid_below = 1;
+        }
+    }
+    for (uint32_t i = im->nnodes; i-- > 1;)
+        if (im->nodes[i].rigid_below)
+            im->nodes[im->nodes[i].parent].rigid_below = 1;
+    for (uint32_t i = 0; i < im->nnodes; i++)
+        if (needs_bone(&im->nodes[i]))
+            root = common_ancestor(im, (int)i, root);
     im->root = -1;
     if (root < 0)
         return 0;
@@ -239,15 +285,16 @@ static int build_skeleton(struct importer *im)
             root = a;
     im->root = root;
 
-    /* Mark the paths from the root down to every joint (bone = 0 for "in
-     * the skeleton", numbered below in table order, i.e. parents first). */
+    /* The skins' joints first, so that the count below is of the animated
+     * nodes that only their rigid meshes bring in. */
     for (uint32_t i = 0; i < im->nnodes; i++)
         if (im->nodes[i].joint)
-            for (int a = (int)i; a >= 0 && im->nodes[a].bone < 0; a = im->nodes[a].parent) {
-                im->nodes[a].bone = 0;
-                if (a == root)
-                    break;
-            }
+            mark_path(im, (int)i);
+    for (uint32_t i = 0; i < im->nnodes; i++)
+        if (needs_bone(&im->nodes[i]) && im->nodes[i].bone < 0) {
+            im->scene->stats.animated_nodes++;
+            mark_path(im, (int)i);
+        }
     uint32_t nbones = 0;
     for (uint32_t i = 0; i < im->nnodes; i++)
         if (im->nodes[i].bone >= 0)
@@ -293,17 +340,17 @@ static int build_skeleton(struct importer *im)
 }
 
 /* The skeleton node a rigid mesh on node n moves with, or -1 when n is not
- * below a moving part of the skeleton. */
+ * below a moving part of the skeleton: a bone moves when it, or a bone
+ * above it, is a joint or animated. */
 static int rigid_parent(const struct importer *im, int n)
 {
     int a = n;
     while (a >= 0 && im->nodes[a].bone < 0)
         a = im->nodes[a].parent;
-    if (a < 0)
-        return -1;
-    if (a == im->root && !im->nodes[a].joint && !im->nodes[a].animated)
-        return -1;
-    return a;
+    for (int b = a; b >= 0 && im->nodes[b].bone >= 0; b = im->nodes[b].parent)
+        if (im->nodes[b].joint || im->nodes[b].animated)
+            return a;
+    return -1;
 }
 
 /* ---- materials ---- */
@@ -658,7 +705,8 @@ static int build_animated(struct importer *im, struct part *parts)
         for (unsigned k = 0; k < nd->ai->mNumMeshes; k++) {
             unsigned mi = nd->ai->mMeshes[k];
             const struct aiMesh *m = mi < ai->mNumMeshes ? ai->mMeshes[mi] : NULL;
-            if (!m || !mesh_usable(m))
+            /* A skinned mesh ignores its node: once, wherever it is placed. */
+            if (!m || !mesh_usable(m) || (m->mNumBones > 0 && im->skin_merged[mi]))
                 continue;
             struct part *pt = &parts[np];
             *pt = (struct part){.mesh = m, .identity = 1, .rigid_bone = -1};
@@ -671,6 +719,7 @@ static int build_animated(struct importer *im, struct part *parts)
                 pt->to_shape = mat_mul(&im->nodes[n].initial, &m->mBones[0]->mOffsetMatrix);
                 pt->identity = aiMatrix4IsIdentity(&pt->to_shape);
                 im->scene->stats.skinned_meshes++;
+                im->skin_merged[mi] = 1;
             } else {
                 int a = rigid_parent(im, (int)i);
                 if (a < 0)
@@ -682,9 +731,14 @@ static int build_animated(struct importer *im, struct part *parts)
                 pt->to_shape = mat_mul(&im->nodes[a].initial, &chain);
                 pt->identity = 0;
                 pt->rigid_bone = im->nodes[a].bone;
-                im->scene->stats.rigid_merged++;
+                struct w3dc_pack_merge *mg = &im->scene->merged[im->scene->stats.rigid_merged++];
+                mg->bone = (uint32_t)pt->rigid_bone;
+                mg->mesh = w3dc_pack_strdup(m->mName.data[0] ? m->mName.data : nd->ai->mName.data);
+                if (!mg->mesh) {
+                    w3dc_pack_error(im->log, "out of memory");
+                    return -1;
+                }
             }
-            im->mesh_merged[mi] = 1;
             if (!name)
                 name = m->mName.data[0] ? m->mName.data : nd->ai->mName.data;
             np++;
@@ -714,10 +768,13 @@ static int build_static(struct importer *im, struct part *parts)
     for (uint32_t i = 0; i < im->nnodes; i++) {
         const struct node *nd = &im->nodes[i];
         uint32_t np = 0;
+        /* Skinned meshes, and the rigid ones of moving nodes, are in the
+         * animated shape. */
+        if (rigid_parent(im, (int)i) >= 0)
+            continue;
         for (unsigned k = 0; k < nd->ai->mNumMeshes; k++) {
             unsigned mi = nd->ai->mMeshes[k];
-            /* Skinned meshes are all in the animated shape. */
-            if (mi >= ai->mNumMeshes || im->mesh_merged[mi] || !mesh_usable(ai->mMeshes[mi]))
+            if (mi >= ai->mNumMeshes || ai->mMeshes[mi]->mNumBones > 0 || !mesh_usable(ai->mMeshes[mi]))
                 continue;
             parts[np] = (struct part){.mesh = ai->mMeshes[mi], .identity = 1, .rigid_bone = -1};
             aiIdentityMatrix4(&parts[np].to_shape);
@@ -1077,10 +1134,9 @@ int w3dc_pack_import(const struct w3dc_pack_options *opt, struct w3dc_pack_scene
         goto out;
     }
     im.dir = model_dir(opt->input);
-    im.mesh_merged = w3dc_pack_calloc(im.ai->mNumMeshes, sizeof *im.mesh_merged);
+    im.skin_merged = w3dc_pack_calloc(im.ai->mNumMeshes, sizeof *im.skin_merged);
     im.material_texture = w3dc_pack_calloc(im.ai->mNumMaterials, sizeof *im.material_texture);
-    parts = w3dc_pack_calloc(im.ai->mNumMeshes, sizeof *parts);
-    if (!im.dir || !im.mesh_merged || !im.material_texture || !parts) {
+    if (!im.dir || !im.skin_merged || !im.material_texture) {
         w3dc_pack_error(log, "out of memory");
         goto out;
     }
@@ -1089,10 +1145,17 @@ int w3dc_pack_import(const struct w3dc_pack_options *opt, struct w3dc_pack_scene
     count_unsupported(&im);
     if (collect_nodes(&im) < 0 || build_skeleton(&im) < 0)
         goto out;
-    /* Shapes: at most the animated one plus one per node. */
+    /* Shapes: at most the animated one plus one per node.  Parts and merges:
+     * at most one per placement of a mesh on a node (a mesh may be placed
+     * on several, as the milk truck's wheel). */
+    size_t placements = 0;
+    for (uint32_t i = 0; i < im.nnodes; i++)
+        placements += im.nodes[i].ai->mNumMeshes;
     scene->shapes = w3dc_pack_calloc((size_t)im.nnodes + 1, sizeof *scene->shapes);
     im.shape_node = w3dc_pack_calloc((size_t)im.nnodes + 1, sizeof *im.shape_node);
-    if (!scene->shapes || !im.shape_node) {
+    parts = w3dc_pack_calloc(placements, sizeof *parts);
+    scene->merged = w3dc_pack_calloc(placements, sizeof *scene->merged);
+    if (!scene->shapes || !im.shape_node || !parts || !scene->merged) {
         w3dc_pack_error(log, "out of memory");
         goto out;
     }
@@ -1107,7 +1170,7 @@ out:
     free(parts);
     free(im.shape_node);
     free(im.material_texture);
-    free(im.mesh_merged);
+    free(im.skin_merged);
     free(im.nodes);
     free(im.dir);
     aiReleaseImport(im.ai);
@@ -1144,6 +1207,9 @@ void w3dc_pack_scene_free(struct w3dc_pack_scene *scene)
     free(scene->shapes);
     free(scene->bones);
     free(scene->clips);
+    for (uint32_t i = 0; i < scene->stats.rigid_merged; i++)
+        free(scene->merged[i].mesh);
+    free(scene->merged);
     free(scene->textures);
     free(scene->name);
     memset(scene, 0, sizeof *scene);

@@ -6,10 +6,21 @@ w3dc code.  Pure Python 3.
   reference.py facts MODEL.glb|.gltf|.obj|.ply[.gz]
                                             what the summary must say (JSON):
                                             triangles, joints, clips, weight sums
-  reference.py skin MODEL CLIP T            every vertex of the scene at time T of
+  reference.py skin MODEL CLIP T [--moving] every vertex of the scene at time T of
                                             CLIP: skinned primitives by linear blend
                                             skinning (glTF 2.0 §3.7.3), the others
-                                            placed by their node, "x y z" a line
+                                            placed by their node (node animation,
+                                            §3.11), "x y z" a line; --moving: only
+                                            the skins and the meshes below a node
+                                            that CLIP animates
+  reference.py track MODEL CLIP T0 T A0 AT  vertex by vertex: A0 and AT are one
+                                            shape's vertices at T0 and T (w3dc pose,
+                                            same order); each vertex of A0 is matched
+                                            to the nearest source vertex at T0, and
+                                            its place in AT compared with where the
+                                            source moves that vertex at T.  Prints
+                                            the largest miss, the largest motion
+                                            from T0 to T, and the diagonal of A0
   reference.py sizes MODEL                  bytes of the source as published: the
                                             whole (glTF: with its buffers and images)
                                             and its images, "total images"
@@ -173,13 +184,29 @@ def globals_at(doc, buffers, clip, t):
     return out
 
 
-def skinned(doc, buffers, clip, t):
+def animated_below(doc, clip):
+    """The nodes that animation `clip` moves: its targets and their descendants."""
+    moved = set(ch['target']['node'] for ch in doc['animations'][clip]['channels']
+                if 'node' in ch['target'])
+    todo = list(moved)
+    while todo:
+        for c in doc['nodes'][todo.pop()].get('children', []):
+            if c not in moved:
+                moved.add(c)
+                todo.append(c)
+    return moved
+
+
+def skinned(doc, buffers, clip, t, moving=False):
     g = globals_at(doc, buffers, clip, t)
+    moved = animated_below(doc, clip) if moving else None
     pts = []
     for index, node in enumerate(doc['nodes']):
         if 'mesh' not in node:
             continue
         if 'skin' not in node:
+            if moved is not None and index not in moved:
+                continue
             # A rigid mesh: where its node puts it at time t.
             m = g[index]
             for prim in doc['meshes'][node['mesh']]['primitives']:
@@ -320,14 +347,15 @@ def points_read(path):
     return [[float(x) for x in line.split()[:3]] for line in open(path) if line.strip()]
 
 
-def worst_distance(a, b, cell):
+def nearest(a, b, cell):
+    """For each point of a, the index of the nearest point of b."""
     grid = {}
-    for q in b:
-        grid.setdefault(tuple(int(math.floor(c / cell)) for c in q), []).append(q)
-    worst = 0.0
+    for j, q in enumerate(b):
+        grid.setdefault(tuple(int(math.floor(c / cell)) for c in q), []).append(j)
+    out = []
     for p in a:
         key = [int(math.floor(c / cell)) for c in p]
-        best = float('inf')
+        best, at = float('inf'), -1
         for r in range(0, 64):
             # search shells of cells until a point is found, then one more
             for dx in range(-r, r + 1):
@@ -335,12 +363,32 @@ def worst_distance(a, b, cell):
                     for dz in range(-r, r + 1):
                         if max(abs(dx), abs(dy), abs(dz)) != r:
                             continue
-                        for q in grid.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
-                            best = min(best, math.dist(p, q))
+                        for j in grid.get((key[0] + dx, key[1] + dy, key[2] + dz), ()):
+                            d = math.dist(p, b[j])
+                            if d < best:
+                                best, at = d, j
             if best <= r * cell:
                 break
-        worst = max(worst, best)
-    return worst
+        out.append(at)
+    return out
+
+
+def track(doc, buffers, clip, t0, t, a0, at):
+    """(largest miss, largest motion, diagonal of a0): see the usage."""
+    if len(a0) != len(at):
+        sys.exit('track: %d and %d points' % (len(a0), len(at)))
+    src0, src = skinned(doc, buffers, clip, t0), skinned(doc, buffers, clip, t)
+    lo = [min(p[k] for p in a0) for k in range(3)]
+    hi = [max(p[k] for p in a0) for k in range(3)]
+    diag = math.dist(lo, hi)
+    match = nearest(a0, src0, diag / 64)
+    miss = max(math.dist(q, src[j]) for q, j in zip(at, match))
+    motion = max(math.dist(p, q) for p, q in zip(a0, at))
+    return miss, motion, diag
+
+
+def worst_distance(a, b, cell):
+    return max((math.dist(p, b[j]) for p, j in zip(a, nearest(a, b, cell))), default=0.0)
 
 
 def sizes(path):
@@ -449,8 +497,13 @@ def main():
     elif cmd == 'skin':
         clip = next(i for i, a in enumerate(doc.get('animations', []))
                     if a.get('name', 'clip%d' % i) == sys.argv[3] or 'clip%d' % i == sys.argv[3])
-        for v in skinned(doc, buffers, clip, float(sys.argv[4])):
+        for v in skinned(doc, buffers, clip, float(sys.argv[4]), '--moving' in sys.argv[5:]):
             print('%.7g %.7g %.7g' % tuple(v))
+    elif cmd == 'track':
+        clip = next(i for i, a in enumerate(doc.get('animations', []))
+                    if a.get('name', 'clip%d' % i) == sys.argv[3] or 'clip%d' % i == sys.argv[3])
+        print('%.9g %.9g %.9g' % track(doc, buffers, clip, float(sys.argv[4]), float(sys.argv[5]),
+                                       points_read(sys.argv[6]), points_read(sys.argv[7])))
     else:
         sys.exit('unknown command ' + cmd)
 

@@ -95,6 +95,8 @@ expect() {
     *.glb | *.gltf | *.obj | *.ply | *.ply.gz)
         facts=$(python3 "$ref" facts "$content/$rel") || { t_fail "summary $rel: reference.py"; return; }
         for pair in triangles:triangles clips:source_clips weights_renormalised:weights_renormalised; do
+            # a value given explicitly replaces the source's count
+            [[ " ${checks[*]}" == *" ${pair#*:}="* ]] && continue
             want=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])' "$facts" "${pair%%:*}")
             checks+=("${pair#*:}=$want")
         done ;;
@@ -112,15 +114,22 @@ expect CesiumMan/glTF-Binary/CesiumMan.glb clips=1 bones=19 submeshes=1 textures
 # README: 24 joints, 3 clips.
 expect Fox/glTF-Binary/Fox.glb clips=3 bones=24 submeshes=1 textures=1 weights_cut=0
 # README: 2 textures, 5 rigid meshes parented to bones.  32 joints.
-expect Quaternius_Wizard/Wizard.glb clips=11 bones=32 submeshes=2 textures=2 rigid_merged=5 skinned_meshes=1 shapes=1
+expect Quaternius_Wizard/Wizard.glb clips=11 bones=32 submeshes=2 textures=2 rigid_merged=5 skinned_meshes=1 shapes=1 animated_nodes=0
+# README: 2 skins, 12 rigid parts under bones (15 meshes as assimp splits
+# them by material), morph targets left out.
+expect RobotExpressive/RobotExpressive.glb clips=14 bones=44 skinned_meshes=4 rigid_merged=15 shapes=1 morph_meshes=3
 # README: 2 skinned meshes sharing one skin, merged.  23 joints + the
 # animated armature node above them.
 expect girl/girl.glb clips=2 bones=24 skinned_meshes=2 shapes=1 submeshes=1
 # README: 19 groups (one shape each), 4 textured materials.
 expect static/assimp_spider_obj/spider.obj shapes=19 streams=19 submeshes=19 textures=4 bones=0
-# README: 4 sub-meshes, one atlas; the two wheel nodes share one stream.
-# Its one clip turns the wheels (node animation, no skeleton): left out.
-expect static/CesiumMilkTruck/CesiumMilkTruck.gltf clips=0 shapes=3 streams=2 submeshes=4 textures=1 bones=0 outside_channels=2
+# README: 4 sub-meshes, one atlas.  Its one clip turns the two wheel nodes
+# (node animation, no skin): they become bones (the root node, the two
+# wheels and the two nodes between), the wheel mesh is merged twice into the
+# animated shape, weighted 1 to each wheel; the body stays a static shape.
+# Triangles: the source's 2856 (reference.py facts) and the second wheel's
+# 768 (accessor 10: 2304 indices).
+expect static/CesiumMilkTruck/CesiumMilkTruck.gltf triangles=3624 clips=1 shapes=2 streams=2 submeshes=4 textures=1 bones=5 rigid_merged=2 animated_nodes=2 outside_channels=0
 # README: up to 6 weights per vertex.  Counts as assimp 5.2 reads the file:
 # 2112 triangles, 15 nodes in the skeleton, 1515 vertices over 4 weights.
 expect assimp_skinned/animation_with_skeleton.fbx triangles=2112 bones=15 clips=1 weights_cut=1515 cameras=1 lights=1
@@ -165,13 +174,15 @@ done
 # limb of length L moves by up to ~2e-3 L per bone of the chain).
 # pose_check NAME PACKAGE MODEL CLIP T [REF_T]: REF_T (default T) is the
 # reference's time; a different one shows that the comparison can fail.
+# $ref_flags: more arguments of `reference.py skin` (--moving).
+ref_flags=
 pose_check() {
     local name=$1 pkg=$2 model=$3 clip=$4 t=$5 rt=${6:-$5} d
     if ! "$w3dc" pose "$pkg" --time "$t" >"$tmp/pose.txt" 2>"$tmp/pose.err"; then
         t_fail "$name: w3dc pose: $(head -n 1 "$tmp/pose.err")"
         return 2
     fi
-    python3 "$ref" skin "$model" "$clip" "$rt" >"$tmp/ref.txt" || { t_fail "$name: reference.py"; return 2; }
+    python3 "$ref" skin "$model" "$clip" "$rt" $ref_flags >"$tmp/ref.txt" || { t_fail "$name: reference.py"; return 2; }
     d=$(python3 "$ref" distance "$tmp/ref.txt" "$tmp/pose.txt")
     dist=${d% *} diag=${d#* }
     python3 -c 'import sys; sys.exit(0 if float(sys.argv[1]) <= float(sys.argv[2]) / 500 else 1)' "$dist" "$diag"
@@ -204,6 +215,59 @@ Fox/glTF-Binary/Fox.glb Run 0 0.3 0.61
 Quaternius_Wizard/Wizard.glb Walk 0 0.4 0.9
 girl/girl.glb RunTrack 0.2 0.7
 RobotExpressive/RobotExpressive.glb Wave 0.5 1.2
+EOF
+
+    # Node animation outside the skins.  The milk truck's clip turns its
+    # wheels: the animated shape holds the two wheels, against the glTF's
+    # wheels placed by its own node animation (reference.py skin --moving).
+    truck=static/CesiumMilkTruck/CesiumMilkTruck.gltf
+    tpkg=$tmp/pkg/$(model_id "$truck")/CesiumMilkTruck.json
+    ref_flags=--moving
+    for t in 0 0.3 0.6 1.1; do
+        if pose_check "pose milk truck t=$t" "$tpkg" "$content/$truck" clip0 "$t"; then
+            t_pass "pose milk truck t=$t: wheels within $dist of the glTF source (size $diag)"
+        elif [ $? -eq 1 ]; then
+            t_fail "pose milk truck t=$t: wheels $dist from the glTF source (size $diag; max 1/500)"
+        fi
+    done
+    ref_flags=
+    # Vertex by vertex (a turned wheel is nearly the same point set as a
+    # still one): every vertex of the animated shape at T0 = 0, matched to
+    # its source vertex, must be where the source's animation moves that
+    # vertex at T (the wheels: a rotation about their axle; the robot's and
+    # the wizard's rigid props: their bone's motion), and must have moved.
+    # track_check NAME PACKAGE MODEL CLIP T [POSE_T]: POSE_T (default T) is
+    # the time the package is posed at; another one shows that it can fail.
+    track_check() {
+        local name=$1 pkg=$2 model=$3 clip=$4 t=$5 pt=${6:-$5} out
+        "$w3dc" pose "$pkg" --time 0 >"$tmp/track0.txt" 2>"$tmp/track.err" &&
+            "$w3dc" pose "$pkg" --time "$pt" >"$tmp/track1.txt" 2>>"$tmp/track.err" ||
+            { t_fail "$name: w3dc pose: $(head -n 1 "$tmp/track.err")"; return 2; }
+        out=$(python3 "$ref" track "$model" "$clip" 0 "$t" "$tmp/track0.txt" "$tmp/track1.txt") ||
+            { t_fail "$name: reference.py track"; return 2; }
+        read -r miss motion size <<<"$out"
+        python3 -c 'import sys; m, mo, d = map(float, sys.argv[1:]); sys.exit(0 if m <= d / 500 and mo > d / 50 else 1)' \
+            "$miss" "$motion" "$size"
+    }
+    track_check "track milk truck" "$tpkg" "$content/$truck" clip0 0.6 0
+    case $? in
+    0) t_fail "track milk truck: the wheels at rest match the source turned at t=0.6: the check cannot fail" ;;
+    1) t_pass "track milk truck: the wheels at rest miss the source turned at t=0.6 by $miss" ;;
+    esac
+    while read -r rel clip t pkg <&3; do
+        [ "$pkg" = - ] && pkg=$tmp/pose_$(model_name "$rel")$clip/$(model_name "$rel").json
+        if track_check "track $rel $clip t=$t" "$pkg" "$content/$rel" "$clip" "$t"; then
+            t_pass "track $rel $clip t=$t: every vertex within $miss of its source's motion ($motion; size $size)"
+        elif [ $? -eq 1 ]; then
+            t_fail "track $rel $clip t=$t: a vertex $miss from its source's motion ($motion; size $size; max 1/500, min 1/50)"
+        fi
+    done 3<<EOF
+$truck clip0 0.3 $tpkg
+$truck clip0 0.6 $tpkg
+$truck clip0 1.1 $tpkg
+RobotExpressive/RobotExpressive.glb Wave 0.5 -
+RobotExpressive/RobotExpressive.glb Wave 1.2 -
+Quaternius_Wizard/Wizard.glb Walk 0.4 -
 EOF
 else
     t_skip "pose: w3dc pose is not built"
