@@ -30,7 +30,8 @@ if [ -n "$missing" ]; then
 fi
 
 # playwright-core drives Debian's chromium; it never downloads a browser.
-if [ ! -d "$root/tests/browser/node_modules/playwright-core" ]; then
-    echo "make deps: installing the browser test driver (npm ci in tests/browser)"
+# three (r170) is the peer of www/js/three/W3DCLoader.js in its test page.
+if [ ! -d "$root/tests/browser/node_modules/playwright-core" ] || [ ! -d "$root/tests/browser/node_modules/three" ]; then
+    echo "make deps: installing the browser test driver and three.js (npm ci in tests/browser)"
     (cd "$root/tests/browser" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
 fi

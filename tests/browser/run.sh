@@ -2,6 +2,7 @@
 # Suite "browser": the viewer in headless Chromium (SwiftShader GPU) against
 # the real w3dc-server, with packages built by `w3dc pack` from
 # ../shared/content in a temporary folder.  Cases: tests/browser/viewer.mjs,
+# W3DCLoader in a three.js page: tests/browser/three.mjs,
 # live clips (a `w3dc live` publisher): tests/browser/live.mjs, and
 # progressive playback of a large clip: tests/browser/progressive.mjs.
 # Screenshots go to build/test-logs/browser/.
@@ -65,7 +66,9 @@ fi
 
 port=$(t_free_port)
 live_token=browser-live-token
-echo "{\"live\": {\"token\": \"$live_token\"}}" >"$work/w3dc.json"
+# CORS for three.mjs's page, on an origin of its own.
+page_port=$(t_free_port)
+echo "{\"live\": {\"token\": \"$live_token\"}, \"cors\": {\"origins\": [\"http://127.0.0.1:$page_port\"]}}" >"$work/w3dc.json"
 (cd "$root" && exec "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" --listen "127.0.0.1:$port" --content "$work/content" \
     --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
 server_pid=$!
@@ -100,6 +103,13 @@ cases() {
     fi
 }
 cases viewer.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_SHOTS="$shots" W3DC_OBJECTS="$objects" W3DC_POSE="$pose"
+# W3DCLoader in a three.js r170 page (three.mjs).
+if [ -d "$here/node_modules/three" ]; then
+    cases three.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_PAGE_PORT=$page_port W3DC_SHOTS="$shots" \
+        W3DC_OBJECTS="$objects" W3DC_POSE="$pose"
+else
+    t_skip "browser three: no three.js in tests/browser/node_modules (run: make deps)"
+fi
 # Live clips (live.mjs): a `w3dc live` publisher on this server.
 if [ -f "$work/content/CesiumMan/CesiumMan.json" ]; then
     cases live.mjs W3DC_URL="http://127.0.0.1:$port" W3DC="$W3DC_BIN/w3dc" W3DC_LIVE_TOKEN=$live_token \
