@@ -122,8 +122,11 @@ test: all
 content: all
 	@W3DC_BIN=$(abspath $(BIN)) tools/content.sh content
 
+# make run LISTEN=0.0.0.0:9090: where the server listens (HOST:PORT, or
+# unix:PATH as --listen takes it).
+LISTEN ?= 127.0.0.1:8080
 run: deps all content
-	$(W3DC_SERVER) --config config/w3dc.json --content content --listen 127.0.0.1:8080
+	$(W3DC_SERVER) --config config/w3dc.json --content content --listen $(LISTEN)
 
 bench: all
 	@W3DC_BIN=$(abspath $(BIN)) bench/run.sh

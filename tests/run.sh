@@ -4,7 +4,8 @@
 # exits non-zero without such a line counts as one failure.  The last line
 # printed here is the project's summary "N passed, N failed, N skipped".
 #
-#   tests/run.sh [SUITE...]     suites: unit conformance pack js integration nginx browser fuzz
+#   tests/run.sh [SUITE...]     suites: unit conformance pack check anim js render integration
+#                               load faults live docker nginx browser fuzz
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$here")
@@ -16,7 +17,7 @@ logs=$root/build/test-logs
 mkdir -p "$logs"
 
 suites=("$@")
-[ ${#suites[@]} -gt 0 ] || suites=(unit conformance pack check anim js render integration load faults live nginx browser fuzz)
+[ ${#suites[@]} -gt 0 ] || suites=(unit conformance pack check anim js render integration load faults live docker nginx browser fuzz)
 
 run_suite() {
     case $1 in

@@ -205,7 +205,13 @@ static int clip_load(struct clip *cl, const char *package, const char *name)
             if (strcmp(pkg.shapes[i].animation->streams[k].name, name) == 0)
                 file = pkg.shapes[i].animation->streams[k].file_name;
     if (!file) {
-        fprintf(stderr, "w3dc live: %s: no clip named %s\n", package, name);
+        /* Name the clips there are, so the next try can be right. */
+        size_t n = 0;
+        fprintf(stderr, "w3dc live: %s: no clip named %s; ", package, name);
+        for (size_t i = 0; i < pkg.shape_count; i++)
+            for (size_t k = 0; pkg.shapes[i].animation && k < pkg.shapes[i].animation->stream_count; k++)
+                fprintf(stderr, "%s%s", n++ ? ", " : "its clips: ", pkg.shapes[i].animation->streams[k].name);
+        fputs(n ? "\n" : "it has no clips\n", stderr);
         goto done;
     }
     if (w3dc_package_resolve(dirname(dir), file, path, sizeof path) != W3DC_PACKAGE_OK ||

@@ -72,12 +72,7 @@ echo "{\"live\": {\"token\": \"$live_token\"}, \"cors\": {\"origins\": [\"http:/
 (cd "$root" && exec "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" --listen "127.0.0.1:$port" --content "$work/content" \
     --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
 server_pid=$!
-for _ in $(seq 1 100); do
-    curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break
-    kill -0 "$server_pid" 2>/dev/null || break
-    sleep 0.1
-done
-if ! curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1; then
+if ! t_wait_up "http://127.0.0.1:$port/healthz" "$server_pid"; then
     t_fail "browser: w3dc-server did not start: $(tail -n 3 "$work/server.log")"
     finish
 fi

@@ -58,6 +58,16 @@ if ! "$W3DC" pack "$gltf" -o "$tmp/content/CesiumMan" --name CesiumMan >"$tmp/pa
     exit 1
 fi
 pkg=$tmp/content/CesiumMan/CesiumMan.json
+
+# A clip the package does not have: refused before any request, and the
+# message names the package's clips (read here from its JSON).
+clips=$(python3 -c 'import json, sys; print(", ".join(b["name"] for s in json.load(open(sys.argv[1]))["object"]["shapes"] for b in s.get("animation", {}).get("bba_streams", [])))' "$pkg")
+if "$W3DC" live "$pkg" --clip NOPE --url http://127.0.0.1:9 --token x >/dev/null 2>"$tmp/nope.err"; then
+    t_fail "w3dc live --clip NOPE: published"
+else
+    t_check "w3dc live --clip NOPE lists the clips there are: $(cat "$tmp/nope.err")" \
+        grep -qx "w3dc live: $pkg: no clip named NOPE; its clips: $clips" "$tmp/nope.err"
+fi
 clip=$(ls "$tmp"/content/CesiumMan/*.bba | head -n 1)
 iframes=$($frames_py split "$clip" "$tmp/f")
 nframes=$(ls "$tmp/f" | grep -c '^[0-9]')
