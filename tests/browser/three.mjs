@@ -8,7 +8,7 @@
 // background, and colour among them), its clip plays, and three.js's own
 // skinning of the loaded SkinnedMesh (applyBoneTransform, the AnimationMixer
 // at 5 times) equals `w3dc pose` within float tolerance, on both decode
-// paths.
+// paths; a missing package rejects loadAsync with what and why.
 //
 // Environment: W3DC_URL (the server), W3DC_SHOTS (screenshot folder),
 // W3DC_OBJECTS ("id:kind ..."), W3DC_PAGE_PORT (the page's), W3DC_POSE (a command printing `w3dc pose`
@@ -90,6 +90,9 @@ async function testObject(context, id, decode) {
     const skinned = state.meshes.filter(m => m.skinned).length;
     check(`${name}: ${state.meshes.length} meshes, ${skinned} skinned, clips ${state.clips.join(',')}`,
           skinned === 1 && state.clips.length >= 1, JSON.stringify(state));
+    const p = state.progress || {};
+    check(`${name}: onProgress reached ${p.loaded} of ${p.total} files`, p.total >= 3 && p.loaded === p.total,
+          JSON.stringify(p));
     if (decode === 'server')
         check(`${name}: decoded by the decoder set given (${state.decoded} shapes)`,
               state.decoded >= 1 && state.decoded <= state.meshes.length, `${state.decoded} decodeShape calls`);
@@ -144,6 +147,11 @@ const browser = await launch();
 try {
     for (const id of OBJECTS)
         for (const decode of ['client', 'server']) await testObject(browser.context, id, decode);
+    // An object the server does not have: loadAsync rejects, saying what.
+    const { page, state } = await open(browser.context, 'no-such-object', 'client');
+    check(`three: a missing package rejects loadAsync (${state.error})`,
+          !state.ready && /the package \(.*no-such-object\.json\): HTTP 404/.test(state.error || ''), JSON.stringify(state));
+    await page.close();
 } finally {
     await browser.close();
     site.close();

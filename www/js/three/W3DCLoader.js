@@ -91,7 +91,9 @@ export class W3DCLoader extends Loader {
         const pkg = parsePackage(text);
         const decoders = await (this.decoders || import('../decode.js'));
         const f = FORMATS[this.decodePath];
-        const files = pkg.shapes.reduce((n, s) => n + 1 + (s.animation ? 1 + s.animation.streams.length : 0), 0);
+        // Files to fetch, for onProgress: each named once (shared meshes too).
+        const files = new Set(pkg.shapes.flatMap(s => [s.filename, ...(s.animation
+            ? [s.animation.anmFilename, ...s.animation.streams.map(st => st.fileName)] : [])])).size;
         let loaded = 0;
         const get = async (name, format, query) => {
             const url = resolve(base, name) + query;
