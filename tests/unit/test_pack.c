@@ -4,10 +4,13 @@
  *
  *  - a glTF skin with a rigid mesh under a joint: bind pose, merge, weights,
  *    renormalisation, skeleton, clip sampling;
+ *  - glTF node animation without a skin: animated nodes made bones, one
+ *    mesh placed on two of them and on a still node;
  *  - a COLLADA skin with 6 weights on a vertex: the 4 largest, renormalised;
  *  - an OBJ whose texture is a TGA named with a Windows path in another
  *    case: found, decoded, converted to PNG;
  *  - a missing texture: an error, nothing imported. */
+#include <assert.h>
 #include <stdlib.h>
 #include <unistd.h>
 
@@ -57,6 +60,23 @@ static struct w3dc_pack_options options(const char *input)
     return o;
 }
 
+/* Imports `text`, written as NAME into a temporary folder removed after;
+ * returns w3dc_pack_import's result (-1 also when the folder fails). */
+static int import_text(const char *name, const char *text, struct w3dc_pack_scene *sc)
+{
+    struct dir d;
+    char path[128];
+    struct w3dc_pack_log log = {.quiet = 1};
+    if (dir_make(&d) != 0)
+        return -1;
+    dir_file(&d, name, text, strlen(text), path, sizeof path);
+    struct w3dc_pack_options o = options(path);
+    int rc = w3dc_pack_import(&o, sc, &log);
+    const char *names[] = {name};
+    dir_remove(&d, names, 1);
+    return rc;
+}
+
 /* ---- the glTF skin ---- */
 
 static size_t base64(const unsigned char *in, size_t n, char *out)
@@ -75,15 +95,25 @@ static size_t base64(const unsigned char *in, size_t n, char *out)
     return o;
 }
 
+/* A glTF buffer's data: URI (one static buffer: use it before the next call). */
+static const char *data_uri(const unsigned char *buf, size_t n)
+{
+    static char uri[1024];
+    size_t k = (size_t)snprintf(uri, sizeof uri, "data:application/octet-stream;base64,");
+    assert(k + 4 * ((n + 2) / 3) < sizeof uri);
+    base64(buf, n, uri + k);
+    return uri;
+}
+
 /* Two joints (joint1 one unit above joint0), a skinned triangle, a rigid
  * triangle under joint1, and a clip turning joint1 with keys every 0.25 s
  * for 1.25 s.  Buffer layout (bytes): positions 0, joints 36, weights 48,
  * rigid positions 96, inverse bind matrices 132, key times 260, rotations
  * 284, end 380. */
-static const char *gltf_skin(struct dir *d, char *path, size_t path_size)
+static const char *gltf_skin(void)
 {
     unsigned char buf[380];
-    static char uri[600], json[6000];
+    static char json[6000];
     const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 2, 0};
     const unsigned char joints[12] = {0, 0, 0, 0, 0, 1, 0, 0, 1, 0, 0, 0};
     /* Vertex 1 sums to 0.8: renormalised to 0.625 / 0.375. */
@@ -106,8 +136,6 @@ static const char *gltf_skin(struct dir *d, char *path, size_t path_size)
     memcpy(buf + 132, ibm, 128);
     memcpy(buf + 260, times, 24);
     memcpy(buf + 284, rot, 96);
-    size_t n = (size_t)snprintf(uri, sizeof uri, "data:application/octet-stream;base64,");
-    base64(buf, sizeof buf, uri + n);
     snprintf(json, sizeof json,
              "{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0]}],"
              "\"nodes\":[{\"name\":\"root\",\"children\":[1,3]},"
@@ -140,9 +168,8 @@ static const char *gltf_skin(struct dir *d, char *path, size_t path_size)
              "{\"buffer\":0,\"byteOffset\":260,\"byteLength\":24},"
              "{\"buffer\":0,\"byteOffset\":284,\"byteLength\":96}],"
              "\"buffers\":[{\"byteLength\":380,\"uri\":\"%s\"}]}",
-             uri);
-    dir_file(d, "skin.gltf", json, strlen(json), path, path_size);
-    return path;
+             data_uri(buf, sizeof buf));
+    return json;
 }
 
 /* The vertex of the shape at position p, or -1. */
@@ -158,16 +185,8 @@ static int find_vertex(const struct w3dc_pack_shape *s, float x, float y, float 
 
 TEST(pack_skin_rigid_merge_and_weights)
 {
-    struct dir d;
-    char path[128];
     struct w3dc_pack_scene sc;
-    struct w3dc_pack_log log = {.quiet = 1};
-    ASSERT(dir_make(&d) == 0);
-    struct w3dc_pack_options o = options(gltf_skin(&d, path, sizeof path));
-    int rc = w3dc_pack_import(&o, &sc, &log);
-    const char *names[] = {"skin.gltf"};
-    dir_remove(&d, names, 1);
-    ASSERT_EQ_INT(rc, 0);
+    ASSERT_EQ_INT(import_text("skin.gltf", gltf_skin(), &sc), 0);
     /* One animated shape holding the skin and the prop. */
     ASSERT_EQ_INT(sc.nshapes, 1);
     ASSERT_EQ_INT(sc.animated, 0);
@@ -210,6 +229,110 @@ TEST(pack_skin_rigid_merge_and_weights)
     w3dc_pack_scene_free(&sc);
 }
 
+/* ---- node animation without a skin ---- */
+
+/* A static body at the root, one triangle mesh placed three times: under
+ * hubA (2 units along x) on the animated node wheelA, on the animated node
+ * wheelB (-2 along x), and on the still node 5 units up; an animated node
+ * with no mesh (empty).  The clip turns the three animated nodes by 90
+ * degrees about z in 1 s.  Buffer layout (bytes): body positions 0, wheel
+ * positions 36, key times 72, rotations 80, end 112. */
+static const char *gltf_wheels(void)
+{
+    unsigned char buf[112];
+    static char json[4000];
+    const float body[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const float wheel[9] = {0, 0, 0, 1, 0, 0, 0, 0, 1};
+    const float times[2] = {0, 1};
+    const float rot[8] = {0, 0, 0, 1, 0, 0, (float)sin(M_PI / 4), (float)cos(M_PI / 4)};
+    memcpy(buf, body, 36);
+    memcpy(buf + 36, wheel, 36);
+    memcpy(buf + 72, times, 8);
+    memcpy(buf + 80, rot, 32);
+    snprintf(json, sizeof json,
+             "{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0]}],"
+             "\"nodes\":[{\"name\":\"root\",\"mesh\":0,\"children\":[1,2,3,4]},"
+             "{\"name\":\"hubA\",\"translation\":[2,0,0],\"children\":[5]},"
+             "{\"name\":\"wheelB\",\"translation\":[-2,0,0],\"mesh\":1},"
+             "{\"name\":\"empty\"},"
+             "{\"name\":\"still\",\"translation\":[0,5,0],\"mesh\":1},"
+             "{\"name\":\"wheelA\",\"mesh\":1}],"
+             "\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0}}]},"
+             "{\"primitives\":[{\"attributes\":{\"POSITION\":1}}]}],"
+             "\"animations\":[{\"name\":\"roll\",\"channels\":["
+             "{\"sampler\":0,\"target\":{\"node\":5,\"path\":\"rotation\"}},"
+             "{\"sampler\":0,\"target\":{\"node\":2,\"path\":\"rotation\"}},"
+             "{\"sampler\":0,\"target\":{\"node\":3,\"path\":\"rotation\"}}],"
+             "\"samplers\":[{\"input\":2,\"output\":3}]}],"
+             "\"accessors\":["
+             "{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\","
+             "\"min\":[0,0,0],\"max\":[1,1,0]},"
+             "{\"bufferView\":1,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\","
+             "\"min\":[0,0,0],\"max\":[1,0,1]},"
+             "{\"bufferView\":2,\"componentType\":5126,\"count\":2,\"type\":\"SCALAR\","
+             "\"min\":[0],\"max\":[1]},"
+             "{\"bufferView\":3,\"componentType\":5126,\"count\":2,\"type\":\"VEC4\"}],"
+             "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":36},"
+             "{\"buffer\":0,\"byteOffset\":36,\"byteLength\":36},"
+             "{\"buffer\":0,\"byteOffset\":72,\"byteLength\":8},"
+             "{\"buffer\":0,\"byteOffset\":80,\"byteLength\":32}],"
+             "\"buffers\":[{\"byteLength\":112,\"uri\":\"%s\"}]}",
+             data_uri(buf, sizeof buf));
+    return json;
+}
+
+static int bone_named(const struct w3dc_pack_scene *sc, const char *name)
+{
+    for (uint32_t b = 0; b < sc->nbones; b++)
+        if (strcmp(sc->bones[b].name, name) == 0)
+            return (int)b;
+    return -1;
+}
+
+TEST(pack_node_animation_becomes_bones)
+{
+    struct w3dc_pack_scene sc;
+    ASSERT_EQ_INT(import_text("wheels.gltf", gltf_wheels(), &sc), 0);
+    /* The skeleton: the wheels' common ancestor (root) down to each wheel;
+     * empty moves no mesh and stays out, its channel counted. */
+    ASSERT_EQ_INT(sc.nbones, 4);
+    int root = bone_named(&sc, "root"), hub = bone_named(&sc, "hubA");
+    int a = bone_named(&sc, "wheelA"), b = bone_named(&sc, "wheelB");
+    ASSERT(root >= 0 && hub >= 0 && a >= 0 && b >= 0);
+    ASSERT_EQ_INT(sc.bones[root].parent, -1);
+    ASSERT_EQ_INT(sc.bones[a].parent, hub);
+    ASSERT_EQ_INT(sc.bones[b].parent, root);
+    ASSERT_EQ_INT(sc.stats.animated_nodes, 2);
+    ASSERT_EQ_INT(sc.stats.outside_channels, 1);
+    /* Shape 0 holds both wheels, weighted 1 to their own bone, where they
+     * sit in the rest pose; the body and the still placement of the wheel
+     * mesh stay static shapes. */
+    ASSERT_EQ_INT(sc.animated, 0);
+    ASSERT_EQ_INT(sc.stats.rigid_merged, 2);
+    ASSERT_EQ_INT(sc.nshapes, 3);
+    const struct w3dc_pack_shape *s = &sc.shapes[0];
+    ASSERT_EQ_INT(s->ntriangles, 2);
+    int v = find_vertex(s, 3, 0, 0);
+    ASSERT(v >= 0);
+    ASSERT_EQ_INT(s->joints[4 * v], a);
+    ASSERT_NEAR(s->weights[4 * v], 1, 0);
+    v = find_vertex(s, -1, 0, 0);
+    ASSERT(v >= 0);
+    ASSERT_EQ_INT(s->joints[4 * v], b);
+    ASSERT_NEAR(s->weights[4 * v], 1, 0);
+    ASSERT_EQ_STR(sc.shapes[1].name, "root");
+    ASSERT_EQ_STR(sc.shapes[2].name, "still");
+    ASSERT_EQ_INT(sc.shapes[2].ntriangles, 1);
+    ASSERT_NEAR(sc.shapes[2].transform[13], 5, 0);
+    ASSERT_EQ_STR(sc.bones[sc.merged[0].bone].name, "wheelB");  /* table order */
+    /* One key a second: frames at 0 and 1 s, wheelA turned by 90 degrees. */
+    ASSERT_EQ_INT(sc.nclips, 1);
+    ASSERT_EQ_INT(sc.clips[0].nframes, 2);
+    const struct w3dc_pack_trs *last = &sc.clips[0].frames[1 * sc.nbones + (uint32_t)a];
+    ASSERT_NEAR(fabs(last->r[2]), sin(M_PI / 4), 1e-6);
+    w3dc_pack_scene_free(&sc);
+}
+
 /* ---- more than 4 weights ---- */
 
 /* Six chained joints (identity bind), one triangle; vertex (0,0,0) has the
@@ -245,17 +368,8 @@ static const char six_weights_dae[] =
 
 TEST(pack_six_weights_keep_four_largest)
 {
-    struct dir d;
-    char path[128];
     struct w3dc_pack_scene sc;
-    struct w3dc_pack_log log = {.quiet = 1};
-    ASSERT(dir_make(&d) == 0);
-    dir_file(&d, "six.dae", six_weights_dae, strlen(six_weights_dae), path, sizeof path);
-    struct w3dc_pack_options o = options(path);
-    int rc = w3dc_pack_import(&o, &sc, &log);
-    const char *names[] = {"six.dae"};
-    dir_remove(&d, names, 1);
-    ASSERT_EQ_INT(rc, 0);
+    ASSERT_EQ_INT(import_text("six.dae", six_weights_dae, &sc), 0);
     ASSERT_EQ_INT(sc.nbones, 6);
     ASSERT_EQ_INT(sc.stats.weights_cut, 1);
     ASSERT_EQ_INT(sc.stats.weights_renormalised, 0);
