@@ -187,6 +187,9 @@ static void report_limits(const struct w3dc_pack_scene *sc, struct w3dc_pack_log
     if (st->animated_nodes)
         w3dc_pack_warn(log, "%u animated nodes outside the skins made bones of the skeleton",
                        st->animated_nodes);
+    if (st->animated_nodes_cut)
+        w3dc_pack_warn(log, "%u animated nodes left out: as bones they would make the skeleton "
+                       "larger than the %u bones of ANM", st->animated_nodes_cut, W3DC_PACK_MAX_BONES);
     if (st->rigid_merged)
         w3dc_pack_warn(log, "%u rigid meshes under bones merged into the animated mesh, "
                        "weighted 1 to their bone", st->rigid_merged);
@@ -296,7 +299,7 @@ static void print_json(const struct w3dc_pack_options *opt, const struct w3dc_pa
             {"vertices", t.vertices}, {"triangles", t.triangles}, {"bones", sc->nbones},
             {"clips", sc->nclips}, {"source_clips", st->source_clips},
             {"skinned_meshes", st->skinned_meshes}, {"rigid_merged", st->rigid_merged},
-            {"animated_nodes", st->animated_nodes},
+            {"animated_nodes", st->animated_nodes}, {"animated_nodes_cut", st->animated_nodes_cut},
             {"static_meshes", st->static_meshes}, {"weights_cut", st->weights_cut},
             {"weights_renormalised", st->weights_renormalised}, {"unweighted", st->unweighted},
             {"textures", sc->ntextures}, {"morph_meshes", st->morph_meshes},

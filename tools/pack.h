@@ -89,6 +89,7 @@ struct w3dc_pack_stats {
     uint32_t extra_texture_layers;/* texture slots beyond one per sub-mesh */
     uint32_t untextured_uvs;      /* textured sub-meshes without texcoords */
     uint32_t animated_nodes;      /* animated nodes made bones for their rigid meshes */
+    uint32_t animated_nodes_cut;  /* ... left out: the skeleton would pass 1024 bones */
     uint32_t outside_channels;    /* channels of nodes that move no mesh */
     uint32_t dropped_triangles;   /* repeated-vertex triangles (encoder) */
 };

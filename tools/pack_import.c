@@ -212,11 +212,11 @@ static int common_ancestor(const struct importer *im, int a, int b)
     return a;
 }
 
-/* A node the skeleton must hold: a joint of a skin, or an animated node
- * that moves a rigid mesh (its own or a descendant's). */
-static int needs_bone(const struct node *nd)
+/* A node the skeleton must hold: a joint of a skin, or (with `rigid`) an
+ * animated node that moves a rigid mesh (its own or a descendant's). */
+static int needs_bone(const struct node *nd, int rigid)
 {
-    return nd->joint || (nd->animated && nd->rigid_below);
+    return nd->joint || (rigid && nd->animated && nd->rigid_below);
 }
 
 /* Marks the path from node n up to the skeleton root as skeleton nodes
@@ -230,13 +230,47 @@ static void mark_path(struct importer *im, int n)
     }
 }
 
+/* Chooses the skeleton: its root (im->root, -1 for none) and its nodes
+ * (bone = 0), the skins' joints and, with `rigid`, the animated nodes that
+ * move a rigid mesh.  Returns how many nodes it holds. */
+static uint32_t mark_skeleton(struct importer *im, int rigid)
+{
+    int root = -1;
+    uint32_t n = 0;
+    im->scene->stats.animated_nodes = 0;
+    for (uint32_t i = 0; i < im->nnodes; i++) {
+        im->nodes[i].bone = -1;
+        if (needs_bone(&im->nodes[i], rigid))
+            root = common_ancestor(im, (int)i, root);
+    }
+    im->root = -1;
+    if (root < 0)
+        return 0;
+    for (int a = im->nodes[root].parent; a >= 0; a = im->nodes[a].parent)
+        if (im->nodes[a].animated)
+            root = a;
+    im->root = root;
+    /* The skins' joints first, so that the count below is of the animated
+     * nodes that only their rigid meshes bring in. */
+    for (uint32_t i = 0; i < im->nnodes; i++)
+        if (im->nodes[i].joint)
+            mark_path(im, (int)i);
+    for (uint32_t i = 0; i < im->nnodes; i++)
+        if (needs_bone(&im->nodes[i], rigid) && im->nodes[i].bone < 0) {
+            im->scene->stats.animated_nodes++;
+            mark_path(im, (int)i);
+        }
+    for (uint32_t i = 0; i < im->nnodes; i++)
+        n += im->nodes[i].bone >= 0;
+    return n;
+}
+
 /* Marks joints, animated nodes and the nodes above rigid meshes, finds the
  * skeleton root, orders the skeleton's nodes as bones (parents first) and
  * computes the initial pose. */
 static int build_skeleton(struct importer *im)
 {
     const struct aiScene *ai = im->ai;
-    int root = -1;
     for (unsigned i = 0; i < ai->mNumMeshes; i++) {
         const struct aiMesh *m = ai->mMeshes[i];
         if (!mesh_usable(m) || m->mNumBones == 0)
@@ -274,36 +308,23 @@ static int build_skeleton(struct importer *im)
     for (uint32_t i = im->nnodes; i-- > 1;)
         if (im->nodes[i].rigid_below)
             im->nodes[im->nodes[i].parent].rigid_below = 1;
-    for (uint32_t i = 0; i < im->nnodes; i++)
-        if (needs_bone(&im->nodes[i]))
-            root = common_ancestor(im, (int)i, root);
-    im->root = -1;
-    if (root < 0)
-        return 0;
-    for (int a = im->nodes[root].parent; a >= 0; a = im->nodes[a].parent)
-        if (im->nodes[a].animated)
-            root = a;
-    im->root = root;
-
-    /* The skins' joints first, so that the count below is of the animated
-     * nodes that only their rigid meshes bring in. */
-    for (uint32_t i = 0; i < im->nnodes; i++)
-        if (im->nodes[i].joint)
-            mark_path(im, (int)i);
-    for (uint32_t i = 0; i < im->nnodes; i++)
-        if (needs_bone(&im->nodes[i]) && im->nodes[i].bone < 0) {
-            im->scene->stats.animated_nodes++;
-            mark_path(im, (int)i);
+    uint32_t nbones = mark_skeleton(im, 1);
+    if (nbones > W3DC_PACK_MAX_BONES) {
+        /* The seed's limit: rather the skins without the moving rigid
+         * parts than no package. */
+        uint32_t moving = im->scene->stats.animated_nodes, skins = mark_skeleton(im, 0);
+        if (skins <= W3DC_PACK_MAX_BONES) {
+            im->scene->stats.animated_nodes_cut = moving;
+            nbones = skins;
         }
-    uint32_t nbones = 0;
-    for (uint32_t i = 0; i < im->nnodes; i++)
-        if (im->nodes[i].bone >= 0)
-            nbones++;
+    }
     if (nbones > W3DC_PACK_MAX_BONES) {
         w3dc_pack_error(im->log, "%s: %u bones, more than the %u an ANM skeleton holds",
                         im->opt->input, nbones, W3DC_PACK_MAX_BONES);
         return -1;
     }
+    if (im->root < 0)
+        return 0;
     struct w3dc_pack_scene *sc = im->scene;
     sc->bones = w3dc_pack_calloc(nbones, sizeof *sc->bones);
     if (!sc->bones) {
@@ -321,7 +342,7 @@ static int build_skeleton(struct importer *im)
             w3dc_pack_error(im->log, "out of memory");
             return -1;
         }
-        if ((int)i == root) {
+        if ((int)i == im->root) {
             b->parent = -1;
             if (!nd->joint)
                 nd->initial = nd->global;

@@ -5,7 +5,8 @@
  *  - a glTF skin with a rigid mesh under a joint: bind pose, merge, weights,
  *    renormalisation, skeleton, clip sampling;
  *  - glTF node animation without a skin: animated nodes made bones, one
- *    mesh placed on two of them and on a still node;
+ *    mesh placed on two of them and on a still node; more animated nodes
+ *    than ANM's bones: left out;
  *  - a COLLADA skin with 6 weights on a vertex: the 4 largest, renormalised;
  *  - an OBJ whose texture is a TGA named with a Windows path in another
  *    case: found, decoded, converted to PNG;
@@ -330,6 +331,58 @@ TEST(pack_node_animation_becomes_bones)
     ASSERT_EQ_INT(sc.clips[0].nframes, 2);
     const struct w3dc_pack_trs *last = &sc.clips[0].frames[1 * sc.nbones + (uint32_t)a];
     ASSERT_NEAR(fabs(last->r[2]), sin(M_PI / 4), 1e-6);
+    w3dc_pack_scene_free(&sc);
+}
+
+/* 1030 animated nodes, each with the same triangle, under one root: as
+ * bones with the root they would be 1031, more than ANM's 1024 (ANM.md
+ * §4): left out, the nodes stay static shapes sharing one stream. */
+TEST(pack_node_animation_over_the_bone_limit)
+{
+    enum { N = 1030 };
+    unsigned char buf[36 + 8 + 32];
+    const float tri[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0}, times[2] = {0, 1};
+    const float rot[8] = {0, 0, 0, 1, 0, 0, 1, 0};
+    memcpy(buf, tri, 36);
+    memcpy(buf + 36, times, 8);
+    memcpy(buf + 44, rot, 32);
+    size_t cap = 128 * N + 4096, n = 0;
+    char *json = malloc(cap);
+    ASSERT(json != NULL);
+#define PUT(...) (n += (size_t)snprintf(json + n, cap - n, __VA_ARGS__))
+    PUT("{\"asset\":{\"version\":\"2.0\"},\"scene\":0,\"scenes\":[{\"nodes\":[0]}],"
+        "\"nodes\":[{\"name\":\"root\",\"children\":[");
+    for (int i = 1; i <= N; i++)
+        PUT("%s%d", i > 1 ? "," : "", i);
+    PUT("]}");
+    for (int i = 1; i <= N; i++)
+        PUT(",{\"name\":\"n%d\",\"translation\":[%d,0,0],\"mesh\":0}", i, i);
+    PUT("],\"meshes\":[{\"primitives\":[{\"attributes\":{\"POSITION\":0}}]}],"
+        "\"animations\":[{\"name\":\"spin\",\"channels\":[");
+    for (int i = 1; i <= N; i++)
+        PUT("%s{\"sampler\":0,\"target\":{\"node\":%d,\"path\":\"rotation\"}}", i > 1 ? "," : "", i);
+    PUT("],\"samplers\":[{\"input\":1,\"output\":2}]}],\"accessors\":["
+        "{\"bufferView\":0,\"componentType\":5126,\"count\":3,\"type\":\"VEC3\","
+        "\"min\":[0,0,0],\"max\":[1,1,0]},"
+        "{\"bufferView\":1,\"componentType\":5126,\"count\":2,\"type\":\"SCALAR\",\"min\":[0],\"max\":[1]},"
+        "{\"bufferView\":2,\"componentType\":5126,\"count\":2,\"type\":\"VEC4\"}],"
+        "\"bufferViews\":[{\"buffer\":0,\"byteOffset\":0,\"byteLength\":36},"
+        "{\"buffer\":0,\"byteOffset\":36,\"byteLength\":8},"
+        "{\"buffer\":0,\"byteOffset\":44,\"byteLength\":32}],"
+        "\"buffers\":[{\"byteLength\":76,\"uri\":\"%s\"}]}", data_uri(buf, sizeof buf));
+#undef PUT
+    ASSERT(n < cap);
+    struct w3dc_pack_scene sc;
+    int rc = import_text("many.gltf", json, &sc);
+    free(json);
+    ASSERT_EQ_INT(rc, 0);
+    ASSERT_EQ_INT(sc.nbones, 0);
+    ASSERT_EQ_INT(sc.animated, -1);
+    ASSERT_EQ_INT(sc.stats.animated_nodes, 0);
+    ASSERT_EQ_INT(sc.stats.animated_nodes_cut, N);
+    ASSERT_EQ_INT(sc.stats.outside_channels, N);
+    ASSERT_EQ_INT(sc.nshapes, N);
+    ASSERT_EQ_INT(sc.shapes[N - 1].instance, 0);
     w3dc_pack_scene_free(&sc);
 }
 
