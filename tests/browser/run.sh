@@ -2,6 +2,7 @@
 # Suite "browser": the viewer in headless Chromium (SwiftShader GPU) against
 # the real w3dc-server, with packages built by `w3dc pack` from
 # ../shared/content in a temporary folder.  Cases: tests/browser/viewer.mjs,
+# W3DCLoader in a three.js page: tests/browser/three.mjs,
 # live clips (a `w3dc live` publisher): tests/browser/live.mjs,
 # progressive playback of a large clip: tests/browser/progressive.mjs, and
 # <w3dc-model> in a page of another origin: tests/browser/embed.mjs.
@@ -66,19 +67,15 @@ fi
 
 port=$(t_free_port)
 live_token=browser-live-token
-# embed.mjs serves its page on page_port: the origin cors.origins grants.
+# three.mjs and embed.mjs serve their pages, one after the other, on
+# page_port: the origin cors.origins grants.
 page_port=$(t_free_port)
 while [ "$page_port" = "$port" ]; do page_port=$(t_free_port); done
 echo "{\"live\": {\"token\": \"$live_token\"}, \"cors\": {\"origins\": [\"http://127.0.0.1:$page_port\"]}}" >"$work/w3dc.json"
 (cd "$root" && exec "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" --listen "127.0.0.1:$port" --content "$work/content" \
     --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
 server_pid=$!
-for _ in $(seq 1 100); do
-    curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break
-    kill -0 "$server_pid" 2>/dev/null || break
-    sleep 0.1
-done
-if ! curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1; then
+if ! t_wait_up "http://127.0.0.1:$port/healthz" "$server_pid"; then
     t_fail "browser: w3dc-server did not start: $(tail -n 3 "$work/server.log")"
     finish
 fi
@@ -104,6 +101,13 @@ cases() {
     fi
 }
 cases viewer.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_SHOTS="$shots" W3DC_OBJECTS="$objects" W3DC_POSE="$pose"
+# W3DCLoader in a three.js r170 page (three.mjs).
+if [ -d "$here/node_modules/three" ]; then
+    cases three.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_PAGE_PORT=$page_port W3DC_SHOTS="$shots" \
+        W3DC_OBJECTS="$objects" W3DC_POSE="$pose"
+else
+    t_skip "browser three: no three.js in tests/browser/node_modules (run: make deps)"
+fi
 # Live clips (live.mjs): a `w3dc live` publisher on this server.
 if [ -f "$work/content/CesiumMan/CesiumMan.json" ]; then
     cases live.mjs W3DC_URL="http://127.0.0.1:$port" W3DC="$W3DC_BIN/w3dc" W3DC_LIVE_TOKEN=$live_token \
