@@ -1,0 +1,96 @@
+/* The WebAssembly exports of the decoders: the ABI www/js/decoders/wasm.js
+ * calls.  This file and wasm.c are compiled only for wasm32-wasi (make
+ * builds them with the decoders' own sources into www/wasm/, see
+ * docs/HACKING.md); the native library never sees them.
+ *
+ * Memory: JS asks for an input buffer (w3dc_wasm_alloc), writes the stream
+ * into it and calls a decode.  A decode keeps its result in the module
+ * until the next decode of the same kind (or the matching release), so JS
+ * reads it through views of the module's memory and copies out only the
+ * arrays it returns.  One call at a time: an instance is single-threaded,
+ * like the JS that drives it.
+ *
+ * Records are structs of 32-bit fields only (pointers are 32-bit in wasm32),
+ * so JS reads field k as word k of the record through one Uint32Array,
+ * Int32Array or Float32Array of the memory; wasm.js names the indices.
+ *
+ * A failed decode returns NULL and fills the error record: the module's
+ * result code and its name, the byte offset and item (vertex, triangle or
+ * bone) of the C error struct, and its message ("stream truncated: ..."),
+ * strings NUL-terminated. */
+#ifndef W3DC_WASM_H
+#define W3DC_WASM_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+struct w3dc_wasm_error {
+    int32_t code, offset, item;
+    char name[32];      /* the code's name in its X-macro table: "TRUNCATED" */
+    char message[160];  /* the C error message */
+};
+
+/* The error record of the last failure. */
+const struct w3dc_wasm_error *w3dc_wasm_error(void);
+
+void *w3dc_wasm_alloc(size_t size);
+void w3dc_wasm_free(void *p);
+
+/* ---- SC3DMC ------------------------------------------------------------ */
+
+/* The decoded mesh (struct w3dc_sc3dmc_mesh without the encoder's and the
+ * allocator's fields).  Every field of these records is 4 bytes, so field k
+ * is word k; wasm.js reads them by index. */
+struct w3dc_wasm_float_attr {
+    uint32_t dim, type, qbits, pred, section_bytes;
+    const float *data;
+    float min[31], max[31];  /* dim used */
+};
+struct w3dc_wasm_int_attr {
+    uint32_t dim, type, pred, section_bytes;
+    const int32_t *data;
+};
+struct w3dc_wasm_mesh {
+    uint32_t ncoord, nnormal, ntriangles, nfloat, nint;
+    const float *coords, *normals;
+    const uint32_t *triangles;
+    const struct w3dc_wasm_float_attr *floats;
+    const struct w3dc_wasm_int_attr *ints;
+    uint32_t stream_type, stream_size, encode_mode;
+    float crease_angle;
+    uint32_t flags, triangle_order_coded;
+    float coord_min[3], coord_max[3];
+    uint32_t coord_qbits, coord_pred;
+    float normal_min[3], normal_max[3];
+    uint32_t normal_qbits, normal_pred;
+    uint32_t connectivity_bytes, coord_bytes, normal_bytes;
+};
+
+/* Decodes data[0..size) (w3dc_sc3dmc_decode) under limits (the five fields
+ * of struct w3dc_sc3dmc_limits, in order, as 32-bit words) and keeps the
+ * mesh, releasing the previous one first.  Returns the mesh, or NULL with
+ * the error record filled. */
+const struct w3dc_wasm_mesh *w3dc_wasm_sc3dmc_decode(const void *data, size_t size,
+                                                     const uint32_t *limits);
+/* Releases the kept mesh (also done by the next decode). */
+void w3dc_wasm_sc3dmc_release(void);
+
+/* ---- ANM --------------------------------------------------------------- */
+
+struct w3dc_wasm_bone {
+    int32_t id, parent;
+    uint32_t skeleton;
+    float xform[17];  /* struct w3dc_xform, in the TransformAtom's order */
+};
+struct w3dc_wasm_anm {
+    uint32_t bone_count, skeleton_count, local_coordinates, tolerated;
+    const struct w3dc_wasm_bone *bones;
+};
+
+/* w3dc_anm_parse(data, size, {max_bones, lenient}) into the kept skeleton
+ * (replacing the previous one).  Returns it, or NULL with the error record
+ * filled. */
+const struct w3dc_wasm_anm *w3dc_wasm_anm_parse(const void *data, size_t size,
+                                                uint32_t max_bones, int lenient);
+
+#endif

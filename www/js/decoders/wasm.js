@@ -1,0 +1,186 @@
+// The C decoders compiled to WebAssembly (decoders/wasm/wasm.h, built by
+// make into ../../wasm/), behind the API of the JS decoders:
+//
+//   const { sc3dmc, anm, bba } = await loadDecoders();
+//   sc3dmc.decode(bytes, limits)   as sc3dmc.js decode, decoded by the C
+//   anm.parse(bytes, options)      as anm.js parse, parsed by the C
+//
+// Each object is the JS module's namespace with those functions replaced,
+// so sc3dmc.layoutFind, anm.bind, bba.Decoder... are there too (the JS
+// ones: metadata, or streams decoded a few hundred bytes at a time).
+// Results are the JS decoders' to the bit: the same object shapes, the
+// same typed arrays, the same Sc3dmcError / AnmError with the C message and
+// result name as `code`.  The module is fetched and compiled once, streaming
+// (instantiateStreaming) in a page or Worker, from disk in node; a page
+// whose CSP forbids WebAssembly gets a rejected promise.
+
+import * as sc3dmcJs from './sc3dmc.js';
+import * as anmJs from './anm.js';
+import * as bbaJs from './bba.js';
+
+// Field indices of the records of decoders/wasm/wasm.h (field k = word k).
+const M = {
+  ncoord: 0, nnormal: 1, ntriangles: 2, nfloat: 3, nint: 4, coords: 5, normals: 6, triangles: 7,
+  floats: 8, ints: 9, streamType: 10, streamSize: 11, encodeMode: 12, creaseAngle: 13, flags: 14,
+  triangleOrderCoded: 15, coordMin: 16, coordMax: 19, coordQbits: 22, coordPred: 23, normalMin: 24,
+  normalMax: 27, normalQbits: 30, normalPred: 31, connectivityBytes: 32, coordBytes: 33, normalBytes: 34,
+};
+const FA = { dim: 0, type: 1, qbits: 2, pred: 3, sectionBytes: 4, data: 5, min: 6, max: 37, words: 68 };
+const IA = { dim: 0, type: 1, pred: 2, sectionBytes: 3, data: 4, words: 5 };
+const A = { boneCount: 0, skeletonCount: 1, localCoordinates: 2, tolerated: 3, bones: 4 };
+const B = { id: 0, parent: 1, skeleton: 2, xform: 3, words: 20 };
+const ERR = { code: 0, offset: 1, item: 2, name: 12, message: 44 };
+const U32_MAX = 0xffffffff;
+
+// wasi_snapshot_preview1: the reactor imports stdio's calls, never made
+// (the decoders do no I/O); each answers ENOSYS.
+const ENOSYS = 52;
+const wasiStub = new Proxy({}, { get: () => () => ENOSYS });
+
+async function instantiate() {
+  const { wasmFile } = await import('../../wasm/decoders.js');
+  const url = new URL(`../../wasm/${wasmFile}`, import.meta.url);
+  const imports = { wasi_snapshot_preview1: wasiStub };
+  let instance;
+  if (url.protocol === 'file:') {
+    const { readFile } = await import('node:fs/promises');
+    ({ instance } = await WebAssembly.instantiate(await readFile(url), imports));
+  } else {
+    ({ instance } = await WebAssembly.instantiateStreaming(fetch(url), imports));
+  }
+  instance.exports._initialize();
+  return instance.exports;
+}
+
+// Typed views of the module's memory, remade after it grows (growing
+// detaches the old buffer).
+function memoryViews(memory) {
+  let buffer = null, u32, i32, f32, u8;
+  return () => {
+    if (buffer !== memory.buffer) {
+      buffer = memory.buffer;
+      u32 = new Uint32Array(buffer);
+      i32 = new Int32Array(buffer);
+      f32 = new Float32Array(buffer);
+      u8 = new Uint8Array(buffer);
+    }
+    return { buffer, u32, i32, f32, u8 };
+  };
+}
+
+function build(x) {
+  const views = memoryViews(x.memory);
+  const limitsAt = x.w3dc_wasm_alloc(4 * 5);
+  const text = new TextDecoder();
+  const cString = (u8, at, room) => {
+    const end = u8.subarray(at, at + room).indexOf(0);
+    return text.decode(u8.subarray(at, end < 0 ? at + room : at + end));
+  };
+
+  // Copies bytes into the module, runs call(at, size), frees them.
+  function withInput(bytes, call) {
+    const at = x.w3dc_wasm_alloc(bytes.length || 1);
+    if (!at) return 0;
+    views().u8.set(bytes, at);
+    try {
+      return call(at, bytes.length);
+    } finally {
+      x.w3dc_wasm_free(at);
+    }
+  }
+
+  // The error record as the JS module's error: C message and result name.
+  function failure(ErrorClass, strerror) {
+    const { u8, i32 } = views(), at = x.w3dc_wasm_error();
+    const code = cString(u8, at + ERR.name, 32), message = cString(u8, at + ERR.message, 160);
+    const prefix = `${strerror(code)}: `;
+    return new ErrorClass(code, message.startsWith(prefix) ? message.slice(prefix.length) : '',
+      i32[(at >> 2) + ERR.offset], i32[(at >> 2) + ERR.item]);
+  }
+
+  function decode(bytes, limits = sc3dmcJs.LIMITS_DEFAULT) {
+    if (!(bytes instanceof Uint8Array)) throw new TypeError('sc3dmc: bytes must be a Uint8Array');
+    const l = { ...sc3dmcJs.LIMITS_DEFAULT, ...limits };
+    const words = [l.maxVertices, l.maxTriangles, l.maxAttributes, l.maxBytes, l.maxValence];
+    views().u32.set(words.map((v) => Math.min(Math.max(Math.floor(v), 0), U32_MAX)), limitsAt >> 2);
+    const at = withInput(bytes, (p, n) => x.w3dc_wasm_sc3dmc_decode(p, n, limitsAt));
+    if (!at) throw failure(sc3dmcJs.Sc3dmcError, sc3dmcJs.strerror);
+    try {
+      return meshOf(views(), at >> 2);
+    } finally {
+      x.w3dc_wasm_sc3dmc_release();
+    }
+  }
+
+  function parse(bytes, options = {}) {
+    const maxBones = options.maxBones && options.maxBones < anmJs.MAX_BONES ? options.maxBones : 0;
+    const at = withInput(bytes, (p, n) => x.w3dc_wasm_anm_parse(p, n, maxBones, options.lenient ? 1 : 0));
+    if (!at) throw failure(anmJs.AnmError, anmJs.strerror);
+    return anmOf(views(), at >> 2);
+  }
+
+  return { sc3dmc: { ...sc3dmcJs, decode }, anm: { ...anmJs, parse }, bba: { ...bbaJs } };
+}
+
+// The mesh record at word w, copied out of the module's memory.
+function meshOf({ buffer, u32, f32 }, w) {
+  const n = u32[w + M.ncoord], nnormal = u32[w + M.nnormal], ntri = u32[w + M.ntriangles];
+  const floats32 = (at, count) => new Float32Array(buffer, at, count).slice();
+  const minMax = (at, count) => f32.slice(at, at + count);
+  const floats = [], ints = [];
+  for (let a = 0, r = u32[w + M.floats] >> 2; a < u32[w + M.nfloat]; a++, r += FA.words) {
+    const dim = u32[r + FA.dim];
+    floats.push({
+      dim, type: u32[r + FA.type], qbits: u32[r + FA.qbits], pred: u32[r + FA.pred],
+      min: minMax(r + FA.min, dim), max: minMax(r + FA.max, dim), sectionBytes: u32[r + FA.sectionBytes],
+      data: floats32(u32[r + FA.data], n * dim),
+    });
+  }
+  for (let a = 0, r = u32[w + M.ints] >> 2; a < u32[w + M.nint]; a++, r += IA.words) {
+    const dim = u32[r + IA.dim];
+    ints.push({
+      dim, type: u32[r + IA.type], pred: u32[r + IA.pred], sectionBytes: u32[r + IA.sectionBytes],
+      data: new Int32Array(buffer, u32[r + IA.data], n * dim).slice(),
+    });
+  }
+  return {
+    ncoord: n, nnormal, ntriangles: ntri, nfloat: u32[w + M.nfloat], nint: u32[w + M.nint],
+    coords: floats32(u32[w + M.coords], 3 * n),
+    normals: nnormal ? floats32(u32[w + M.normals], 3 * nnormal) : null,
+    triangles: new Uint32Array(buffer, u32[w + M.triangles], 3 * ntri).slice(),
+    floats, ints,
+    streamType: u32[w + M.streamType], streamSize: u32[w + M.streamSize], encodeMode: u32[w + M.encodeMode],
+    creaseAngle: f32[w + M.creaseAngle], flags: u32[w + M.flags], triangleOrderCoded: u32[w + M.triangleOrderCoded] !== 0,
+    coordMin: minMax(w + M.coordMin, 3), coordMax: minMax(w + M.coordMax, 3),
+    coordQbits: u32[w + M.coordQbits], coordPred: u32[w + M.coordPred],
+    normalMin: nnormal ? minMax(w + M.normalMin, 3) : null, normalMax: nnormal ? minMax(w + M.normalMax, 3) : null,
+    normalQbits: u32[w + M.normalQbits], normalPred: u32[w + M.normalPred],
+    connectivityBytes: u32[w + M.connectivityBytes], coordBytes: u32[w + M.coordBytes], normalBytes: u32[w + M.normalBytes],
+  };
+}
+
+// The skeleton record at word w, as anm.js parse returns it.
+function anmOf({ u32, i32, f32 }, w) {
+  const bones = [];
+  for (let i = 0, r = u32[w + A.bones] >> 2; i < u32[w + A.boneCount]; i++, r += B.words) {
+    const f = (k) => f32[r + B.xform + k];
+    bones.push({
+      id: i32[r + B.id], parent: i32[r + B.parent], skeleton: u32[r + B.skeleton],
+      xform: {
+        rotation: [f(0), f(1), f(2), f(3)], scaleOrientation: [f(4), f(5), f(6), f(7)],
+        center: [f(8), f(9), f(10)], translation: [f(11), f(12), f(13)], scale: [f(14), f(15), f(16)],
+      },
+    });
+  }
+  return { bones, skeletonCount: u32[w + A.skeletonCount], localCoordinates: u32[w + A.localCoordinates], tolerated: u32[w + A.tolerated] };
+}
+
+let loading = null;
+
+/** Instantiates the WebAssembly decoders once; resolves to { sc3dmc, anm,
+ * bba } (see the top of this file), rejects where WebAssembly is missing,
+ * forbidden or the module cannot be fetched. */
+export function loadDecoders() {
+  loading ??= instantiate().then(build);
+  return loading;
+}
