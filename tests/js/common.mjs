@@ -47,6 +47,22 @@ export function w3dcHas(command) {
   return !!w3dc && runW3dc([command, '--help']).status === 0;
 }
 
+/** The decoders the suites hold to C: the JS modules, and the WebAssembly
+ * build (www/js/decoders/wasm.js) when make built it.  Each set is { name,
+ * d: { sc3dmc, anm, bba } } or, for a build that is not there, { name,
+ * skip }. */
+export async function decoderSets() {
+  const [sc3dmc, anm, bba] = await Promise.all(['sc3dmc', 'anm', 'bba'].map((m) => import(`../../www/js/decoders/${m}.js`)));
+  const sets = [{ name: 'js', d: { sc3dmc, anm, bba } }];
+  try {
+    const { loadDecoders } = await import('../../www/js/decoders/wasm.js');
+    sets.push({ name: 'wasm', d: await loadDecoders() });
+  } catch (e) {
+    sets.push({ name: 'wasm', skip: `WebAssembly decoders not built (make builds www/wasm/ with wasm-ld, wasi-libc and clang's wasm32 runtime; make deps installs them): ${e.message}` });
+  }
+  return sets;
+}
+
 /** python3, when present. */
 export const python3 = (() => {
   const r = spawnSync('python3', ['--version']);

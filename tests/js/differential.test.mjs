@@ -1,21 +1,26 @@
 // C/JS differential on hostile inputs: the fuzz corpora and deterministic
 // mutations (bit flips, truncations, overwritten bytes) of reference
-// streams.  For each input the JS decoder and `w3dc decode` must agree:
-// both decode to the same dump, or both refuse it with the same result
-// (the C message names the JS error's code: the JS decoders make the C
-// checks in the C order).
+// streams.  For each input the JS decoder, the WebAssembly build and
+// `w3dc decode` must agree: all decode to the same dump, or all refuse it
+// with the same result (the C message names the JS error's code: the JS
+// decoders make the C checks in the C order; the WebAssembly build is the
+// C, so its whole message is in C's).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readdirSync, writeFileSync, existsSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import * as sc3dmc from '../../www/js/decoders/sc3dmc.js';
-import * as anm from '../../www/js/decoders/anm.js';
-import * as bba from '../../www/js/decoders/bba.js';
-import * as pose from '../../www/js/decoders/pose.js';
-import { xformIdentity } from '../../www/js/decoders/xform.js';
-import { anmDump, bbaDump, sc3dmcDump, stripComments } from './dump.mjs';
-import { readBytes, root, runW3dc, shared, sharedPath, w3dcDecodes } from './common.mjs';
+import { dumpStream, stripComments } from './dump.mjs';
+import { decoderSets, readBytes, root, runW3dc, shared, sharedPath, w3dcDecodes } from './common.mjs';
+
+// The decoder sets held to C on each input: the JS decoders, and the
+// WebAssembly build when it is there (BBA: wasm.js hands out the JS
+// decoder, frames are decoded as they arrive).
+const allSets = await decoderSets();
+const sets = allSets.filter((s) => !s.skip);
+const wasmSkip = allSets.find((s) => s.skip)?.skip;
+const setsFor = (ext) => (ext === '.bba' ? sets.filter((s) => s.name === 'js') : sets);
+const names = (ext) => setsFor(ext).map((s) => s.name).join(' and ');
 
 const dir = mkdtempSync(join(tmpdir(), 'w3dc-js-diff-'));
 
@@ -41,86 +46,81 @@ function mutations(bytes, n, seed) {
   return out;
 }
 
-// Runs both decoders on bytes and compares.  js(bytes) returns the dump or
-// throws an Error with a code; strerror(code) is the message C prints.
-function agree(name, bytes, ext, js, strerror, args = []) {
+// Runs C and each decoder set on bytes and compares: the dump, or the
+// refusal (err.code, whose message is strerror(code) of the JS module).
+function agree(name, bytes, ext, args = []) {
   const path = join(dir, `in${ext}`);
   writeFileSync(path, bytes);
   const c = runW3dc(['decode', path, ...args]);
-  let out = null, err = null;
-  try {
-    out = js(bytes);
-  } catch (e) {
-    if (typeof e.code !== 'string') throw e;
-    err = e;
+  for (const set of setsFor(ext)) {
+    let out = null, err = null;
+    try {
+      out = dumpStream(set.d, bytes, ext, { lenient: args.includes('--lenient') });
+    } catch (e) {
+      if (typeof e.code !== 'string') throw e;
+      err = e;
+    }
+    const who = `${name} (${set.name})`;
+    if (err) {
+      assert.equal(c.status, 1, `${who}: refuses (${err.code}: ${err.message}), C decodes`);
+      const strerror = { '.s3d': set.d.sc3dmc, '.anm': set.d.anm, '.bba': set.d.bba }[ext].strerror;
+      assert.ok(c.stderr.includes(`: ${strerror(err.code)}`), `${who}: ${err.code} (${err.message}) vs C ${c.stderr.trim()}`);
+      if (set.name === 'wasm') assert.ok(c.stderr.includes(err.message), `${who}: message "${err.message}" vs C ${c.stderr.trim()}`);
+    } else {
+      assert.equal(c.status, 0, `${who}: decodes, C refuses: ${c.stderr.trim()}`);
+      assert.equal(stripComments(out), stripComments(c.stdout), `${who}: dumps differ`);
+    }
   }
-  if (err) {
-    assert.equal(c.status, 1, `${name}: JS refuses (${err.code}: ${err.message}), C decodes`);
-    tally.refused++;
-    assert.ok(c.stderr.includes(`: ${strerror(err.code)}`), `${name}: JS ${err.code} (${err.message}) vs C ${c.stderr.trim()}`);
-  } else {
-    tally.decoded++;
-    assert.equal(c.status, 0, `${name}: JS decodes, C refuses: ${c.stderr.trim()}`);
-    assert.equal(stripComments(out), stripComments(c.stdout), `${name}: dumps differ`);
-  }
+  tally[c.status === 0 ? 'decoded' : 'refused']++;
 }
 
 // Per test: inputs both decoded, both refused (reported as a diagnostic).
 let tally;
-const count = (t) => { tally = { decoded: 0, refused: 0 }; return () => t.diagnostic(`decoded by both ${tally.decoded}, refused by both ${tally.refused}`); };
+const count = (t, ext) => {
+  tally = { decoded: 0, refused: 0 };
+  if (wasmSkip && ext !== '.bba') t.diagnostic(`C and JS only: ${wasmSkip}`);
+  return () => t.diagnostic(`decoded by all ${tally.decoded}, refused by all ${tally.refused}`);
+};
 
 const corpus = (kind) => {
   const d = join(root, 'tests', 'fuzz', 'corpus', kind);
   return existsSync(d) ? readdirSync(d).sort().map((f) => [`corpus ${f}`, readBytes(join(d, f))]) : [];
 };
 
-const s3dJs = (b) => sc3dmcDump(sc3dmc.decode(b), b.length);
 const S3D = ['a2_cube', 'a3_cube_ascii', 'c1_sphere_nuv', 'c2_sphere_nuv_ascii', 'd4_submesh_ibid', 'f2_skin9_native', 'h2_components_isolated', 'g4_bunny_q20'];
 
-test('differential: sc3dmc corpus and mutated vectors, C and JS agree', { skip: !w3dcDecodes('.s3d') ? 'w3dc decode .s3d not in $W3DC_BIN' : !shared ? 'no ../shared' : false }, async (t) => {
-  const report = count(t);
-  for (const [name, bytes] of corpus('sc3dmc')) await t.test(`s3d ${name}`, () => agree(name, bytes, '.s3d', s3dJs, sc3dmc.strerror));
+test(`differential: sc3dmc corpus and mutated vectors, C, ${names('.s3d')} agree`, { skip: !w3dcDecodes('.s3d') ? 'w3dc decode .s3d not in $W3DC_BIN' : !shared ? 'no ../shared' : false }, async (t) => {
+  const report = count(t, '.s3d');
+  for (const [name, bytes] of corpus('sc3dmc')) await t.test(`s3d ${name}`, () => agree(name, bytes, '.s3d'));
   for (const [k, c] of S3D.entries()) {
     await t.test(`s3d mutations of ${c}`, () => {
       const bytes = readBytes(sharedPath('vectors', 'sc3dmc', c, `${c}.s3d`));
-      for (const [name, b] of mutations(bytes, 16, 1000 + k)) agree(`${c} ${name}`, b, '.s3d', s3dJs, sc3dmc.strerror);
+      for (const [name, b] of mutations(bytes, 16, 1000 + k)) agree(`${c} ${name}`, b, '.s3d');
     });
   }
   report();
 });
 
-const anmJs = (lenient) => (b) => {
-  const a = anm.parse(b, { lenient });
-  return anmDump(a, anm.bind(a).global, b.length);
-};
-
-test('differential: anm corpus and mutations, strict and lenient', { skip: w3dcDecodes('.anm') ? false : 'w3dc decode .anm not in $W3DC_BIN' }, async (t) => {
-  const report = count(t);
+test(`differential: anm corpus and mutations, strict and lenient, C, ${names('.anm')}`, { skip: w3dcDecodes('.anm') ? false : 'w3dc decode .anm not in $W3DC_BIN' }, async (t) => {
+  const report = count(t, '.anm');
   for (const [name, bytes] of corpus('anm')) {
     await t.test(`anm ${name}`, () => {
       for (const lenient of [false, true]) {
         const args = lenient ? ['--lenient'] : [];
-        agree(name, bytes, '.anm', anmJs(lenient), anm.strerror, args);
-        for (const [m, b] of mutations(bytes, 16, bytes.length)) agree(`${name} ${m}`, b, '.anm', anmJs(lenient), anm.strerror, args);
+        agree(name, bytes, '.anm', args);
+        for (const [m, b] of mutations(bytes, 16, bytes.length)) agree(`${name} ${m}`, b, '.anm', args);
       }
     });
   }
   report();
 });
 
-// Without --anm the C dump poses the stream's own bones, roots at identity.
-const bbaJs = (b) => {
-  const decoded = bba.decodeAll(b);
-  const flat = { bones: decoded.header.bones.map((x) => ({ id: x.id, parent: -1, skeleton: 0, xform: xformIdentity() })), skeletonCount: 1, localCoordinates: 1, tolerated: 0 };
-  return bbaDump(decoded, b.length, pose, pose.skeleton(flat), false);
-};
-
-test('differential: bba corpus and mutations', { skip: w3dcDecodes('.bba') ? false : 'w3dc decode .bba not in $W3DC_BIN' }, async (t) => {
-  const report = count(t);
+test(`differential: bba corpus and mutations, C and ${names('.bba')}`, { skip: w3dcDecodes('.bba') ? false : 'w3dc decode .bba not in $W3DC_BIN' }, async (t) => {
+  const report = count(t, '.bba');
   for (const [name, bytes] of corpus('bba')) {
     await t.test(`bba ${name}`, () => {
-      agree(name, bytes, '.bba', bbaJs, bba.strerror);
-      for (const [m, b] of mutations(bytes, 16, bytes.length)) agree(`${name} ${m}`, b, '.bba', bbaJs, bba.strerror);
+      agree(name, bytes, '.bba');
+      for (const [m, b] of mutations(bytes, 16, bytes.length)) agree(`${name} ${m}`, b, '.bba');
     });
   }
   report();

@@ -1,6 +1,13 @@
 // Text dumps of decoded streams, in the format of the reference decoder
 // dump (../shared/vectors/sc3dmc/README.md, `decoded.txt`) and of
-// `w3dc decode FILE.s3d`, so that JS output compares with both as text.
+// `w3dc decode FILE.s3d|.anm|.bba`, so that JS output compares with both as
+// text.  As a command, the dump of one file by the JS decoders or (--wasm)
+// by the WebAssembly build (BBA: always the JS decoder, see wasm.js):
+//   node tests/js/dump.mjs [--wasm] [--lenient] FILE
+import { readFileSync } from 'node:fs';
+import { pathToFileURL } from 'node:url';
+import * as pose from '../../www/js/decoders/pose.js';
+import { xformIdentity } from '../../www/js/decoders/xform.js';
 
 // C printf("%.9g") for a float32 value (exact decimal digits, ties to even,
 // %g's choice between fixed and exponent notation, trailing zeros removed).
@@ -194,3 +201,43 @@ export function bbaDump({ header: h, frames }, fileSize, pose, skel, withGlobal)
   L.push('end');
   return L.join('\n') + '\n';
 }
+
+/** The dump of a stream (ext '.s3d', '.anm' or '.bba'; a BBA without a
+ * skeleton, as `w3dc decode` without --anm) by the decoders d ({ sc3dmc,
+ * anm, bba }: the JS modules or wasm.js's).  Throws the decoder's error. */
+export function dumpStream(d, bytes, ext, { lenient = false } = {}) {
+  if (ext === '.s3d') return sc3dmcDump(d.sc3dmc.decode(bytes), bytes.length);
+  if (ext === '.anm') {
+    const a = d.anm.parse(bytes, { lenient });
+    return anmDump(a, d.anm.bind(a).global, bytes.length);
+  }
+  if (ext === '.bba') {
+    // Without --anm the C dump poses the stream's own bones, roots at identity.
+    const decoded = d.bba.decodeAll(bytes);
+    const flat = { bones: decoded.header.bones.map((x) => ({ id: x.id, parent: -1, skeleton: 0, xform: xformIdentity() })), skeletonCount: 1, localCoordinates: 1, tolerated: 0 };
+    return bbaDump(decoded, bytes.length, pose, pose.skeleton(flat), false);
+  }
+  throw new Error(`${ext}: unknown extension`);
+}
+
+async function main(argv) {
+  const wasm = argv.includes('--wasm'), lenient = argv.includes('--lenient');
+  const files = argv.filter((a) => !a.startsWith('--'));
+  if (files.length !== 1) {
+    process.stderr.write('usage: node tests/js/dump.mjs [--wasm] [--lenient] FILE.s3d|.anm|.bba\n');
+    return 2;
+  }
+  const file = files[0], ext = file.slice(file.lastIndexOf('.'));
+  const d = wasm
+    ? await (await import('../../www/js/decoders/wasm.js')).loadDecoders()
+    : Object.fromEntries(await Promise.all(['sc3dmc', 'anm', 'bba'].map(async (m) => [m, await import(`../../www/js/decoders/${m}.js`)])));
+  try {
+    process.stdout.write(dumpStream(d, new Uint8Array(readFileSync(file)), ext, { lenient }));
+  } catch (e) {
+    process.stderr.write(`dump: ${file}: ${e.code ? `${e.code}: ` : ''}${e.message}\n`);
+    return 1;
+  }
+  return 0;
+}
+
+if (import.meta.url === pathToFileURL(process.argv[1] ?? '').href) process.exitCode = await main(process.argv.slice(2));

@@ -2,7 +2,8 @@
 // ../shared/content: package.js -> sc3dmc.js (+ Table 1) -> anm.js ->
 // bba.js -> pose.js, every clip sampled and skinned on the CPU; the skinned
 // mesh stays finite and near its bind-pose size.  The mesh also decodes to
-// the same dump as the C decoder's, and every clip to the same poses.
+// the same dump as the C decoder's, and every clip to the same poses; the
+// WebAssembly build (when make built it) gives the same mesh and skeleton.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { mkdtempSync, readdirSync, readFileSync } from 'node:fs';
@@ -15,10 +16,11 @@ import * as pose from '../../www/js/decoders/pose.js';
 import { decodeAll } from '../../www/js/decoders/bba.js';
 
 const { clipDecode, matrices, normalMatrices, skeleton, skin } = pose;
-import { readBytes, runW3dc, shared, sharedPath, w3dcDecodes, w3dcHas } from './common.mjs';
+import { decoderSets, readBytes, runW3dc, shared, sharedPath, w3dcDecodes, w3dcHas } from './common.mjs';
 import { bbaDump, sc3dmcDump, stripComments } from './dump.mjs';
 
 const MODELS = ['CesiumMan', 'Fox'];
+const wasm = (await decoderSets()).find((s) => s.name === 'wasm');
 
 function pack(model) {
   const src = sharedPath('content', model);
@@ -49,7 +51,14 @@ test('pipeline: packed characters decode, pose and skin in JS', { skip: !shared 
       const c = runW3dc(['decode', join(dir, shape.filename)]);
       assert.equal(c.status, 0, c.stderr);
       assert.equal(stripComments(sc3dmcDump(mesh, bytes.length)), stripComments(c.stdout));
-      const anm = parseAnm(readBytes(join(dir, shape.animation.anmFilename)));
+      const anmBytes = readBytes(join(dir, shape.animation.anmFilename));
+      const anm = parseAnm(anmBytes);
+      if (wasm.skip) {
+        t.diagnostic(`${model}: JS only: ${wasm.skip}`);
+      } else {
+        assert.equal(stripComments(sc3dmcDump(wasm.d.sc3dmc.decode(bytes), bytes.length)), stripComments(c.stdout), 'wasm mesh dump');
+        assert.deepStrictEqual(wasm.d.anm.parse(anmBytes), anm, 'wasm skeleton');
+      }
       const skel = skeleton(anm);
       const { joints, weights } = vertexLayout(mesh, null, 1024, shape.materials.length);
       const n = mesh.ncoord, size = extent(mesh.coords);

@@ -1,12 +1,14 @@
 // SC3DMC JS decoder: the reference vectors bit for bit, the C decoder
-// (differential), and hostile inputs.
+// (differential), and hostile inputs.  The WebAssembly build (wasm.js) is
+// held to the same vectors and the same C dumps, and returns what the JS
+// decoder returns, object for object.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { existsSync, readdirSync, readFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { decode, layoutFind, probe, Sc3dmcError, vertexLayout } from '../../www/js/decoders/sc3dmc.js';
 import { sc3dmcDump, stripComments } from './dump.mjs';
-import { shared, NO_SHARED, sharedPath, readBytes, w3dc, runW3dc, w3dcDecodes, throwsCode } from './common.mjs';
+import { decoderSets, shared, NO_SHARED, sharedPath, readBytes, w3dc, runW3dc, w3dcDecodes, throwsCode } from './common.mjs';
 
 // Every case folder with a stream and the reference decoder's dump.
 function vectors() {
@@ -36,42 +38,80 @@ function firstDiff(a, b) {
 }
 
 const cases = vectors();
+const sets = await decoderSets();
 
-test('sc3dmc vectors reproduce decoded.txt', { skip: shared ? false : NO_SHARED }, async (t) => {
-  assert.ok(cases.length >= 50, `only ${cases.length} vectors found`);
-  for (const c of cases) {
-    await t.test(c.name, () => {
-      const bytes = readBytes(c.s3d);
-      const diff = firstDiff(sc3dmcDump(decode(bytes), bytes.length), readFileSync(c.ref, 'utf8'));
-      assert.equal(diff, null);
-    });
-  }
-});
+for (const set of sets) {
+  test(`sc3dmc vectors reproduce decoded.txt (${set.name})`, { skip: set.skip || (shared ? false : NO_SHARED) }, async (t) => {
+    assert.ok(cases.length >= 50, `only ${cases.length} vectors found`);
+    for (const c of cases) {
+      await t.test(c.name, () => {
+        const bytes = readBytes(c.s3d);
+        const diff = firstDiff(sc3dmcDump(set.d.sc3dmc.decode(bytes), bytes.length), readFileSync(c.ref, 'utf8'));
+        assert.equal(diff, null);
+      });
+    }
+  });
+}
 
-const cDecodes = w3dcDecodes('.s3d');
-test('sc3dmc JS decode equals C w3dc decode', { skip: !shared ? NO_SHARED : !cDecodes ? 'w3dc decode .s3d not in $W3DC_BIN' : false }, async (t) => {
-  const streams = [];
+// Every .s3d of the vector folders (reference streams and variants).
+function streams() {
+  const out = [];
   for (const set of ['sc3dmc', 'sc3dmc-real']) {
     const dir = sharedPath('vectors', set);
     for (const c of readdirSync(dir).sort())
       for (const f of existsSync(join(dir, c)) && !c.includes('.') ? readdirSync(join(dir, c)) : [])
-        if (f.endsWith('.s3d')) streams.push({ name: `${set}/${c}/${f}`, path: join(dir, c, f) });
+        if (f.endsWith('.s3d')) out.push({ name: `${set}/${c}/${f}`, path: join(dir, c, f) });
   }
-  for (const s of streams) {
+  return out;
+}
+
+const cDecodes = w3dcDecodes('.s3d');
+test(`sc3dmc ${sets.filter((s) => !s.skip).map((s) => s.name).join(' and ')} decode equals C w3dc decode`, { skip: !shared ? NO_SHARED : !cDecodes ? 'w3dc decode .s3d not in $W3DC_BIN' : false }, async (t) => {
+  for (const s of streams()) {
     await t.test(s.name, () => {
       const bytes = readBytes(s.path);
       const c = runW3dc(['decode', s.path]);
-      let js;
-      try {
-        js = sc3dmcDump(decode(bytes), bytes.length);
-      } catch (e) {
-        assert.notEqual(c.status, 0, `JS fails (${e.code}) where C decodes`);
-        return;
+      for (const set of sets.filter((x) => !x.skip)) {
+        let dump;
+        try {
+          dump = sc3dmcDump(set.d.sc3dmc.decode(bytes), bytes.length);
+        } catch (e) {
+          assert.notEqual(c.status, 0, `${set.name} fails (${e.code}) where C decodes`);
+          // The WebAssembly build is the C: the same refusal, word for word.
+          if (set.name === 'wasm') assert.ok(c.stderr.includes(e.message), `wasm "${e.message}" vs C ${c.stderr}`);
+          continue;
+        }
+        assert.equal(c.status, 0, `C fails where ${set.name} decodes: ${c.stderr}`);
+        assert.equal(firstDiff(dump, c.stdout), null, set.name);
       }
-      assert.equal(c.status, 0, `C fails where JS decodes: ${c.stderr}`);
-      assert.equal(firstDiff(js, c.stdout), null);
     });
   }
+});
+
+const wasmSet = sets.find((s) => s.name === 'wasm');
+test('sc3dmc wasm decode returns the JS decode, object for object', { skip: wasmSet.skip || (shared ? false : NO_SHARED) }, async (t) => {
+  for (const s of streams()) {
+    await t.test(s.name, () => {
+      const bytes = readBytes(s.path);
+      let js;
+      try {
+        js = decode(bytes);
+      } catch (e) {
+        // Refused by both, with the same Error class and code.
+        const w = throwsCode(assert, () => wasmSet.d.sc3dmc.decode(bytes), s.name);
+        assert.ok(w instanceof Sc3dmcError && w.code === e.code, `wasm ${w.code} vs JS ${e.code}`);
+        return;
+      }
+      // Same keys in the same order, same typed array types, same bits.
+      const w = wasmSet.d.sc3dmc.decode(bytes);
+      assert.deepEqual(Object.keys(w), Object.keys(js));
+      assert.deepStrictEqual(w, js);
+    });
+  }
+  // The limits reach the C decoder.
+  const bytes = readBytes(cases[0].s3d);
+  assert.equal(throwsCode(assert, () => wasmSet.d.sc3dmc.decode(bytes, { maxVertices: 1 }), 'maxVertices 1').code, 'OVER_LIMIT');
+  assert.throws(() => wasmSet.d.sc3dmc.decode([1, 2, 3]), TypeError);
 });
 
 test('sc3dmc probe reads the header', { skip: shared ? false : NO_SHARED }, () => {

@@ -93,8 +93,9 @@ function build(x) {
   function failure(ErrorClass, strerror) {
     const { u8, i32 } = views(), at = x.w3dc_wasm_error();
     const code = cString(u8, at + ERR.name, 32), message = cString(u8, at + ERR.message, 160);
+    // SC3DMC's C messages start with the code's message, ANM's do not.
     const prefix = `${strerror(code)}: `;
-    return new ErrorClass(code, message.startsWith(prefix) ? message.slice(prefix.length) : '',
+    return new ErrorClass(code, message.startsWith(prefix) ? message.slice(prefix.length) : message,
       i32[(at >> 2) + ERR.offset], i32[(at >> 2) + ERR.item]);
   }
 
