@@ -372,6 +372,18 @@ const char *w3dc_http_mime(const char *name)
     return "application/octet-stream";
 }
 
+int w3dc_http_content_named(const char *path)
+{
+    const char *base = strrchr(path, '/'), *ext = strrchr(path, '.');
+    base = base ? base + 1 : path;
+    if (!ext || ext - base < 1 + W3DC_HTTP_NAME_HASH + 1 || ext[-W3DC_HTTP_NAME_HASH - 1] != '.')
+        return 0;
+    for (const char *h = ext - W3DC_HTTP_NAME_HASH; h < ext; h++)
+        if (!isxdigit((unsigned char)*h))
+            return 0;
+    return 1;
+}
+
 void w3dc_http_etag(char *out, size_t size, uint64_t hash, uint64_t length,
                     const char *variant)
 {

@@ -151,6 +151,12 @@ time_t w3dc_http_parse_date(const char *s);
 /* Content type of a file name by its extension, from the one table;
  * "application/octet-stream" for anything else. */
 const char *w3dc_http_mime(const char *name);
+/* Whether a file name carries its content hash, NAME.<16 hex digits>.EXT
+ * (as make names the WebAssembly decoders): such a file never changes, a
+ * new build is a new name, so it is served with W3DC_HTTP_IMMUTABLE. */
+#define W3DC_HTTP_NAME_HASH 16
+#define W3DC_HTTP_IMMUTABLE "public, max-age=31536000, immutable"
+int w3dc_http_content_named(const char *path);
 /* The quoted strong ETag of a content hash and a variant tag ("" for the
  * stored bytes, "d1" for a decoded form of version 1...). */
 void w3dc_http_etag(char *out, size_t size, uint64_t hash, uint64_t length,

@@ -510,7 +510,8 @@ static int serve_www_file(struct ctx *c, const char *relative)
         stat(real, &st) != 0 || !S_ISREG(st.st_mode))
         return w3dc_reply_error(c->r, 404, "no such file in the viewer");
     struct w3dc_entity e = {.type = w3dc_http_mime(real),
-                            .cache_control = c->s->cfg.cache_control.www,
+                            .cache_control = w3dc_http_content_named(relative)
+                                                 ? W3DC_HTTP_IMMUTABLE : c->s->cfg.cache_control.www,
                             .mtime = st.st_mtime,
                             .size = (uint64_t)st.st_size,
                             .path = real,
@@ -1037,14 +1038,16 @@ static int origin_allowed(const struct w3dc_config *cfg, const char *origin)
 }
 
 /* Headers every answer gets: nosniff, CORS, and on the viewer a CSP that
- * allows only our own scripts (no eval, no blob: workers). */
+ * allows only our own scripts (no eval, no blob: workers) and the
+ * compilation of WebAssembly ('wasm-unsafe-eval': the decoders, fetched
+ * from 'self'; it allows no JS eval). */
 static int finish_headers(const struct w3dc_site *s, const struct route *route,
                           const struct w3dc_request *req, struct w3dc_reply *r)
 {
     int bad = w3dc_reply_header(r, "X-Content-Type-Options", "nosniff");
     if (route && route->viewer)
         bad |= w3dc_reply_header(r, "Content-Security-Policy",
-                                 "default-src 'self'; script-src 'self'; worker-src 'self'; "
+                                 "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; worker-src 'self'; "
                                  "img-src 'self' data:; style-src 'self'; connect-src 'self'; "
                                  "object-src 'none'; base-uri 'none'; frame-ancestors 'none'") |
                w3dc_reply_header(r, "Referrer-Policy", "no-referrer");

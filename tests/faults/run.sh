@@ -283,7 +283,7 @@ done
 
 fetch "$B/"
 csp=$(hdr Content-Security-Policy)
-t_check "viewer: CSP without unsafe-eval or blob:" bash -c "[ -n \"\$1\" ] && [[ \$1 != *unsafe-eval* && \$1 != *blob:* ]]" _ "$csp"
+t_check "viewer: CSP without unsafe-eval or blob:" bash -c "[ -n \"\$1\" ] && [[ \$1 != *\"'unsafe-eval'\"* && \$1 != *blob:* ]]" _ "$csp"
 t_check "viewer: X-Content-Type-Options nosniff" test "$(hdr X-Content-Type-Options)" = nosniff
 t_check "viewer: Referrer-Policy" test -n "$(hdr Referrer-Policy)"
 fetch "$B/objects/nothing/x.s3d"

@@ -67,6 +67,7 @@ package "$content/escape" escape escape.s3d outside.png
 ln -s /etc/hostname "$content/cube/link.txt"
 echo '<!doctype html><title>w3dc</title>' >"$tmp/www/index.html"
 echo 'export const x = 1;' >"$tmp/www/js/app.js"
+printf '\0asm\1\0\0\0' >"$tmp/www/js/w3dc.0123456789abcdef.wasm"
 
 config() {  # config EXTRA-JSON-FIELDS
     cat >"$tmp/w3dc.json" <<EOF
@@ -119,11 +120,15 @@ t_check "healthz: 200 JSON ok" test "$code" = 200 -a "$(json "d['status']")" = o
 fetch "$B/"
 csp=$(hdr Content-Security-Policy)
 t_check "viewer: / is index.html" test "$code" = 200 -a "$(hdr Content-Type)" = "text/html; charset=utf-8"
-csp_ok() { [[ $csp == *"script-src 'self'"* && $csp != *unsafe-eval* && $csp != *blob:* ]]; }
-t_check "viewer: CSP without unsafe-eval or blob:" csp_ok
+csp_ok() { [[ $csp == *"script-src 'self' 'wasm-unsafe-eval';"* && $csp != *"'unsafe-eval'"* && $csp != *blob:* ]]; }
+t_check "viewer: CSP allows WebAssembly, not unsafe-eval or blob:" csp_ok
 t_check "viewer: Referrer-Policy" test "$(hdr Referrer-Policy)" = no-referrer
 fetch "$B/www/js/app.js"
 t_check "viewer: /www/js/app.js as JavaScript" test "$code" = 200 -a "$(hdr Content-Type)" = "text/javascript; charset=utf-8"
+t_check "viewer: /www/ files revalidate" test "$(hdr Cache-Control)" = no-cache
+fetch "$B/www/js/w3dc.0123456789abcdef.wasm"
+t_check "viewer: a content-named .wasm is immutable application/wasm" test "$code" = 200 -a \
+    "$(hdr Content-Type)" = application/wasm -a "$(hdr Cache-Control)" = "public, max-age=31536000, immutable"
 fetch "$B/www/nothing.js"
 t_check "viewer: missing file is a 404 JSON" test "$code" = 404 -a "$(hdr Content-Type)" = application/json
 

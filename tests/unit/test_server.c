@@ -124,6 +124,13 @@ TEST(server_validators_and_encoding)
     ASSERT_EQ_STR(w3dc_http_mime("a/b.JSON"), "application/json");
     ASSERT_EQ_STR(w3dc_http_mime("x.s3d"), "application/octet-stream");
     ASSERT_EQ_STR(w3dc_http_mime("noext"), "application/octet-stream");
+    ASSERT(w3dc_http_content_named("wasm/w3dc.0123456789abcdef.wasm"));
+    ASSERT(w3dc_http_content_named("a.0123456789ABCDEF.js"));
+    ASSERT(!w3dc_http_content_named("w3dc.0123456789abcde.wasm"));    /* 15 digits */
+    ASSERT(!w3dc_http_content_named("w3dc.0123456789abcdefg.wasm"));  /* not hex */
+    ASSERT(!w3dc_http_content_named("w3dc-0123456789abcdef.wasm"));   /* no dot */
+    ASSERT(!w3dc_http_content_named(".0123456789abcdef.wasm"));       /* no name */
+    ASSERT(!w3dc_http_content_named("js/viewer.js"));
     char etag[48];
     w3dc_http_etag(etag, sizeof etag, 0xabcu, 16, "w3dv1");
     ASSERT_EQ_STR(etag, "\"0000000000000abc-10-w3dv1\"");
