@@ -14,9 +14,6 @@
 // (instantiateStreaming) in a page or Worker, from disk in node; a page
 // whose CSP forbids WebAssembly gets a rejected promise.
 
-import * as sc3dmcJs from './sc3dmc.js';
-import * as anmJs from './anm.js';
-import * as bbaJs from './bba.js';
 
 // Field indices of the records of decoders/wasm/wasm.h (field k = word k).
 const M = {
@@ -68,7 +65,9 @@ function memoryViews(memory) {
   };
 }
 
-function build(x) {
+// The decoders of the module's exports x, beside the JS modules (their
+// error classes, constants and metadata functions).
+function build(x, sc3dmcJs, anmJs, bbaJs) {
   const views = memoryViews(x.memory);
   const limitsAt = x.w3dc_wasm_alloc(4 * 5);
   const text = new TextDecoder();
@@ -182,6 +181,8 @@ let loading = null;
  * bba } (see the top of this file), rejects where WebAssembly is missing,
  * forbidden or the module cannot be fetched. */
 export function loadDecoders() {
-  loading ??= instantiate().then(build);
+  // The JS modules load while the module compiles.
+  loading ??= Promise.all([instantiate(), import('./sc3dmc.js'), import('./anm.js'), import('./bba.js')])
+    .then((parts) => build(...parts));
   return loading;
 }
