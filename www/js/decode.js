@@ -6,21 +6,39 @@
 //
 // The decoders are imported on demand, so a decoder that fails to load (an
 // old browser, a missing file) only removes that decoder from the client's
-// profile instead of breaking the page.
+// profile instead of breaking the page.  SC3DMC and ANM are the C decoders
+// compiled to WebAssembly (./decoders/wasm.js) where the module
+// instantiates, else the JS ones (no WebAssembly, a CSP that forbids it).
 
 const MODULES = ['sc3dmc', 'anm', 'bba', 'pose', 'vbuf'];
 // Which modules a profile decoder name needs.
 const NEEDS = { sc3dmc: ['sc3dmc'], anm: ['anm', 'pose'], bba: ['bba', 'pose'] };
+const IN_WASM = ['sc3dmc', 'anm'];
 
 const modules = {};
+let wasm = null;  // a Promise of wasm.js's decoders, or of null after a failure
+let wasmFailure = '';
+
+function wasmDecoders() {
+    wasm ??= import('./decoders/wasm.js').then(m => m.loadDecoders()).catch(e => {
+        wasmFailure = e.message || String(e);
+        return null;
+    });
+    return wasm;
+}
 
 async function need(name) {
-    if (!modules[name]) modules[name] = await import(`./decoders/${name}.js`);
+    if (!modules[name]) {
+        const d = IN_WASM.includes(name) ? await wasmDecoders() : null;
+        modules[name] = d ? d[name] : await import(`./decoders/${name}.js`);
+    }
     return modules[name];
 }
 
 // Imports every decoder module; returns the profile's decoder names that
-// work here, and why the others do not.
+// work here, why the others do not (and why WebAssembly does not, as
+// failures.wasm), and which build decodes SC3DMC and ANM: engine 'wasm' or
+// 'js'.
 export async function loadDecoders() {
     const failures = {};
     await Promise.all(MODULES.map(async name => {
@@ -30,8 +48,9 @@ export async function loadDecoders() {
             failures[name] = e.message || String(e);
         }
     }));
+    if (wasmFailure) failures.wasm = wasmFailure;
     const decoders = Object.keys(NEEDS).filter(d => NEEDS[d].every(m => modules[m]));
-    return { decoders, failures };
+    return { decoders, failures, engine: wasmFailure ? 'js' : 'wasm' };
 }
 
 class DecodeError extends Error {

@@ -1,5 +1,6 @@
 // The decode Worker (a module Worker, same origin: the CSP allows no blob:
-// workers).  'probe' imports the JS decoders and says which work here;
+// workers).  'probe' imports the decoders and says which work here (and
+// engine: 'wasm' or 'js', which build decodes SC3DMC and ANM);
 // 'decode' decodes one shape's streams and sends the arrays back as
 // transferables; 'stream' fetches a clip (raw BBA or W3DA) and decodes it
 // as its body arrives (decode.js streamClip), posting each chunk's byte
@@ -31,9 +32,9 @@ async function stream(msg) {
 self.addEventListener('message', async e => {
     const msg = e.data;
     if (msg.op === 'probe') {
-        const { decoders, failures } = msg.skip ? { decoders: [], failures: { all: 'disabled by ?nojsdecoders=1' } }
-                                                : await loadDecoders();
-        self.postMessage({ op: 'probe', decoders, failures });
+        const { decoders, failures, engine } = msg.skip ? { decoders: [], failures: { all: 'disabled by ?nojsdecoders=1' }, engine: '' }
+                                                        : await loadDecoders();
+        self.postMessage({ op: 'probe', decoders, failures, engine });
     } else if (msg.op === 'decode') {
         const t = performance.now();
         try {
