@@ -78,7 +78,8 @@ ratio() { echo "$1 $2" | awk '{ r = $1 / $2; printf "%.2fx %s", r, (r >= 1.5 ? "
 line() { printf '%-9s %-11s %-5s %10.2f %10.2f   %s\n' "$1" "$2" "$3" "$4" "$5" "$(ratio "$5" "$4")"; }
 
 echo "wasm bench: SC3DMC decode into JS typed arrays, w3dc WebAssembly vs Draco's (draco3d $(json "$(cat "$here/wasm/node_modules/draco3d/package.json")" r.version)); 12 bits"
-echo "warm: median of $RUNS decodes after warm-up; cold: first decode with instantiation, median of $COLD_RUNS fresh processes/pages"
+echo "warm: median of $RUNS decodes after warm-up (node: CPU time, median of 3 alternating rounds; chromium: wall time)"
+echo "cold: wall time of the first decode with loading and instantiation, median of $COLD_RUNS fresh processes/pages"
 printf '%-9s %-11s %-5s %10s %10s   %s\n' where mesh mode w3dc_ms draco_ms 'draco/w3dc (target >= 1.5)'
 for m in $meshes; do
     r=$(node "$here/wasm/bench.mjs" warm "$out/$m.s3d" "$out/$m.drc" "$RUNS") || { echo "wasm bench: node $m failed"; exit 1; }

@@ -7,7 +7,8 @@
 //   node bench.mjs browser DIR RUNS COLD NAME...    headless Chromium: DIR
 //                                                   holds NAME.s3d, NAME.drc
 // Each prints JSON.  Warm: the median of RUNS decodes after RUNS/3 warm-up
-// decodes.  Cold: from nothing loaded to the first decode's arrays, the
+// decodes and at least 300 ms of them (node: CPU time, the median of 3 alternating rounds; Chromium:
+// wall time).  Cold: from nothing loaded to the first decode's arrays, the
 // module's fetch, compilation and instantiation included; in node one
 // fresh process per figure, in Chromium one fresh page and browser context
 // (empty HTTP cache) per figure.
@@ -56,13 +57,22 @@ function median(v) {
   return v.length % 2 ? v[v.length >> 1] : (v[v.length / 2 - 1] + v[v.length / 2]) / 2;
 }
 
-function warmMs(decode, runs) {
-  for (let i = 0; i < Math.max(2, runs / 3); i++) decode();
+// clock: ms of something (wall time in a page; CPU time in node, which a
+// busy shared machine disturbs less).
+function warmMs(decode, runs, clock = () => performance.now()) {
+  // Warm-up: RUNS/3 decodes and at least 300 ms, so that the engines have
+  // tiered the hot functions up (small meshes need many decodes for that).
+  let n = 0;
+  const t0 = performance.now();
+  for (; n < Math.max(2, runs / 3) || performance.now() - t0 < 300; n++) decode();
+  // Each figure times a batch of at least 20 ms of decodes: a page's clock
+  // ticks in 0.1 ms.
+  const batch = Math.max(1, Math.ceil((20 * n) / (performance.now() - t0)));
   const ms = [];
   for (let i = 0; i < runs; i++) {
-    const t = performance.now();
-    decode();
-    ms.push(performance.now() - t);
+    const t = clock();
+    for (let k = 0; k < batch; k++) decode();
+    ms.push((clock() - t) / batch);
   }
   return median(ms);
 }
@@ -83,10 +93,14 @@ async function warm(s3dFile, drcFile, runs) {
   const s3d = new Uint8Array(readFileSync(s3dFile)), drc = new Uint8Array(readFileSync(drcFile));
   const d = await nodeW3dc(), { M, decoder } = await nodeDraco();
   const ours = w3dcDecode(d, s3d), theirs = dracoDecode(M, decoder, drc);
-  return {
-    triangles: ours.indices.length / 3, dracoTriangles: theirs.indices.length / 3,
-    w3dc: warmMs(() => w3dcDecode(d, s3d), runs), draco: warmMs(() => dracoDecode(M, decoder, drc), runs),
-  };
+  // Three alternating rounds, the median of each side's.
+  const cpu = () => { const u = process.cpuUsage(); return (u.user + u.system) / 1000; };
+  const w = [], k = [];
+  for (let round = 0; round < 3; round++) {
+    w.push(warmMs(() => w3dcDecode(d, s3d), runs, cpu));
+    k.push(warmMs(() => dracoDecode(M, decoder, drc), runs, cpu));
+  }
+  return { triangles: ours.indices.length / 3, dracoTriangles: theirs.indices.length / 3, w3dc: median(w), draco: median(k) };
 }
 
 async function cold(which, file) {

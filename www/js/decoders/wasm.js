@@ -14,7 +14,6 @@
 // (instantiateStreaming) in a page or Worker, from disk in node; a page
 // whose CSP forbids WebAssembly gets a rejected promise.
 
-
 // Field indices of the records of decoders/wasm/wasm.h (field k = word k).
 const M = {
   ncoord: 0, nnormal: 1, ntriangles: 2, nfloat: 3, nint: 4, coords: 5, normals: 6, triangles: 7,
@@ -26,7 +25,8 @@ const FA = { dim: 0, type: 1, qbits: 2, pred: 3, sectionBytes: 4, data: 5, min: 
 const IA = { dim: 0, type: 1, pred: 2, sectionBytes: 3, data: 4, words: 5 };
 const A = { boneCount: 0, skeletonCount: 1, localCoordinates: 2, tolerated: 3, bones: 4 };
 const B = { id: 0, parent: 1, skeleton: 2, xform: 3, words: 20 };
-const ERR = { code: 0, offset: 1, item: 2, name: 12, message: 44 };
+// The error record: words, then its two strings at byte offsets.
+const ERR = { code: 0, offset: 1, item: 2, nameAt: 12, messageAt: 44 };
 const U32_MAX = 0xffffffff;
 
 // wasi_snapshot_preview1: the reactor imports stdio's calls, never made
@@ -91,7 +91,7 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
   // The error record as the JS module's error: C message and result name.
   function failure(ErrorClass, strerror) {
     const { u8, i32 } = views(), at = x.w3dc_wasm_error();
-    const code = cString(u8, at + ERR.name, 32), message = cString(u8, at + ERR.message, 160);
+    const code = cString(u8, at + ERR.nameAt, 32), message = cString(u8, at + ERR.messageAt, 160);
     // SC3DMC's C messages start with the code's message, ANM's do not.
     const prefix = `${strerror(code)}: `;
     return new ErrorClass(code, message.startsWith(prefix) ? message.slice(prefix.length) : message,
@@ -122,10 +122,16 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
   return { sc3dmc: { ...sc3dmcJs, decode }, anm: { ...anmJs, parse }, bba: { ...bbaJs } };
 }
 
+// count elements of type T at byte at of the module's memory, in an
+// ArrayBuffer of their own (transferable).  ArrayBuffer slice is the fastest
+// copy measured: 2.2x TypedArray slice in Chromium, 2.3x in node, for the
+// dragon's 10 MB of indices.
+const copyOut = (T, buffer, at, count) => new T(buffer.slice(at, at + count * T.BYTES_PER_ELEMENT));
+
 // The mesh record at word w, copied out of the module's memory.
 function meshOf({ buffer, u32, f32 }, w) {
   const n = u32[w + M.ncoord], nnormal = u32[w + M.nnormal], ntri = u32[w + M.ntriangles];
-  const floats32 = (at, count) => new Float32Array(buffer, at, count).slice();
+  const floats32 = (at, count) => copyOut(Float32Array, buffer, at, count);
   const minMax = (at, count) => f32.slice(at, at + count);
   const floats = [], ints = [];
   for (let a = 0, r = u32[w + M.floats] >> 2; a < u32[w + M.nfloat]; a++, r += FA.words) {
@@ -140,14 +146,14 @@ function meshOf({ buffer, u32, f32 }, w) {
     const dim = u32[r + IA.dim];
     ints.push({
       dim, type: u32[r + IA.type], pred: u32[r + IA.pred], sectionBytes: u32[r + IA.sectionBytes],
-      data: new Int32Array(buffer, u32[r + IA.data], n * dim).slice(),
+      data: copyOut(Int32Array, buffer, u32[r + IA.data], n * dim),
     });
   }
   return {
     ncoord: n, nnormal, ntriangles: ntri, nfloat: u32[w + M.nfloat], nint: u32[w + M.nint],
     coords: floats32(u32[w + M.coords], 3 * n),
     normals: nnormal ? floats32(u32[w + M.normals], 3 * nnormal) : null,
-    triangles: new Uint32Array(buffer, u32[w + M.triangles], 3 * ntri).slice(),
+    triangles: copyOut(Uint32Array, buffer, u32[w + M.triangles], 3 * ntri),
     floats, ints,
     streamType: u32[w + M.streamType], streamSize: u32[w + M.streamSize], encodeMode: u32[w + M.encodeMode],
     creaseAngle: f32[w + M.creaseAngle], flags: u32[w + M.flags], triangleOrderCoded: u32[w + M.triangleOrderCoded] !== 0,
