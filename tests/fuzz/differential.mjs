@@ -1,18 +1,20 @@
-// C/JS differential over SC3DMC streams: every file is decoded by
-// `w3dc decode` ($W3DC_BIN) and by www/js/decoders/sc3dmc.js; both must
-// refuse it, or both must decode it to the same dump (docs/DUMPS.md).
-// Meant for the corpora that fuzzing grows (the committed corpus is small):
+// C/JS differential over SC3DMC, ANM and BBA streams: every file is decoded
+// by `w3dc decode` ($W3DC_BIN) and by the JS decoder of www/js/decoders/;
+// both must decode it to the same dump (docs/DUMPS.md), or both refuse it
+// with the same result code (tests/js/differ.mjs).  Meant for the corpora
+// that fuzzing grows (the committed corpora are small):
 //
 //   node tests/fuzz/differential.mjs [DIR-OR-FILE...]
-//     default: tests/fuzz/corpus/sc3dmc and $W3DC_SHARED/vectors/sc3dmc*/*/*.s3d
+//     default: tests/fuzz/corpus/{sc3dmc,anm,bba} and
+//              $W3DC_SHARED/vectors/sc3dmc*/*/*.s3d
 //
+// A file's kind is its extension (.s3d, .anm, .bba), else its directory's
+// name (sc3dmc, anm, bba: fuzzer corpora have no extensions), else .s3d.
 // Prints one line per disagreement and a summary; exits 1 on any.
-import { existsSync, mkdtempSync, readdirSync, rmSync, statSync, writeFileSync } from 'node:fs';
-import { tmpdir } from 'node:os';
-import { join } from 'node:path';
-import { decode } from '../../www/js/decoders/sc3dmc.js';
-import { readBytes, root, runW3dc, shared, w3dc } from '../js/common.mjs';
-import { sc3dmcDump, stripComments } from '../js/dump.mjs';
+import { existsSync, readdirSync, statSync } from 'node:fs';
+import { basename, dirname, extname, join } from 'node:path';
+import { readBytes, root, shared, w3dc } from '../js/common.mjs';
+import { Differ, KINDS } from '../js/differ.mjs';
 
 function files(paths) {
   const out = [];
@@ -39,34 +41,29 @@ function vectors() {
   return out;
 }
 
+const DIR_KINDS = { sc3dmc: '.s3d', anm: '.anm', bba: '.bba' };
+const kindOf = (path) => (KINDS[extname(path)] ? extname(path) : DIR_KINDS[basename(dirname(path))] ?? '.s3d');
+
 if (!w3dc) {
   console.log('differential: w3dc not in $W3DC_BIN: 0 passed, 0 failed, 1 skipped');
   process.exit(0);
 }
 const args = process.argv.slice(2);
-const list = args.length ? files(args) : [...files([join(root, 'tests', 'fuzz', 'corpus', 'sc3dmc')]), ...vectors()];
-// `w3dc decode` picks its decoder by extension; fuzzer corpus files have none.
-const scratch = mkdtempSync(join(tmpdir(), 'w3dc-diff-'));
-const named = join(scratch, 'stream.s3d');
-let decoded = 0, refused = 0, differ = 0;
+const corpus = join(root, 'tests', 'fuzz', 'corpus');
+const list = args.length ? files(args) : [...files(Object.keys(DIR_KINDS).map((d) => join(corpus, d))), ...vectors()];
+const differ = new Differ();
+let decoded = 0, refused = 0, differing = 0;
 for (const path of list) {
-  const bytes = readBytes(path);
-  writeFileSync(named, bytes);
-  const c = runW3dc(['decode', named]);
-  let js = null, jsError = null;
-  try {
-    js = stripComments(sc3dmcDump(decode(bytes), bytes.length));
-  } catch (e) {
-    jsError = e.code ?? e.message;
+  const r = differ.compare(kindOf(path), readBytes(path));
+  if (r.agree) {
+    if (r.c === 'OK') decoded++;
+    else refused++;
+    continue;
   }
-  if (js === null && c.status !== 0) { refused++; continue; }
-  if (js !== null && c.status === 0 && js === stripComments(c.stdout)) { decoded++; continue; }
-  differ++;
-  const why = js === null ? `JS refuses (${jsError}), C decodes`
-    : c.status !== 0 ? `C refuses (${c.stderr.trim()}), JS decodes` : 'dumps differ';
-  console.log(`DIFFER ${path}: ${why}`);
+  differing++;
+  console.log(`DIFFER ${path}: ${r.why}`);
 }
-rmSync(scratch, { recursive: true });
-console.log(`differential: ${list.length} streams, ${decoded} decoded alike, ${refused} refused by both, ${differ} differ`);
-console.log(`differential: ${decoded + refused} passed, ${differ} failed, 0 skipped`);
-process.exit(differ ? 1 : 0);
+differ.close();
+console.log(`differential: ${list.length} streams, ${decoded} decoded alike, ${refused} refused alike (same code), ${differing} differ`);
+console.log(`differential: ${decoded + refused} passed, ${differing} failed, 0 skipped`);
+process.exit(differing ? 1 : 0);

@@ -91,7 +91,7 @@ test('bba: every prefix is "need more" or complete, never corrupt', { skip: NO_R
       const dec = new Decoder();
       dec.push(s.bytes.subarray(0, n));
       while (dec.next());
-      if (n === 0 || n === header.size) {
+      if (n === header.size) {
         assert.equal(throwsCode(assert, () => dec.finish(), `prefix ${n}`).code, 'NO_FRAMES');
       } else if (ends.has(n) && n > header.size) {
         dec.finish();  // a whole number of frames (numOutputFrames is 0 here)

@@ -102,11 +102,15 @@ test('sc3dmc: every prefix of a stream fails cleanly', { skip: shared ? false : 
   }
 });
 
+// The codes of the C decoder: a byte the header's size does not count is
+// BAD_STREAM_SIZE; counted, it is after the last array.
 test('sc3dmc: a trailing byte is refused', { skip: shared ? false : NO_SHARED }, () => {
   const bytes = readBytes(sharedPath('vectors', 'sc3dmc', 'a1_tetra', 'a1_tetra.s3d'));
   const longer = new Uint8Array(bytes.length + 1);
   longer.set(bytes);
-  assert.equal(throwsCode(assert, () => decode(longer), 'one more byte').code, 'TRAILING_BYTES');
+  assert.equal(throwsCode(assert, () => decode(longer), 'one more byte').code, 'BAD_STREAM_SIZE');
+  new DataView(longer.buffer).setUint32(4, longer.length, true);
+  assert.equal(throwsCode(assert, () => decode(longer), 'one more byte, counted').code, 'TRAILING_BYTES');
 });
 
 // Single-bit flips: each must either throw an Sc3dmcError or decode to a
@@ -143,7 +147,9 @@ test('sc3dmc: single-bit flips never crash or return a broken mesh', { skip: sha
 
 test('sc3dmc: hostile headers', () => {
   const bad = (bytes, code, what) => assert.equal(throwsCode(assert, () => decode(bytes), what).code, code, what);
-  bad(new Uint8Array(0), 'TRUNCATED', 'empty');
+  // Under 4 bytes (or 5 of ASCII) nothing tells an SC3DMC stream.
+  bad(new Uint8Array(0), 'BAD_START_CODE', 'empty');
+  bad(new Uint8Array([0xf1, 0x01, 0x00]), 'BAD_START_CODE', 'cut inside the start code');
   bad(new Uint8Array([1, 2, 3, 4, 5, 6, 7, 8]), 'BAD_START_CODE', 'garbage');
   // A header declaring 2^32-1 vertices in 64 bytes stops before allocating.
   const h = new Uint8Array(64);
@@ -160,6 +166,25 @@ test('sc3dmc: hostile headers', () => {
   dv.setUint32(18, 7, true);
   bad(h, 'BAD_HEADER', 'nnormal != ncoord');
   assert.throws(() => decode([1, 2, 3]), TypeError);
+});
+
+// The C decoder counts a vertex's triangles in 24 bits: a maxV2T of 2^24 - 1
+// or more is over its limit whatever the caller's maxValence.
+test('sc3dmc: maxV2T stays below 2^24 - 1', () => {
+  const h = new Uint8Array(64), dv = new DataView(h.buffer);
+  dv.setUint32(0, 0x1f1, true);
+  dv.setUint32(4, 64, true);
+  h[8] = 2;
+  dv.setUint32(14, 16384, true);     // ncoord
+  dv.setUint32(30, 1 << 24, true);   // ntriangles
+  h[58] = 12;                        // coord qbits; then mask 0 and maxV2T
+  const limits = { maxValence: 2 ** 32 - 1 };
+  dv.setUint32(60, 2 ** 24 - 2, true);
+  assert.equal(probe(h, limits).ntriangles, 1 << 24);
+  for (const v2t of [2 ** 24 - 1, 2 ** 24]) {
+    dv.setUint32(60, v2t, true);
+    assert.equal(throwsCode(assert, () => probe(h, limits), `maxV2T ${v2t}`).code, 'OVER_LIMIT');
+  }
 });
 
 // The header's min/max floats are the stream's bits, NaNs included (the C

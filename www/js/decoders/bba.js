@@ -10,7 +10,7 @@
 //                                 bytes are needed; throws BbaError when the
 //                                 stream is corrupt (later calls throw too)
 //       dec.finish()              end-of-stream checks (TRUNCATED for a cut
-//                                 frame, NO_FRAMES, OUTPUT_FRAMES)
+//                                 header or frame, NO_FRAMES, OUTPUT_FRAMES)
 //       dec.header                null until the header is complete
 //   decodeAll(bytes, limits)  -> { header, frames } for a whole stream
 //   validate(bytes, limits)   -> number of frames (every check)
@@ -365,7 +365,8 @@ export class Decoder {
   /** End-of-stream checks; throws BbaError. */
   finish() {
     if (this.failed) throw this.failed;
-    if (!this.header) fail(this.pending ? 'TRUNCATED' : 'NO_FRAMES', 'the header is incomplete');
+    // No byte at all is a cut header too (w3dc_bba_validate).
+    if (!this.header) fail('TRUNCATED', 'the header is incomplete');
     if (this.pending) fail('TRUNCATED', `${this.pending} bytes of an incomplete frame`);
     if (this.frames === 0) fail('NO_FRAMES');
     const n = this.header.numOutputFrames;

@@ -94,10 +94,11 @@ const MINV_BIAS = 2147483647;      // connectivity minv bias, §6.1
 const BIN_AC_EGC = 4, BIN_ASCII = 5;  // array binarization field, §8.1
 const NEIGH = 2;                   // prediction candidates kept, §8.3
 const Q_LIMIT = 2147483647;        // decoded quantised values fit int32
+const MAX_V2T = 0xffffff;          // maxV2T must be below (W3DC__REC_TOP_MAX)
 
 // ---------------------------------------------------------------------------
 // Primitive reader (§2).  One class for both stream types; `ascii` picks the
-// 5-byte 7-bit U32 and allows the var-ints.
+// 5-byte 7-bit U32 (the var-ints are readUv's, below).
 
 const f32scratch = new Float32Array(1);
 const u32scratch = new Uint32Array(f32scratch.buffer);
@@ -138,25 +139,6 @@ class Reader {
   f32(what) {
     u32scratch[0] = this.u32(what);
     return f32scratch[0];
-  }
-
-  // ASCII var-uint (§2): 127 then 6-bit groups with a continuation bit.
-  uv(what) {
-    let v = this.u8(what);
-    if (v === 127) {
-      let scale = 1, x;
-      do {
-        x = this.u8(what);
-        v += (x >> 1) * scale;
-        scale *= 64;
-        if (scale > 2 ** 36) fail('BAD_VALUE', `${what}: var-int too long`, this.pos);
-      } while (x & 1);
-    }
-    return v;
-  }
-
-  sv(what) {
-    return unzz(this.uv(what));
   }
 }
 
@@ -322,15 +304,8 @@ function streamReader(bytes) {
   if (bytes.length >= 4 && bin.u32('start code') === START_CODE) return bin;
   const asc = new Reader(bytes, 0, bytes.length, true);
   if (bytes.length >= 5 && asc.u32('start code') === START_CODE) return asc;
-  if (bytes.length < 5 && isStartPrefix(bytes)) fail('TRUNCATED', 'start code', 0);
-  fail('BAD_START_CODE', '', 0);
-}
-
-// A stream cut inside its start code is truncated, not foreign.
-function isStartPrefix(bytes) {
-  const b = [0xf1, 0x01, 0x00, 0x00], a = [0x71, 0x03, 0x00, 0x00, 0x00];
-  const pre = (ref) => bytes.every((x, i) => x === ref[i]);
-  return pre(b) || pre(a);
+  // Also a stream cut inside its start code: it cannot be told from others.
+  fail('BAD_START_CODE', 'expected 0x1F1', 0);
 }
 
 function readMinMax(r, dim, what) {
@@ -357,7 +332,7 @@ function readHeader(bytes, limits) {
   const check = (ok, code, what) => { if (!ok) fail(code, what, r.pos); };
   h.streamSize = r.u32('stream size');
   if (h.streamSize > bytes.length) fail('TRUNCATED', `header says ${h.streamSize} bytes, ${bytes.length} present`, bytes.length);
-  if (h.streamSize < bytes.length) fail('TRAILING_BYTES', `header says ${h.streamSize} bytes, ${bytes.length} present`, h.streamSize);
+  if (h.streamSize < bytes.length) fail('BAD_STREAM_SIZE', `header says ${h.streamSize} bytes, ${bytes.length} present`, h.streamSize);
   h.encodeMode = r.u8('encode mode');
   check(h.encodeMode === TFAN, 'BAD_ENCODE_MODE', `encode mode ${h.encodeMode}`);
   h.creaseAngle = r.f32('crease angle');
@@ -421,6 +396,8 @@ function readHeader(bytes, limits) {
   const nt = h.ntriangles, v2t = h.maxV2T;
   check(v2t <= nt && (nt === 0 || v2t > 0), 'BAD_HEADER', `maxV2T ${v2t}`);
   check(v2t <= limits.maxValence, 'OVER_LIMIT', `maxV2T (triangles around a vertex) ${v2t}`);
+  // Whatever the limit: the C decoder counts a vertex's triangles in 24 bits.
+  check(v2t < MAX_V2T, 'OVER_LIMIT', `maxV2T ${v2t} (the decoder counts up to 2^24 - 2)`);
   check(3 * nt <= h.ncoord * v2t, 'BAD_HEADER', `more triangles than ncoord x maxV2T allows (${nt})`);
   return { h, r };
 }
@@ -722,8 +699,10 @@ function reorderTriangles(tris, order) {
   const nt = tris.length / 3, out = new Uint32Array(tris.length), filled = new Uint8Array(nt);
   let prev = 0;
   for (let i = 0; i < nt; i++) {
-    const u = order.next(), t = (u < 0 ? NaN : unzz(u)) + prev;
-    if (!(t >= 0 && t < nt) || filled[t]) order.fail('INDEX_OUT_OF_RANGE', `triangle ${i} to position ${t}`);
+    const u = order.next();
+    if (u < 0) order.fail('BAD_VALUE', 'negative entry');
+    const t = unzz(u) + prev;
+    if (t < 0 || t >= nt || filled[t]) order.fail('INDEX_OUT_OF_RANGE', `triangle ${i} to position ${t}`);
     filled[t] = 1;
     out[3 * t] = tris[3 * i]; out[3 * t + 1] = tris[3 * i + 1]; out[3 * t + 2] = tris[3 * i + 2];
     prev = t + 1;

@@ -1,0 +1,122 @@
+// What the C/JS differentials share (tests/js/differential.test.mjs and
+// tests/fuzz/differential.mjs): each stream kind's JS decode to the dump of
+// `w3dc decode` (docs/DUMPS.md), the C result code of a refusal, mutations
+// of a stream, and one comparison.  The decoders agree on a stream when
+// both decode it to the same dump, or both refuse it with the same result
+// code (the JS decoders make the C checks in the C order).
+import { mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import * as sc3dmc from '../../www/js/decoders/sc3dmc.js';
+import * as anm from '../../www/js/decoders/anm.js';
+import * as bba from '../../www/js/decoders/bba.js';
+import * as pose from '../../www/js/decoders/pose.js';
+import { xformIdentity } from '../../www/js/decoders/xform.js';
+import { anmDump, bbaDump, sc3dmcDump, stripComments } from './dump.mjs';
+import { root, runW3dc } from './common.mjs';
+
+// The result codes of a C module and their messages, from its header's
+// X(NAME, "message") table: the one list both sides name codes from.
+function results(header) {
+  const text = readFileSync(join(root, 'decoders', header), 'utf8');
+  return [...text.matchAll(/X\((\w+), "([^"]*)"\)/g)].map((m) => ({ code: m[1], message: m[2] }));
+}
+
+// The BBA dump also builds the pose clip (decoders/pose.h), whose own
+// codes are told apart by a prefix.
+const poseResults = () => results('pose.h').map(({ code, message }) => ({ code: `POSE_${code}`, message }));
+
+// Without --anm the C dump poses the stream's own bones, roots at identity.
+function bbaJs(bytes) {
+  const decoded = bba.decodeAll(bytes);
+  const flat = {
+    bones: decoded.header.bones.map((x) => ({ id: x.id, parent: -1, skeleton: 0, xform: xformIdentity() })),
+    skeletonCount: 1, localCoordinates: 1, tolerated: 0,
+  };
+  return bbaDump(decoded, bytes.length, pose, pose.skeleton(flat), false);
+}
+
+/** The stream kinds by extension: js(bytes, lenient) gives the dump or
+ * throws an Error with the C result name in `code`; results are the C
+ * codes its refusals may name. */
+export const KINDS = {
+  '.s3d': { results: results('sc3dmc.h'), js: (b) => sc3dmcDump(sc3dmc.decode(b), b.length) },
+  '.anm': {
+    results: results('anm.h'),
+    js: (b, lenient) => {
+      const a = anm.parse(b, { lenient });
+      return anmDump(a, anm.bind(a).global, b.length);
+    },
+  },
+  '.bba': { results: [...results('bba.h'), ...poseResults()], js: bbaJs },
+};
+
+/** The code of the message in a `w3dc decode` error line (the longest
+ * that it holds, as messages may contain each other), or '?'. */
+export function cCode(kind, stderr) {
+  let best = null;
+  for (const r of KINDS[kind].results)
+    if (stderr.includes(r.message) && (!best || r.message.length > best.message.length)) best = r;
+  return best ? best.code : '?';
+}
+
+/** A C/JS comparer writing its inputs to a scratch directory; close()
+ * removes it. */
+export class Differ {
+  constructor() {
+    this.dir = mkdtempSync(join(tmpdir(), 'w3dc-differ-'));
+  }
+
+  /** Decodes bytes as kind ('.s3d', '.anm', '.bba') both ways: { agree,
+   * c, js (the result codes, 'OK' for a dump), why (when they disagree) }. */
+  compare(kind, bytes, lenient = false) {
+    const path = join(this.dir, `in${kind}`);
+    writeFileSync(path, bytes);
+    const out = runW3dc(['decode', path, ...(lenient ? ['--lenient'] : [])]);
+    let dump = null, js = 'OK', detail = '';
+    try {
+      dump = KINDS[kind].js(bytes, lenient);
+    } catch (e) {
+      if (typeof e.code !== 'string') throw e;
+      js = e.code;
+      detail = e.message;
+    }
+    const c = out.status === 0 ? 'OK' : cCode(kind, out.stderr);
+    if (c !== js) return { agree: false, c, js, why: `C ${c} (${out.stderr.trim()}), JS ${js} (${detail})` };
+    if (c === 'OK' && stripComments(dump) !== stripComments(out.stdout)) return { agree: false, c, js, why: 'dumps differ' };
+    return { agree: true, c, js };
+  }
+
+  close() {
+    rmSync(this.dir, { recursive: true, force: true });
+  }
+}
+
+/** Deterministic mutations of a stream, [name, bytes] (xorshift32 from
+ * seed, so runs are reproducible): n single-bit flips, n / 8 cuts and
+ * overwritten bytes, and 1 to 3 bytes appended. */
+export function mutations(bytes, n, seed) {
+  let s = seed >>> 0 || 1;
+  const rnd = (k) => { s ^= s << 13; s >>>= 0; s ^= s >>> 17; s ^= s << 5; s >>>= 0; return s % k; };
+  const out = [];
+  for (let i = 0; i < n; i++) {
+    const b = bytes.slice();
+    const bit = rnd(b.length * 8);
+    b[bit >> 3] ^= 1 << (bit & 7);
+    out.push([`flip bit ${bit}`, b]);
+  }
+  for (let i = 0; i < n / 8; i++) {
+    const at = rnd(bytes.length);
+    out.push([`cut at ${at}`, bytes.slice(0, at)]);
+    const b = bytes.slice();
+    b[at] = rnd(256);
+    out.push([`byte ${at} = ${b[at]}`, b]);
+  }
+  for (let k = 1; k <= 3; k++) {
+    const b = new Uint8Array(bytes.length + k);
+    b.set(bytes);
+    b.fill(rnd(256), bytes.length);
+    out.push([`${k} bytes appended`, b]);
+  }
+  return out;
+}
