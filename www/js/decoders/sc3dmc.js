@@ -154,6 +154,12 @@ const MIN_LEN = 2 ** 24;
 const BM_SHIFT = 13, BM_MAX = 1 << BM_SHIFT;
 const DM_SHIFT = 15, DM_MAX = 1 << DM_SHIFT;
 const EG_MAX_BITS = 32;            // longer Exp-Golomb prefixes only come from corrupt data
+// Data models of more than DM_SMALL symbols decode through a lookup table
+// of 2^bits slots, bits the least from 3 giving TABLE_PER_SYMBOL slots a
+// symbol, at most 2^DM_TABLE_BITS (as decoders/sc3dmc_ac.c): a slot then
+// rarely holds a symbol boundary, so the search after the lookup rarely
+// runs.  It speeds decoding only: any exact search finds the same symbol.
+const DM_SMALL = 4, DM_TABLE_BITS = 10, TABLE_PER_SYMBOL = 4;
 
 class BitModel {
   constructor() {
@@ -181,7 +187,15 @@ class DataModel {
   constructor(n) {
     this.n = n;
     this.count = new Uint32Array(n).fill(1);
-    this.dist = new Uint32Array(n);
+    // dist[n] is above any value: the search needs no bound check.
+    this.dist = new Uint32Array(n + 1);
+    this.dist[n] = 0xffffffff;
+    let bits = 0;
+    if (n > DM_SMALL) for (bits = 3; bits < DM_TABLE_BITS && 1 << bits < TABLE_PER_SYMBOL * n; bits++);
+    this.tableSize = n > DM_SMALL ? 1 << bits : 0;
+    this.tableShift = DM_SHIFT - bits;
+    // table[t]: the largest symbol s with dist[s] <= t << tableShift.
+    this.table = new Uint16Array(this.tableSize + 2);
     this.total = 0;
     this.cycle = n;
     this.update();
@@ -201,6 +215,16 @@ class DataModel {
     for (let k = 0; k < n; k++) {
       dist[k] = (scale * sum) >>> (31 - DM_SHIFT);
       sum += count[k];
+    }
+    if (this.tableSize) {
+      // Symbol k owns the slots from the first at or above dist[k] to
+      // the next symbol's first.
+      const table = this.table, shift = this.tableShift, round = (1 << shift) - 1, end = this.tableSize + 2;
+      for (let k = 0, first = 0; k < n; k++) {
+        const next = k + 1 < n ? (dist[k + 1] + round) >>> shift : end;
+        for (let t = first; t < next; t++) table[t] = k;
+        first = next;
+      }
     }
     this.cycle = Math.min((5 * this.cycle) >>> 2, (n + 6) << 3);
     this.left = this.cycle;
@@ -222,11 +246,22 @@ class ArithDecoder {
     return this.pos < this.end ? this.b[this.pos++] : 0;
   }
 
+  // Shifts in the bytes that bring length back to 2^24 or more: as many
+  // as its leading zero bytes (FastAC's loop, §5.1, in one step).
   renorm() {
-    do {
-      this.value = ((this.value << 8) | this.byte()) >>> 0;
-      this.length = (this.length << 8) >>> 0;
-    } while (this.length < MIN_LEN);
+    const p = this.pos, bits = Math.clz32(this.length) & 24;
+    if (p + 4 > this.end) {
+      do {
+        this.value = ((this.value << 8) | this.byte()) >>> 0;
+        this.length = (this.length << 8) >>> 0;
+      } while (this.length < MIN_LEN);
+      return;
+    }
+    const b = this.b;
+    const word = (b[p] << 24) | (b[p + 1] << 16) | (b[p + 2] << 8) | b[p + 3];
+    this.value = ((this.value << bits) | (word >>> (32 - bits))) >>> 0;
+    this.length = (this.length << bits) >>> 0;
+    this.pos = p + (bits >>> 3);
   }
 
   bitStatic() {
@@ -260,22 +295,34 @@ class ArithDecoder {
   }
 
   symbol(m) {
-    const dist = m.dist, L = this.length >>> DM_SHIFT, value = this.value;
-    // Largest s with dist[s]·L <= value (dist[0] = 0).
-    let lo = 0, hi = m.n;
-    while (hi - lo > 1) {
-      const mid = (lo + hi) >>> 1;
-      if (dist[mid] * L > value) hi = mid;
-      else lo = mid;
+    const dist = m.dist, n = m.n, L = this.length >>> DM_SHIFT, value = this.value;
+    // The largest s with dist[s]·L <= value (dist[0] = 0).
+    let s = 0;
+    if (n <= DM_SMALL) {
+      for (let k = 1; k < n; k++) if (dist[k] * L <= value) s++;
+    } else {
+      // dist[s]·L <= value exactly when dist[s] <= dv.
+      const dv = Math.floor(value / L), t = dv >>> m.tableShift;
+      if (t >= m.tableSize) {
+        s = n - 1;   // only in a corrupt stream (value >= length)
+      } else {
+        s = m.table[t];
+        let hi = m.table[t + 1] + 1;
+        while (hi - s > 1) {
+          const mid = (s + hi) >>> 1;
+          if (dist[mid] > dv) hi = mid;
+          else s = mid;
+        }
+      }
     }
-    const x = dist[lo] * L;
-    const y = lo === m.n - 1 ? this.length : dist[lo + 1] * L;
+    const x = dist[s] * L;
+    const y = s === n - 1 ? this.length : dist[s + 1] * L;
     this.value = value - x;
     this.length = y - x;
     if (this.length < MIN_LEN) this.renorm();
-    m.count[lo]++;
+    m.count[s]++;
     if (--m.left === 0) m.update();
-    return lo;
+    return s;
   }
 
   // Exp-Golomb of order k (§5.2): unary prefix with the adaptive model,
@@ -411,7 +458,7 @@ function outputBytes(h) {
 
 function checkBytes(h, limits) {
   const bytes = outputBytes(h);
-  // Scratch: fan-order triangles, adjacency (3 per triangle, 2 per vertex),
+  // Scratch (a bound): fan-order triangles and their vertex lists,
   // the quantised values of the widest array and the two candidate tables
   // (Predictors: CAND ints and a count byte per vertex each).
   let widest = 3;
@@ -460,7 +507,7 @@ class Syms {
     this.used = 0;
     this.ascii = r.ascii;
     // Every field set in one order, whatever the kind: one object shape for
-    // all blocks, so next() stays monomorphic.
+    // all blocks, so the next*() methods stay monomorphic.
     this.in = null;
     this.bits = 0;
     this.nbits = 0;
@@ -494,30 +541,48 @@ class Syms {
     fail(code, `connectivity ${this.name} block: ${what}`, this.offset);
   }
 
-  next() {
-    if (this.used === this.count) this.fail('BAD_CONNECTIVITY', 'more entries used than coded');
-    this.used++;
-    if (this.ascii) {
-      if (this.kind === BITS) {
-        if (this.nbits === 0) {
-          if (this.in.pos === this.in.end) this.fail('TRUNCATED', 'entries');
-          this.bits = this.in.b[this.in.pos++];
-          this.nbits = 7;
-        }
-        const bit = this.bits & 1;
-        this.bits >>= 1;
-        this.nbits--;
-        return bit;
-      }
-      const x = readUv(this.in);
-      if (x < 0) this.fail('TRUNCATED', 'entries');
-      return this.signed ? unzz(x) : x;
-    }
-    if (this.kind === BITS) return this.ac.bit(this.bm);
-    if (this.kind === PLAIN) return this.ac.symbol(this.dm) + this.minv;
+  // The next entry, one method per kind (the caller knows its block's), so
+  // that each stays small enough to be inlined where it is called.
+  nextBit() {
+    this.take();
+    return this.ascii ? this.nextAscii() : this.ac.bit(this.bm);
+  }
+
+  nextPlain() {
+    this.take();
+    return this.ascii ? this.nextAscii() : this.ac.symbol(this.dm) + this.minv;
+  }
+
+  nextEscaped() {
+    this.take();
+    if (this.ascii) return this.nextAscii();
     const u = escaped(this.ac, this.dm, this.M, 0, this.bm);
     if (u < 0) this.fail('BAD_VALUE', 'escape value too large');
     return u + this.minv;
+  }
+
+  take() {
+    if (this.used === this.count) this.fail('BAD_CONNECTIVITY', 'more entries used than coded');
+    this.used++;
+  }
+
+  // Apart, so that the binary paths of the next*() methods stay small enough
+  // to inline.
+  nextAscii() {
+    if (this.kind === BITS) {
+      if (this.nbits === 0) {
+        if (this.in.pos === this.in.end) this.fail('TRUNCATED', 'entries');
+        this.bits = this.in.b[this.in.pos++];
+        this.nbits = 7;
+      }
+      const bit = this.bits & 1;
+      this.bits >>= 1;
+      this.nbits--;
+      return bit;
+    }
+    const x = readUv(this.in);
+    if (x < 0) this.fail('TRUNCATED', 'entries');
+    return this.signed ? unzz(x) : x;
   }
 
   // All entries used, and an ASCII block's bytes exactly.
@@ -572,14 +637,22 @@ function decodeConnectivity(r, h) {
   // Applied after the attribute arrays (§6.2); read here, used at the end.
   const order = h.triangleOrderCoded ? new Syms(r, 'triangle order', ESC, M_ORDER) : null;
   h.connectivityBytes = r.pos - start;
+  // The coordinates' candidates are gathered here, from each focus's
+  // spokes, for the mode of their array (which follows: §3).
+  const mode = coordCandidateMode(r);
+  const para = mode === PRED_PARALLELOGRAM;
+  const cand = mode === PRED_NONE ? null : new Candidates(nv);
 
   const tris = new Uint32Array(3 * nt);
-  // Incident triangles of each vertex so far, as linked corner lists in
-  // creation order (corner c = 3·triangle + k).
-  const head = new Int32Array(nv).fill(-1), tail = new Int32Array(nv), nextCorner = new Int32Array(3 * nt);
-  const mark = new Int32Array(nv);
+  // Vertex -> triangles with it at position 1 or 2 (V2t): at a focus, its
+  // list holds exactly the triangles of earlier foci around it.
+  const v2t = new V2t(tris, nv);
+  const { head, next: nextCorner } = v2t;
   const visitedCap = 2 * maxV2T + 2;
-  const visited = new Int32Array(visitedCap), val = new Int32Array(visitedCap);
+  const visited = new Int32Array(visitedCap), valence = new Int32Array(visitedCap);
+  // Spokes of the focus f: (y, c) for each triangle (f, y, c) around an
+  // edge (f, y), y > f (any order).
+  const spokeY = new Int32Array(visitedCap), spokeC = new Int32Array(visitedCap);
   let next = 0, ntri = 0, nvis = 0, f = 0;
   const bad = (code, what) => fail(code, `connectivity, focus vertex ${f}: ${what}`, start, f);
   const newVertex = () => {
@@ -589,8 +662,8 @@ function decodeConnectivity(r, h) {
     return next++;
   };
   const codedVertex = () => {
-    if (ops.next() === 0) return newVertex();
-    const i = indices.next();
+    if (ops.nextBit() === 0) return newVertex();
+    const i = indices.nextEscaped();
     if (i < 0) {
       if (-i - 1 >= nvis) bad('INDEX_OUT_OF_RANGE', 'visited-list index');
       return visited[-i - 1];
@@ -608,59 +681,34 @@ function decodeConnectivity(r, h) {
     if (k > 0) {
       if (ntri === nt) bad('BAD_CONNECTIVITY', 'more triangles than ntriangles');
       if (w === prev || w === f || prev === f) bad('BAD_CONNECTIVITY', 'triangle repeats a vertex');
-      const t3 = 3 * ntri++;
-      tris[t3] = f; tris[t3 + 1] = prev; tris[t3 + 2] = w;
-      for (let j = 0; j < 3; j++) {
-        const v = tris[t3 + j], c = t3 + j;
-        nextCorner[c] = -1;
-        if (head[v] < 0) head[v] = c;
-        else nextCorner[tail[v]] = c;
-        tail[v] = c;
-      }
+      const t = ntri++;
+      tris[3 * t] = f; tris[3 * t + 1] = prev; tris[3 * t + 2] = w;
+      nextCorner[2 * t] = head[prev]; head[prev] = 2 * t;
+      nextCorner[2 * t + 1] = head[w]; head[w] = 2 * t + 1;
     }
     prev = w;
   };
 
   for (f = 0; f < nv; f++) {
     if (f === next) next++;
-    // Local state: conquered triangles and the visited list.
-    let conquered = 0;
-    nvis = 0;
+    // Conquered triangles (x, f, y) or (x, y, f), x < f: y > f is visited.
+    let conquered = 0, nspokes = 0;
     for (let c = head[f]; c >= 0; c = nextCorner[c]) {
       if (++conquered > maxV2T) bad('BAD_CONNECTIVITY', 'more triangles than maxV2T');
-      const t3 = c - (c % 3);
-      for (let k = 0; k < 3; k++) {
-        const w = tris[t3 + k];
-        if (w > f && mark[w]++ === 0) visited[nvis++] = w;
+      const t3 = 3 * (c >> 1), y = tris[t3 + 2 - (c & 1)];
+      if (y > f) {
+        visited[nspokes] = y;
+        spokeY[nspokes] = y;
+        spokeC[nspokes++] = tris[t3];
       }
     }
-    // Sorted ascending: insertion sort, the lists are a few entries long.
-    for (let i = 1; i < nvis; i++) {
-      const w = visited[i];
-      let j = i;
-      for (; j > 0 && visited[j - 1] > w; j--) visited[j] = visited[j - 1];
-      visited[j] = w;
-    }
-    for (let i = 0; i < nvis; i++) {
-      val[i] = mark[visited[i]];
-      mark[visited[i]] = 0;
-    }
-    if (nvis > 2) {
-      // Valence-1 entries bubble towards the front.
-      for (let x = 1; x < nvis; x++) {
-        if (val[x] !== 1) continue;
-        for (let y = x; y > 0 && val[y] < val[y - 1]; y--) {
-          const tv = val[y]; val[y] = val[y - 1]; val[y - 1] = tv;
-          const tw = visited[y]; visited[y] = visited[y - 1]; visited[y - 1] = tw;
-        }
-      }
-    }
+    nvis = visitedList(visited, valence, nspokes);
     const before = ntri;
-    const nf = numFans.next();
+    const nf = numFans.nextEscaped();
     if (nf < 0 || nf > nt) bad('BAD_CONNECTIVITY', 'fan count');
     for (let fan = 0; fan < nf; fan++) {
-      const degree = degrees.next() + 2 - conquered;
-      const cfg = configs.next();
+      const degree = degrees.nextEscaped() + 2 - conquered;
+      const cfg = configs.nextPlain();
       if (cfg < 0 || cfg > 9) bad('BAD_CONNECTIVITY', 'fan configuration');
       if (degree < 2 || degree > nt + 1) bad('BAD_CONNECTIVITY', 'fan degree');
       const first = FAN_FIRST[cfg], last = FAN_LAST[cfg];
@@ -671,27 +719,84 @@ function decodeConnectivity(r, h) {
       if (last >= 0) fanVertex(k++, visitedVertex(last));
       if (conquered + (ntri - before) > maxV2T) bad('BAD_CONNECTIVITY', 'more triangles than maxV2T');
     }
+    if (cand) {
+      for (let t3 = 3 * before; t3 < 3 * ntri; t3 += 3) {
+        spokeY[nspokes] = tris[t3 + 1]; spokeC[nspokes++] = tris[t3 + 2];
+        spokeY[nspokes] = tris[t3 + 2]; spokeC[nspokes++] = tris[t3 + 1];
+      }
+      cand.addSpokes(f, spokeY, spokeC, nspokes, para);
+    }
   }
   if (ntri !== nt || next !== nv)
     fail('BAD_CONNECTIVITY', `connectivity builds ${next} vertices and ${ntri} triangles, header says ${nv} and ${nt}`, start);
   for (const s of [numFans, degrees, configs, ops, indices]) s.close();
-  return { tris, order };
+  return { tris, order, v2t, cand, para };
 }
 
-// Vertex -> incident triangles (creation order, a triangle listed once per
-// corner) as compressed rows.
-function adjacency(tris, nv) {
-  const start = new Uint32Array(nv + 1);
-  for (let c = 0; c < tris.length; c++) start[tris[c] + 1]++;
-  let maxAdj = 0;
-  for (let v = 0; v < nv; v++) {
-    maxAdj = Math.max(maxAdj, start[v + 1]);
-    start[v + 1] += start[v];
+// The candidate mode of the coordinate array at r.pos (§8.1 mask: mode in
+// bits 0-2), or PRED_NONE when it has no valid one: then its decode fails
+// with the reason, and no candidates are needed.
+function coordCandidateMode(r) {
+  const at = r.pos + (r.ascii ? 5 : 4);
+  if (at >= r.end) return PRED_NONE;
+  const mode = r.b[at] & 7;
+  return mode === PRED_DIFFERENTIAL || mode === PRED_PARALLELOGRAM ? mode : PRED_NONE;
+}
+
+// The visited list (§6.2 step 2) from its n raw entries in vis: ascending,
+// unique, and when more than 2, the entries met once (valence 1) first, in
+// order (the reference bubbles each forward past larger valences).  tmp:
+// n entries of scratch.  Returns the length.
+function visitedList(vis, tmp, n) {
+  if (n === 2) {   // most foci
+    const a = vis[0], b = vis[1];
+    if (a > b) { vis[0] = b; vis[1] = a; }
+    return a === b ? 1 : 2;
   }
-  const fill = start.slice(0, nv);
-  const list = new Uint32Array(tris.length);
-  for (let c = 0; c < tris.length; c++) list[fill[tris[c]]++] = (c / 3) | 0;
-  return { start, list, maxAdj };
+  for (let i = 1; i < n; i++) {   // lists are short: insertion sort
+    const w = vis[i];
+    let j = i;
+    for (; j > 0 && vis[j - 1] > w; j--) vis[j] = vis[j - 1];
+    vis[j] = w;
+  }
+  let m = 0;
+  for (let i = 0; i < n; i++) {   // unique entries, tmp = valence
+    if (m > 0 && vis[m - 1] === vis[i]) tmp[m - 1]++;
+    else { vis[m] = vis[i]; tmp[m++] = 1; }
+  }
+  if (m <= 2) return m;
+  let ones = 0, others = 0;
+  for (let i = 0; i < m; i++) {
+    if (tmp[i] === 1) vis[ones++] = vis[i];
+    else tmp[others++] = vis[i];
+  }
+  for (let i = 0; i < others; i++) vis[ones + i] = tmp[i];
+  return m;
+}
+
+// Vertex -> triangles, for the decoded triangles (t0, t1, t2): every one
+// starts with its smallest vertex and they come sorted by it (fan order),
+// so only positions 1 and 2 are listed: head[v] is a corner 2t + k - 1 of
+// triangle t with v at position k (or -1), next[corner] the following one.
+// The triangles with v at position 0 are the run tris[3i] === v.
+class V2t {
+  constructor(tris, nv) {
+    this.tris = tris;
+    this.head = new Int32Array(nv).fill(-1);
+    this.next = new Int32Array(2 * (tris.length / 3));
+  }
+
+  // The first triangle whose first vertex is v or more (bisection).
+  firstOf(v) {
+    const tris = this.tris;
+    let lo = 0, hi = tris.length / 3;
+    while (lo < hi) {
+      const mid = (lo + hi) >>> 1;
+      if (tris[3 * mid] < v) lo = mid + 1;
+      else hi = mid;
+    }
+    return lo;
+  }
 }
 
 // Triangle order (§6.2, last paragraph): fan order -> output order.
@@ -699,7 +804,7 @@ function reorderTriangles(tris, order) {
   const nt = tris.length / 3, out = new Uint32Array(tris.length), filled = new Uint8Array(nt);
   let prev = 0;
   for (let i = 0; i < nt; i++) {
-    const u = order.next();
+    const u = order.nextEscaped();
     if (u < 0) order.fail('BAD_VALUE', 'negative entry');
     const t = unzz(u) + prev;
     if (t < 0 || t >= nt || filled[t]) order.fail('INDEX_OUT_OF_RANGE', `triangle ${i} to position ${t}`);
@@ -714,78 +819,106 @@ function reorderTriangles(tris, order) {
 // ---------------------------------------------------------------------------
 // Attribute arrays (§8)
 
-// Keeps the NEIGH smallest distinct keys (c, b, a), sorted, in
-// cand[o, o + 3·NEIGH) (3 ints each); returns the new count.
-function insertCandidate(cand, o, n, k0, k1, k2) {
-  for (let j = 0; j < n; j++) {
-    const at = o + 3 * j, c0 = cand[at], c1 = cand[at + 1], c2 = cand[at + 2];
-    if (c0 === k0 && c1 === k1 && c2 === k2) return n;
-    if (k0 < c0 || (k0 === c0 && (k1 < c1 || (k1 === c1 && k2 < c2)))) {
-      if (j === 0) { cand[o + 3] = c0; cand[o + 4] = c1; cand[o + 5] = c2; }   // NEIGH = 2
-      cand[at] = k0; cand[at + 1] = k1; cand[at + 2] = k2;
-      return n < NEIGH ? n + 1 : n;
+// Prediction candidates (§8.3): of each vertex, the NEIGH smallest distinct
+// keys (c, b, a), sorted.  A key with c < 0 is the parallelogram
+// a + b - (-c - 1) (every one ranks before every neighbour), any other the
+// neighbour c.  Because only the smallest keys are kept, the order in which
+// they are found does not matter.  Vertex v's are keys[CAND·v, CAND·v +
+// 3·count[v]).
+const CAND = 3 * NEIGH;
+class Candidates {
+  constructor(nv) {
+    this.keys = new Int32Array(CAND * nv);
+    this.count = new Uint8Array(nv);
+  }
+
+  // Inserts key (k0, k1, k2) into vertex v's.
+  add(v, k0, k1, k2) {
+    const keys = this.keys, o = CAND * v, n = this.count[v];
+    for (let j = 0; j < n; j++) {
+      const at = o + 3 * j, c0 = keys[at], c1 = keys[at + 1], c2 = keys[at + 2];
+      if (c0 === k0 && c1 === k1 && c2 === k2) return;
+      if (k0 < c0 || (k0 === c0 && (k1 < c1 || (k1 === c1 && k2 < c2)))) {
+        if (j === 0) { keys[o + 3] = c0; keys[o + 4] = c1; keys[o + 5] = c2; }   // NEIGH = 2
+        keys[at] = k0; keys[at + 1] = k1; keys[at + 2] = k2;
+        if (n < NEIGH) this.count[v] = n + 1;
+        return;
+      }
+    }
+    if (n === NEIGH) return;
+    const at = o + 3 * n;
+    keys[at] = k0; keys[at + 1] = k1; keys[at + 2] = k2;
+    this.count[v] = n + 1;
+  }
+
+  // Inserts neighbour w into vertex v's, when every neighbour before it
+  // was smaller (as foci come): it then only fills a free entry, and may
+  // repeat only the last.
+  addNeighbour(v, w) {
+    const n = this.count[v], at = CAND * v + 3 * n;
+    if (n === NEIGH || (n > 0 && this.keys[at - 3] === w)) return;
+    this.keys[at] = w; this.keys[at + 1] = -1; this.keys[at + 2] = -1;
+    this.count[v] = n + 1;
+  }
+
+  // What the spokes (y, c) of an ending focus f give (decodeConnectivity):
+  // the candidates of v come from the edges (x, y) with x < y < v, and
+  // every triangle on such an edge exists once focus x ends.  So f is y's
+  // neighbour, and each triangle (f, y, v), v > y, with any other triangle
+  // (f, y, c) on its edge, c < v, gives v the parallelogram f + y - c.
+  addSpokes(f, spokeY, spokeC, n, para) {
+    for (let i = 0; i < n; i++) {
+      const y = spokeY[i], v = spokeC[i];
+      this.addNeighbour(y, f);
+      if (!para || v < y) continue;
+      // -1 - c rather than -c - 1: no -0 on the way (c = 0), which
+      // throws V8's integer-only code away.
+      for (let j = 0; j < n; j++) if (spokeY[j] === y && spokeC[j] < v) this.add(v, -1 - spokeC[j], y, f);
     }
   }
-  if (n === NEIGH) return n;
-  const at = o + 3 * n;
-  cand[at] = k0; cand[at + 1] = k1; cand[at + 2] = k2;
-  return n + 1;
-}
 
-// Prediction candidates of vertex v (§8.3) into cand from offset o; returns
-// their count.  A key with c < 0 is the parallelogram a + b - (-c - 1), any
-// other the neighbour c.  Because only the smallest keys are kept, the
-// visiting order does not matter.
-function candidates(v, parallelogram, tris, adj, cand, o) {
-  let n = 0;
-  const { start, list } = adj;
-  for (let i = start[v], e = start[v + 1]; i < e; i++) {
-    const t3 = 3 * list[i];
-    const t0 = tris[t3], t1 = tris[t3 + 1], t2 = tris[t3 + 2];
-    if (parallelogram) {
-      let a, b;
-      if (t0 === v) { a = t1; b = t2; } else if (t1 === v) { a = t0; b = t2; } else { a = t0; b = t1; }
-      if (a < v && b < v) {
-        for (let j = start[a], je = start[a + 1]; j < je; j++) {
-          const u3 = 3 * list[j];
-          let c = -1, hasB = false;
-          for (let k = 0; k < 3; k++) {
-            const x = tris[u3 + k];
-            if (x === b) hasB = true;
-            if (x < v && x !== a && x !== b) c = x;
-          }
-          // -1 - c rather than -c - 1: no -0 on the way (c = 0), which
-          // throws V8's integer-only code away.
-          if (c !== -1 && hasB) n = insertCandidate(cand, o, n, -1 - c, Math.max(a, b), Math.min(a, b));
+  // Every vertex's, searched in the mesh (the arrays after the
+  // coordinates, when they want the other kind).
+  static search(v2t, nv, para) {
+    const cand = new Candidates(nv), { tris, head, next } = v2t;
+    for (let v = 0; v < nv; v++) {
+      // Triangles with v first have no vertex below v.
+      for (let c = head[v]; c >= 0; c = next[c]) {
+        const t3 = 3 * (c >> 1), a = tris[t3], b = tris[t3 + 2 - (c & 1)];   // a < v
+        cand.add(v, a, -1, -1);
+        if (b > v) continue;
+        cand.add(v, b, -1, -1);
+        if (!para) continue;
+        // Triangles across edge (a, b): a < b, so all are in b's list.
+        for (let c2 = head[b]; c2 >= 0; c2 = next[c2]) {
+          const u3 = 3 * (c2 >> 1);
+          let third;
+          if (tris[u3] === a) third = tris[u3 + 2 - (c2 & 1)];
+          else if (tris[u3 + 1] === a || tris[u3 + 2] === a) third = tris[u3];
+          else continue;
+          if (third < v) cand.add(v, -1 - third, b, a);
         }
       }
     }
-    if (t0 < v) n = insertCandidate(cand, o, n, t0, -1, -1);
-    if (t1 < v) n = insertCandidate(cand, o, n, t1, -1, -1);
-    if (t2 < v) n = insertCandidate(cand, o, n, t2, -1, -1);
+    return cand;
   }
-  return n;
 }
 
 // The candidates of every vertex, made once per kind (neighbours only, or
 // with parallelograms) and shared by the arrays of that kind: they depend
 // on the connectivity only, and a mesh has up to 2 + nFloatAttr + nIntAttr
-// arrays.  Vertex v's are keys[CAND·v, CAND·v + 3·count[v]).
-const CAND = 3 * NEIGH;
+// arrays.  The coordinates' kind comes from the connectivity decoder.
 class Predictors {
-  constructor(tris, adj, nv) {
-    this.tris = tris;
-    this.adj = adj;
+  constructor(v2t, nv, cand, para) {
+    this.v2t = v2t;
     this.nv = nv;
     this.kinds = [null, null];
+    if (cand) this.kinds[para ? 1 : 0] = cand;
   }
 
   get(parallelogram) {
     const kind = parallelogram ? 1 : 0;
-    if (this.kinds[kind]) return this.kinds[kind];
-    const nv = this.nv, keys = new Int32Array(CAND * nv), count = new Uint8Array(nv);
-    for (let v = 0; v < nv; v++) count[v] = candidates(v, parallelogram, this.tris, this.adj, keys, CAND * v);
-    return (this.kinds[kind] = { keys, count });
+    return (this.kinds[kind] ??= Candidates.search(this.v2t, this.nv, parallelogram));
   }
 }
 
@@ -885,7 +1018,8 @@ function checkQ(x, what, offset, v) {
   return x;
 }
 
-// Dequantisation in float (§8.2): x = float(Q)·idelta + min.
+// Dequantisation in float (§8.2): x = float(Q)·idelta + min; out may be q's
+// own buffer (each value is read before its slot is written).
 function dequantize(q, n, D, min, max, qbits, out) {
   const fr = Math.fround;
   const scale = new Float32Array(D);
@@ -899,9 +1033,9 @@ function dequantize(q, n, D, min, max, qbits, out) {
 }
 
 // Surface-normal prediction (§9).
-function decodeNormals(q, faces, qbits, coordQ, tris, adj, out) {
+function decodeNormals(q, faces, qbits, coordQ, v2t, maxV2T, out) {
   const fr = Math.fround;
-  const n = faces.length, { start, list } = adj;
+  const n = faces.length;
   const scale = fr(4 / fr(2 ** (qbits + 1) - 1));  // min -2, max 2 on qbits + 1 bits
   // Cross products are exact in Numbers while their sums stay below 2^53.
   let qmin = 0, qmax = 0;
@@ -910,11 +1044,12 @@ function decodeNormals(q, faces, qbits, coordQ, tris, adj, out) {
     if (coordQ[i] > qmax) qmax = coordQ[i];
   }
   const span = qmax - qmin;
-  const exact = 2 * span * span * adj.maxAdj <= Number.MAX_SAFE_INTEGER;
+  // (maxV2T bounds the triangles around a vertex: the decoder checked.)
+  const exact = 2 * span * span * maxV2T <= Number.MAX_SAFE_INTEGER;
   const n0 = [0, 0, 0];
   for (let v = 0; v < n; v++) {
-    if (exact) crossSum(v, coordQ, tris, start, list, n0);
-    else crossSumBig(v, coordQ, tris, start, list, n0);
+    if (exact) crossSum(v, coordQ, v2t, n0);
+    else crossSumBig(v, coordQ, v2t, n0);
     const [nx, ny, nz] = n0;
     let norm0 = fr(Math.sqrt(toDouble(nx) * toDouble(nx) + toDouble(ny) * toDouble(ny) + toDouble(nz) * toDouble(nz)));
     if (norm0 === 0) norm0 = 1;
@@ -952,10 +1087,13 @@ function toFloat(x) {
   return neg ? -r : r;
 }
 
-function crossSum(v, Q, tris, start, list, n0) {
+// The triangles around v: its list, then the run of those it starts.
+function crossSum(v, Q, v2t, n0) {
+  const { tris, head, next } = v2t, nt = tris.length / 3;
   let nx = 0, ny = 0, nz = 0;
-  for (let i = start[v], e = start[v + 1]; i < e; i++) {
-    const t3 = 3 * list[i];
+  for (let k = head[v], t = v2t.firstOf(v); k >= 0 || (t < nt && tris[3 * t] === v);) {
+    let t3;
+    if (k >= 0) { t3 = 3 * (k >> 1); k = next[k]; } else t3 = 3 * t++;
     const a = 3 * tris[t3], b = 3 * tris[t3 + 1], c = 3 * tris[t3 + 2];
     const e1x = Q[b] - Q[a], e1y = Q[b + 1] - Q[a + 1], e1z = Q[b + 2] - Q[a + 2];
     const e2x = Q[c] - Q[a], e2y = Q[c + 1] - Q[a + 1], e2z = Q[c + 2] - Q[a + 2];
@@ -966,10 +1104,12 @@ function crossSum(v, Q, tris, start, list, n0) {
   n0[0] = nx; n0[1] = ny; n0[2] = nz;
 }
 
-function crossSumBig(v, Q, tris, start, list, n0) {
+function crossSumBig(v, Q, v2t, n0) {
+  const { tris, head, next } = v2t, nt = tris.length / 3;
   let nx = 0n, ny = 0n, nz = 0n;
-  for (let i = start[v], e = start[v + 1]; i < e; i++) {
-    const t3 = 3 * list[i];
+  for (let k = head[v], t = v2t.firstOf(v); k >= 0 || (t < nt && tris[3 * t] === v);) {
+    let t3;
+    if (k >= 0) { t3 = 3 * (k >> 1); k = next[k]; } else t3 = 3 * t++;
     const a = 3 * tris[t3], b = 3 * tris[t3 + 1], c = 3 * tris[t3 + 2];
     const e1x = BigInt(Q[b] - Q[a]), e1y = BigInt(Q[b + 1] - Q[a + 1]), e1z = BigInt(Q[b + 2] - Q[a + 2]);
     const e2x = BigInt(Q[c] - Q[a]), e2y = BigInt(Q[c + 1] - Q[a + 1]), e2z = BigInt(Q[c + 2] - Q[a + 2]);
@@ -1015,34 +1155,35 @@ export function decode(bytes, limits = LIMITS_DEFAULT) {
   const { h, r } = readHeader(bytes, limits);
   checkBytes(h, limits);
   const nv = h.ncoord;
-  const { tris, order } = decodeConnectivity(r, h);
-  const adj = adjacency(tris, nv);
+  const { tris, order, v2t, cand, para } = decodeConnectivity(r, h);
 
-  const coordQ = new Int32Array(3 * nv);
-  const predictors = new Predictors(tris, adj, nv);
+  // A float array's quantised values are decoded into its own output
+  // (dequantize works in place): the positions last, as the normals'
+  // predictor needs them.
+  const coords = new Float32Array(3 * nv), coordQ = new Int32Array(coords.buffer);
+  const predictors = new Predictors(v2t, nv, cand, para);
   const cr = decodeArray(r, h, 'coordinates', nv, 3, false, false, predictors, coordQ);
-  const coords = new Float32Array(3 * nv);
-  dequantize(coordQ, nv, 3, h.coordMin, h.coordMax, h.coordQbits, coords);
 
   let normals = null, nr = { mode: 0, bytes: 0 };
   if (h.nnormal > 0) {
     normals = new Float32Array(3 * nv);
     const nq = new Int32Array(3 * nv);   // mode 6 uses 2 per vertex
     nr = decodeArray(r, h, 'normals', nv, 3, false, true, predictors, nq);
-    if (nr.faces) decodeNormals(nq, nr.faces, h.normalQbits, coordQ, tris, adj, normals);
+    if (nr.faces) decodeNormals(nq, nr.faces, h.normalQbits, coordQ, v2t, h.maxV2T, normals);
     else dequantize(nq, nv, 3, h.normalMin, h.normalMax, h.normalQbits, normals);
   }
+  dequantize(coordQ, nv, 3, h.coordMin, h.coordMax, h.coordQbits, coords);
 
   const floats = [];
   for (let a = 0; a < h.nfloat; a++) {
     const fa = h.floats[a];
     const out = { dim: fa.dim, type: fa.type, qbits: fa.qbits, pred: 0, min: fa.min, max: fa.max, sectionBytes: 0, data: null };
     if (fa.n > 0) {
-      const q = new Int32Array(nv * fa.dim);
+      out.data = new Float32Array(nv * fa.dim);
+      const q = new Int32Array(out.data.buffer);
       const res = decodeArray(r, h, `float attribute ${a}`, nv, fa.dim, false, false, predictors, q);
       out.pred = res.mode;
       out.sectionBytes = res.bytes;
-      out.data = new Float32Array(nv * fa.dim);
       dequantize(q, nv, fa.dim, fa.min, fa.max, fa.qbits, out.data);
     } else {
       out.data = new Float32Array(0);
