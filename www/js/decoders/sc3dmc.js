@@ -205,11 +205,12 @@ class DataModel {
   update() {
     const n = this.n, count = this.count, dist = this.dist;
     this.total += this.cycle;
-    if (this.total > DM_MAX) {
-      let t = 0;
-      for (let k = 0; k < n; k++) t += (count[k] = (count[k] + 1) >>> 1);
-      this.total = t;
-    }
+    // Past DM_MAX the counts are halved (§5.1); the loop runs every time
+    // (h = 0: unchanged), so that its optimised code is there when needed.
+    const h = this.total > DM_MAX ? 1 : 0;
+    let t = 0;
+    for (let k = 0; k < n; k++) t += (count[k] = (count[k] + h) >>> h);
+    this.total = t;
     const scale = Math.floor(0x80000000 / this.total);
     let sum = 0;
     for (let k = 0; k < n; k++) {
@@ -248,17 +249,12 @@ class ArithDecoder {
 
   // Shifts in the bytes that bring length back to 2^24 or more: as many
   // as its leading zero bytes (FastAC's loop, §5.1, in one step).
+  // One path for the last bytes too (each read checked): a path that runs
+  // rarely would throw V8's optimised code away the first time it does.
   renorm() {
-    const p = this.pos, bits = Math.clz32(this.length) & 24;
-    if (p + 4 > this.end) {
-      do {
-        this.value = ((this.value << 8) | this.byte()) >>> 0;
-        this.length = (this.length << 8) >>> 0;
-      } while (this.length < MIN_LEN);
-      return;
-    }
-    const b = this.b;
-    const word = (b[p] << 24) | (b[p + 1] << 16) | (b[p + 2] << 8) | b[p + 3];
+    const b = this.b, p = this.pos, end = this.end, bits = Math.clz32(this.length) & 24;
+    const word = ((p < end ? b[p] : 0) << 24) | ((p + 1 < end ? b[p + 1] : 0) << 16) |
+      ((p + 2 < end ? b[p + 2] : 0) << 8) | (p + 3 < end ? b[p + 3] : 0);
     this.value = ((this.value << bits) | (word >>> (32 - bits))) >>> 0;
     this.length = (this.length << bits) >>> 0;
     this.pos = p + (bits >>> 3);
@@ -834,21 +830,21 @@ class Candidates {
 
   // Inserts key (k0, k1, k2) into vertex v's.
   add(v, k0, k1, k2) {
-    const keys = this.keys, o = CAND * v, n = this.count[v];
+    const keys = this.keys, count = this.count, o = CAND * v, n = count[v];
     for (let j = 0; j < n; j++) {
       const at = o + 3 * j, c0 = keys[at], c1 = keys[at + 1], c2 = keys[at + 2];
       if (c0 === k0 && c1 === k1 && c2 === k2) return;
       if (k0 < c0 || (k0 === c0 && (k1 < c1 || (k1 === c1 && k2 < c2)))) {
         if (j === 0) { keys[o + 3] = c0; keys[o + 4] = c1; keys[o + 5] = c2; }   // NEIGH = 2
         keys[at] = k0; keys[at + 1] = k1; keys[at + 2] = k2;
-        if (n < NEIGH) this.count[v] = n + 1;
+        if (n < NEIGH) count[v] = n + 1;
         return;
       }
     }
     if (n === NEIGH) return;
     const at = o + 3 * n;
     keys[at] = k0; keys[at + 1] = k1; keys[at + 2] = k2;
-    this.count[v] = n + 1;
+    count[v] = n + 1;
   }
 
   // Inserts neighbour w into vertex v's, when every neighbour before it
