@@ -172,7 +172,10 @@ enum w3dc_decision w3dc_policy_choose(const struct w3dc_config *cfg, const struc
     double mbps = p->downlink_mbps > 0 ? p->downlink_mbps : cfg->policy.downlink_mbps;
     double transfer_ms = extra > 0 ? 1e3 * extra * 8 / (mbps * 1e6) : 0;
     const char *engine = wasm ? "WebAssembly" : "JavaScript";
-    if (decode_ms > transfer_ms) {
+    /* A decode within one frame (60 Hz) never delays the first frame more
+     * than any fetch does: such an object stays on the streams, whatever
+     * the bytes (a tiny mesh's decoded form may even be smaller). */
+    if (decode_ms > transfer_ms && decode_ms > 1000.0 / 60) {
         snprintf(reason, size, "decoding %u triangles in %s%s would take ~%.0f ms, the %s more of "
                  "decoded buffers ~%.0f ms at %g Mbit/s", o->triangles, engine,
                  weak ? " on a weak device" : "", decode_ms, bytes, transfer_ms, mbps);

@@ -42,15 +42,16 @@ function bbaDumpOf(d, bytes) {
  * by decoder set d or throws an Error with the C result name in `code`;
  * results are the C codes its refusals may name. */
 export const KINDS = {
-  '.s3d': { results: results('sc3dmc.h'), dump: (d, b) => sc3dmcDump(d.sc3dmc.decode(b), b.length) },
+  '.s3d': { module: 'sc3dmc', results: results('sc3dmc.h'), dump: (d, b) => sc3dmcDump(d.sc3dmc.decode(b), b.length) },
   '.anm': {
+    module: 'anm',
     results: results('anm.h'),
     dump: (d, b, lenient) => {
       const a = d.anm.parse(b, { lenient });
       return anmDump(a, d.anm.bind(a).global, b.length);
     },
   },
-  '.bba': { results: [...results('bba.h'), ...poseResults()], dump: bbaDumpOf },
+  '.bba': { module: 'bba', results: [...results('bba.h'), ...poseResults()], dump: bbaDumpOf },
 };
 
 /** The JS decoders as a decoder set. */
@@ -92,8 +93,10 @@ export class Differ {
         detail = e.message;
       }
       if (c !== code) return { agree: false, c, why: `C ${c} (${out.stderr.trim()}), ${name} ${code} (${detail})` };
-      // The WebAssembly build is the C: its message too.
-      if (code !== 'OK' && name === 'wasm' && !out.stderr.includes(detail))
+      // The WebAssembly build is the C: its message too (where it decodes
+      // this kind itself, not through the JS module).
+      const own = d[KINDS[kind].module] !== JS_SET.d[KINDS[kind].module];
+      if (code !== 'OK' && name === 'wasm' && own && !out.stderr.includes(detail))
         return { agree: false, c, why: `wasm message "${detail}", C ${out.stderr.trim()}` };
       if (c === 'OK' && stripComments(dump) !== stripComments(out.stdout)) return { agree: false, c, why: `${name}: dumps differ` };
     }

@@ -305,6 +305,8 @@ TEST(server_policy_serves_each_client_best)
                   W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2", 100000, mesh), W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2&downlink=10", 1000, mesh), W3DC_DECIDE_CLIENT);
+    /* Within a frame: 2 ms against 1.4 ms for the extra bytes. */
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2&downlink=100", 1000, mesh), W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=2&downlink=100&save_data=1", 100000, mesh),
                   W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("webgl=3", 100, mesh), -1);

@@ -119,7 +119,7 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
     return anmOf(views(), at >> 2);
   }
 
-  return { sc3dmc: { ...sc3dmcJs, decode }, anm: { ...anmJs, parse }, bba: { ...bbaJs } };
+  return { sc3dmc: { ...sc3dmcJs, decode }, anm: { ...anmJs, parse }, bba: bbaJs };
 }
 
 // count elements of type T at byte at of the module's memory, in an
