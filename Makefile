@@ -36,13 +36,14 @@ ifeq ($(werror),1)
 WARN += -Werror
 endif
 
-CPPFLAGS += -Idecoders -Irender -Iserver -Itools -I/usr/include/stb -D_GNU_SOURCE
+CPPFLAGS += -Idecoders -Irender -Iserver -Itools -Iutil -I/usr/include/stb -D_GNU_SOURCE
 CFLAGS   += -std=c11 $(WARN) $(CFLAGS_$(config)) $(PKG_CFLAGS) -MMD -MP
 LDFLAGS  += $(LDFLAGS_$(config))
 LDLIBS   += $(PKG_LIBS) -lm -lpthread
 
 # Each folder is a static library; main.c files are the thin mains.
 DECODER_SRC := $(wildcard decoders/*.c)
+UTIL_SRC    := $(wildcard util/*.c)
 RENDER_SRC  := $(wildcard render/*.c)
 SERVER_SRC  := $(filter-out server/main.c,$(wildcard server/*.c))
 TOOLS_SRC   := $(filter-out tools/main.c,$(wildcard tools/*.c))
@@ -52,11 +53,12 @@ FUZZ_SRC    := $(wildcard tests/fuzz/fuzz_*.c)
 obj = $(patsubst %.c,$(BUILD)/obj/%.o,$(1))
 
 LIB_DECODERS := $(BUILD)/lib/libw3dc.a
+LIB_UTIL     := $(BUILD)/lib/libw3dc_util.a
 LIB_RENDER   := $(BUILD)/lib/libw3dc_render.a
 LIB_SERVER   := $(BUILD)/lib/libw3dc_server.a
 LIB_TOOLS    := $(BUILD)/lib/libw3dc_tools.a
 # Link order: users before what they use.
-ALL_LIBS := $(LIB_TOOLS) $(LIB_SERVER) $(LIB_RENDER) $(LIB_DECODERS)
+ALL_LIBS := $(LIB_TOOLS) $(LIB_SERVER) $(LIB_RENDER) $(LIB_DECODERS) $(LIB_UTIL)
 
 W3DC        := $(BIN)/w3dc
 W3DC_SERVER := $(BIN)/w3dc-server
@@ -67,7 +69,7 @@ PROGRAMS    := $(W3DC) $(UNIT_TESTS) $(REPLAYS) $(if $(wildcard server/main.c),$
 
 .PHONY: all deps test test-quick run content bench fuzz clean
 all: $(PROGRAMS)
-	@mkdir -p build && ln -sfn $(config)/bin build/bin
+	@mkdir -p build && ln -sfn $(if $(filter build/%,$(BIN)),$(patsubst build/%,%,$(BIN)),$(abspath $(BIN))) build/bin
 
 $(BUILD)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
@@ -79,6 +81,7 @@ $(BUILD)/lib/lib%.a:
 	$(if $^,ar rcs $@ $^,ar rcs $@)
 
 $(LIB_DECODERS): $(call obj,$(DECODER_SRC))
+$(LIB_UTIL):     $(call obj,$(UTIL_SRC))
 $(LIB_RENDER):   $(call obj,$(RENDER_SRC))
 $(LIB_SERVER):   $(call obj,$(SERVER_SRC))
 $(LIB_TOOLS):    $(call obj,$(TOOLS_SRC))

@@ -112,58 +112,63 @@ static void hr_qbits(struct header_reader *h, uint32_t q)
     hr_check(h, q >= 1 && q <= 30, W3DC_SC3DMC_BAD_QBITS, "quantisation bits", q);
 }
 
-/* Parses the header and the connectivity mask and maxV2T; with m, also
- * fills the header fields and attribute descriptions of m. */
-static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3dmc_limits *lim,
-                        struct w3dc_sc3dmc_info *info, struct w3dc_sc3dmc_mesh *m,
-                        uint32_t *maxv2t, size_t *conn_offset, struct w3dc_sc3dmc_error *err)
+/* The start code (which says binary or ASCII) and the stream size, which
+ * must be the size given; returns h->rc. */
+static int parse_start(struct header_reader *h, const uint8_t *data, size_t size,
+                       struct w3dc_sc3dmc_info *info)
 {
-    struct header_reader h = {{data, data + size, 0}, data, err, 0};
-    uint32_t start, flags, mask, v;
-    float crease;
-    memset(info, 0, sizeof *info);
-    if (size >= 4 && w3dc__in_u32(&h.in, &start) == 0 && start == W3DC__START_CODE) {
+    uint32_t start;
+    if (size >= 4 && w3dc__in_u32(&h->in, &start) == 0 && start == W3DC__START_CODE) {
         info->stream_type = W3DC_SC3DMC_BINARY;
     } else {
-        h.in.p = data;
-        h.in.ascii = 1;
-        if (w3dc__in_u32(&h.in, &start) != 0 || start != W3DC__START_CODE)
-            return w3dc__fail(err, W3DC_SC3DMC_BAD_START_CODE, 0, 0, "expected 0x1F1");
+        h->in.p = data;
+        h->in.ascii = 1;
+        if (w3dc__in_u32(&h->in, &start) != 0 || start != W3DC__START_CODE)
+            return h->rc = w3dc__fail(h->err, W3DC_SC3DMC_BAD_START_CODE, 0, 0, "expected 0x1F1");
         info->stream_type = W3DC_SC3DMC_ASCII;
     }
-    info->stream_size = hr_u32(&h, "stream size");
-    if (!h.rc && info->stream_size > size)
-        return w3dc__fail(err, W3DC_SC3DMC_TRUNCATED, size, 0,
-                          "header says %u bytes, %zu present", (unsigned)info->stream_size, size);
-    if (!h.rc && info->stream_size < size)
-        return w3dc__fail(err, W3DC_SC3DMC_BAD_STREAM_SIZE, info->stream_size, 0,
-                          "header says %u bytes, %zu present", (unsigned)info->stream_size, size);
-    v = hr_u8(&h, "encode mode");
-    hr_check(&h, v == W3DC__TFAN, W3DC_SC3DMC_BAD_ENCODE_MODE, "encode mode", v);
-    crease = hr_f32(&h, "crease angle");
-    flags = hr_u8(&h, "flags");
-    hr_check(&h, (flags & 0xF0) == 0, W3DC_SC3DMC_BAD_HEADER, "reserved flag bits", flags);
-    info->ncoord = hr_u32(&h, "ncoord");
-    info->nnormal = hr_u32(&h, "nnormal");
-    info->nfloat = hr_u32(&h, "nfloatattr");
-    info->nint = hr_u32(&h, "nintattr");
-    hr_check(&h, info->ncoord > 0, W3DC_SC3DMC_BAD_HEADER, "no vertices", 0);
-    hr_check(&h, info->ncoord <= lim->max_vertices, W3DC_SC3DMC_OVER_LIMIT, "ncoord",
+    info->stream_size = hr_u32(h, "stream size");
+    if (!h->rc && info->stream_size > size)
+        h->rc = w3dc__fail(h->err, W3DC_SC3DMC_TRUNCATED, size, 0,
+                           "header says %u bytes, %zu present", (unsigned)info->stream_size, size);
+    if (!h->rc && info->stream_size < size)
+        h->rc = w3dc__fail(h->err, W3DC_SC3DMC_BAD_STREAM_SIZE, info->stream_size, 0,
+                           "header says %u bytes, %zu present", (unsigned)info->stream_size, size);
+    return h->rc;
+}
+
+/* Encode mode, crease angle, flags and the element counts, bounded by lim
+ * before anything is allocated; with m, its header fields. */
+static void parse_counts(struct header_reader *h, size_t size,
+                         const struct w3dc_sc3dmc_limits *lim, struct w3dc_sc3dmc_info *info,
+                         struct w3dc_sc3dmc_mesh *m)
+{
+    uint32_t v = hr_u8(h, "encode mode"), flags;
+    hr_check(h, v == W3DC__TFAN, W3DC_SC3DMC_BAD_ENCODE_MODE, "encode mode", v);
+    float crease = hr_f32(h, "crease angle");
+    flags = hr_u8(h, "flags");
+    hr_check(h, (flags & 0xF0) == 0, W3DC_SC3DMC_BAD_HEADER, "reserved flag bits", flags);
+    info->ncoord = hr_u32(h, "ncoord");
+    info->nnormal = hr_u32(h, "nnormal");
+    info->nfloat = hr_u32(h, "nfloatattr");
+    info->nint = hr_u32(h, "nintattr");
+    hr_check(h, info->ncoord > 0, W3DC_SC3DMC_BAD_HEADER, "no vertices", 0);
+    hr_check(h, info->ncoord <= lim->max_vertices, W3DC_SC3DMC_OVER_LIMIT, "ncoord",
              info->ncoord);
     /* Each vertex costs >= 3 symbols of a 258-symbol model, >= 0.0113
      * bits each (binary), or >= 3 bytes (ASCII): a bound before any
      * allocation that real streams are far from. */
-    hr_check(&h, info->ncoord <= (uint64_t)size * (info->stream_type == W3DC_SC3DMC_ASCII ? 1 : 256),
+    hr_check(h, info->ncoord <= (uint64_t)size * (info->stream_type == W3DC_SC3DMC_ASCII ? 1 : 256),
              W3DC_SC3DMC_BAD_HEADER, "ncoord too large for the stream size", info->ncoord);
-    hr_check(&h, info->nnormal == 0 || info->nnormal == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
+    hr_check(h, info->nnormal == 0 || info->nnormal == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
              "nnormal must be 0 or ncoord", info->nnormal);
-    hr_check(&h, info->nfloat <= W3DC_SC3DMC_MAX_ATTRIBUTES &&
-                     info->nint <= W3DC_SC3DMC_MAX_ATTRIBUTES,
+    hr_check(h, info->nfloat <= W3DC_SC3DMC_MAX_ATTRIBUTES &&
+                    info->nint <= W3DC_SC3DMC_MAX_ATTRIBUTES,
              W3DC_SC3DMC_BAD_HEADER, "attribute count", info->nfloat + info->nint);
-    hr_check(&h, (uint64_t)info->nfloat + info->nint <= lim->max_attributes,
+    hr_check(h, (uint64_t)info->nfloat + info->nint <= lim->max_attributes,
              W3DC_SC3DMC_OVER_LIMIT, "attribute count", info->nfloat + info->nint);
-    info->ntriangles = hr_u32(&h, "ntriangles");
-    hr_check(&h, info->ntriangles <= lim->max_triangles, W3DC_SC3DMC_OVER_LIMIT, "ntriangles",
+    info->ntriangles = hr_u32(h, "ntriangles");
+    hr_check(h, info->ntriangles <= lim->max_triangles, W3DC_SC3DMC_OVER_LIMIT, "ntriangles",
              info->ntriangles);
     if (m) {
         m->stream_type = info->stream_type;
@@ -177,44 +182,57 @@ static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3d
         m->nfloat = info->nfloat;
         m->nint = info->nint;
     }
+}
+
+/* The coordinates' and the normals' ranges and quantisation. */
+static void parse_geometry(struct header_reader *h, struct w3dc_sc3dmc_info *info,
+                           struct w3dc_sc3dmc_mesh *m)
+{
     for (int d = 0; d < 3; d++) {
-        float lo = hr_f32(&h, "coord min"), hi = hr_f32(&h, "coord max");
+        float lo = hr_f32(h, "coord min"), hi = hr_f32(h, "coord max");
         if (m) {
             m->coord_min[d] = lo;
             m->coord_max[d] = hi;
         }
     }
-    info->coord_qbits = hr_u8(&h, "coord qbits");
-    hr_qbits(&h, info->coord_qbits);
+    info->coord_qbits = hr_u8(h, "coord qbits");
+    hr_qbits(h, info->coord_qbits);
     if (info->nnormal) {
-        hr_check(&h, hr_u32(&h, "normal index count") == 0, W3DC_SC3DMC_BAD_HEADER,
+        hr_check(h, hr_u32(h, "normal index count") == 0, W3DC_SC3DMC_BAD_HEADER,
                  "normal index count", 0);
-        hr_minmax(&h, 3, m ? m->normal_min : NULL, m ? m->normal_max : NULL);
-        hr_check(&h, hr_u8(&h, "normal per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
+        hr_minmax(h, 3, m ? m->normal_min : NULL, m ? m->normal_max : NULL);
+        hr_check(h, hr_u8(h, "normal per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
                  "normals not per vertex", 0);
-        info->normal_qbits = hr_u8(&h, "normal qbits");
-        hr_qbits(&h, info->normal_qbits);
+        info->normal_qbits = hr_u8(h, "normal qbits");
+        hr_qbits(h, info->normal_qbits);
     }
-    for (uint32_t a = 0; a < info->nfloat && !h.rc; a++) {
+}
+
+/* The float and integer attributes' descriptions. */
+static void parse_attributes(struct header_reader *h, struct w3dc_sc3dmc_info *info,
+                             struct w3dc_sc3dmc_mesh *m)
+{
+    uint32_t v;
+    for (uint32_t a = 0; a < info->nfloat && !h->rc; a++) {
         struct w3dc_sc3dmc_float_attr *fa = m ? &m->floats[a] : NULL;
         uint32_t dim;
-        v = hr_u32(&h, "float attribute count");
-        hr_check(&h, v == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
+        v = hr_u32(h, "float attribute count");
+        hr_check(h, v == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
                  "float attribute count differs from ncoord", v);
-        hr_check(&h, hr_u32(&h, "float attribute index count") == 0, W3DC_SC3DMC_BAD_HEADER,
+        hr_check(h, hr_u32(h, "float attribute index count") == 0, W3DC_SC3DMC_BAD_HEADER,
                  "float attribute index count", 0);
-        dim = hr_u8(&h, "float attribute dim");
-        hr_check(&h, dim >= 1 && dim <= W3DC_SC3DMC_MAX_DIM, W3DC_SC3DMC_BAD_HEADER,
+        dim = hr_u8(h, "float attribute dim");
+        hr_check(h, dim >= 1 && dim <= W3DC_SC3DMC_MAX_DIM, W3DC_SC3DMC_BAD_HEADER,
                  "float attribute dim", dim);
-        if (h.rc)
+        if (h->rc)
             break;
-        hr_minmax(&h, dim, fa ? fa->min : NULL, fa ? fa->max : NULL);
-        hr_check(&h, hr_u8(&h, "float attribute per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
+        hr_minmax(h, dim, fa ? fa->min : NULL, fa ? fa->max : NULL);
+        hr_check(h, hr_u8(h, "float attribute per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
                  "float attribute not per vertex", a);
         info->floats[a].dim = (uint8_t)dim;
-        info->floats[a].type = (uint8_t)hr_u8(&h, "float attribute type");
-        info->floats[a].qbits = (uint8_t)hr_u8(&h, "float attribute qbits");
-        hr_qbits(&h, info->floats[a].qbits);
+        info->floats[a].type = (uint8_t)hr_u8(h, "float attribute type");
+        info->floats[a].qbits = (uint8_t)hr_u8(h, "float attribute qbits");
+        hr_qbits(h, info->floats[a].qbits);
         if (fa) {
             fa->dim = dim;
             fa->type = info->floats[a].type;
@@ -222,40 +240,63 @@ static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3d
             fa->qmode = W3DC_SC3DMC_QMODE_DEFAULT;
         }
     }
-    for (uint32_t a = 0; a < info->nint && !h.rc; a++) {
+    for (uint32_t a = 0; a < info->nint && !h->rc; a++) {
         uint32_t dim;
-        v = hr_u32(&h, "int attribute count");
-        hr_check(&h, v == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
+        v = hr_u32(h, "int attribute count");
+        hr_check(h, v == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
                  "int attribute count differs from ncoord", v);
-        hr_check(&h, hr_u32(&h, "int attribute index count") == 0, W3DC_SC3DMC_BAD_HEADER,
+        hr_check(h, hr_u32(h, "int attribute index count") == 0, W3DC_SC3DMC_BAD_HEADER,
                  "int attribute index count", 0);
-        dim = hr_u8(&h, "int attribute dim");
-        hr_check(&h, dim >= 1 && dim <= W3DC_SC3DMC_MAX_DIM, W3DC_SC3DMC_BAD_HEADER,
+        dim = hr_u8(h, "int attribute dim");
+        hr_check(h, dim >= 1 && dim <= W3DC_SC3DMC_MAX_DIM, W3DC_SC3DMC_BAD_HEADER,
                  "int attribute dim", dim);
-        hr_check(&h, hr_u8(&h, "int attribute per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
+        hr_check(h, hr_u8(h, "int attribute per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
                  "int attribute not per vertex", a);
         info->ints[a].dim = (uint8_t)dim;
-        info->ints[a].type = (uint8_t)hr_u8(&h, "int attribute type");
+        info->ints[a].type = (uint8_t)hr_u8(h, "int attribute type");
         if (m) {
             m->ints[a].dim = dim;
             m->ints[a].type = info->ints[a].type;
         }
     }
-    *conn_offset = hr_offset(&h);
-    mask = hr_u8(&h, "connectivity mask");
-    hr_check(&h, (mask & ~2u) == 0, W3DC_SC3DMC_BAD_HEADER,
+}
+
+/* The connectivity's mask and maxV2T, bounded by lim. */
+static void parse_connectivity(struct header_reader *h, const struct w3dc_sc3dmc_limits *lim,
+                               struct w3dc_sc3dmc_info *info, uint32_t *maxv2t)
+{
+    uint32_t mask = hr_u8(h, "connectivity mask");
+    hr_check(h, (mask & ~2u) == 0, W3DC_SC3DMC_BAD_HEADER,
              "connectivity mask (vertex order coding is not supported)", mask);
     info->triangle_order_coded = (mask & 2) != 0;
-    *maxv2t = hr_u32(&h, "maxV2T");
-    hr_check(&h, *maxv2t <= info->ntriangles && (info->ntriangles == 0 || *maxv2t > 0),
+    *maxv2t = hr_u32(h, "maxV2T");
+    hr_check(h, *maxv2t <= info->ntriangles && (info->ntriangles == 0 || *maxv2t > 0),
              W3DC_SC3DMC_BAD_HEADER, "maxV2T", *maxv2t);
-    hr_check(&h, *maxv2t <= lim->max_valence, W3DC_SC3DMC_OVER_LIMIT,
+    hr_check(h, *maxv2t <= lim->max_valence, W3DC_SC3DMC_OVER_LIMIT,
              "maxV2T (triangles around a vertex)", *maxv2t);
-    hr_check(&h, *maxv2t < W3DC__REC_TOP_MAX, W3DC_SC3DMC_OVER_LIMIT,
+    hr_check(h, *maxv2t < W3DC__REC_TOP_MAX, W3DC_SC3DMC_OVER_LIMIT,
              "maxV2T (the decoder counts up to 2^24 - 2)", *maxv2t);
-    hr_check(&h, 3 * (uint64_t)info->ntriangles <= (uint64_t)info->ncoord * *maxv2t,
+    hr_check(h, 3 * (uint64_t)info->ntriangles <= (uint64_t)info->ncoord * *maxv2t,
              W3DC_SC3DMC_BAD_HEADER, "more triangles than ncoord x maxV2T allows",
              info->ntriangles);
+}
+
+/* Parses the header and the connectivity mask and maxV2T, in the order of
+ * the stream; with m, also fills the header fields and attribute
+ * descriptions of m.  The probe runs it without m, the decode with. */
+static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3dmc_limits *lim,
+                        struct w3dc_sc3dmc_info *info, struct w3dc_sc3dmc_mesh *m,
+                        uint32_t *maxv2t, size_t *conn_offset, struct w3dc_sc3dmc_error *err)
+{
+    struct header_reader h = {{data, data + size, 0}, data, err, 0};
+    memset(info, 0, sizeof *info);
+    if (parse_start(&h, data, size, info) != 0)
+        return h.rc;
+    parse_counts(&h, size, lim, info, m);
+    parse_geometry(&h, info, m);
+    parse_attributes(&h, info, m);
+    *conn_offset = hr_offset(&h);
+    parse_connectivity(&h, lim, info, maxv2t);
     if (h.rc)
         return h.rc;
     if (m)

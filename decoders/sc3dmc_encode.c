@@ -423,39 +423,15 @@ static int triangle_order(const struct w3dc__tfan *t, const uint32_t *ibids, int
     return 0;
 }
 
-int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
-                       const struct w3dc_sc3dmc_encode_params *params, unsigned char **out,
-                       size_t *out_size, struct w3dc_sc3dmc_encode_report *report,
-                       struct w3dc_sc3dmc_error *err)
+/* Keeps the triangles that do not repeat a vertex in tris (and their ids
+ * in ibids, when the mesh has them); returns how many.  Triangles repeating
+ * a vertex make the reference encoder fail (§12): they cover no area, so
+ * they are dropped. */
+static uint32_t keep_triangles(const struct w3dc_sc3dmc_mesh *mesh,
+                               const struct w3dc_sc3dmc_encode_params *p, uint32_t *tris,
+                               uint32_t *ibids, struct w3dc_sc3dmc_encode_report *report)
 {
-    static const struct w3dc_sc3dmc_encode_params defaults = W3DC_SC3DMC_ENCODE_DEFAULTS;
-    const struct w3dc_sc3dmc_encode_params *p = params ? params : &defaults;
-    struct w3dc__buf buf = {0}, choices = {0};
-    struct w3dc__tfan tf = {0};
-    struct w3dc__data_model *models = NULL;
-    struct writer w;
-    struct w3dc__v2t v2t = {NULL, NULL, NULL, 0};
-    uint32_t *tris = NULL, *ibids = NULL, *dtris = NULL, nt = 0, n = mesh->ncoord, dropped = 0;
-    int32_t *order = NULL, *qcoord = NULL, *q = NULL, *faces = NULL;
-    float *resid = NULL, cmin[3], cmax[3], mn[W3DC_SC3DMC_MAX_DIM], mx[W3DC_SC3DMC_MAX_DIM];
-    size_t size_pos;
-    int rc;
-    int ascii = p->stream_type == W3DC_SC3DMC_ASCII;
-
-    *out = NULL;
-    *out_size = 0;
-    if (report)
-        memset(report, 0, sizeof *report);
-    if ((rc = check_input(mesh, p, err)) != 0)
-        return rc;
-    rc = W3DC_SC3DMC_NO_MEMORY;
-    tris = malloc((3 * (size_t)mesh->ntriangles + 1) * sizeof *tris);
-    ibids = mesh->ibids ? malloc(((size_t)mesh->ntriangles + 1) * sizeof *ibids) : NULL;
-    models = malloc(3 * sizeof *models);
-    if (!tris || (mesh->ibids && !ibids) || !models)
-        goto fail;
-    /* Triangles repeating a vertex make the reference encoder fail (§12):
-     * they cover no area, so they are dropped. */
+    uint32_t nt = 0, dropped = 0;
     for (uint32_t t = 0; t < mesh->ntriangles; t++) {
         const uint32_t *v = mesh->triangles + 3 * (size_t)t;
         if (v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) {
@@ -474,6 +450,203 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
              MAX_WARNINGS);
     if (report)
         report->dropped_triangles = dropped;
+    return nt;
+}
+
+/* The decoder's view of the nt triangles: decoded indices in dtris, fan
+ * order, smallest first (which sorts them by first vertex, as w3dc__v2t
+ * wants), and the vertex -> triangle lists of them in v2t. */
+static void decoder_view(const struct w3dc__tfan *tf, const uint32_t *tris, uint32_t n,
+                         uint32_t nt, uint32_t *dtris, struct w3dc__v2t *v2t)
+{
+    for (uint32_t v = 0; v < n; v++)
+        v2t->head[v] = W3DC__NONE;
+    v2t->tris = dtris;
+    v2t->ntri = nt;
+    for (uint32_t i = 0; i < nt; i++) {
+        const uint32_t *o = tris + 3 * (size_t)tf->tinv[i];
+        uint32_t d[3] = {tf->vmap[o[0]], tf->vmap[o[1]], tf->vmap[o[2]]};
+        int r = d[1] < d[0] && d[1] < d[2] ? 1 : d[2] < d[0] && d[2] < d[1] ? 2 : 0;
+        for (int k = 0; k < 3; k++)
+            dtris[3 * (size_t)i + k] = d[(k + r) % 3];
+        w3dc__v2t_add(v2t, i);
+    }
+}
+
+/* The header (§4), with the coordinates' range in cmin and cmax; returns
+ * where its stream size goes, written once the stream is whole. */
+static size_t write_header(struct w3dc__buf *buf, const struct w3dc_sc3dmc_mesh *mesh,
+                           const struct w3dc_sc3dmc_encode_params *p, uint32_t nt, float *cmin,
+                           float *cmax)
+{
+    int ascii = p->stream_type == W3DC_SC3DMC_ASCII;
+    uint32_t n = mesh->ncoord;
+    float mn[W3DC_SC3DMC_MAX_DIM], mx[W3DC_SC3DMC_MAX_DIM];
+    min_max(mesh->coords, n, 3, p->qmode, cmin, cmax);
+    w3dc__out_u32(buf, ascii, W3DC__START_CODE);
+    size_t size_pos = buf->size;
+    w3dc__out_u32(buf, ascii, 0);
+    w3dc__out_u8(buf, ascii, W3DC__TFAN);
+    w3dc__out_f32(buf, ascii, p->crease_angle);
+    w3dc__out_u8(buf, ascii, p->flags);
+    w3dc__out_u32(buf, ascii, n);
+    w3dc__out_u32(buf, ascii, mesh->nnormal);
+    w3dc__out_u32(buf, ascii, mesh->nfloat);
+    w3dc__out_u32(buf, ascii, mesh->nint);
+    w3dc__out_u32(buf, ascii, nt);
+    for (int d = 0; d < 3; d++) {
+        w3dc__out_f32(buf, ascii, cmin[d]);
+        w3dc__out_f32(buf, ascii, cmax[d]);
+    }
+    w3dc__out_u8(buf, ascii, p->coord_qbits);
+    if (mesh->nnormal) {
+        min_max(mesh->normals, n, 3, p->qmode, mn, mx);
+        w3dc__out_u32(buf, ascii, 0);
+        for (int d = 0; d < 3; d++) {
+            w3dc__out_f32(buf, ascii, mn[d]);
+            w3dc__out_f32(buf, ascii, mx[d]);
+        }
+        w3dc__out_u8(buf, ascii, 1);
+        w3dc__out_u8(buf, ascii, p->normal_qbits);
+    }
+    for (uint32_t a = 0; a < mesh->nfloat; a++) {
+        const struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
+        min_max(fa->data, n, fa->dim, fa->qmode < 0 ? p->qmode : fa->qmode, mn, mx);
+        w3dc__out_u32(buf, ascii, n);
+        w3dc__out_u32(buf, ascii, 0);
+        w3dc__out_u8(buf, ascii, fa->dim);
+        for (uint32_t d = 0; d < fa->dim; d++) {
+            w3dc__out_f32(buf, ascii, mn[d]);
+            w3dc__out_f32(buf, ascii, mx[d]);
+        }
+        w3dc__out_u8(buf, ascii, 1);
+        w3dc__out_u8(buf, ascii, fa->type);
+        w3dc__out_u8(buf, ascii, fa->qbits);
+    }
+    for (uint32_t a = 0; a < mesh->nint; a++) {
+        w3dc__out_u32(buf, ascii, n);
+        w3dc__out_u32(buf, ascii, 0);
+        w3dc__out_u8(buf, ascii, mesh->ints[a].dim);
+        w3dc__out_u8(buf, ascii, 1);
+        w3dc__out_u8(buf, ascii, mesh->ints[a].type);
+    }
+
+    return size_pos;
+}
+
+/* The normals (§9.2): residuals of the surface normals, or the normals
+ * themselves, quantised and coded.  0, or -1 when memory is out. */
+static int encode_normals(struct writer *w, const struct w3dc_sc3dmc_mesh *mesh,
+                          const struct w3dc_sc3dmc_encode_params *p, const struct w3dc__tfan *tf,
+                          const struct w3dc__v2t *v2t, const int32_t *qcoord,
+                          struct w3dc__buf *choices)
+{
+    static const float lo[2] = {-2.0f, -2.0f}, hi[2] = {2.0f, 2.0f};
+    uint32_t n = mesh->ncoord, *ident = NULL;
+    int32_t *q = malloc(3 * (size_t)n * sizeof *q), *faces = NULL;
+    float *resid = NULL, mn[3], mx[3];
+    int rc = -1;
+    if (!q)
+        goto done;
+    if (p->normal_pred == W3DC_SC3DMC_PRED_SURF_NORMALS) {
+        ident = malloc((size_t)n * sizeof *ident);
+        resid = malloc(2 * (size_t)n * sizeof *resid);
+        faces = malloc((size_t)n * sizeof *faces);
+        if (!ident || !resid || !faces)
+            goto done;
+        normal_residuals(mesh->normals, tf->inv, n, v2t, qcoord, resid, faces);
+        for (uint32_t v = 0; v < n; v++)
+            ident[v] = v;  /* residuals are already in decoded order */
+        quantize(resid, ident, n, 2, lo, hi, p->normal_qbits + 1, q);
+        encode_array(w, &(struct enc_array){n, 2, q, W3DC_SC3DMC_PRED_SURF_NORMALS, 0, faces},
+                     v2t, choices);
+    } else {
+        min_max(mesh->normals, n, 3, p->qmode, mn, mx);
+        quantize(mesh->normals, tf->inv, n, 3, mn, mx, p->normal_qbits, q);
+        encode_array(w, &(struct enc_array){n, 3, q, p->normal_pred, 0, NULL}, v2t, choices);
+    }
+    rc = 0;
+done:
+    free(q);
+    free(ident);
+    free(resid);
+    free(faces);
+    return rc;
+}
+
+/* The float and integer attributes (§9.3): 0, W3DC_SC3DMC_NO_MEMORY, or
+ * W3DC_SC3DMC_BAD_MESH (with err) for an integer that cannot be coded. */
+static int encode_attributes(struct writer *w, const struct w3dc_sc3dmc_mesh *mesh,
+                             const struct w3dc_sc3dmc_encode_params *p,
+                             const struct w3dc__tfan *tf, const struct w3dc__v2t *v2t,
+                             struct w3dc__buf *choices, struct w3dc_sc3dmc_error *err)
+{
+    uint32_t n = mesh->ncoord;
+    float mn[W3DC_SC3DMC_MAX_DIM], mx[W3DC_SC3DMC_MAX_DIM];
+    int32_t *q;
+    for (uint32_t a = 0; a < mesh->nfloat; a++) {
+        const struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
+        q = malloc((size_t)n * fa->dim * sizeof *q);
+        if (!q)
+            return W3DC_SC3DMC_NO_MEMORY;
+        min_max(fa->data, n, fa->dim, fa->qmode < 0 ? p->qmode : fa->qmode, mn, mx);
+        quantize(fa->data, tf->inv, n, fa->dim, mn, mx, fa->qbits, q);
+        encode_array(w, &(struct enc_array){n, fa->dim, q, fa->pred, 0, NULL}, v2t,
+                     choices);
+        free(q);
+    }
+    for (uint32_t a = 0; a < mesh->nint; a++) {
+        const struct w3dc_sc3dmc_int_attr *ia = &mesh->ints[a];
+        q = malloc((size_t)n * ia->dim * sizeof *q);
+        if (!q)
+            return W3DC_SC3DMC_NO_MEMORY;
+        for (uint32_t v = 0; v < n; v++)
+            memcpy(q + (size_t)v * ia->dim, ia->data + (size_t)tf->inv[v] * ia->dim,
+                   ia->dim * sizeof *q);
+        if (encode_array(w, &(struct enc_array){n, ia->dim, q, ia->pred, 1, NULL}, v2t,
+                         choices) != 0) {
+            free(q);
+            return w3dc__fail(err, W3DC_SC3DMC_BAD_MESH, 0, a,
+                              "int attribute %u: negative value where it is coded without "
+                              "prediction", (unsigned)a);
+        }
+        free(q);
+    }
+    return 0;
+}
+
+int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
+                       const struct w3dc_sc3dmc_encode_params *params, unsigned char **out,
+                       size_t *out_size, struct w3dc_sc3dmc_encode_report *report,
+                       struct w3dc_sc3dmc_error *err)
+{
+    static const struct w3dc_sc3dmc_encode_params defaults = W3DC_SC3DMC_ENCODE_DEFAULTS;
+    const struct w3dc_sc3dmc_encode_params *p = params ? params : &defaults;
+    struct w3dc__buf buf = {0}, choices = {0};
+    struct w3dc__tfan tf = {0};
+    struct w3dc__data_model *models = NULL;
+    struct writer w;
+    struct w3dc__v2t v2t = {NULL, NULL, NULL, 0};
+    uint32_t *tris = NULL, *ibids = NULL, *dtris = NULL, nt = 0, n = mesh->ncoord;
+    int32_t *order = NULL, *qcoord = NULL;
+    float cmin[3], cmax[3];
+    size_t size_pos;
+    int rc;
+    int ascii = p->stream_type == W3DC_SC3DMC_ASCII;
+
+    *out = NULL;
+    *out_size = 0;
+    if (report)
+        memset(report, 0, sizeof *report);
+    if ((rc = check_input(mesh, p, err)) != 0)
+        return rc;
+    rc = W3DC_SC3DMC_NO_MEMORY;
+    tris = malloc((3 * (size_t)mesh->ntriangles + 1) * sizeof *tris);
+    ibids = mesh->ibids ? malloc(((size_t)mesh->ntriangles + 1) * sizeof *ibids) : NULL;
+    models = malloc(3 * sizeof *models);
+    if (!tris || (mesh->ibids && !ibids) || !models)
+        goto fail;
+    nt = keep_triangles(mesh, p, tris, ibids, report);
     if (w3dc__tfan_encode(&tf, tris, n, nt) != 0)
         goto fail;
     if (tf.large_fans) {
@@ -483,80 +656,18 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
                 "corrupts these)", tf.large_fans, 256);
     }
 
-    /* The decoder's view: decoded indices, fan order, smallest first
-     * (which sorts them by first vertex, as w3dc__v2t wants). */
     dtris = malloc((3 * (size_t)nt + 1) * sizeof *dtris);
     v2t.head = malloc((size_t)n * sizeof *v2t.head);
     v2t.next = malloc((2 * (size_t)nt + 1) * sizeof *v2t.next);
     qcoord = malloc(3 * (size_t)n * sizeof *qcoord);
     if (!dtris || !v2t.head || !v2t.next || !qcoord)
         goto fail;
-    for (uint32_t v = 0; v < n; v++)
-        v2t.head[v] = W3DC__NONE;
-    v2t.tris = dtris;
-    v2t.ntri = nt;
-    for (uint32_t i = 0; i < nt; i++) {
-        const uint32_t *o = tris + 3 * (size_t)tf.tinv[i];
-        uint32_t d[3] = {tf.vmap[o[0]], tf.vmap[o[1]], tf.vmap[o[2]]};
-        int r = d[1] < d[0] && d[1] < d[2] ? 1 : d[2] < d[0] && d[2] < d[1] ? 2 : 0;
-        for (int k = 0; k < 3; k++)
-            dtris[3 * (size_t)i + k] = d[(k + r) % 3];
-        w3dc__v2t_add(&v2t, i);
-    }
+    decoder_view(&tf, tris, n, nt, dtris, &v2t);
 
     w.b = &buf;
     w.ascii = ascii;
     w.dm = models;
-    /* Header (§4). */
-    min_max(mesh->coords, n, 3, p->qmode, cmin, cmax);
-    w3dc__out_u32(&buf, ascii, W3DC__START_CODE);
-    size_pos = buf.size;
-    w3dc__out_u32(&buf, ascii, 0);
-    w3dc__out_u8(&buf, ascii, W3DC__TFAN);
-    w3dc__out_f32(&buf, ascii, p->crease_angle);
-    w3dc__out_u8(&buf, ascii, p->flags);
-    w3dc__out_u32(&buf, ascii, n);
-    w3dc__out_u32(&buf, ascii, mesh->nnormal);
-    w3dc__out_u32(&buf, ascii, mesh->nfloat);
-    w3dc__out_u32(&buf, ascii, mesh->nint);
-    w3dc__out_u32(&buf, ascii, nt);
-    for (int d = 0; d < 3; d++) {
-        w3dc__out_f32(&buf, ascii, cmin[d]);
-        w3dc__out_f32(&buf, ascii, cmax[d]);
-    }
-    w3dc__out_u8(&buf, ascii, p->coord_qbits);
-    if (mesh->nnormal) {
-        min_max(mesh->normals, n, 3, p->qmode, mn, mx);
-        w3dc__out_u32(&buf, ascii, 0);
-        for (int d = 0; d < 3; d++) {
-            w3dc__out_f32(&buf, ascii, mn[d]);
-            w3dc__out_f32(&buf, ascii, mx[d]);
-        }
-        w3dc__out_u8(&buf, ascii, 1);
-        w3dc__out_u8(&buf, ascii, p->normal_qbits);
-    }
-    for (uint32_t a = 0; a < mesh->nfloat; a++) {
-        const struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
-        min_max(fa->data, n, fa->dim, fa->qmode < 0 ? p->qmode : fa->qmode, mn, mx);
-        w3dc__out_u32(&buf, ascii, n);
-        w3dc__out_u32(&buf, ascii, 0);
-        w3dc__out_u8(&buf, ascii, fa->dim);
-        for (uint32_t d = 0; d < fa->dim; d++) {
-            w3dc__out_f32(&buf, ascii, mn[d]);
-            w3dc__out_f32(&buf, ascii, mx[d]);
-        }
-        w3dc__out_u8(&buf, ascii, 1);
-        w3dc__out_u8(&buf, ascii, fa->type);
-        w3dc__out_u8(&buf, ascii, fa->qbits);
-    }
-    for (uint32_t a = 0; a < mesh->nint; a++) {
-        w3dc__out_u32(&buf, ascii, n);
-        w3dc__out_u32(&buf, ascii, 0);
-        w3dc__out_u8(&buf, ascii, mesh->ints[a].dim);
-        w3dc__out_u8(&buf, ascii, 1);
-        w3dc__out_u8(&buf, ascii, mesh->ints[a].type);
-    }
-
+    size_pos = write_header(&buf, mesh, p, nt, cmin, cmax);
     /* Connectivity (§6.1). */
     w3dc__out_u8(&buf, ascii, ibids ? 2 : 0);
     w3dc__out_u32(&buf, ascii, tf.maxv2t);
@@ -576,65 +687,11 @@ int w3dc_sc3dmc_encode(const struct w3dc_sc3dmc_mesh *mesh,
     quantize(mesh->coords, tf.inv, n, 3, cmin, cmax, p->coord_qbits, qcoord);
     encode_array(&w, &(struct enc_array){n, 3, qcoord, p->coord_pred, 0, NULL}, &v2t,
                  &choices);
-    if (mesh->nnormal) {
-        static const float lo[2] = {-2.0f, -2.0f}, hi[2] = {2.0f, 2.0f};
-        q = malloc(3 * (size_t)n * sizeof *q);
-        if (!q)
-            goto fail;
-        if (p->normal_pred == W3DC_SC3DMC_PRED_SURF_NORMALS) {
-            uint32_t *ident = malloc((size_t)n * sizeof *ident);
-            resid = malloc(2 * (size_t)n * sizeof *resid);
-            faces = malloc((size_t)n * sizeof *faces);
-            if (!ident || !resid || !faces) {
-                free(ident);
-                goto fail;
-            }
-            normal_residuals(mesh->normals, tf.inv, n, &v2t, qcoord, resid, faces);
-            for (uint32_t v = 0; v < n; v++)
-                ident[v] = v;  /* residuals are already in decoded order */
-            quantize(resid, ident, n, 2, lo, hi, p->normal_qbits + 1, q);
-            free(ident);
-            encode_array(&w, &(struct enc_array){n, 2, q, W3DC_SC3DMC_PRED_SURF_NORMALS, 0, faces},
-                         &v2t, &choices);
-        } else {
-            min_max(mesh->normals, n, 3, p->qmode, mn, mx);
-            quantize(mesh->normals, tf.inv, n, 3, mn, mx, p->normal_qbits, q);
-            encode_array(&w, &(struct enc_array){n, 3, q, p->normal_pred, 0, NULL}, &v2t,
-                         &choices);
-        }
-        free(q);
-        q = NULL;
-    }
-    for (uint32_t a = 0; a < mesh->nfloat; a++) {
-        const struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
-        q = malloc((size_t)n * fa->dim * sizeof *q);
-        if (!q)
-            goto fail;
-        min_max(fa->data, n, fa->dim, fa->qmode < 0 ? p->qmode : fa->qmode, mn, mx);
-        quantize(fa->data, tf.inv, n, fa->dim, mn, mx, fa->qbits, q);
-        encode_array(&w, &(struct enc_array){n, fa->dim, q, fa->pred, 0, NULL}, &v2t,
-                     &choices);
-        free(q);
-        q = NULL;
-    }
-    for (uint32_t a = 0; a < mesh->nint; a++) {
-        const struct w3dc_sc3dmc_int_attr *ia = &mesh->ints[a];
-        q = malloc((size_t)n * ia->dim * sizeof *q);
-        if (!q)
-            goto fail;
-        for (uint32_t v = 0; v < n; v++)
-            memcpy(q + (size_t)v * ia->dim, ia->data + (size_t)tf.inv[v] * ia->dim,
-                   ia->dim * sizeof *q);
-        if (encode_array(&w, &(struct enc_array){n, ia->dim, q, ia->pred, 1, NULL}, &v2t,
-                         &choices) != 0) {
-            rc = w3dc__fail(err, W3DC_SC3DMC_BAD_MESH, 0, a,
-                            "int attribute %u: negative value where it is coded without "
-                            "prediction", (unsigned)a);
-            goto fail;
-        }
-        free(q);
-        q = NULL;
-    }
+    if (mesh->nnormal && encode_normals(&w, mesh, p, &tf, &v2t, qcoord, &choices) != 0)
+        goto fail;
+    if ((rc = encode_attributes(&w, mesh, p, &tf, &v2t, &choices, err)) != 0)
+        goto fail;
+    rc = W3DC_SC3DMC_NO_MEMORY;
     if (buf.failed || buf.size > UINT32_MAX)
         goto fail;
     w3dc__out_u32_at(&buf, ascii, size_pos, (uint32_t)buf.size);
@@ -656,8 +713,5 @@ fail:
     free(v2t.next);
     free(qcoord);
     free(order);
-    free(q);
-    free(resid);
-    free(faces);
     return rc;
 }

@@ -36,12 +36,16 @@ static unsigned char *zlib_compress(unsigned char *data, int size, int *out_size
 #define STBI_ONLY_GIF
 #define STBI_NO_STDIO
 #define STB_IMAGE_IMPLEMENTATION
+#define STB_IMAGE_STATIC  /* stb's symbols stay in this file */
 #define STBI_WRITE_NO_STDIO
 #define STBIW_ZLIB_COMPRESS zlib_compress
 #define STB_IMAGE_WRITE_IMPLEMENTATION
+#define STB_IMAGE_WRITE_STATIC
+/* Static, stb declares functions it never defines here (warned about at
+ * the end of the file): off for the whole file. */
+#pragma GCC diagnostic ignored "-Wunused-function"
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wshadow"
-#pragma GCC diagnostic ignored "-Wunused-function"
 #pragma GCC diagnostic ignored "-Wsign-compare"
 #include "stb_image.h"
 #include "stb_image_write.h"

@@ -2,7 +2,6 @@
  * All decoding is the decoders' (package.h, sc3dmc.h, vbuf.h, anm.h,
  * pose.h); this file strings them together, and holds the module's only
  * file I/O (the folder reader at the end). */
-#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdatomic.h>
@@ -12,6 +11,7 @@
 
 #include "image.h"
 #include "package.h"
+#include "file.h"
 #include "pose.h"
 #include "render.h"
 #include "scene.h"
@@ -426,32 +426,10 @@ void w3dc_render_scene_info(const struct w3dc_render_scene *scene,
 
 static int read_path(const char *path, uint8_t **data, size_t *size, char *msg, size_t msg_size)
 {
-    FILE *file = fopen(path, "rb");
-    uint8_t *buf = NULL;
-    long len;
-    if (!file) {
-        snprintf(msg, msg_size, "%s", strerror(errno));
-        return -1;
-    }
-    if (fseek(file, 0, SEEK_END) != 0 || (len = ftell(file)) < 0 || fseek(file, 0, SEEK_SET) != 0) {
-        snprintf(msg, msg_size, "not a regular file");
-        goto fail;
-    }
-    if (!(buf = malloc((size_t)len + 1))) {
-        snprintf(msg, msg_size, "out of memory for %ld bytes", len);
-        goto fail;
-    }
-    if (fread(buf, 1, (size_t)len, file) != (size_t)len) {
-        snprintf(msg, msg_size, "read failed");
-        goto fail;
-    }
-    fclose(file);
-    *data = buf;
-    *size = (size_t)len;
-    return 0;
-fail:
-    free(buf);
-    fclose(file);
+    const char *why;
+    if (w3dc_file_read(path, SIZE_MAX - 1, 0, data, size, NULL, &why) == 0)
+        return 0;
+    snprintf(msg, msg_size, "%s", why);
     return -1;
 }
 

@@ -7,6 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "file.h"
+
 enum opt_type { OPT_STRING, OPT_UINT, OPT_U64, OPT_DOUBLE, OPT_ENUM, OPT_LIST };
 
 /* One row per option: its JSON path, where it lives, what it accepts.
@@ -257,28 +259,19 @@ int w3dc_config_parse(struct w3dc_config *c, const char *json, size_t len,
 
 static int load_file(struct w3dc_config *c, const char *path, char *err, size_t errsize)
 {
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        snprintf(err, errsize, "%s: %s", path, strerror(errno));
+    unsigned char *text;
+    size_t n;
+    const char *why;
+    char msg[400];
+    if (w3dc_file_read(path, 1 << 20, 0, &text, &n, NULL, &why) != 0) {
+        snprintf(err, errsize, "%s: cannot read: %s (the limit is 1 MiB)", path, why);
         return -1;
     }
-    char *text = NULL;
-    long n = -1;
-    if (fseek(f, 0, SEEK_END) == 0 && (n = ftell(f)) >= 0 && n < (1 << 20) &&
-        fseek(f, 0, SEEK_SET) == 0 && (text = malloc((size_t)n + 1)) &&
-        fread(text, 1, (size_t)n, f) == (size_t)n) {
-        char msg[400];
-        int rc = w3dc_config_parse(c, text, (size_t)n, msg, sizeof msg);
-        if (rc)
-            snprintf(err, errsize, "%s: %s", path, msg);
-        free(text);
-        fclose(f);
-        return rc;
-    }
-    snprintf(err, errsize, "%s: cannot read (or larger than 1 MiB)", path);
+    int rc = w3dc_config_parse(c, (const char *)text, n, msg, sizeof msg);
+    if (rc)
+        snprintf(err, errsize, "%s: %s", path, msg);
     free(text);
-    fclose(f);
-    return -1;
+    return rc;
 }
 
 int w3dc_config_load(struct w3dc_config *c, const struct w3dc_config_flags *flags,

@@ -1,5 +1,6 @@
 #include "http.h"
 
+#include <cjson/cJSON.h>
 #include <ctype.h>
 #include <fcntl.h>
 #include <inttypes.h>
@@ -69,12 +70,13 @@ static enum w3dc_target_result decode(const char *s, const char *end, char *out,
 
 static enum w3dc_target_result check_segments(const char *path)
 {
-    if (strcmp(path, "/") == 0)
-        return W3DC_TARGET_OK;
     for (const char *p = path; *p == '/';) {
         const char *seg = p + 1, *next = strchr(seg, '/');
         size_t n = next ? (size_t)(next - seg) : strlen(seg);
-        if (n == 0 || (n == 1 && seg[0] == '.') || (n == 2 && seg[0] == '.' && seg[1] == '.'))
+        /* An empty segment is a folder's trailing slash ("/live/") when it
+         * is the last, else it is refused. */
+        if ((n == 0 && next) || (n == 1 && seg[0] == '.') ||
+            (n == 2 && seg[0] == '.' && seg[1] == '.'))
             return W3DC_TARGET_DOT_SEGMENT;
         p = seg + n;
     }
@@ -136,6 +138,30 @@ const char *w3dc_request_arg(const struct w3dc_request *req, const char *name)
     return NULL;
 }
 
+/* The methods in the order Allow lists them. */
+static const struct { const char *name; enum w3dc_method m; } methods[] = {
+    {"GET", W3DC_METHOD_GET},       {"HEAD", W3DC_METHOD_HEAD},
+    {"POST", W3DC_METHOD_POST},     {"DELETE", W3DC_METHOD_DELETE},
+    {"OPTIONS", W3DC_METHOD_OPTIONS},
+};
+
+enum w3dc_method w3dc_http_method(const char *name)
+{
+    for (size_t i = 0; i < sizeof methods / sizeof *methods; i++)
+        if (strcmp(name, methods[i].name) == 0)
+            return methods[i].m;
+    return W3DC_METHOD_OTHER;
+}
+
+void w3dc_http_methods(unsigned set, char *out, size_t size)
+{
+    size_t n = 0;
+    out[0] = '\0';
+    for (size_t i = 0; i < sizeof methods / sizeof *methods; i++)
+        if (set & methods[i].m && n < size)
+            n += (size_t)snprintf(out + n, size - n, "%s%s", n ? ", " : "", methods[i].name);
+}
+
 void w3dc_reply_init(struct w3dc_reply *r)
 {
     memset(r, 0, offsetof(struct w3dc_reply, storage));
@@ -146,8 +172,9 @@ void w3dc_reply_release(struct w3dc_reply *r)
 {
     w3dc_buf_unref(r->buf);
     r->buf = NULL;
-    w3dc_stream_unref(r->stream);
-    r->stream = NULL;
+    if (r->producer.free)
+        r->producer.free(r->producer.arg);
+    r->producer = (struct w3dc_producer){0};
     if (r->fd >= 0)
         close(r->fd);
     r->fd = -1;
@@ -172,6 +199,13 @@ int w3dc_reply_header(struct w3dc_reply *r, const char *name, const char *fmt, .
     return 0;
 }
 
+enum w3dc_outcome w3dc_reply_no_store(struct w3dc_reply *r)
+{
+    if (w3dc_reply_header(r, "Cache-Control", "no-store"))
+        return w3dc_reply_error(r, 500, "internal error (reply headers)");
+    return W3DC_DONE;
+}
+
 const char *w3dc_reply_get(const struct w3dc_reply *r, const char *name)
 {
     for (size_t i = 0; i < r->nheaders; i++)
@@ -180,8 +214,8 @@ const char *w3dc_reply_get(const struct w3dc_reply *r, const char *name)
     return NULL;
 }
 
-int w3dc_reply_buf(struct w3dc_reply *r, int status, const char *type,
-                   struct w3dc_buf *b)
+enum w3dc_outcome w3dc_reply_buf(struct w3dc_reply *r, int status, const char *type,
+                                 struct w3dc_buf *b)
 {
     w3dc_reply_release(r);
     r->status = status;
@@ -191,45 +225,59 @@ int w3dc_reply_buf(struct w3dc_reply *r, int status, const char *type,
     r->length = b->size;
     if (type)
         w3dc_reply_header(r, "Content-Type", "%s", type);
-    return status;
+    return W3DC_DONE;
 }
 
-/* Appends s to out as JSON string contents (quotes and controls escaped). */
-static size_t json_escape(char *out, size_t room, const char *s)
+struct w3dc_buf *w3dc_json_buf(cJSON *doc)
 {
-    size_t n = 0;
-    for (; *s && n + 7 < room; s++) {
-        unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\')
-            n += (size_t)snprintf(out + n, room - n, "\\%c", c);
-        else if (c < 0x20)
-            n += (size_t)snprintf(out + n, room - n, "\\u%04x", c);
-        else
-            out[n++] = (char)c;
-    }
-    out[n] = '\0';
-    return n;
+    char *text = doc ? cJSON_PrintUnformatted(doc) : NULL;
+    cJSON_Delete(doc);
+    if (!text)
+        return NULL;
+    size_t n = strlen(text);
+    text[n] = '\n';  /* replaces the NUL: the buffer is not a C string */
+    struct w3dc_buf *b = w3dc_buf_copy(text, n + 1);
+    free(text);
+    return b;
 }
 
-int w3dc_reply_error(struct w3dc_reply *r, int status, const char *fmt, ...)
+/* The reply made anew: no body, no header. */
+static void reply_reset(struct w3dc_reply *r, int status)
 {
-    char message[512], escaped[1024], body[1200];
+    w3dc_reply_release(r);
+    r->nheaders = r->used = 0;
+    r->push = 0;
+    r->status = status;
+}
+
+enum w3dc_outcome w3dc_reply_json(struct w3dc_reply *r, int status, cJSON *doc)
+{
+    struct w3dc_buf *b = w3dc_json_buf(doc);
+    if (!b)
+        return w3dc_reply_error(r, 503, "server out of memory");
+    reply_reset(r, status);
+    w3dc_reply_buf(r, status, "application/json", b);
+    w3dc_buf_unref(b);
+    return W3DC_DONE;
+}
+
+enum w3dc_outcome w3dc_reply_error(struct w3dc_reply *r, int status, const char *fmt, ...)
+{
+    char message[512];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(message, sizeof message, fmt, ap);
     va_end(ap);
-    json_escape(escaped, sizeof escaped, message);
-    int n = snprintf(body, sizeof body, "{\"error\": {\"status\": %d, \"message\": \"%s\"}}\n",
-                     status, escaped);
-    struct w3dc_buf *b = w3dc_buf_copy(body, (size_t)n);
-    w3dc_reply_release(r);
-    r->nheaders = r->used = 0;  /* an error replaces whatever was begun */
-    r->status = status;
-    if (b) {
+    cJSON *doc = cJSON_CreateObject(), *error = cJSON_AddObjectToObject(doc, "error");
+    cJSON_AddNumberToObject(error, "status", status);
+    cJSON_AddStringToObject(error, "message", message);
+    struct w3dc_buf *b = error ? w3dc_json_buf(doc) : (cJSON_Delete(doc), NULL);
+    reply_reset(r, status);  /* an error replaces whatever was begun */
+    if (b) {  /* out of memory: the status alone */
         w3dc_reply_buf(r, status, "application/json", b);
         w3dc_buf_unref(b);
     }
-    return status;
+    return W3DC_DONE;
 }
 
 int w3dc_http_parse_range(const char *header, uint64_t size, uint64_t *first,
@@ -404,8 +452,8 @@ static int open_entity(struct w3dc_entity *e)
     return 0;
 }
 
-int w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
-                    struct w3dc_reply *r)
+enum w3dc_outcome w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
+                                  struct w3dc_reply *r)
 {
     char etag_gz[sizeof e->etag + 4];
     int gz = e->gzip && !req->range && w3dc_http_accepts_gzip(req->accept_encoding);
@@ -440,7 +488,7 @@ int w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
             e->fd = -1;
             w3dc_reply_error(r, 416, "range not satisfiable (the entity has %" PRIu64 " bytes)", size);
             w3dc_reply_header(r, "Content-Range", "bytes */%" PRIu64, size);
-            return 416;
+            return W3DC_DONE;
         }
         if (rc == 1)
             status = 206;
@@ -450,9 +498,7 @@ int w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
 
     char date[40];
     w3dc_http_date(e->mtime, date, sizeof date);
-    w3dc_reply_release(r);
-    r->nheaders = r->used = 0;  /* the reply is made here from scratch */
-    r->status = status;
+    reply_reset(r, status);  /* the reply is made here from scratch */
     int bad = w3dc_reply_header(r, "Content-Type", "%s", e->type) |
               w3dc_reply_header(r, "ETag", "%s", etag) |
               w3dc_reply_header(r, "Last-Modified", "%s", date);
@@ -466,27 +512,25 @@ int w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
     if (status == 206)
         bad |= w3dc_reply_header(r, "Content-Range", "bytes %" PRIu64 "-%" PRIu64 "/%" PRIu64,
                                  first, first + length - 1, size);
-    if (bad) {
-        if (e->fd >= 0)
-            close(e->fd);
-        e->fd = -1;
-        return w3dc_reply_error(r, 500, "internal error (reply headers)");
-    }
-    if (status == 304) {
-        if (e->fd >= 0)
-            close(e->fd);
-    } else if (e->fd >= 0) {
+    if (!bad && status == 304) {
+        r->body = W3DC_BODY_NONE;
+    } else if (!bad && e->fd >= 0) {
         r->body = W3DC_BODY_FD;
         r->fd = e->fd;
-    } else if (e->stream) {
-        r->body = W3DC_BODY_STREAM;
-        r->stream = w3dc_stream_ref(e->stream);
-    } else {
+        e->fd = -1;
+    } else if (!bad && e->stream) {
+        r->body = W3DC_BODY_PRODUCED;
+        bad = w3dc_stream_producer(e->stream, first, &r->producer);
+    } else if (!bad) {
         r->body = W3DC_BODY_BUF;
         r->buf = w3dc_buf_ref(gz ? e->gzip : e->buf);
     }
+    if (e->fd >= 0)  /* a 304's, or the headers failed */
+        close(e->fd);
     e->fd = -1;
+    if (bad)
+        return w3dc_reply_error(r, 500, "internal error (reply headers)");
     r->offset = first;
     r->length = length;
-    return status;
+    return W3DC_DONE;
 }

@@ -7,6 +7,8 @@
  *
  * The loop (loop.c) fills a w3dc_request from libmicrohttpd and turns the
  * w3dc_reply into a response; everything here is pure and unit tested.
+ * Every layer of the server that makes replies says what came of it with
+ * the one enum w3dc_outcome; the HTTP status is the reply's.
  * Safe on untrusted input: every parser bounds its input and refuses what
  * it does not understand. */
 #ifndef W3DC_HTTP_H
@@ -19,7 +21,29 @@
 #include "buf.h"
 #include "stream.h"
 
-enum w3dc_method { W3DC_METHOD_GET, W3DC_METHOD_HEAD, W3DC_METHOD_OPTIONS, W3DC_METHOD_OTHER };
+/* What making a reply came to, in every layer of the server. */
+enum w3dc_outcome {
+    W3DC_DONE,     /* the reply is made (its status is r->status) */
+    W3DC_PENDING,  /* a waiter is registered: answer the request again when it wakes */
+    W3DC_BODY,     /* the route takes a body of at most req->body_limit bytes: read
+                    * it, then answer the request again */
+    W3DC_FOUND,    /* a look-up found what it was asked for; no reply made */
+    W3DC_ABSENT,   /* a look-up found nothing yet: a job has to make it; no reply made */
+};
+
+/* The methods, as bits so that a route can list the ones it takes. */
+enum w3dc_method {
+    W3DC_METHOD_GET = 1,
+    W3DC_METHOD_HEAD = 2,
+    W3DC_METHOD_OPTIONS = 4,
+    W3DC_METHOD_POST = 8,
+    W3DC_METHOD_DELETE = 16,
+    W3DC_METHOD_OTHER = 32,
+};
+/* The method of its name (W3DC_METHOD_OTHER for any other). */
+enum w3dc_method w3dc_http_method(const char *name);
+/* "GET, HEAD, OPTIONS" for a set of methods, into out. */
+void w3dc_http_methods(unsigned set, char *out, size_t size);
 
 #define W3DC_HTTP_MAX_ARGS 16
 #define W3DC_HTTP_MAX_PATH 1024 /* longer targets are refused with 414 */
@@ -30,12 +54,21 @@ struct w3dc_request {
     enum w3dc_method method;
     const char *method_name;
     int lacks_host;  /* HTTP/1.1 (or later) without a Host header */
-    char path[W3DC_HTTP_MAX_PATH];  /* percent-decoded, checked */
     size_t nargs;
     struct { char *name, *value; } args[W3DC_HTTP_MAX_ARGS];
-    char query[W3DC_HTTP_MAX_PATH]; /* decoded names and values, NUL-separated */
     const char *if_none_match, *if_modified_since, *if_range;
-    const char *range, *accept_encoding, *origin;
+    const char *range, *accept_encoding, *origin, *authorization;
+    /* The body, which the loop reads only for a route that asked for it
+     * (W3DC_BODY) and only up to the limit it gave. */
+    int body_read;                /* 0 while only the headers are in */
+    size_t body_limit;            /* set by the route with W3DC_BODY */
+    int body_over;                /* the client sent more than body_limit */
+    const unsigned char *body;
+    size_t body_size;
+    /* Last, so that a new request need not clear them: the parser writes
+     * them whole. */
+    char path[W3DC_HTTP_MAX_PATH];  /* percent-decoded, checked */
+    char query[W3DC_HTTP_MAX_PATH]; /* decoded names and values, NUL-separated */
 };
 
 /* Why a request target is refused (then the reply is 400 or 414). */
@@ -59,30 +92,32 @@ int w3dc_target_status(enum w3dc_target_result r);
 /* Parses a raw request target ("/objects/a/b.s3d?repr=decoded") into
  * req->path and req->args.  The path is percent-decoded; an escaped '/',
  * '\\' or NUL, any backslash, and "." / ".." / empty segments are refused,
- * so a path that parses names at most one file under a folder.  "/" alone
- * is allowed. */
+ * so a path that parses names at most one file under a folder.  A path
+ * may end in '/' (a folder: "/", "/live/"). */
 enum w3dc_target_result w3dc_http_parse_target(struct w3dc_request *req,
                                                const char *target);
 /* The value of query argument name, or NULL. */
 const char *w3dc_request_arg(const struct w3dc_request *req, const char *name);
 
 /* What a reply's body is. */
-enum w3dc_body { W3DC_BODY_NONE, W3DC_BODY_BUF, W3DC_BODY_FD, W3DC_BODY_STREAM };
+enum w3dc_body { W3DC_BODY_NONE, W3DC_BODY_BUF, W3DC_BODY_FD, W3DC_BODY_PRODUCED };
 
 #define W3DC_REPLY_MAX_HEADERS 16
 #define W3DC_REPLY_HEADER_BYTES 1536
 
 /* A reply: status, headers and a body that is a shared buffer slice, a
- * file slice (sent with sendfile) or a slice of a stream still being made
- * (stream.h).  The reply owns one reference of buf and of stream and the
- * descriptor fd; w3dc_reply_release gives them back. */
+ * file slice (sent with sendfile) or made while it is sent (a producer).
+ * The reply owns one reference of buf, the producer and the descriptor fd;
+ * w3dc_reply_release gives them back. */
 struct w3dc_reply {
     int status;
     enum w3dc_body body;
     struct w3dc_buf *buf;
-    struct w3dc_stream *stream;
+    struct w3dc_producer producer;
     int fd;
-    uint64_t offset, length;  /* the slice of buf or of the file */
+    uint64_t offset, length;  /* the slice of buf or of the file; a produced
+                               * body may be of W3DC_LENGTH_UNKNOWN */
+    int push;  /* each part leaves as soon as it is made (a live stream) */
     size_t nheaders;
     struct { const char *name, *value; } headers[W3DC_REPLY_MAX_HEADERS];
     size_t used;
@@ -95,18 +130,29 @@ void w3dc_reply_release(struct w3dc_reply *r);
  * left, which a caller treats as an internal error. */
 int w3dc_reply_header(struct w3dc_reply *r, const char *name, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
+/* Adds "Cache-Control: no-store" (an answer of the moment): W3DC_DONE, or
+ * a 500 reply when the reply has no room left. */
+enum w3dc_outcome w3dc_reply_no_store(struct w3dc_reply *r);
 /* The value of a header already added, or NULL. */
 const char *w3dc_reply_get(const struct w3dc_reply *r, const char *name);
-/* Sets status and a JSON error body {"error": {"status", "message"}};
- * returns status.  The message is for the client: no paths, no internals. */
-int w3dc_reply_error(struct w3dc_reply *r, int status, const char *fmt, ...)
+/* Sets status and a JSON error body {"error": {"status", "message"}},
+ * replacing whatever the reply had.  The message is for the client: no
+ * paths, no internals.  Returns W3DC_DONE. */
+enum w3dc_outcome w3dc_reply_error(struct w3dc_reply *r, int status, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 /* Sets status and body to a whole buffer (one more reference taken). */
-int w3dc_reply_buf(struct w3dc_reply *r, int status, const char *type,
-                   struct w3dc_buf *b);
+enum w3dc_outcome w3dc_reply_buf(struct w3dc_reply *r, int status, const char *type,
+                                 struct w3dc_buf *b);
+/* Sets status and a JSON body: doc's text (doc is freed; NULL or out of
+ * memory is a 503). */
+struct cJSON;
+enum w3dc_outcome w3dc_reply_json(struct w3dc_reply *r, int status, struct cJSON *doc);
+/* The unformatted text of doc and a newline as a buffer (doc is freed);
+ * NULL when doc is NULL or memory is out. */
+struct w3dc_buf *w3dc_json_buf(struct cJSON *doc);
 
 /* An entity to serve: one representation with its validators.  Exactly one
- * of buf, stream and path is set; gzip is the optional precompressed
+ * of buf, stream and path is set (stream: its body is stream's buffer); gzip is the optional precompressed
  * variant of buf, with its own strong ETag (etag with "-gz" before the
  * closing quote).  A stream is a decoded form still being made: it has no
  * gzip variant yet, but will have (so it varies on Accept-Encoding). */
@@ -129,8 +175,8 @@ struct w3dc_entity {
  * variant exists); one satisfiable range → 206 with Content-Range, one
  * unsatisfiable → 416; several ranges, or an If-Range that does not
  * match → 200 with the whole entity.  Takes ownership of e->fd.  Returns
- * the status. */
-int w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
+ * W3DC_DONE (the status is r->status). */
+enum w3dc_outcome w3dc_http_serve(const struct w3dc_request *req, struct w3dc_entity *e,
                     struct w3dc_reply *r);
 
 /* Range parsing: a single "bytes=a-b", "bytes=a-" or "bytes=-n" against

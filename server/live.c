@@ -1,11 +1,10 @@
 /* Live streams: publishers, the per-stream frame window, viewers (live.h). */
 #include "live.h"
 
+#include <cjson/cJSON.h>
 #include <errno.h>
 #include <inttypes.h>
 #include <limits.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -20,12 +19,6 @@
 #include "log.h"
 
 #define NAME_MAX_LEN 64  /* an id or clip name, with its NUL */
-/* A viewer's socket send buffer.  The kernel would otherwise grow it to
- * megabytes (loopback's 64 KiB segments), a per-viewer buffer that hides a
- * slow viewer from the window.  Viewer sockets also get TCP_NODELAY: a
- * frame is a small write, which Nagle would hold until the previous one is
- * acknowledged, and the viewer delays its ACKs (40 ms on Linux). */
-#define VIEWER_SNDBUF (32 << 10)
 
 /* One frame as published: stored once, shared by the window and the
  * viewers sending it. */
@@ -38,16 +31,16 @@ struct frame {
 
 struct stream;
 
+/* A viewer: the producer of one GET's body (stream.h). */
 struct viewer {
     struct stream *st;
-    struct MHD_Connection *conn;
     struct viewer *prev, *next;
     size_t header_sent;
     struct frame *cur;   /* the frame being sent, or NULL between frames */
     size_t off;          /* bytes of cur sent */
     uint64_t next_seq;   /* the frame after cur */
     int need_i;          /* waits for an I-frame at or after next_seq */
-    int suspended;
+    void *waiter;        /* the arg of the waiter it gave the stream, or NULL */
 };
 
 struct stream {
@@ -63,6 +56,7 @@ struct stream {
     int lost;                     /* resync failed (memory): frames refused */
     struct viewer *viewers;
     unsigned nviewers;
+    struct w3dc_waiters waiting;  /* viewers that have sent all there is */
     FILE *rec;                    /* the recording, or NULL when it failed */
     char rec_tmp[PATH_MAX], rec_path[PATH_MAX];
     time_t rate_second;
@@ -78,20 +72,22 @@ struct w3dc_live {
     char token[256];
     struct w3dc_live_config lim;
     size_t body_bytes;            /* one POST body */
-    void (*kick)(void *);
-    void *arg;
     struct stream **streams;      /* lim.streams slots */
     unsigned nstreams;
     unsigned viewers;
     uint64_t frames, drops, joins, refused;
     uint64_t changes;             /* streams started and ended */
+    /* GET /live/'s body, made again after any change it shows (a stream,
+     * a viewer or a frame more or less) */
+    struct w3dc_buf *listing;
 };
 
-struct w3dc_live_call {
-    unsigned char *body;
-    size_t size, cap;
-    int too_big;
-};
+/* What GET /live/ shows changed. */
+static void listing_stale(struct w3dc_live *lv)
+{
+    w3dc_buf_unref(lv->listing);
+    lv->listing = NULL;
+}
 
 /* ---- frames and streams ------------------------------------------------------ */
 
@@ -120,6 +116,7 @@ static void stream_unref(struct stream *st)
     for (uint64_t q = st->first_seq; q < st->next_seq; q++)
         frame_unref(st->ring[q % st->lv->lim.window]);
     w3dc_bba_decoder_free(&st->dec);
+    free(st->waiting.list);
     free(st->ring);
     free(st->header);
     free(st);
@@ -168,19 +165,6 @@ static void resync(struct stream *st)
                  st->id, st->clip, w3dc_bba_strerror(rc));
 }
 
-static void resume_viewers(struct stream *st)
-{
-    int resumed = 0;
-    for (struct viewer *v = st->viewers; v; v = v->next)
-        if (v->suspended) {
-            v->suspended = 0;
-            MHD_resume_connection(v->conn);
-            resumed = 1;
-        }
-    if (resumed)
-        st->lv->kick(st->lv->arg);
-}
-
 static void record_fail(struct stream *st, const char *what)
 {
     w3dc_log(W3DC_LOG_ERROR, "live %s/%s: recording: %s: %s (the stream goes on unrecorded)",
@@ -211,7 +195,8 @@ static int publish(struct stream *st, const unsigned char *data, size_t size)
     if (st->rec && fwrite(data, 1, size, st->rec) != size)
         record_fail(st, "write");
     lv->frames++;
-    resume_viewers(st);
+    listing_stale(lv);
+    w3dc_waiters_wake(&st->waiting);
     return 0;
 }
 
@@ -227,6 +212,7 @@ static void end_stream(struct stream *st)
         }
     st->ended = 1;
     lv->changes++;
+    listing_stale(lv);
     if (st->rec) {
         int bad = fflush(st->rec) != 0 || fsync(fileno(st->rec)) != 0;
         bad |= fclose(st->rec) != 0;
@@ -242,7 +228,7 @@ static void end_stream(struct stream *st)
     } else {
         st->rec_path[0] = '\0';
     }
-    resume_viewers(st);
+    w3dc_waiters_wake(&st->waiting);
     stream_unref(st);
 }
 
@@ -266,11 +252,13 @@ static struct frame *next_for(struct viewer *v)
     return v->next_seq < st->next_seq ? window_at(st, v->next_seq) : NULL;
 }
 
-static ssize_t viewer_read(void *cls, uint64_t pos, char *buf, size_t max)
+static long viewer_read(void *arg, uint64_t at, void *out, size_t max,
+                        const struct w3dc_waiter *w)
 {
-    (void)pos;
-    struct viewer *v = cls;
+    (void)at;  /* a viewer's body is read once, in order */
+    struct viewer *v = arg;
     struct stream *st = v->st;
+    unsigned char *buf = out;
     size_t n = 0;
     if (v->header_sent < st->header_size) {
         n = st->header_size - v->header_sent < max ? st->header_size - v->header_sent : max;
@@ -296,19 +284,21 @@ static ssize_t viewer_read(void *cls, uint64_t pos, char *buf, size_t max)
         }
     }
     if (n)
-        return (ssize_t)n;
+        return (long)n;
     if (st->ended)
-        return MHD_CONTENT_READER_END_OF_STREAM;
-    /* Nothing to send: sleep until publish() resumes us. */
-    v->suspended = 1;
-    MHD_suspend_connection(v->conn);
+        return W3DC_PRODUCED_END;
+    /* Nothing to send: publish() or the end wakes w. */
+    if (w3dc_waiters_add(&st->waiting, w) != 0)
+        return W3DC_PRODUCED_FAILED;
+    v->waiter = w->arg;
     return 0;
 }
 
-static void viewer_free(void *cls)
+static void viewer_free(void *arg)
 {
-    struct viewer *v = cls;
+    struct viewer *v = arg;
     struct stream *st = v->st;
+    w3dc_waiters_cancel(&st->waiting, v->waiter);
     if (v->prev)
         v->prev->next = v->next;
     else
@@ -317,6 +307,7 @@ static void viewer_free(void *cls)
         v->next->prev = v->prev;
     st->nviewers--;
     st->lv->viewers--;
+    listing_stale(st->lv);
     frame_unref(v->cur);
     stream_unref(st);
     free(v);
@@ -324,57 +315,32 @@ static void viewer_free(void *cls)
 
 /* ---- replies --------------------------------------------------------------------- */
 
-static enum MHD_Result answer(struct MHD_Connection *conn, int *status, int code,
-                              const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+static enum w3dc_outcome fail(struct w3dc_reply *r, int status, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 
-#define LIST_METHODS "GET, HEAD, OPTIONS"                  /* /live/ */
-#define STREAM_METHODS "GET, HEAD, POST, DELETE, OPTIONS" /* /live/{id}/{clip} */
-
-/* OPTIONS: 204 with Allow, no body (RFC 9110 §9.3.7). */
-static enum MHD_Result answer_options(struct MHD_Connection *conn, int *status, const char *allow)
+/* An error answer (the JSON of w3dc_reply_error), not stored; a 401 says
+ * which scheme is wanted (RFC 9110 §11.6.1). */
+static enum w3dc_outcome fail(struct w3dc_reply *r, int status, const char *fmt, ...)
 {
-    struct MHD_Response *resp = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
-    if (!resp)
-        return MHD_NO;
-    MHD_add_response_header(resp, "Allow", allow);
-    MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
-    *status = 204;
-    enum MHD_Result ok = MHD_queue_response(conn, 204, resp);
-    MHD_destroy_response(resp);
-    return ok;
-}
-
-/* A JSON answer: {"error": ...} for the 4xx/5xx, the caller's object else. */
-static enum MHD_Result answer(struct MHD_Connection *conn, int *status, int code,
-                              const char *fmt, ...)
-{
-    char msg[512], body[640];
+    char message[512];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
+    vsnprintf(message, sizeof message, fmt, ap);
     va_end(ap);
-    int n = code >= 400 ? snprintf(body, sizeof body,
-                                   "{\"error\": {\"status\": %d, \"message\": \"%s\"}}\n", code, msg)
-                        : snprintf(body, sizeof body, "%s\n", msg);
-    struct MHD_Response *resp = MHD_create_response_from_buffer(
-        code == 204 ? 0 : (size_t)n, body, MHD_RESPMEM_MUST_COPY);
-    if (!resp)
-        return MHD_NO;
-    MHD_add_response_header(resp, "Content-Type", "application/json");
-    MHD_add_response_header(resp, "Cache-Control", "no-store");
-    MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
-    if (code == 401)
-        MHD_add_response_header(resp, "WWW-Authenticate", "Bearer realm=\"w3dc-live\"");
-    if (code == 405)
-        MHD_add_response_header(resp, "Allow", STREAM_METHODS);
-    *status = code;
-    enum MHD_Result ok = MHD_queue_response(conn, (unsigned)code, resp);
-    MHD_destroy_response(resp);
-    return ok;
+    w3dc_reply_error(r, status, "%s", message);
+    if (status == 401 && w3dc_reply_header(r, "WWW-Authenticate", "Bearer realm=\"w3dc-live\""))
+        return w3dc_reply_error(r, 500, "internal error (reply headers)");
+    return w3dc_reply_no_store(r);
+}
+
+static enum w3dc_outcome answer_json(struct w3dc_reply *r, int status, cJSON *doc)
+{
+    w3dc_reply_json(r, status, doc);
+    return w3dc_reply_no_store(r);
 }
 
 /* An id or clip: 1..63 of [A-Za-z0-9_.-], not starting with '.' (no
- * hidden file, no dot segment, nothing to escape in JSON or a path). */
+ * hidden file, no dot segment, nothing to escape in a path). */
 static int take_name(const char **p, char out[NAME_MAX_LEN])
 {
     size_t n = strspn(*p, "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_.-");
@@ -387,9 +353,8 @@ static int take_name(const char **p, char out[NAME_MAX_LEN])
 }
 
 /* "Bearer <token>", compared in time independent of where it differs. */
-static int authorized(const struct w3dc_live *lv, struct MHD_Connection *conn)
+static int authorized(const struct w3dc_live *lv, const char *h)
 {
-    const char *h = MHD_lookup_connection_value(conn, MHD_HEADER_KIND, "Authorization");
     if (!h || strncmp(h, "Bearer ", 7) != 0)
         return 0;
     h += 7;
@@ -404,43 +369,43 @@ static int authorized(const struct w3dc_live *lv, struct MHD_Connection *conn)
 
 /* ---- handlers ----------------------------------------------------------------------- */
 
-static enum MHD_Result handle_list(struct w3dc_live *lv, struct MHD_Connection *conn, int *status)
+static struct w3dc_buf *listing(const struct w3dc_live *lv)
 {
-    char body[8192];
-    size_t n = (size_t)snprintf(body, sizeof body, "{\"streams\": [");
-    for (unsigned i = 0; i < lv->nstreams && n < sizeof body; i++) {
+    cJSON *doc = cJSON_CreateObject(), *list = cJSON_AddArrayToObject(doc, "streams");
+    char url[sizeof "/live//" + 2 * NAME_MAX_LEN];
+    for (unsigned i = 0; list && i < lv->nstreams; i++) {
         const struct stream *st = lv->streams[i];
-        n += (size_t)snprintf(body + n, sizeof body - n,
-                              "%s{\"id\": \"%s\", \"clip\": \"%s\", \"url\": \"/live/%s/%s\", "
-                              "\"viewers\": %u, \"frames\": %" PRIu64 "}",
-                              i ? ", " : "", st->id, st->clip, st->id, st->clip, st->nviewers,
-                              st->next_seq);
+        cJSON *j = cJSON_CreateObject();
+        cJSON_AddItemToArray(list, j);
+        snprintf(url, sizeof url, "/live/%s/%s", st->id, st->clip);
+        cJSON_AddStringToObject(j, "id", st->id);
+        cJSON_AddStringToObject(j, "clip", st->clip);
+        cJSON_AddStringToObject(j, "url", url);
+        cJSON_AddNumberToObject(j, "viewers", st->nviewers);
+        cJSON_AddNumberToObject(j, "frames", (double)st->next_seq);
     }
-    if (n + 3 > sizeof body)
-        return answer(conn, status, 500, "too many streams to list");
-    memcpy(body + n, "]}", 3);
-    return answer(conn, status, 200, "%s", body);
+    return w3dc_json_buf(doc);
 }
 
-static enum MHD_Result handle_get(struct w3dc_live *lv, struct MHD_Connection *conn,
-                                  struct stream *st, int *status)
+enum w3dc_outcome w3dc_live_list(struct w3dc_live *lv, struct w3dc_reply *r)
+{
+    if (!lv->listing && !(lv->listing = listing(lv)))
+        return fail(r, 503, "server out of memory");
+    w3dc_reply_buf(r, 200, "application/json", lv->listing);
+    return w3dc_reply_no_store(r);
+}
+
+static enum w3dc_outcome handle_get(struct w3dc_live *lv, struct stream *st, struct w3dc_reply *r)
 {
     if (!st)
-        return answer(conn, status, 404, "no such live stream");
+        return fail(r, 404, "no such live stream");
     if (st->nviewers >= lv->lim.viewers)
-        return answer(conn, status, 503, "too many viewers of this stream");
+        return fail(r, 503, "too many viewers of this stream");
     struct viewer *v = calloc(1, sizeof *v);
     if (!v)
-        return answer(conn, status, 503, "server out of memory");
+        return fail(r, 503, "server out of memory");
     v->st = stream_ref(st);
-    v->conn = conn;
     v->need_i = 1;  /* late joiners start at the latest I-frame */
-    const union MHD_ConnectionInfo *ci = MHD_get_connection_info(conn, MHD_CONNECTION_INFO_CONNECTION_FD);
-    int sndbuf = VIEWER_SNDBUF, one = 1;
-    if (ci) {  /* a failure leaves the kernel's behaviour, which still works */
-        setsockopt(ci->connect_fd, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf);
-        setsockopt(ci->connect_fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-    }
     v->next = st->viewers;
     if (st->viewers)
         st->viewers->prev = v;
@@ -448,69 +413,69 @@ static enum MHD_Result handle_get(struct w3dc_live *lv, struct MHD_Connection *c
     st->nviewers++;
     lv->viewers++;
     lv->joins++;
-    struct MHD_Response *resp =
-        MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 16 << 10, viewer_read, v, viewer_free);
-    if (!resp) {
-        viewer_free(v);
-        return answer(conn, status, 503, "server out of memory");
-    }
-    MHD_add_response_header(resp, "Content-Type", w3dc_http_mime(".bba"));
-    MHD_add_response_header(resp, "Cache-Control", "no-store");
-    MHD_add_response_header(resp, "X-Content-Type-Options", "nosniff");
-    MHD_add_response_header(resp, "X-Accel-Buffering", "no");  /* nginx: pass frames on */
-    *status = 200;
-    enum MHD_Result ok = MHD_queue_response(conn, 200, resp);
-    MHD_destroy_response(resp);
-    return ok;
+    listing_stale(lv);
+    w3dc_reply_release(r);
+    r->status = 200;
+    r->body = W3DC_BODY_PRODUCED;
+    r->producer = (struct w3dc_producer){viewer_read, viewer_free, v};
+    r->length = W3DC_LENGTH_UNKNOWN;
+    r->push = 1;  /* a frame leaves when it is published */
+    if (w3dc_reply_header(r, "Content-Type", "%s", w3dc_http_mime(".bba")) ||
+        w3dc_reply_header(r, "X-Accel-Buffering", "no"))  /* nginx: pass frames on */
+        return w3dc_reply_error(r, 500, "internal error (reply headers)");
+    return w3dc_reply_no_store(r);
 }
 
-static enum MHD_Result start_stream(struct w3dc_live *lv, struct MHD_Connection *conn,
-                                    const char *id, const char *clip,
-                                    const struct w3dc_live_call *call, int *status)
+static enum w3dc_outcome start_stream(struct w3dc_live *lv, const char *id, const char *clip,
+                                      const struct w3dc_request *req, struct w3dc_reply *r)
 {
     struct w3dc_bba_limits l;
     struct stat sb;
     size_t used;
+    char dir[PATH_MAX];
+    enum w3dc_outcome out;
     if (lv->nstreams >= lv->lim.streams)
-        return answer(conn, status, 503, "too many live streams");
+        return fail(r, 503, "too many live streams");
     struct stream *st = calloc(1, sizeof *st);
     if (!st || !(st->ring = calloc(lv->lim.window, sizeof *st->ring)) ||
-        !(st->header = malloc(call->size ? call->size : 1))) {
+        !(st->header = malloc(req->body_size ? req->body_size : 1))) {
         if (st)
             free(st->ring);
         free(st);
-        return answer(conn, status, 503, "server out of memory");
+        return fail(r, 503, "server out of memory");
     }
     st->refs = 1;
     st->lv = lv;
     snprintf(st->id, sizeof st->id, "%s", id);
     snprintf(st->clip, sizeof st->clip, "%s", clip);
-    int rc = w3dc_bba_decoder_init(&st->dec, call->body, call->size, decoder_limits(lv, &l), &used);
-    int code = 201;
-    const char *why = NULL;
-    char dir[PATH_MAX];
-    if (rc != W3DC_BBA_OK)
-        code = 400, why = rc == W3DC_BBA_NEED_MORE ? "the body is not a whole BBA header"
-                                                  : w3dc_bba_strerror(rc);
-    else if (used != call->size)
-        code = 400, why = "the first body is the BBA header alone";
-    else if (st->dec.header.num_output_frames != 0)
-        code = 400, why = "a live header has numOutputFrames = 0 (BBA.md §5.2)";
-    else if ((size_t)snprintf(dir, sizeof dir, "%s/%s", lv->content, id) >= sizeof dir ||
-             stat(dir, &sb) != 0 || !S_ISDIR(sb.st_mode))
-        code = 404, why = "no package folder of that id";
-    if (why) {
-        stream_unref(st);
-        return answer(conn, status, code, "%s", why);
+    int rc = w3dc_bba_decoder_init(&st->dec, req->body, req->body_size, decoder_limits(lv, &l),
+                                   &used);
+    if (rc != W3DC_BBA_OK) {
+        out = fail(r, 400, "%s", rc == W3DC_BBA_NEED_MORE ? "the body is not a whole BBA header"
+                                                          : w3dc_bba_strerror(rc));
+        goto refused;
     }
-    memcpy(st->header, call->body, call->size);
-    st->header_size = call->size;
+    if (used != req->body_size) {
+        out = fail(r, 400, "the first body is the BBA header alone");
+        goto refused;
+    }
+    if (st->dec.header.num_output_frames != 0) {
+        out = fail(r, 400, "a live header has numOutputFrames = 0 (BBA.md §5.2)");
+        goto refused;
+    }
+    if ((size_t)snprintf(dir, sizeof dir, "%s/%s", lv->content, id) >= sizeof dir ||
+        stat(dir, &sb) != 0 || !S_ISDIR(sb.st_mode)) {
+        out = fail(r, 404, "no package folder of that id");
+        goto refused;
+    }
+    memcpy(st->header, req->body, req->body_size);
+    st->header_size = req->body_size;
     if ((size_t)snprintf(st->rec_tmp, sizeof st->rec_tmp, "%s/.%s-live.bba.tmp", dir, clip) >=
             sizeof st->rec_tmp ||
         (size_t)snprintf(st->rec_path, sizeof st->rec_path, "%s/%s-live.bba", dir, clip) >=
             sizeof st->rec_path) {
-        stream_unref(st);
-        return answer(conn, status, 500, "cannot record the stream");
+        out = fail(r, 500, "cannot record the stream");
+        goto refused;
     }
     if (!(st->rec = fopen(st->rec_tmp, "wbx")) && errno == EEXIST) {
         unlink(st->rec_tmp);  /* left over by a crash */
@@ -520,14 +485,22 @@ static enum MHD_Result start_stream(struct w3dc_live *lv, struct MHD_Connection 
         w3dc_log(W3DC_LOG_ERROR, "live %s/%s: %s: %s", id, clip, st->rec_tmp, strerror(errno));
         if (st->rec)
             fclose(st->rec), unlink(st->rec_tmp);
-        stream_unref(st);
-        return answer(conn, status, 500, "cannot record the stream");
+        out = fail(r, 500, "cannot record the stream");
+        goto refused;
     }
     clock_gettime(CLOCK_MONOTONIC, &st->heard);
     lv->streams[lv->nstreams++] = st;
     lv->changes++;
+    listing_stale(lv);
     w3dc_log(W3DC_LOG_INFO, "live %s/%s: started (%u bones)", id, clip, st->dec.header.num_bones);
-    return answer(conn, status, 201, "{\"url\": \"/live/%s/%s\"}", id, clip);
+    char url[sizeof "/live//" + 2 * NAME_MAX_LEN];
+    snprintf(url, sizeof url, "/live/%s/%s", id, clip);
+    cJSON *doc = cJSON_CreateObject();
+    cJSON_AddStringToObject(doc, "url", url);
+    return answer_json(r, 201, doc);
+refused:
+    stream_unref(st);
+    return out;
 }
 
 static uint32_t be32(const unsigned char *p)
@@ -536,37 +509,35 @@ static uint32_t be32(const unsigned char *p)
 }
 
 /* A POST to a live stream: one or more whole frames, all accepted or none. */
-static enum MHD_Result add_frames(struct w3dc_live *lv, struct MHD_Connection *conn,
-                                  struct stream *st, const struct w3dc_live_call *call,
-                                  int *status)
+static enum w3dc_outcome add_frames(struct w3dc_live *lv, struct stream *st,
+                                    const struct w3dc_request *req, struct w3dc_reply *r)
 {
-    const unsigned char *b = call->body;
-    size_t size = call->size, used;
+    const unsigned char *b = req->body;
+    size_t size = req->body_size, used;
     unsigned count = 0;
     if (size >= 4 && memcmp(b, "BBA1", 4) == 0)
-        return answer(conn, status, 409, "the stream is live: DELETE it before a new header");
+        return fail(r, 409, "the stream is live: DELETE it before a new header");
     if (st->lost)
-        return answer(conn, status, 503, "the stream lost its decoder state: DELETE it");
+        return fail(r, 503, "the stream lost its decoder state: DELETE it");
     /* Split by frameSize first: the rate check comes before the decoder
      * changes state. */
     for (size_t off = 0; off < size; count++) {
         if (size - off < 5)
-            return answer(conn, status, 400, "frame %u: the body ends inside it", count);
+            return fail(r, 400, "frame %u: the body ends inside it", count);
         uint32_t fs = be32(b + off);
         if (fs > lv->lim.frame_bytes - 4)
-            return answer(conn, status, 413, "frame %u: over %" PRIu32 " bytes", count,
-                          lv->lim.frame_bytes);
+            return fail(r, 413, "frame %u: over %" PRIu32 " bytes", count, lv->lim.frame_bytes);
         if (size - off - 4 < fs)
-            return answer(conn, status, 400, "frame %u: the body ends inside it", count);
+            return fail(r, 400, "frame %u: the body ends inside it", count);
         off += 4 + (size_t)fs;
     }
     if (count == 0)
-        return answer(conn, status, 400, "no frame in the body");
+        return fail(r, 400, "no frame in the body");
     time_t now = time(NULL);
     if (st->rate_second != now)
         st->rate_second = now, st->rate_count = 0;
     if (st->rate_count + count > lv->lim.fps)
-        return answer(conn, status, 429, "over %u frames per second", lv->lim.fps);
+        return fail(r, 429, "over %u frames per second", lv->lim.fps);
     struct w3dc_bba_frame fr;
     unsigned k = 0;
     for (size_t off = 0; off < size; off += used, k++) {
@@ -574,32 +545,40 @@ static enum MHD_Result add_frames(struct w3dc_live *lv, struct MHD_Connection *c
         if (rc != W3DC_BBA_OK) {
             resync(st);
             lv->refused++;
-            return answer(conn, status, 400, "frame %u: %s (no frame of this body was taken)", k,
-                          w3dc_bba_strerror(rc));
+            return fail(r, 400, "frame %u: %s (no frame of this body was taken)", k,
+                        w3dc_bba_strerror(rc));
         }
     }
     st->rate_count += count;
     for (size_t off = 0; off < size; off += 4 + (size_t)be32(b + off))
         if (publish(st, b + off, 4 + (size_t)be32(b + off)) != 0) {
             resync(st);  /* frames before this one stay published */
-            return answer(conn, status, 503, "server out of memory");
+            return fail(r, 503, "server out of memory");
         }
-    return answer(conn, status, 204, "%s", "");
+    w3dc_reply_release(r);
+    r->status = 204;
+    return w3dc_reply_no_store(r);
 }
 
-static enum MHD_Result handle_delete(struct MHD_Connection *conn, struct stream *st, int *status)
+static enum w3dc_outcome handle_delete(struct stream *st, struct w3dc_reply *r)
 {
     if (!st)
-        return answer(conn, status, 404, "no such live stream");
-    char file[NAME_MAX_LEN + 16] = "null";
+        return fail(r, 404, "no such live stream");
+    char file[NAME_MAX_LEN + 16];
     uint64_t frames = st->next_seq;
     w3dc_log(W3DC_LOG_INFO, "live %s/%s: ended after %" PRIu64 " frames", st->id, st->clip, frames);
     stream_ref(st);
     end_stream(st);
-    if (st->rec_path[0])
-        snprintf(file, sizeof file, "\"%s-live.bba\"", st->clip);
+    cJSON *doc = cJSON_CreateObject();
+    cJSON_AddNumberToObject(doc, "frames", (double)frames);
+    if (st->rec_path[0]) {
+        snprintf(file, sizeof file, "%s-live.bba", st->clip);
+        cJSON_AddStringToObject(doc, "file", file);
+    } else {
+        cJSON_AddNullToObject(doc, "file");
+    }
     stream_unref(st);
-    return answer(conn, status, 200, "{\"frames\": %" PRIu64 ", \"file\": %s}", frames, file);
+    return answer_json(r, 200, doc);
 }
 
 uint64_t w3dc_live_clips(const struct w3dc_live *lv, const char *id,
@@ -625,85 +604,41 @@ void w3dc_live_expire(struct w3dc_live *lv)
     }
 }
 
-/* ---- the access handler ------------------------------------------------------------- */
+/* ---- the route ----------------------------------------------------------------------- */
 
-int w3dc_live_owns(const char *target)
+enum w3dc_outcome w3dc_live_stream(struct w3dc_live *lv, struct w3dc_request *req,
+                                   const char *rest, struct w3dc_reply *r)
 {
-    return strncmp(target, "/live/", 6) == 0;
-}
-
-enum MHD_Result w3dc_live_request(struct w3dc_live *lv, struct MHD_Connection *conn,
-                                  const char *method, const char *target,
-                                  const char *upload_data, size_t *upload_size,
-                                  struct w3dc_live_call **call, int *status)
-{
-    struct w3dc_live_call *c = *call;
-    if (!c) {  /* the headers are in; answer once the body is */
-        *call = calloc(1, sizeof **call);
-        return *call ? MHD_YES : MHD_NO;
-    }
-    if (*upload_size) {
-        size_t n = *upload_size;
-        *upload_size = 0;
-        if (c->too_big || n > lv->body_bytes - c->size) {
-            c->too_big = 1;
-            return MHD_YES;
-        }
-        if (c->size + n > c->cap) {
-            size_t cap = c->cap ? c->cap : 4096;
-            while (cap < c->size + n)
-                cap *= 2;
-            unsigned char *p = realloc(c->body, cap);
-            if (!p)
-                return MHD_NO;
-            c->body = p;
-            c->cap = cap;
-        }
-        memcpy(c->body + c->size, upload_data, n);
-        c->size += n;
-        return MHD_YES;
-    }
-    int get = strcmp(method, "GET") == 0 || strcmp(method, "HEAD") == 0;
-    int post = strcmp(method, "POST") == 0, del = strcmp(method, "DELETE") == 0;
-    int options = strcmp(method, "OPTIONS") == 0;
     char id[NAME_MAX_LEN], clip[NAME_MAX_LEN];
-    const char *p = target + 6;
-    if (!get && !post && !del && !options)
-        return answer(conn, status, 405, "method %.20s not allowed", method);
-    if ((*p == '\0' || *p == '?') && (get || options))
-        return get ? handle_list(lv, conn, status) : answer_options(conn, status, LIST_METHODS);
-    if (take_name(&p, id) || *p++ != '/' || take_name(&p, clip) || (*p && *p != '?'))
-        return answer(conn, status, 404, "live streams are /live/{id}/{clip}");
-    if (options)
-        return answer_options(conn, status, STREAM_METHODS);
+    const char *p = rest;
+    if (take_name(&p, id) || *p++ != '/' || take_name(&p, clip) || *p)
+        return fail(r, 404, "live streams are /live/{id}/{clip}");
     struct stream *st = find(lv, id, clip);
-    if (get)
-        return handle_get(lv, conn, st, status);
+    if (req->method & (W3DC_METHOD_GET | W3DC_METHOD_HEAD))
+        return handle_get(lv, st, r);
+    /* A publisher: its token is checked before a byte of its body is kept. */
     if (!lv->token[0])
-        return answer(conn, status, 403, "live publishing is off on this server");
-    if (!authorized(lv, conn)) {
+        return fail(r, 403, "live publishing is off on this server");
+    if (!authorized(lv, req->authorization)) {
         lv->refused++;
-        return answer(conn, status, 401, "a publisher's bearer token is needed");
+        return fail(r, 401, "a publisher's bearer token is needed");
     }
-    if (del)
-        return handle_delete(conn, st, status);
+    if (req->method == W3DC_METHOD_DELETE)
+        return handle_delete(st, r);
+    if (!req->body_read) {
+        req->body_limit = lv->body_bytes;
+        return W3DC_BODY;
+    }
     if (st)
         clock_gettime(CLOCK_MONOTONIC, &st->heard);  /* taken or not, the publisher is there */
-    if (c->too_big)
-        return answer(conn, status, 413, "the body is over %zu bytes", lv->body_bytes);
-    return st ? add_frames(lv, conn, st, c, status) : start_stream(lv, conn, id, clip, c, status);
-}
-
-void w3dc_live_call_free(struct w3dc_live_call *call)
-{
-    if (call)
-        free(call->body);
-    free(call);
+    if (req->body_over)
+        return fail(r, 413, "the body is over %zu bytes", lv->body_bytes);
+    return st ? add_frames(lv, st, req, r) : start_stream(lv, id, clip, req, r);
 }
 
 /* ---- life cycle ------------------------------------------------------------------------- */
 
-struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg, void (*kick)(void *), void *arg)
+struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg)
 {
     struct w3dc_live *lv = calloc(1, sizeof *lv);
     if (!lv || !(lv->streams = calloc(cfg->live.streams, sizeof *lv->streams))) {
@@ -715,8 +650,6 @@ struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg, void (*kick)(void
     /* A POST body carries one or more whole frames. */
     lv->body_bytes = cfg->live.frame_bytes > BODY_BYTES ? cfg->live.frame_bytes : BODY_BYTES;
     w3dc_live_configure(lv, cfg);
-    lv->kick = kick;
-    lv->arg = arg;
     return lv;
 }
 
@@ -734,8 +667,10 @@ void w3dc_live_stop(struct w3dc_live *lv)
 void w3dc_live_free(struct w3dc_live *lv)
 {
     w3dc_live_stop(lv);
-    if (lv)
+    if (lv) {
+        w3dc_buf_unref(lv->listing);
         free(lv->streams);
+    }
     free(lv);
 }
 

@@ -11,10 +11,12 @@
  * viewer whose next frame left the window (it reads too slowly) skips to
  * the latest I-frame, so no per-viewer buffer grows.
  *
- * This module speaks libmicrohttpd (it creates the callback responses and
- * suspends and resumes the viewers' connections) but not libuv: loop.c
- * gives it the connections and a `kick` that makes the loop run MHD soon.
- * Loop thread only.  Safe on untrusted input: every body is bounded and
+ * The routes /live/ and /live/{id}/{clip} of the site's table (site.c)
+ * call in here with a parsed request and fill a reply: a viewer's reply
+ * is produced (stream.h) of unknown length, and a viewer that has sent all
+ * there is waits through a w3dc_waiter, as a request waits for a job.  No
+ * socket code.  Loop thread only.  Safe on untrusted input: a publisher's
+ * token is checked before its body is read, every body is bounded and
  * every header and frame goes through the bba decoder before it is
  * stored. */
 #ifndef W3DC_LIVE_H
@@ -22,38 +24,34 @@
 
 #include <stddef.h>
 #include <stdint.h>
-#include <microhttpd.h>
 
 #include "config.h"
+#include "http.h"
 
 struct w3dc_live;
-struct w3dc_live_call;  /* the state of one /live/ request */
 
 /* A live service writing recordings under cfg->content, with cfg->live's
  * token and limits.  An empty token = publishing is off (POST/DELETE
- * answer 403).  kick(arg) is called when suspended connections were
- * resumed.  NULL when memory is out. */
-struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg, void (*kick)(void *), void *arg);
+ * answer 403).  NULL when memory is out. */
+struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg);
 /* A reloaded configuration (SIGHUP): its token applies from now on; the
  * limits stay those of the start (streams and their windows are sized). */
 void w3dc_live_configure(struct w3dc_live *lv, const struct w3dc_config *cfg);
 /* Ends every stream (as DELETE does) so that no viewer stays suspended:
- * call before MHD_stop_daemon. */
+ * call before the loop stops its HTTP daemon. */
 void w3dc_live_stop(struct w3dc_live *lv);
-/* Frees the service; MHD must be stopped (no viewer left). */
+/* Frees the service; no viewer may be left (their replies are gone). */
 void w3dc_live_free(struct w3dc_live *lv);
 
-/* True for the paths this module answers ("/live/..."). */
-int w3dc_live_owns(const char *target);
-/* The access handler for a /live/ target: the same contract as
- * libmicrohttpd's (called once with the headers, once per body chunk, once
- * at the end); *call is the request's state (NULL at first, freed with
- * w3dc_live_call_free), *status the status answered (for the log). */
-enum MHD_Result w3dc_live_request(struct w3dc_live *lv, struct MHD_Connection *conn,
-                                  const char *method, const char *target,
-                                  const char *upload_data, size_t *upload_size,
-                                  struct w3dc_live_call **call, int *status);
-void w3dc_live_call_free(struct w3dc_live_call *call);
+/* GET /live/: the streams being published, as JSON. */
+enum w3dc_outcome w3dc_live_list(struct w3dc_live *lv, struct w3dc_reply *r);
+/* /live/{id}/{clip}, rest = "{id}/{clip}": GET or HEAD views it, POST
+ * publishes (the header first, then frames), DELETE ends it (the site has
+ * checked the method).  A POST's first call, with only the headers in
+ * (req->body_read = 0), checks the token and answers W3DC_BODY with the
+ * body's limit; the second has the body. */
+enum w3dc_outcome w3dc_live_stream(struct w3dc_live *lv, struct w3dc_request *req,
+                                   const char *rest, struct w3dc_reply *r);
 
 /* Calls each(arg, clip) for every live stream of object id (none when id
  * is NULL); returns how many streams have started and ended so far, which

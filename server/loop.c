@@ -1,5 +1,9 @@
-/* The loop glue: the only file that includes both <uv.h> and
- * <microhttpd.h> (h2o's uv-binding, redis's ae_*.c).
+/* The loop glue: the only file that includes <microhttpd.h>, and the only
+ * one with <uv.h> besides the pool's users (h2o's uv-binding, redis's
+ * ae_*.c).  It turns libmicrohttpd's callbacks into w3dc_requests for the
+ * site's one dispatch, reads a body only for a route that asked for it and
+ * up to its limit, and sends w3dc_replies, produced bodies included (one
+ * reader that suspends the connection until the producer has more).
  *
  * One libuv loop owns everything.  libmicrohttpd runs without threads of
  * its own, in epoll mode: its epoll descriptor is watched by a uv_poll,
@@ -33,7 +37,6 @@
 #include <unistd.h>
 #include <uv.h>
 
-#include "live.h"
 #include "log.h"
 #include "server.h"
 #include "site.h"
@@ -44,13 +47,11 @@ struct server {
     uv_poll_t poll;
     uv_timer_t timer;     /* MHD's next timeout */
     uv_timer_t stop;      /* the shutdown deadline, and the final check */
-    uv_timer_t live_idle; /* ends silent publishers' streams, once a second */
     uv_timer_t progress;  /* polls the jobs while any is pending (streams) */
     uv_signal_t hup, term, intr;
     struct MHD_Daemon *mhd;
     struct w3dc_site *site;
     struct w3dc_watch *watch;
-    struct w3dc_live *live;  /* /live/: long-lived responses, request bodies */
     const struct w3dc_config_flags *flags;
     char unix_path[108];
     size_t inflight;      /* requests begun and not completed */
@@ -79,17 +80,36 @@ struct request {
     struct server *srv;
     struct MHD_Connection *conn;
     char *target;
-    struct w3dc_request req;
     struct w3dc_request_state state;
-    struct w3dc_live_call *live;
     const char *version;  /* MHD's, valid until completion */
     int started;          /* the access handler has seen it */
+    int answered;         /* reply was made from the headers: sent once the body is in */
     int waiting;          /* suspended for a job */
     int orphan;           /* completed while waiting: freed by the wake */
     int status;
     uint64_t bytes;
     uint64_t start_ns;
+    unsigned char *body;  /* what the route takes of the body */
+    size_t body_cap;
+    /* Last: what a new request need not clear (the reply's header storage,
+     * the request's path and query buffers). */
+    struct w3dc_reply reply;
+    struct w3dc_request req;
 };
+
+/* A request with its fields cleared, but for the big buffers that are
+ * written before they are read (a calloc of them cost more per request
+ * than the rest of the dispatch). */
+static struct request *request_new(void)
+{
+    struct request *rq = malloc(sizeof *rq);
+    if (rq) {
+        memset(rq, 0, offsetof(struct request, reply));
+        w3dc_reply_init(&rq->reply);
+        memset(&rq->req, 0, offsetof(struct w3dc_request, path));
+    }
+    return rq;
+}
 
 static uint64_t header_ns(const struct server *s)
 {
@@ -105,7 +125,8 @@ static struct connection *connection_of(struct MHD_Connection *c)
 static void request_free(struct request *rq)
 {
     w3dc_site_release(rq->srv->site, &rq->state);
-    w3dc_live_call_free(rq->live);
+    w3dc_reply_release(&rq->reply);
+    free(rq->body);
     free(rq->target);
     free(rq);
 }
@@ -159,11 +180,13 @@ static void trim_heap(struct server *s)
 
 /* Once a second: shuts down the connections whose headers are late (MHD
  * then reads their end of stream and closes them, and reports their
- * request as ended), and trims the heap after a burst. */
+ * request as ended), trims the heap after a burst and lets the site end
+ * what has timed out (silent live publishers). */
 static void on_deadlines(uv_timer_t *t)
 {
     struct server *s = t->data;
     trim_heap(s);
+    w3dc_site_tick(s->site);
     uint64_t now = uv_hrtime();
     int closed = 0;
     for (struct connection *k = s->connections; k; k = k->next)
@@ -185,7 +208,7 @@ static void on_deadlines(uv_timer_t *t)
 static void *on_uri(void *cls, const char *uri, struct MHD_Connection *conn)
 {
     struct server *s = cls;
-    struct request *rq = calloc(1, sizeof *rq);
+    struct request *rq = request_new();
     if (!rq)
         return NULL;
     rq->srv = s;
@@ -203,6 +226,9 @@ static void *on_uri(void *cls, const char *uri, struct MHD_Connection *conn)
     return rq;
 }
 
+static void kick(struct server *s);
+
+/* A job's waiter: the request it suspended is dispatched again. */
 static void wake(void *arg)
 {
     struct request *rq = arg;
@@ -212,8 +238,7 @@ static void wake(void *arg)
         return;
     }
     MHD_resume_connection(rq->conn);
-    /* MHD picks resumed connections up in its next MHD_run. */
-    uv_timer_start(&rq->srv->timer, on_timer, 0, 0);
+    kick(rq->srv);
 }
 
 static void free_buf(void *cls)
@@ -221,49 +246,40 @@ static void free_buf(void *cls)
     w3dc_buf_unref(cls);
 }
 
-/* A reply body read from a stream as it is made (W3DC_BODY_STREAM): the
- * reader sends what is final and, at the edge, suspends the connection
- * until the stream has more. */
-struct stream_reader {
+/* The one reader of a produced body (a decoded form being made, a live
+ * stream): it sends what the producer has and, when it has nothing yet,
+ * suspends the connection until the producer wakes it. */
+struct body_reader {
     struct server *srv;
     struct MHD_Connection *conn;
-    struct w3dc_stream *stream;
-    uint64_t offset;
+    struct w3dc_producer producer;
 };
 
-static void kick(void *arg);
-
-static void stream_reader_wake(void *arg)
+static void body_reader_wake(void *arg)
 {
-    struct stream_reader *sr = arg;
-    MHD_resume_connection(sr->conn);
-    kick(sr->srv);  /* woken from MHD_run too: a request that polls the stream */
+    struct body_reader *br = arg;
+    MHD_resume_connection(br->conn);
+    kick(br->srv);  /* woken from MHD_run too: a request that publishes */
 }
 
-static ssize_t stream_read(void *cls, uint64_t pos, char *buf, size_t max)
+static ssize_t body_read(void *cls, uint64_t pos, char *buf, size_t max)
 {
-    struct stream_reader *sr = cls;
-    int failed;
-    size_t ready = w3dc_stream_ready(sr->stream, &failed);
-    uint64_t at = sr->offset + pos;
-    if (at < ready) {
-        size_t n = ready - at < max ? (size_t)(ready - at) : max;
-        memcpy(buf, w3dc_stream_body(sr->stream)->data + at, n);
-        return (ssize_t)n;
-    }
-    struct w3dc_waiter w = {stream_reader_wake, sr};
-    if (failed || w3dc_stream_wait(sr->stream, &w) != 0)
-        return MHD_CONTENT_READER_END_WITH_ERROR;  /* closes: the body cannot be whole */
-    MHD_suspend_connection(sr->conn);
-    return 0;
+    struct body_reader *br = cls;
+    struct w3dc_waiter w = {body_reader_wake, br};
+    long n = br->producer.read(br->producer.arg, pos, buf, max, &w);
+    if (n == 0)
+        MHD_suspend_connection(br->conn);
+    if (n >= 0)
+        return n;
+    return n == W3DC_PRODUCED_END ? MHD_CONTENT_READER_END_OF_STREAM
+                                  : MHD_CONTENT_READER_END_WITH_ERROR;  /* the body cannot be whole */
 }
 
-static void stream_reader_free(void *cls)
+static void body_reader_free(void *cls)
 {
-    struct stream_reader *sr = cls;
-    w3dc_stream_cancel(sr->stream, sr);
-    w3dc_stream_unref(sr->stream);
-    free(sr);
+    struct body_reader *br = cls;
+    br->producer.free(br->producer.arg);
+    free(br);
 }
 
 static void on_progress(uv_timer_t *t)
@@ -310,6 +326,23 @@ static void uncork(struct connection *k)
     }
 }
 
+/* A live viewer's socket send buffer.  The kernel would otherwise grow it
+ * to megabytes (loopback's 64 KiB segments), a per-viewer buffer that hides
+ * a slow viewer from the stream's window.  Pushed replies also get
+ * TCP_NODELAY: a frame is a small write, which Nagle would hold until the
+ * previous one is acknowledged, and the viewer delays its ACKs (40 ms on
+ * Linux). */
+#define PUSH_SNDBUF (32 << 10)
+
+static void push(struct connection *k)
+{
+    int sndbuf = PUSH_SNDBUF, one = 1;
+    if (k) {  /* a failure leaves the kernel's behaviour, which still works */
+        setsockopt(k->fd, SOL_SOCKET, SO_SNDBUF, &sndbuf, sizeof sndbuf);
+        setsockopt(k->fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    }
+}
+
 static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
 {
     struct MHD_Response *resp;
@@ -320,18 +353,21 @@ static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
         if (resp)
             r->buf = NULL;  /* the response holds that reference now */
         break;
-    case W3DC_BODY_STREAM: {
-        struct stream_reader *sr = malloc(sizeof *sr);
+    case W3DC_BODY_PRODUCED: {
+        struct body_reader *br = malloc(sizeof *br);
         resp = NULL;
-        if (sr) {
-            *sr = (struct stream_reader){rq->srv, rq->conn, r->stream, r->offset};
-            resp = MHD_create_response_from_callback(r->length, 64 << 10, stream_read, sr,
-                                                     stream_reader_free);
+        if (br) {
+            *br = (struct body_reader){rq->srv, rq->conn, r->producer};
+            resp = MHD_create_response_from_callback(
+                r->length == W3DC_LENGTH_UNKNOWN ? MHD_SIZE_UNKNOWN : r->length,
+                r->push ? 16 << 10 : 64 << 10, body_read, br, body_reader_free);
             if (resp)
-                r->stream = NULL;  /* the reader holds that reference now */
+                r->producer = (struct w3dc_producer){0};  /* the reader holds it now */
             else
-                free(sr);
+                free(br);
         }
+        if (resp && r->push)
+            push(connection_of(rq->conn));
         break;
     }
     case W3DC_BODY_FD:
@@ -359,7 +395,7 @@ static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
         MHD_add_response_header(resp, r->headers[i].name, r->headers[i].value);
     rq->status = r->status;
     int head = rq->req.method == W3DC_METHOD_HEAD;
-    rq->bytes = head || r->status == 304 ? 0 : r->length;
+    rq->bytes = head || r->status == 304 || r->length == W3DC_LENGTH_UNKNOWN ? 0 : r->length;
     enum MHD_Result ok = MHD_queue_response(rq->conn, (unsigned)r->status, resp);
     MHD_destroy_response(resp);
     return ok;
@@ -370,64 +406,105 @@ static const char *header(struct MHD_Connection *c, const char *name)
     return MHD_lookup_connection_value(c, MHD_HEADER_KIND, name);
 }
 
-static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const char *url,
-                                  const char *method, const char *version,
-                                  const char *upload_data, size_t *upload_size, void **req_cls)
+/* The request's method and headers, from MHD's. */
+static void fill_request(struct request *rq, const char *method, const char *version)
 {
-    (void)url;  /* decoded by MHD; we parse the raw target instead */
-    (void)upload_data;
-    struct server *s = cls;
-    struct request *rq = *req_cls;
-    if (!rq)
-        return MHD_NO;
-    struct connection *k = connection_of(conn);
-    if (k)
-        k->deadline = 0;  /* the headers are in: no deadline while it is answered */
-    /* HTTP/1.0 needs no Host; later versions do (RFC 9112 §3.2), and the
-     * site refuses them without one, live routes included. */
-    rq->req.lacks_host = strcmp(version, MHD_HTTP_VERSION_1_0) != 0 && !header(conn, "Host");
-    if (w3dc_live_owns(rq->target) && !rq->req.lacks_host) {
-        rq->req.method_name = method;
-        rq->version = version;
-        rq->state.route = "live";
-        return w3dc_live_request(s->live, conn, method, rq->target, upload_data, upload_size,
-                                 &rq->live, &rq->status);
-    }
-    /* The first call comes when the headers are in: libmicrohttpd 0.9.75
-     * closes a connection whose response is queued then (the body might
-     * not have been read), so the answer waits for the second call, which
-     * comes once the whole request is in. */
-    if (!rq->started || *upload_size) {
-        rq->started = 1;
-        *upload_size = 0;  /* no route takes a body: it is read and dropped */
-        return MHD_YES;
-    }
     struct w3dc_request *req = &rq->req;
-    req->method_name = method;
+    struct MHD_Connection *conn = rq->conn;
     rq->version = version;
-    req->method = strcmp(method, "GET") == 0       ? W3DC_METHOD_GET
-                  : strcmp(method, "HEAD") == 0    ? W3DC_METHOD_HEAD
-                  : strcmp(method, "OPTIONS") == 0 ? W3DC_METHOD_OPTIONS
-                                                   : W3DC_METHOD_OTHER;
+    req->method_name = method;
+    req->method = w3dc_http_method(method);
+    /* HTTP/1.0 needs no Host; later versions do (RFC 9112 §3.2). */
+    req->lacks_host = strcmp(version, MHD_HTTP_VERSION_1_0) != 0 && !header(conn, "Host");
     req->if_none_match = header(conn, "If-None-Match");
     req->if_modified_since = header(conn, "If-Modified-Since");
     req->if_range = header(conn, "If-Range");
     req->range = header(conn, "Range");
     req->accept_encoding = header(conn, "Accept-Encoding");
     req->origin = header(conn, "Origin");
+    if (req->method & (W3DC_METHOD_POST | W3DC_METHOD_DELETE))  /* a live publisher's */
+        req->authorization = header(conn, "Authorization");
+}
 
-    struct w3dc_reply r;
-    w3dc_reply_init(&r);
+/* Keeps a body chunk, up to the route's limit (beyond: body_over). */
+static int keep_body(struct request *rq, const char *data, size_t n)
+{
+    struct w3dc_request *req = &rq->req;
+    if (req->body_over || n > req->body_limit - req->body_size) {
+        req->body_over = req->body_limit > 0;
+        return 0;
+    }
+    if (req->body_size + n > rq->body_cap) {
+        size_t cap = rq->body_cap ? rq->body_cap : 4096;
+        while (cap < req->body_size + n)
+            cap *= 2;
+        unsigned char *p = realloc(rq->body, cap);
+        if (!p)
+            return -1;
+        rq->body = p;
+        rq->body_cap = cap;
+    }
+    memcpy(rq->body + req->body_size, data, n);
+    req->body_size += n;
+    req->body = rq->body;
+    return 0;
+}
+
+static enum MHD_Result dispatch(struct request *rq)
+{
+    struct server *s = rq->srv;
     struct w3dc_waiter waiter = {wake, rq};
-    int status = w3dc_site_dispatch(s->site, req, rq->target, &rq->state, &r, &waiter);
-    if (status == W3DC_PENDING) {
+    w3dc_reply_release(&rq->reply);  /* a dispatch that waited may have begun one */
+    w3dc_reply_init(&rq->reply);
+    enum w3dc_outcome out = w3dc_site_dispatch(s->site, &rq->req, rq->target, &rq->state,
+                                               &rq->reply, &waiter);
+    if (out == W3DC_PENDING) {
         rq->waiting = 1;
-        MHD_suspend_connection(conn);
+        MHD_suspend_connection(rq->conn);
         if (!uv_is_active((uv_handle_t *)&s->progress))
             uv_timer_start(&s->progress, on_progress, 10, 10);
         return MHD_YES;
     }
-    return queue_reply(rq, &r);
+    if (out == W3DC_BODY)  /* only while the headers alone are in */
+        return MHD_YES;
+    if (!rq->req.body_read) {  /* answered from the headers: sent once the body is in */
+        rq->answered = 1;
+        return MHD_YES;
+    }
+    return queue_reply(rq, &rq->reply);
+}
+
+static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const char *url,
+                                  const char *method, const char *version,
+                                  const char *upload_data, size_t *upload_size, void **req_cls)
+{
+    (void)cls;
+    (void)url;  /* decoded by MHD; we parse the raw target instead */
+    struct request *rq = *req_cls;
+    if (!rq)
+        return MHD_NO;
+    /* The first call comes when the headers are in: libmicrohttpd 0.9.75
+     * closes a connection whose response is queued then (the body might
+     * not have been read), so the answer waits for the last call, which
+     * comes once the whole request is in.  A POST's route sees the headers
+     * at the first call, to say whether it takes the body and how much. */
+    if (!rq->started) {
+        rq->started = 1;
+        struct connection *k = connection_of(conn);
+        if (k)
+            k->deadline = 0;  /* the headers are in: no deadline while it is answered */
+        fill_request(rq, method, version);
+        return rq->req.method == W3DC_METHOD_POST ? dispatch(rq) : MHD_YES;
+    }
+    if (*upload_size) {
+        size_t n = *upload_size;
+        *upload_size = 0;
+        return keep_body(rq, upload_data, n) == 0 ? MHD_YES : MHD_NO;
+    }
+    if (rq->answered)
+        return queue_reply(rq, &rq->reply);
+    rq->req.body_read = 1;
+    return dispatch(rq);
 }
 
 /* The client's address: the peer, or the last X-Forwarded-For hop when the
@@ -632,7 +709,7 @@ static void on_term(uv_signal_t *sig, int signum)
     MHD_socket fd = MHD_quiesce_daemon(s->mhd);
     if (fd != MHD_INVALID_SOCKET)
         close(fd);
-    w3dc_live_stop(s->live);  /* live viewers' responses end */
+    w3dc_site_stop(s->site);  /* live viewers' responses end */
     if (s->unix_path[0])
         unlink(s->unix_path);
     uv_timer_start(&s->stop, finish, w3dc_site_config(s->site)->limits.shutdown_s * 1000u, 0);
@@ -667,7 +744,6 @@ static void on_hup(uv_signal_t *sig, int signum)
     }
     if (w3dc_site_configure(s->site, &cfg, err, sizeof err) != 0)
         w3dc_log(W3DC_LOG_ERROR, "SIGHUP: %s", err);
-    w3dc_live_configure(s->live, &cfg);
     w3dc_log_set_level(cfg.log_level);
     if (w3dc_access_open(cfg.access_log) != 0)
         w3dc_log(W3DC_LOG_ERROR, "access_log %s: %s", cfg.access_log, strerror(errno));
@@ -675,31 +751,13 @@ static void on_hup(uv_signal_t *sig, int signum)
     w3dc_log(W3DC_LOG_INFO, "SIGHUP: configuration and catalog reloaded");
 }
 
-static size_t live_metrics(const void *live, char *out, size_t size)
-{
-    return w3dc_live_metrics(live, out, size);
-}
-
-static uint64_t live_clips(const void *live, const char *id, void (*each)(void *, const char *),
-                           void *arg)
-{
-    return w3dc_live_clips(live, id, each, arg);
-}
-
-/* Resumed live viewers: MHD picks them up in its next MHD_run, which must
+/* Resumed connections: MHD picks them up in its next MHD_run, which must
  * come now, not at MHD's next timeout (drive() would set that after the
  * MHD_run this is called from). */
-static void kick(void *arg)
+static void kick(struct server *s)
 {
-    struct server *s = arg;
     s->rerun = 1;
     uv_timer_start(&s->timer, on_timer, 0, 0);
-}
-
-static void on_live_idle(uv_timer_t *t)
-{
-    struct server *s = t->data;
-    w3dc_live_expire(s->live);
 }
 
 /* ---- run ------------------------------------------------------------------------- */
@@ -725,13 +783,6 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
         w3dc_log(W3DC_LOG_ERROR, "%s", err);
         goto done;
     }
-    if (!(s.live = w3dc_live_new(cfg, kick, &s))) {
-        w3dc_log(W3DC_LOG_ERROR, "out of memory");
-        goto done;
-    }
-    w3dc_site_metrics(s.site)->extra = live_metrics;
-    w3dc_site_metrics(s.site)->extra_arg = s.live;
-    w3dc_site_set_live(s.site, live_clips, s.live);
     if ((fd = listen_on(&s, cfg->listen)) < 0)
         goto done;
     s.mhd = MHD_start_daemon(
@@ -758,10 +809,8 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
     uv_poll_start(&s.poll, UV_READABLE, on_poll);
     uv_timer_init(&s.loop, &s.timer);
     uv_timer_init(&s.loop, &s.stop);
-    uv_timer_init(&s.loop, &s.live_idle);
     uv_timer_init(&s.loop, &s.progress);
-    s.poll.data = s.timer.data = s.stop.data = s.live_idle.data = s.progress.data = &s;
-    uv_timer_start(&s.live_idle, on_live_idle, 1000, 1000);
+    s.poll.data = s.timer.data = s.stop.data = s.progress.data = &s;
     uv_signal_init(&s.loop, &s.hup);
     uv_signal_init(&s.loop, &s.term);
     uv_signal_init(&s.loop, &s.intr);
@@ -784,11 +833,11 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
     uv_run(&s.loop, UV_RUN_DEFAULT);
     rc = 0;
 done:
-    w3dc_live_stop(s.live);
+    if (s.site)
+        w3dc_site_stop(s.site);
     if (s.mhd)
         MHD_stop_daemon(s.mhd);
     s.mhd = NULL;
-    w3dc_live_free(s.live);
     w3dc_watch_close(s.watch);
     uv_walk(&s.loop, close_handle, NULL);
     uv_run(&s.loop, UV_RUN_DEFAULT);  /* the close callbacks */

@@ -1,15 +1,22 @@
 /* The site: the route table, the one dispatch function and the handlers,
- * with what they share (configuration, catalog, caches, jobs, metrics).
+ * with what they share (configuration, catalog, caches, jobs, live
+ * streams, metrics).
  *
  * Dispatch goes parse → look up → handle → common headers, with a single
- * exit (lwan's process_request); each handler returns an HTTP status.  A
- * handler that needs slow work (a decode) registers the caller's waiter
- * with a job and returns W3DC_PENDING: the caller suspends the connection,
- * and when the waiter wakes it dispatches the same request again, which
- * then finds the result.  A request waits for one job at a time, so a
- * waiter is woken at most once per suspension.
+ * exit (lwan's process_request); each handler returns a w3dc_outcome
+ * (http.h).  A handler that needs slow work (a decode) registers the
+ * caller's waiter with a job and returns W3DC_PENDING: the caller suspends
+ * the connection, and when the waiter wakes it dispatches the same request
+ * again, which then finds the result.  A request waits for one job at a
+ * time, so a waiter is woken at most once per suspension.
  *
- * No socket code and no libmicrohttpd here (loop.c does that); the site
+ * Bodies: the caller dispatches a POST as soon as its headers are in
+ * (req->body_read = 0); its route answers, or says W3DC_BODY with the most
+ * it takes (req->body_limit), and the caller dispatches it again with the
+ * body read.  Every other request is dispatched once it is whole (its body,
+ * if any, dropped).
+ *
+ * No socket code and no HTTP library here (loop.c does that); the site
  * runs on the loop thread only. */
 #ifndef W3DC_SITE_H
 #define W3DC_SITE_H
@@ -21,8 +28,6 @@
 #include "http.h"
 #include "jobs.h"
 #include "metrics.h"
-
-#define W3DC_PENDING (-1) /* not an HTTP status */
 
 struct uv_loop_s;
 struct w3dc_site;
@@ -50,13 +55,11 @@ size_t w3dc_site_busy(const struct w3dc_site *s);
  * wakes its readers); the caller polls while jobs are pending.  Returns
  * w3dc_site_busy. */
 size_t w3dc_site_poll(struct w3dc_site *s);
-/* The live clips the catalog and the manifests list (live.h):
- * clips(live, id, each, arg) calls each(arg, clip) for every live stream
- * of object id (none when id is NULL) and returns a count that changes
- * whenever a stream starts or ends. */
-typedef uint64_t (*w3dc_site_live_clips)(const void *live, const char *id,
-                                         void (*each)(void *arg, const char *clip), void *arg);
-void w3dc_site_set_live(struct w3dc_site *s, w3dc_site_live_clips clips, const void *live);
+/* Ends the live streams, so that no viewer's reply waits any more (the
+ * loop stops; call before the HTTP daemon is stopped). */
+void w3dc_site_stop(struct w3dc_site *s);
+/* Once a second: ends the live streams whose publisher went silent. */
+void w3dc_site_tick(struct w3dc_site *s);
 
 /* Per-request state that the site keeps between two dispatches of one
  * request; zero it before the first dispatch, release it when the request
@@ -67,9 +70,10 @@ struct w3dc_request_state {
 };
 
 /* Answers req (its method and headers filled, target the raw request
- * target) into r: returns the status, or W3DC_PENDING after registering
- * waiter with a job. */
-int w3dc_site_dispatch(struct w3dc_site *s, struct w3dc_request *req, const char *target,
+ * target) into r: W3DC_DONE (the reply is r), W3DC_PENDING after
+ * registering waiter with a job, or W3DC_BODY (the request's body is
+ * wanted, at most req->body_limit bytes: 0 = read and drop it). */
+enum w3dc_outcome w3dc_site_dispatch(struct w3dc_site *s, struct w3dc_request *req, const char *target,
                        struct w3dc_request_state *state, struct w3dc_reply *r,
                        const struct w3dc_waiter *waiter);
 void w3dc_site_release(struct w3dc_site *s, struct w3dc_request_state *state);

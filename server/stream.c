@@ -2,6 +2,7 @@
 
 #include <stdatomic.h>
 #include <stdlib.h>
+#include <string.h>
 
 struct w3dc_stream {
     int refs;  /* loop thread only: the filler works under the job's reference */
@@ -95,4 +96,46 @@ int w3dc_stream_wait(struct w3dc_stream *st, const struct w3dc_waiter *w)
 void w3dc_stream_cancel(struct w3dc_stream *st, void *arg)
 {
     w3dc_waiters_cancel(&st->readers, arg);
+}
+
+/* A reader of a stream's body from `offset` on: it holds a reference of
+ * the stream and remembers its waiter, to forget it when it goes away. */
+struct stream_reader {
+    struct w3dc_stream *st;
+    uint64_t offset;
+    void *waiter;
+};
+
+static long stream_read(void *arg, uint64_t at, void *out, size_t max,
+                        const struct w3dc_waiter *w)
+{
+    struct stream_reader *sr = arg;
+    at += sr->offset;
+    if (at < sr->st->ready) {
+        size_t n = sr->st->ready - at < max ? (size_t)(sr->st->ready - at) : max;
+        memcpy(out, sr->st->body->data + at, n);
+        return (long)n;
+    }
+    if (sr->st->failed || w3dc_stream_wait(sr->st, w) != 0)
+        return W3DC_PRODUCED_FAILED;
+    sr->waiter = w->arg;
+    return 0;
+}
+
+static void stream_reader_free(void *arg)
+{
+    struct stream_reader *sr = arg;
+    w3dc_stream_cancel(sr->st, sr->waiter);
+    w3dc_stream_unref(sr->st);
+    free(sr);
+}
+
+int w3dc_stream_producer(struct w3dc_stream *st, uint64_t offset, struct w3dc_producer *out)
+{
+    struct stream_reader *sr = malloc(sizeof *sr);
+    if (!sr)
+        return -1;
+    *sr = (struct stream_reader){w3dc_stream_ref(st), offset, NULL};
+    *out = (struct w3dc_producer){stream_read, stream_reader_free, sr};
+    return 0;
 }

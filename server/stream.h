@@ -1,8 +1,13 @@
-/* A response body that a job is still making (docs/HTTP.md "Streaming"):
- * a buffer of its final size, filled from the front on a pool thread,
- * whose final part the loop sends while the rest is made.  A decoded
- * animation (W3DA) is sent this way, frame by frame, instead of after
- * its last frame.
+/* Response bodies made while they are sent (docs/HTTP.md "Streaming").
+ *
+ * A producer is what the loop's one body reader reads from: a decoded
+ * form a job is still making (below) and a live stream's viewer (live.h)
+ * are producers.
+ *
+ * A w3dc_stream is a body that a job is still making: a buffer of its
+ * final size, filled from the front on a pool thread, whose final part the
+ * loop sends while the rest is made.  A decoded animation (W3DA) is sent
+ * this way, frame by frame, instead of after its last frame.
  *
  * Threads: the filling thread calls w3dc_stream_start and
  * w3dc_stream_fill, which publish with one atomic store; everything else
@@ -13,9 +18,27 @@
 #define W3DC_STREAM_H
 
 #include <stddef.h>
+#include <stdint.h>
 
 #include "buf.h"
 #include "jobs.h"
+
+/* A body made while it is sent (a decoded form a job is making, a live
+ * stream): the loop's one reader asks it for bytes and, when there are none
+ * yet, suspends the connection until the producer wakes the waiter. */
+#define W3DC_PRODUCED_END (-1)    /* the body is whole (one of unknown length) */
+#define W3DC_PRODUCED_FAILED (-2) /* it never will be: the connection closes */
+#define W3DC_LENGTH_UNKNOWN UINT64_MAX
+struct w3dc_producer {
+    /* Copies up to max bytes of the body from offset at (0 = the reply's
+     * first byte) into out and returns their count; 0 when none is made
+     * yet, after arranging that w wakes once when more is (or at the end);
+     * or W3DC_PRODUCED_END / W3DC_PRODUCED_FAILED. */
+    long (*read)(void *arg, uint64_t at, void *out, size_t max, const struct w3dc_waiter *w);
+    /* Frees arg and forgets the waiter it was given. */
+    void (*free)(void *arg);
+    void *arg;
+};
 
 struct w3dc_stream;
 
@@ -51,5 +74,8 @@ int w3dc_stream_wait(struct w3dc_stream *st, const struct w3dc_waiter *w);
 /* Loop thread: forgets the waiters whose arg is arg (a reader that went
  * away). */
 void w3dc_stream_cancel(struct w3dc_stream *st, void *arg);
+/* Loop thread: a producer of st's body from byte offset on (it holds a
+ * reference of st); -1 when memory is out. */
+int w3dc_stream_producer(struct w3dc_stream *st, uint64_t offset, struct w3dc_producer *out);
 
 #endif

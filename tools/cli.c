@@ -1,34 +1,19 @@
 #include "cli.h"
 
 #include <errno.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
+#include "file.h"
+
 int w3dc_cli_read_file(const char *path, unsigned char **data, size_t *size)
 {
-    FILE *f = fopen(path, "rb");
-    unsigned char *buf = NULL;
-    long len;
-    if (!f)
-        goto fail;
-    if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0)
-        goto fail;
-    buf = malloc((size_t)len + 1);
-    if (!buf)
-        goto fail;
-    if (fread(buf, 1, (size_t)len, f) != (size_t)len)
-        goto fail;
-    buf[len] = 0;
-    fclose(f);
-    *data = buf;
-    *size = (size_t)len;
-    return 0;
-fail:
-    fprintf(stderr, "w3dc: %s: %s\n", path, errno ? strerror(errno) : "read failed");
-    free(buf);
-    if (f)
-        fclose(f);
+    const char *why;
+    if (w3dc_file_read(path, SIZE_MAX - 1, 0, data, size, NULL, &why) == 0)
+        return 0;
+    fprintf(stderr, "w3dc: %s: %s\n", path, why);
     return -1;
 }
 

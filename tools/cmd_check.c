@@ -2,18 +2,16 @@
  * they name, printing one line per problem ("FILE: PATH: message", PATH
  * being the JSON path of the field that names the file). */
 #include <errno.h>
-#include <fcntl.h>
 #include <limits.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "anm.h"
 #include "bba.h"
 #include "cli.h"
 #include "commands.h"
+#include "file.h"
 #include "package.h"
 #include "sc3dmc.h"
 
@@ -48,43 +46,8 @@ static void problem(struct checker *c, const char *path, const char *fmt, ...)
 /* Reads a regular file of at most MAX_FILE_BYTES; NULL with *why set. */
 static unsigned char *read_regular(const char *path, size_t *size, const char **why)
 {
-    struct stat st;
-    unsigned char *data = NULL;
-    size_t done = 0;
-    int fd = open(path, O_RDONLY | O_CLOEXEC);
-    *why = NULL;
-    if (fd < 0 || fstat(fd, &st) != 0) {
-        *why = strerror(errno);
-        goto fail;
-    }
-    if (!S_ISREG(st.st_mode)) {
-        *why = "not a regular file";
-        goto fail;
-    }
-    if ((uint64_t)st.st_size > MAX_FILE_BYTES) {
-        *why = "larger than 512 MiB";
-        goto fail;
-    }
-    if (!(data = malloc(st.st_size ? (size_t)st.st_size : 1))) {
-        *why = "out of memory";
-        goto fail;
-    }
-    while (done < (size_t)st.st_size) {
-        ssize_t n = read(fd, data + done, (size_t)st.st_size - done);
-        if (n <= 0) {
-            *why = n < 0 ? strerror(errno) : "shorter than its size";
-            goto fail;
-        }
-        done += (size_t)n;
-    }
-    close(fd);
-    *size = done;
-    return data;
-fail:
-    free(data);
-    if (fd >= 0)
-        close(fd);
-    return NULL;
+    unsigned char *data;
+    return w3dc_file_read(path, MAX_FILE_BYTES, 0, &data, size, NULL, why) == 0 ? data : NULL;
 }
 
 /* The bytes of the file that `url` names, if it exists, is a regular file

@@ -23,13 +23,8 @@ command -v node >/dev/null || skip_all "no node"
 [ -x "$W3DC_BIN/w3dc-server" ] || skip_all "no $W3DC_BIN/w3dc-server"
 t_have_shared || skip_all "no ../shared (W3DC_SHARED=$W3DC_SHARED): nothing to pack"
 
-work=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-browser.XXXXXX")
-server_pid=
-cleanup() {
-    [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
-    rm -rf "$work"
-}
-trap cleanup EXIT
+t_tmpdir browser
+work=$t_tmp
 shots=$root/build/test-logs/browser
 mkdir -p "$shots" "$work/content" "$work/cache"
 
@@ -66,15 +61,12 @@ fi
 port=$(t_free_port)
 live_token=browser-live-token
 echo "{\"live\": {\"token\": \"$live_token\"}}" >"$work/w3dc.json"
-(cd "$root" && exec "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" --listen "127.0.0.1:$port" --content "$work/content" \
-    --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
-server_pid=$!
-for _ in $(seq 1 100); do
-    curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1 && break
-    kill -0 "$server_pid" 2>/dev/null || break
-    sleep 0.1
-done
-if ! curl -fsS "http://127.0.0.1:$port/healthz" >/dev/null 2>&1; then
+# From the project's folder: the viewer is its www/.
+t_spawn env -C "$root" "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" \
+    --listen "127.0.0.1:$port" --content "$work/content" --cache "$work/cache" --log-level warn \
+    >"$work/server.log" 2>&1
+server_pid=$t_pid
+if ! t_wait_healthz "http://127.0.0.1:$port" "$server_pid"; then
     t_fail "browser: w3dc-server did not start: $(tail -n 3 "$work/server.log")"
     finish
 fi

@@ -317,7 +317,7 @@ unwritable_cache() {
 
 mkdir -p "$tmp/cache-full"
 if mount -t tmpfs -o size=64k tmpfs "$tmp/cache-full" 2>/dev/null; then
-    trap 'umount "$tmp/cache-full" 2>/dev/null; srv_cleanup' EXIT
+    trap 'umount "$tmp/cache-full" 2>/dev/null; t__cleanup' EXIT
     head -c 60000 /dev/zero >"$tmp/cache-full/filler" 2>/dev/null
     : >"$tmp/server.err"
     srv_start "$tmp/cache-full" || t_fail "server starts on a full cache folder"

@@ -22,13 +22,9 @@ if [ ! -x "$SERVER" ] || [ ! -x "$W3DC" ] || ! command -v curl >/dev/null || ! c
     exit 0
 fi
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-integration.XXXXXX")
+t_tmpdir integration
+tmp=$t_tmp
 pid=""
-cleanup() {
-    [ -n "$pid" ] && kill "$pid" 2>/dev/null && wait "$pid" 2>/dev/null
-    rm -rf "$tmp"
-}
-trap cleanup EXIT
 
 # ---- content ---------------------------------------------------------------
 
@@ -81,20 +77,21 @@ EOF
 port=$(t_free_port)
 B=http://127.0.0.1:$port
 start() {  # start [LISTEN]
-    "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
-        --listen "${1:-127.0.0.1:$port}" 2>>"$tmp/server.err" &
-    pid=$!
-    for _ in $(seq 100); do
-        if [ -n "${1:-}" ]; then [ -S "${1#unix:}" ] && return 0
-        else curl -sf "$B/healthz" >/dev/null 2>&1 && return 0; fi
-        kill -0 "$pid" 2>/dev/null || break
-        sleep 0.1
-    done
+    t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
+        --listen "${1:-127.0.0.1:$port}" 2>>"$tmp/server.err"
+    pid=$t_pid
+    if [ -z "${1:-}" ]; then
+        t_wait_healthz "$B" "$pid" && return 0
+    else
+        for _ in $(seq 100); do
+            [ -S "${1#unix:}" ] && return 0
+            kill -0 "$pid" 2>/dev/null || break
+            sleep 0.1
+        done
+    fi
     echo "server did not start:"; cat "$tmp/server.err"; return 1
 }
-stop() {  # stop: SIGTERM, then the exit status in $stop_rc
-    kill -TERM "$pid"; wait "$pid"; stop_rc=$?; pid=""
-}
+stop() { t_stop "$pid"; stop_rc=$t_rc; pid=""; }  # SIGTERM; the exit status in $stop_rc
 
 # fetch [CURL-ARGS...] URL: status in $code, headers in $tmp/h, body in $tmp/b
 fetch() {

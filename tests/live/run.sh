@@ -43,13 +43,8 @@ if ! command -v python3 >/dev/null || ! command -v curl >/dev/null; then
     exit
 fi
 
-tmp=$(mktemp -d)
-server_pid=
-cleanup() {
-    [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
-    rm -rf "$tmp"
-}
-trap cleanup EXIT
+t_tmpdir live
+tmp=$t_tmp
 
 mkdir -p "$tmp/content" "$tmp/f"
 if ! "$W3DC" pack "$gltf" -o "$tmp/content/CesiumMan" --name CesiumMan >"$tmp/pack.log" 2>&1; then
@@ -70,25 +65,37 @@ TOKEN=live-suite-token
 # A small window, so that the stalled viewer falls out of it quickly (its
 # socket buffers hold a few hundred frames first), and frames fast enough.
 echo "{\"live\": {\"token\": \"$TOKEN\", \"window\": 16, \"fps\": 1000}}" >"$tmp/w3dc.json"
-"$SERVER" --config "$tmp/w3dc.json" --content "$tmp/content" \
-    --listen "127.0.0.1:$port" >"$tmp/server.log" 2>&1 &
-server_pid=$!
-for _ in $(seq 100); do curl -sf "$B/healthz" >/dev/null 2>&1 && break; sleep 0.05; done
+t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$tmp/content" \
+    --listen "127.0.0.1:$port" >"$tmp/server.log" 2>&1
+server_pid=$t_pid
+t_wait_healthz "$B" "$server_pid" || t_fail "the server starts: $(tail -n 2 "$tmp/server.log")"
 
 # post BODY_FILE [TOKEN [URL]]: prints the status of a POST to the stream
 # (URL: $L).
 post() { curl -s -o "$tmp/answer" -w '%{http_code}' -X POST --data-binary "@$1" \
              ${2:+-H "Authorization: Bearer $2"} "${3:-$L}"; }
 listing() { curl -s "$B/live/"; }
-viewers_are() { listing | grep -q "\"viewers\": $1"; }
+# viewers_are N: the clip under test is live with N viewers (grep, not a
+# JSON parser: the polls must stay cheap on a busy machine).
+viewers_are() { listing | grep -qE "\"clip\":\"$clipname\",[^}]*\"viewers\":$1[,}]"; }
 decodes() { "$W3DC" decode "$1" >/dev/null 2>&1; }
 
 # ---- tokens
 t_check "401 without a token" test "$(post "$tmp/f/header")" = 401
 t_check "401 with a wrong token" test "$(post "$tmp/f/header" wrong-token)" = 401
-t_check "nothing started without the token" test "$(listing)" = '{"streams": []}'
+t_check "nothing started without the token" test "$(listing)" = '{"streams":[]}'
 t_check "404 for a viewer of a stream that is not live" \
     test "$(curl -s -o /dev/null -w '%{http_code}' "$L")" = 404
+# GET /live/ stays JSON with many streams of the longest names (63 bytes).
+long=$(printf 'c%.0s' $(seq 61))
+ok=1
+for i in $(seq 10 21); do [ "$(post "$tmp/f/header" $TOKEN "$B/live/CesiumMan/$long$i")" = 201 ] || ok=0; done
+t_check "twelve streams of 63-byte names start" test $ok = 1
+long_streams() { listing | python3 -c 'import json,sys; print(len([s for s in json.load(sys.stdin)["streams"] if len(s["clip"]) == 63]))'; }
+t_check "GET /live/ lists them as JSON" test "$(long_streams)" = 12
+for i in $(seq 10 21); do curl -s -o /dev/null -X DELETE -H "Authorization: Bearer $TOKEN" "$B/live/CesiumMan/$long$i"; done
+rm -f "$tmp"/content/CesiumMan/"$long"*-live.bba
+t_check "they end" test "$(long_streams)" = 0
 
 # live_in DOC: the "live" clips of CesiumMan in the catalog (DOC=catalog)
 # or its manifest (DOC=manifest), one per line.
@@ -245,11 +252,8 @@ t_check "SIGHUP: the new token starts a stream (201)" test "$(post "$tmp/f/heade
 post "$tmp/f/000" $TOKEN >/dev/null
 curl -sN -o "$tmp/term.bba" "$L" & viewer=$!
 for _ in $(seq 100); do viewers_are 1 && break; sleep 0.05; done
-kill -TERM "$server_pid"
-wait "$server_pid"
-rc=$?
-server_pid=
-t_check "SIGTERM: the server stops (exit $rc)" test "$rc" = 0
+t_stop "$server_pid"
+t_check "SIGTERM: the server stops (exit $t_rc)" test "$t_rc" = 0
 wait "$viewer"
 t_check "SIGTERM: the live viewer's response ended cleanly" \
     cmp -s "$tmp/term.bba" <(cat "$tmp/f/header" "$tmp/f/000")

@@ -14,13 +14,9 @@ srv_have() {
     for t in curl python3 "$@"; do command -v "$t" >/dev/null || { echo "needs $t"; return 1; }; done
 }
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-srv.XXXXXX")
+t_tmpdir srv
+tmp=$t_tmp
 pid=""
-srv_cleanup() {
-    [ -n "$pid" ] && kill "$pid" 2>/dev/null && wait "$pid" 2>/dev/null
-    if [ -n "${W3DC_KEEP_TMP:-}" ]; then echo "kept $tmp"; else rm -rf "$tmp"; fi
-}
-trap srv_cleanup EXIT
 
 # srv_grid N OUT.s3d: an N x N grid of quads ((N+1)^2 vertices), encoded.
 srv_grid() {
@@ -57,20 +53,14 @@ port=$(t_free_port)
 B=http://127.0.0.1:$port
 # srv_start [CACHE-DIR]: starts the server, waits for /healthz.
 srv_start() {
-    "$SERVER" --config "$tmp/w3dc.json" --content "$tmp/content" --cache "${1:-$tmp/cache}" \
-        --listen "127.0.0.1:$port" 2>>"$tmp/server.err" &
-    pid=$!
-    for _ in $(seq 100); do
-        curl -sf "$B/healthz" >/dev/null 2>&1 && return 0
-        kill -0 "$pid" 2>/dev/null || break
-        sleep 0.1
-    done
+    t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$tmp/content" \
+        --cache "${1:-$tmp/cache}" --listen "127.0.0.1:$port" 2>>"$tmp/server.err"
+    pid=$t_pid
+    t_wait_healthz "$B" "$pid" && return 0
     echo "server did not start:"; tail -5 "$tmp/server.err"; return 1
 }
 # srv_stop: SIGTERM and wait; the exit status in $stop_rc.
-srv_stop() {
-    kill -TERM "$pid" 2>/dev/null; wait "$pid"; stop_rc=$?; pid=""
-}
+srv_stop() { t_stop "$pid"; stop_rc=$t_rc; pid=""; }
 # srv_alive: the server process is still running (else its last words).
 srv_alive() {
     [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && return 0

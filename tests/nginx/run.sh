@@ -21,14 +21,8 @@ if [ ! -x "$NGINX" ] || [ ! -x "$SERVER" ] || [ ! -x "$W3DC" ] || ! command -v c
     exit 0
 fi
 
-tmp=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-nginx.XXXXXX")
-pids=()
-cleanup() {
-    for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done
-    for p in "${pids[@]}"; do wait "$p" 2>/dev/null; done
-    rm -rf "$tmp"
-}
-trap cleanup EXIT
+t_tmpdir nginx
+tmp=$t_tmp
 . "$root/tests/integration/content.sh"
 
 content=$tmp/content
@@ -38,12 +32,11 @@ mkdir -p "$tmp/cache" "$tmp/nginx/cache" "$tmp/nginx/logs" "$tmp/nginx/temp"
 echo '{"access_log": "'"$tmp"'/w3dc-access.log"}' >"$tmp/w3dc.json"
 
 p1=$(t_free_port) p2=$(t_free_port) port=$(t_free_port)
-for p in "$p1" "$p2"; do
-    "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
-        --listen "127.0.0.1:$p" 2>>"$tmp/w3dc.err" &
-    pids+=($!)
-done
-srv1=${pids[0]}
+t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
+    --listen "127.0.0.1:$p1" 2>>"$tmp/w3dc.err"
+srv1=$t_pid
+t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
+    --listen "127.0.0.1:$p2" 2>>"$tmp/w3dc.err"
 
 # The example, with this run's ports and folders.
 sed -e "s|127.0.0.1:8081|127.0.0.1:$p1|; s|127.0.0.1:8082|127.0.0.1:$p2|" \
@@ -70,13 +63,11 @@ http {
     include $tmp/nginx/w3dc.conf;
 }
 EOF
-"$NGINX" -p "$tmp/nginx" -c "$tmp/nginx/nginx.conf" -e "$tmp/nginx/logs/error.log" &
-pids+=($!)
+t_spawn "$NGINX" -p "$tmp/nginx" -c "$tmp/nginx/nginx.conf" -e "$tmp/nginx/logs/error.log"
 
 B=http://127.0.0.1:$port
-ready() { curl -sf "http://127.0.0.1:$p1/healthz" >/dev/null && curl -sf "http://127.0.0.1:$p2/healthz" >/dev/null && curl -sf "$B/healthz" >/dev/null; }
-for _ in $(seq 100); do ready && break; sleep 0.1; done
-if ! ready; then
+if ! t_wait_healthz "http://127.0.0.1:$p1" || ! t_wait_healthz "http://127.0.0.1:$p2" ||
+    ! t_wait_healthz "$B"; then
     t_fail "nginx and two w3dc-server instances start"
     cat "$tmp/nginx/logs/error.log" "$tmp/w3dc.err"
     t_summary nginx
@@ -135,8 +126,7 @@ hits1=$(curl -s "http://127.0.0.1:$p1/metrics" | awk '/^w3dc_disk_cache_hits_tot
 t_check "shared disk cache: one instance decodes, the other reads" test $((hits + hits1)) -ge 1
 
 # One instance stops: nginx keeps serving from the other.
-kill -TERM "$srv1"
-wait "$srv1"
+t_stop "$srv1"
 for i in 1 2 3 4; do
     fetch "$B/objects/cube/cube.json?i=$i"
     [ "$code" = 200 ] || break

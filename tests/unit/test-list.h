@@ -6,5 +6,6 @@
 #include "list-pose.h"
 #include "list-vbuf.h"
 #include "list-server.h"
+#include "list-site.h"
 #include "list-render.h"
 #include "list-pack.h"

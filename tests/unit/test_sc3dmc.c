@@ -655,27 +655,31 @@ TEST(sc3dmc_coord_errors_after_connectivity)
     free(c);
 }
 
-/* Every prefix fails cleanly: as it is (the size field), and with the size
- * field patched so that the sections themselves run short. */
+/* Every prefix, each in its own exact-size allocation (so that ASan sees
+ * a read past it), fails cleanly: as it is (the size field), and with the
+ * size field patched so that the sections themselves run short. */
 TEST(sc3dmc_truncation_sweep)
 {
     for (int ascii = 0; ascii < 2; ascii++) {
         size_t size;
-        unsigned char *s = grid_stream(7, 6, ascii, &size), *c = malloc(size);
-        ASSERT(s && c);
+        unsigned char *s = grid_stream(7, 6, ascii, &size);
+        ASSERT(s);
         for (size_t n = 0; n < size; n++) {
             struct w3dc__buf fix = {0};
+            unsigned char *c = malloc(n ? n : 1);
+            ASSERT(c);
             memcpy(c, s, n);
-            ASSERT(decode_code(c, n, NULL) > 0);
+            int cut = decode_code(c, n, NULL), patched = 1;
             if (n >= (ascii ? 10u : 8u)) {
                 w3dc__out_u32(&fix, ascii, (uint32_t)n);
                 memcpy(c + (ascii ? 5 : 4), fix.data, ascii ? 5 : 4);
                 free(fix.data);
-                ASSERT(decode_code(c, n, NULL) > 0);
+                patched = decode_code(c, n, NULL);
             }
+            free(c);
+            ASSERT(cut > 0 && patched > 0);
         }
         free(s);
-        free(c);
     }
 }
 

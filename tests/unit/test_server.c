@@ -1,6 +1,7 @@
 /* Unit tests of the server's pure parts: request targets, HTTP semantics,
  * the configuration, the capability choice, the caches and the job queue
  * (on a real libuv loop, which must close cleanly). */
+#include <cjson/cJSON.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -45,7 +46,7 @@ TEST(server_target_refuses_traversal)
         {"/objects/.%2E/etc", W3DC_TARGET_DOT_SEGMENT},
         {"/objects/./a", W3DC_TARGET_DOT_SEGMENT},
         {"/objects//a", W3DC_TARGET_DOT_SEGMENT},
-        {"/objects/a/", W3DC_TARGET_DOT_SEGMENT},
+        {"/objects/a//", W3DC_TARGET_DOT_SEGMENT},
         {"/objects/..%2fetc", W3DC_TARGET_FORBIDDEN_CHAR},
         {"/objects/a%2Fb", W3DC_TARGET_FORBIDDEN_CHAR},
         {"/objects/a%00b", W3DC_TARGET_FORBIDDEN_CHAR},
@@ -138,7 +139,7 @@ static int serve(struct w3dc_request *req, struct w3dc_reply *r, struct w3dc_buf
     snprintf(e.etag, sizeof e.etag, "\"e\"");
     w3dc_reply_release(r);
     w3dc_reply_init(r);
-    return w3dc_http_serve(req, &e, r);
+    return w3dc_http_serve(req, &e, r) == W3DC_DONE ? r->status : -1;
 }
 
 TEST(server_serve_follows_nginx)
@@ -196,12 +197,17 @@ TEST(server_error_replies_are_json)
     struct w3dc_reply r;
     w3dc_reply_init(&r);
     w3dc_reply_header(&r, "X-Before", "1");
-    ASSERT_EQ_INT(w3dc_reply_error(&r, 404, "no object '%s'", "a\"b"), 404);
+    ASSERT_EQ_INT(w3dc_reply_error(&r, 404, "no object '%s'", "a\"b\\\n"), W3DC_DONE);
+    ASSERT_EQ_INT(r.status, 404);
     ASSERT(w3dc_reply_get(&r, "X-Before") == NULL);
     ASSERT_EQ_STR(w3dc_reply_get(&r, "Content-Type"), "application/json");
-    const char want[] = "{\"error\": {\"status\": 404, \"message\": \"no object 'a\\\"b'\"}}\n";
-    ASSERT_EQ_INT(r.length, strlen(want));
-    ASSERT_MEM_EQ(r.buf->data, want, strlen(want));
+    ASSERT(r.length > 0 && r.buf->data[r.length - 1] == '\n');
+    cJSON *doc = cJSON_ParseWithLength((const char *)r.buf->data, r.length);
+    ASSERT(doc);
+    cJSON *error = cJSON_GetObjectItem(doc, "error");
+    ASSERT_EQ_INT(cJSON_GetNumberValue(cJSON_GetObjectItem(error, "status")), 404);
+    ASSERT_EQ_STR(cJSON_GetStringValue(cJSON_GetObjectItem(error, "message")), "no object 'a\"b\\\n'");
+    cJSON_Delete(doc);
     w3dc_reply_release(&r);
 }
 
