@@ -73,9 +73,9 @@ struct w3dc_request_state {
  * target) into r: W3DC_DONE (the reply is r), W3DC_PENDING after
  * registering waiter with a job, or W3DC_BODY (the request's body is
  * wanted, at most req->body_limit bytes: 0 = read and drop it). */
-enum w3dc_outcome w3dc_site_dispatch(struct w3dc_site *s, struct w3dc_request *req, const char *target,
-                       struct w3dc_request_state *state, struct w3dc_reply *r,
-                       const struct w3dc_waiter *waiter);
+enum w3dc_outcome w3dc_site_dispatch(struct w3dc_site *s, struct w3dc_request *req,
+                                     const char *target, struct w3dc_request_state *state,
+                                     struct w3dc_reply *r, const struct w3dc_waiter *waiter);
 void w3dc_site_release(struct w3dc_site *s, struct w3dc_request_state *state);
 
 #endif
