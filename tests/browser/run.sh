@@ -25,13 +25,8 @@ command -v node >/dev/null || skip_all "no node"
 [ -x "$W3DC_BIN/w3dc-server" ] || skip_all "no $W3DC_BIN/w3dc-server"
 t_have_shared || skip_all "no ../shared (W3DC_SHARED=$W3DC_SHARED): nothing to pack"
 
-work=$(mktemp -d "${TMPDIR:-/tmp}/w3dc-browser.XXXXXX")
-server_pid=
-cleanup() {
-    [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
-    rm -rf "$work"
-}
-trap cleanup EXIT
+t_tmpdir browser
+work=$t_tmp
 shots=$root/build/test-logs/browser
 mkdir -p "$shots" "$work/content" "$work/cache"
 
@@ -72,10 +67,12 @@ live_token=browser-live-token
 page_port=$(t_free_port)
 while [ "$page_port" = "$port" ]; do page_port=$(t_free_port); done
 echo "{\"live\": {\"token\": \"$live_token\"}, \"cors\": {\"origins\": [\"http://127.0.0.1:$page_port\"]}}" >"$work/w3dc.json"
-(cd "$root" && exec "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" --listen "127.0.0.1:$port" --content "$work/content" \
-    --cache "$work/cache" --log-level warn) >"$work/server.log" 2>&1 &
-server_pid=$!
-if ! t_wait_up "http://127.0.0.1:$port/healthz" "$server_pid"; then
+# From the project's folder: the viewer is its www/.
+t_spawn env -C "$root" "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" \
+    --listen "127.0.0.1:$port" --content "$work/content" --cache "$work/cache" --log-level warn \
+    >"$work/server.log" 2>&1
+server_pid=$t_pid
+if ! t_wait_healthz "http://127.0.0.1:$port" "$server_pid"; then
     t_fail "browser: w3dc-server did not start: $(tail -n 3 "$work/server.log")"
     finish
 fi

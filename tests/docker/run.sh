@@ -112,7 +112,7 @@ port=$(t_free_port)
 mapfile -t argv < <(python3 -c 'import json, sys; [print(a.replace("0.0.0.0:8080", sys.argv[2])) for a in json.loads(sys.argv[1])]' "$cmd" "127.0.0.1:$port")
 (cd "$dest$workdir" && PATH="$dest/usr/local/bin:$PATH" exec "${argv[@]}") >"$tmp/server.log" 2>&1 &
 server_pid=$!
-t_wait_up "http://127.0.0.1:$port/healthz" "$server_pid"
+t_wait_healthz "http://127.0.0.1:$port" "$server_pid"
 code() { curl -s -o "$tmp/body" -w '%{http_code}' "http://127.0.0.1:$port$1"; }
 t_check "the installed server, started as the CMD: /healthz 200 ($(tail -n 1 "$tmp/server.log"))" test "$(code /healthz)" = 200
 t_check "the installed server: the viewer (/)" test "$(code /)" = 200
