@@ -193,16 +193,3 @@ cJSON *w3dc_api_manifest(const struct w3dc_api_sources *s, const struct w3dc_obj
     cJSON_AddNumberToObject(doc, "total_bytes", total);
     return doc;
 }
-
-unsigned w3dc_api_decoders(const struct w3dc_object *o)
-{
-    unsigned needs = W3DC_DECODER_SC3DMC;
-    for (size_t i = 0; i < o->nshapes; i++) {
-        if (o->shapes[i].skeleton >= 0)
-            needs |= W3DC_DECODER_ANM;
-        if (o->shapes[i].nclips)
-            needs |= W3DC_DECODER_BBA;
-    }
-    return needs;
-}
-

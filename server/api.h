@@ -29,7 +29,5 @@ struct w3dc_buf *w3dc_api_catalog(const struct w3dc_api_sources *s, int all);
  * decode tells it; then the manifest is built again). */
 cJSON *w3dc_api_manifest(const struct w3dc_api_sources *s, const struct w3dc_object *o,
                          enum w3dc_decision d, const char *reason, int *missing);
-/* The decoders a client needs to decode o itself (policy.h bits). */
-unsigned w3dc_api_decoders(const struct w3dc_object *o);
 
 #endif
