@@ -34,6 +34,11 @@ trap cleanup EXIT
 content=$tmp/content
 make_mesh_package "$content" cube cube_raw
 make_mesh_package "$content" grid grid_raw 60
+# A large raw file (a texture nobody decodes) for the Range case.
+mkdir -p "$content/big"
+cp "$content/cube/cube.s3d" "$content/big/big.s3d"
+head -c $((64 << 20)) /dev/urandom >"$content/big/big.png"
+package "$content/big" big big.s3d big.png
 mkdir -p "$tmp/cache" "$tmp/nginx/cache" "$tmp/nginx/logs" "$tmp/nginx/temp"
 echo '{"access_log": "'"$tmp"'/w3dc-access.log"}' >"$tmp/w3dc.json"
 
@@ -61,7 +66,9 @@ pid $tmp/nginx/nginx.pid;
 error_log $tmp/nginx/logs/error.log warn;
 events { worker_connections 256; }
 http {
-    access_log $tmp/nginx/logs/access.log;
+    # What each request moved: to the client and from w3dc.
+    log_format moved '\$request_uri \$status \$body_bytes_sent \$upstream_bytes_received';
+    access_log $tmp/nginx/logs/access.log moved;
     client_body_temp_path $tmp/nginx/temp/body;
     proxy_temp_path $tmp/nginx/temp/proxy;
     fastcgi_temp_path $tmp/nginx/temp/fastcgi;
@@ -98,13 +105,25 @@ fetch "$B/objects/cube/cube.s3d"
 etag=$(hdr ETag) len=$(size "$content/cube/cube.s3d")
 t_check "raw: the file's bytes" cmp -s "$tmp/b" "$content/cube/cube.s3d"
 t_check "raw: ETag and Last-Modified pass" test -n "$etag" -a -n "$(hdr Last-Modified)"
-t_check "raw: not cached by nginx" test "$(hdr X-Cache-Status)" = BYPASS
+t_check "raw: not cached by nginx (no cache in its location)" test -z "$(hdr X-Cache-Status)"
 fetch -H "If-None-Match: $etag" "$B/objects/cube/cube.s3d"
 t_check "raw: 304 passes through" test "$code" = 304 -a "$(hdr ETag)" = "$etag"
 fetch -H "Range: bytes=2-5" "$B/objects/cube/cube.s3d"
 t_check "raw: Range 206 passes through" test "$code" = 206 -a "$(hdr Content-Range)" = "bytes 2-5/$len" -a "$(size "$tmp/b")" = 4
 fetch -H "Range: bytes=99999-" "$B/objects/cube/cube.s3d"
 t_check "raw: 416 passes through" test "$code" = 416
+# moved URI: "client-bytes upstream-bytes" of the last request for URI
+# (nginx writes its log line once the request is done).
+moved() { awk -v u="$1" '$1 == u {c = $3; up = $4} END {print c, up}' "$tmp/nginx/logs/access.log"; }
+fetch -H "Range: bytes=1000-1000" "$B/objects/big/big.png?r=1"
+set -- $(moved "/objects/big/big.png?r=1")
+echo "     1-byte range of a 64 MiB file: $1 bytes to the client, $2 from w3dc (headers included)"
+t_check "raw: a 1-byte range of a 64 MiB file is a 206 of 1 byte" test "$code" = 206 -a "$(size "$tmp/b")" = 1
+t_check "raw: that range moves 1 byte from w3dc, not the file (${2:-?} bytes with headers)" test "${2:-99999}" -lt 2000
+bigtag=$(curl -s -o /dev/null -D - "$B/objects/big/big.png" | grep -i '^etag:' | cut -d' ' -f2- | tr -d '\r')
+fetch -H "If-None-Match: $bigtag" "$B/objects/big/big.png?r=2"
+set -- $(moved "/objects/big/big.png?r=2")
+t_check "raw: If-None-Match of a 64 MiB file is a 304 from w3dc (${2:-?} bytes)" test "$code" = 304 -a "${2:-99999}" -lt 2000
 fetch --head "$B/objects/cube/cube.s3d"
 t_check "raw: HEAD" test "$code" = 200 -a "$(hdr Content-Length)" = "$len"
 fetch -X POST "$B/objects/cube/cube.s3d"
@@ -126,6 +145,31 @@ fetch -H "Range: bytes=0-3" "$B/objects/grid/grid.s3d?repr=decoded"
 t_check "decoded: Range from the cache" test "$code" = 206 -a "$(cat "$tmp/b")" = W3DV
 fetch -H "Accept-Encoding: gzip" "$B/objects/grid/grid.s3d?repr=decoded"
 t_check "decoded: gzip variant, exact length" bash -c "[ '$(hdr Content-Encoding)' = gzip ] && [ '$(hdr Content-Length)' = $(size "$tmp/b") ] && gunzip -c '$tmp/b' | cmp -s - '$tmp/grid.w3dv'"
+
+# The cache key is the path and the normalised repr alone.
+entries() { find "$tmp/nginx/cache" -type f | wc -l; }
+before=$(entries)
+for i in 1 2 3 4 5; do fetch "$B/objects/grid/grid.s3d?repr=decoded&x=$i"; done
+t_check "decoded: ?repr=decoded&x=N served from the one entry (last: $(hdr X-Cache-Status))" test "$(hdr X-Cache-Status)" = HIT
+t_check "decoded: ?repr=decoded&x=N makes no new cache entry ($before, then $(entries))" test "$(entries)" = "$before"
+fetch "$B/objects/grid/grid.s3d?REPR=decoded"
+t_check "decoded: ?REPR=decoded is the cached decoded form (nginx and w3dc agree)" \
+    bash -c "[ '$(hdr X-Cache-Status)' = HIT ] && cmp -s '$tmp/b' '$tmp/grid.w3dv'"
+fetch "$B/objects/grid/grid.s3d?rep%72=decoded"
+t_check "decoded: ?rep%72=decoded is the raw file, not a decode past the cache" \
+    bash -c "[ $code = 200 ] && cmp -s '$tmp/b' '$content/grid/grid.s3d' && [ -z '$(hdr X-Cache-Status)' ]"
+fetch "$B/objects/grid/grid.s3d?repr=%64ecoded"
+t_check "decoded: ?repr=%64ecoded is refused (400), not decoded past the cache ($code)" test "$code" = 400
+t_check "decoded: the variants made no new cache entry ($(entries))" test "$(entries)" = "$before"
+
+# Posters are cached, keyed on their size and time.
+fetch "$B/objects/cube/poster.png?w=32"
+t_check "poster: first fetch is a MISS" test "$code" = 200 -a "$(hdr X-Cache-Status)" = MISS
+cp "$tmp/b" "$tmp/poster.png"
+fetch "$B/objects/cube/poster.png?w=32&x=1"
+t_check "poster: second fetch is a HIT with the same bytes" bash -c "[ '$(hdr X-Cache-Status)' = HIT ] && cmp -s '$tmp/b' '$tmp/poster.png'"
+fetch "$B/objects/cube/poster.png?w=3%32"
+t_check "poster: an escaped size is refused (400), not rendered past the cache ($code)" test "$code" = 400
 
 # The two instances share the disk cache: the second decodes nothing.
 fetch "http://127.0.0.1:$p1/objects/cube/cube.s3d?repr=decoded"
