@@ -1,9 +1,11 @@
 #include "buf.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -82,4 +84,20 @@ int w3dc_read_full(int fd, void *p, size_t n)
         n -= (size_t)got;
     }
     return 0;
+}
+
+int w3dc_open_regular(const char *path, struct stat *st)
+{
+    /* O_NONBLOCK: opening a FIFO without it waits for a writer (forever on
+     * the loop thread); on a regular file it changes nothing. */
+    int fd = open(path, O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0)
+        return -1;
+    if (fstat(fd, st) != 0 || !S_ISREG(st->st_mode)) {
+        int why = errno;
+        close(fd);
+        errno = S_ISREG(st->st_mode) ? why : EINVAL;
+        return -1;
+    }
+    return fd;
 }

@@ -33,4 +33,12 @@ struct w3dc_buf *w3dc_buf_gzip(const struct w3dc_buf *b);
  * read error or an early end of file. */
 int w3dc_read_full(int fd, void *p, size_t n);
 
+struct stat;
+/* Opens path read-only, not following a final symbolic link, and fills
+ * *st: the descriptor of a regular file, else -1 (errno: open's or fstat's,
+ * EINVAL for a FIFO, device, socket or folder).  The open does not block:
+ * a FIFO's open would wait for a writer, and content folders are read on
+ * the loop thread. */
+int w3dc_open_regular(const char *path, struct stat *st);
+
 #endif

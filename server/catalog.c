@@ -2,7 +2,6 @@
 
 #include <dirent.h>
 #include <errno.h>
-#include <fcntl.h>
 #include <limits.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -51,6 +50,7 @@ struct loader {
     const char *folder;              /* real path of the object's folder */
     const struct w3dc_catalog_limits *limits;
     const struct w3dc_object *prev;  /* the same object in the old catalog */
+    time_t prev_scanned;             /* when the old catalog was made */
     struct w3dc_object *obj;
     char *err;
     size_t errsize;
@@ -103,8 +103,21 @@ static int probe(struct loader *l, struct w3dc_file *f, const unsigned char *dat
     }
 }
 
-/* The prior catalog's record of a file, when it is provably the same file
- * (same real path, size, mtime and inode): its hash and probe results hold. */
+static int same_time(struct timespec a, struct timespec b)
+{
+    return a.tv_sec == b.tv_sec && a.tv_nsec == b.tv_nsec;
+}
+
+/* The prior catalog's record of a file, when it is provably the same file:
+ * same real path, inode, size, and mtime and ctime to the nanosecond (ctime
+ * cannot be set back, as mtime can), and the record is not racy.  A file
+ * changed in the tick the record was made in keeps its timestamps through
+ * a rewrite: the kernel stamps files with a coarse clock (a jiffy, 4 ms),
+ * and some file systems with whole seconds.  So, as git does with its
+ * index, a record whose ctime is not well before the scan that made it
+ * (RACY_S) is trusted for nothing and the file is read again; files that
+ * stay put become trusted on the next scan. */
+#define RACY_S 2
 static const struct w3dc_file *unchanged(const struct loader *l, const char *path,
                                          const struct stat *st)
 {
@@ -113,8 +126,9 @@ static const struct w3dc_file *unchanged(const struct loader *l, const char *pat
     for (size_t i = 1; i < l->prev->nfiles; i++) {
         const struct w3dc_file *f = &l->prev->files[i];
         if (strcmp(f->path, path) == 0 && f->size == (uint64_t)st->st_size &&
-            f->mtime == st->st_mtime && f->ino == st->st_ino && f->dev == st->st_dev)
-            return f;
+            same_time(f->mtim, st->st_mtim) && same_time(f->ctim, st->st_ctim) &&
+            f->ino == st->st_ino && f->dev == st->st_dev)
+            return f->ctim.tv_sec + RACY_S < l->prev_scanned ? f : NULL;
     }
     return NULL;
 }
@@ -152,15 +166,14 @@ static int add_file(struct loader *l, const char *name, enum w3dc_kind kind)
         return fail(l, "out of memory");
     o->nfiles++;  /* from here w3dc_catalog_free releases it */
 
-    int fd = open(real, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
     struct stat st;
-    if (fd < 0 || fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-        if (fd >= 0)
-            close(fd);
+    int fd = w3dc_open_regular(real, &st);
+    if (fd < 0)
         return fail(l, "%s: not a regular file", name);
-    }
     f->size = (uint64_t)st.st_size;
     f->mtime = st.st_mtime;
+    f->mtim = st.st_mtim;
+    f->ctim = st.st_ctim;
     f->dev = st.st_dev;
     f->ino = st.st_ino;
     uint64_t cap = kind == W3DC_KIND_PACKAGE ? MAX_PACKAGE_BYTES : l->limits->max_file_bytes;
@@ -344,11 +357,11 @@ static void object_free(struct w3dc_object *o)
  * says why, prefixed with the package's file name. */
 static int load_object(const char *folder, const char *id,
                        const struct w3dc_catalog_limits *limits,
-                       const struct w3dc_object *prev, struct w3dc_object *o,
-                       char *err, size_t errsize)
+                       const struct w3dc_object *prev, time_t prev_scanned,
+                       struct w3dc_object *o, char *err, size_t errsize)
 {
     char msg[320], package[W3DC_CATALOG_NAME_MAX];
-    struct loader l = {folder, limits, prev, o, msg, sizeof msg};
+    struct loader l = {folder, limits, prev, prev_scanned, o, msg, sizeof msg};
     memset(o, 0, sizeof *o);
     snprintf(o->id, sizeof o->id, "%s", id);
     snprintf(package, sizeof package, "%s.json", id);
@@ -415,6 +428,10 @@ int w3dc_catalog_build(const char *content, const struct w3dc_catalog_limits *li
                        char *err, size_t errsize)
 {
     memset(out, 0, sizeof *out);
+    /* The clock the kernel stamps files with (see unchanged). */
+    struct timespec now;
+    clock_gettime(CLOCK_REALTIME_COARSE, &now);
+    out->scanned = now.tv_sec;
     char root[PATH_MAX];
     if (!realpath(content, root)) {
         snprintf(err, errsize, "content folder %s: %s", content, strerror(errno));
@@ -452,7 +469,7 @@ int w3dc_catalog_build(const char *content, const struct w3dc_catalog_limits *li
         struct w3dc_object *o = &out->objects[out->nobjects];
         struct w3dc_invalid *bad = &out->invalid[out->ninvalid];
         if (load_object(folder, ids[i], limits, prev ? w3dc_catalog_find(prev, ids[i]) : NULL,
-                        o, bad->error, sizeof bad->error) == 0) {
+                        prev ? prev->scanned : 0, o, bad->error, sizeof bad->error) == 0) {
             out->nobjects++;
         } else {
             snprintf(bad->id, sizeof bad->id, "%s", ids[i]);

@@ -4,8 +4,11 @@
  *
  * A catalog is built in one go and never changes afterwards; a change on
  * disk builds a new one (w3dc_catalog_build with the previous catalog, so
- * that files whose size, mtime and inode did not change keep their hash
- * and probe results without being read again) and the site swaps them.
+ * that files whose inode, size, mtime and ctime (nanoseconds) did not
+ * change since a record older than the file-system clock's granularity
+ * keep their hash and probe results without being read again) and the
+ * site swaps them.  Files that are not regular (a FIFO, a device) are
+ * refused without blocking.
  *
  * Only files that a valid package names are in the catalog; each one's
  * real path is checked to lie inside its object's folder (no symlink
@@ -38,7 +41,8 @@ struct w3dc_file {
     char *path;                       /* real path */
     enum w3dc_kind kind;
     uint64_t size, hash;              /* hash: FNV-1a 64 of the bytes */
-    time_t mtime;
+    time_t mtime;                     /* Last-Modified */
+    struct timespec mtim, ctim;       /* to the nanosecond: is it unchanged? */
     dev_t dev;
     ino_t ino;
     char etag[48];
@@ -89,6 +93,7 @@ struct w3dc_catalog {
     size_t ninvalid;
     char **folders;                   /* the object folders (for watching) */
     size_t nfolders;
+    time_t scanned;                   /* when the build started */
 };
 
 /* The decode limits are not applied here: a mesh too large for the

@@ -1,7 +1,6 @@
 #include "http.h"
 
 #include <ctype.h>
-#include <fcntl.h>
 #include <inttypes.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -194,21 +193,56 @@ int w3dc_reply_buf(struct w3dc_reply *r, int status, const char *type,
     return status;
 }
 
-/* Appends s to out as JSON string contents (quotes and controls escaped). */
+/* The length of the well-formed UTF-8 sequence at s (RFC 3629 §4: no
+ * overlong forms, no surrogates, nothing past U+10FFFF), or 0. */
+static size_t utf8_length(const unsigned char *s)
+{
+    unsigned char c = s[0];
+    size_t n = c < 0x80 ? 1 : c >= 0xc2 && c <= 0xdf ? 2 : c >= 0xe0 && c <= 0xef ? 3
+             : c >= 0xf0 && c <= 0xf4 ? 4 : 0;
+    unsigned char lo = c == 0xe0 ? 0xa0 : c == 0xf0 ? 0x90 : 0x80;
+    unsigned char hi = c == 0xed ? 0x9f : c == 0xf4 ? 0x8f : 0xbf;
+    for (size_t i = 1; i < n; i++, lo = 0x80, hi = 0xbf)
+        if (s[i] < lo || s[i] > hi)
+            return 0;  /* also stops at the NUL */
+    return n;
+}
+
+/* Appends s to out as JSON string contents: quotes and controls escaped,
+ * and each byte that is not part of well-formed UTF-8 (a client's target
+ * echoed in a message, a message cut mid-sequence) replaced by U+FFFD, so
+ * that the body is always valid JSON (RFC 8259 §8.1). */
 static size_t json_escape(char *out, size_t room, const char *s)
 {
     size_t n = 0;
-    for (; *s && n + 7 < room; s++) {
+    while (*s && n + 7 < room) {
         unsigned char c = (unsigned char)*s;
+        size_t len = utf8_length((const unsigned char *)s);
         if (c == '"' || c == '\\')
             n += (size_t)snprintf(out + n, room - n, "\\%c", c);
-        else if (c < 0x20)
-            n += (size_t)snprintf(out + n, room - n, "\\u%04x", c);
-        else
-            out[n++] = (char)c;
+        else if (c < 0x20 || !len)
+            n += (size_t)snprintf(out + n, room - n, "\\u%04x", len ? c : 0xfffd);
+        else {
+            memcpy(out + n, s, len);
+            n += len;
+            s += len - 1;
+        }
+        s++;
     }
     out[n] = '\0';
     return n;
+}
+
+int w3dc_http_secret_equal(const char *given, const char *secret)
+{
+    /* Time depends on the given length only: every given byte is compared
+     * (with the secret's bytes repeated), and a length mismatch is one
+     * more difference, not an early return. */
+    size_t n = strlen(secret), k = strlen(given);
+    unsigned diff = (unsigned)(k != n) | (unsigned)(n == 0);
+    for (size_t i = 0; i < k; i++)
+        diff |= (unsigned char)given[i] ^ (unsigned char)secret[n ? i % n : 0];
+    return diff == 0;
 }
 
 int w3dc_reply_error(struct w3dc_reply *r, int status, const char *fmt, ...)
@@ -392,10 +426,9 @@ static int open_entity(struct w3dc_entity *e)
 {
     if (e->fd >= 0 || !e->path)
         return 0;
-    int fd = open(e->path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
     struct stat st;
-    if (fd < 0 || fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) ||
-        (uint64_t)st.st_size != e->size || st.st_mtime != e->mtime) {
+    int fd = w3dc_open_regular(e->path, &st);
+    if (fd < 0 || (uint64_t)st.st_size != e->size || st.st_mtime != e->mtime) {
         if (fd >= 0)
             close(fd);
         return -1;

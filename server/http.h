@@ -142,6 +142,10 @@ int w3dc_http_parse_range(const char *header, uint64_t size, uint64_t *first,
 /* True when an If-None-Match list ("*", or quoted ETags, W/ allowed as the
  * weak comparison of RFC 9110 §13.1.2) matches etag. */
 int w3dc_http_etag_match(const char *header, const char *etag);
+/* True when given equals secret (not empty), in a time that depends on
+ * given's length only, neither on where they differ nor on the secret's
+ * length (a bearer token). */
+int w3dc_http_secret_equal(const char *given, const char *secret);
 /* True when Accept-Encoding admits gzip (a q=0 refuses it). */
 int w3dc_http_accepts_gzip(const char *header);
 /* IMF-fixdate (RFC 9110 §5.6.7) of t into out (30 bytes at least). */

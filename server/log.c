@@ -53,17 +53,24 @@ int w3dc_access_open(const char *path)
     return 0;
 }
 
-/* A request field in quotes: '"' and controls escaped as nginx does (\xHH). */
-static void quoted(FILE *f, const char *s)
+/* A field from the client: '"', '\\', spaces and controls escaped as
+ * nginx does (\xHH), so that a field can neither end its quotes nor add a
+ * line or a field.  Spaces are kept inside quotes only. */
+static void escaped(FILE *f, const char *s, int keep_spaces)
 {
-    fputc('"', f);
     for (; s && *s; s++) {
         unsigned char c = (unsigned char)*s;
-        if (c == '"' || c == '\\' || c < 0x20 || c >= 0x7f)
+        if (c == '"' || c == '\\' || c < 0x20 || c >= 0x7f || (c == ' ' && !keep_spaces))
             fprintf(f, "\\x%02X", c);
         else
             fputc(c, f);
     }
+}
+
+static void quoted(FILE *f, const char *s)
+{
+    fputc('"', f);
+    escaped(f, s, 1);
     fputc('"', f);
 }
 
@@ -76,7 +83,9 @@ void w3dc_access_write(const struct w3dc_access *a)
     struct tm tm;
     gmtime_r(&now, &tm);
     strftime(stamp, sizeof stamp, "%d/%b/%Y:%H:%M:%S +0000", &tm);
-    fprintf(access_file, "%s - - [%s] ", a->addr, stamp);
+    /* The address may come from a trusted proxy's X-Forwarded-For: text. */
+    escaped(access_file, a->addr, 0);
+    fprintf(access_file, " - - [%s] ", stamp);
     char request[1200];
     snprintf(request, sizeof request, "%s %s %s", a->method, a->target, a->version);
     quoted(access_file, request);

@@ -57,7 +57,8 @@ int w3dc_profile_parse(const struct w3dc_request *req, struct w3dc_profile *p,
     }
     if ((v = w3dc_request_arg(req, "cores"))) {
         p->given = 1;
-        if (parse_number(v, 1, 4096, &d) || d != (unsigned)d) {
+        /* Digits only: strtod would take "1e3", "0x10" and " 8". */
+        if (!v[0] || strspn(v, "0123456789") != strlen(v) || parse_number(v, 1, 4096, &d)) {
             snprintf(err, errsize, "cores: expected an integer in 1..4096");
             return -1;
         }

@@ -1,6 +1,7 @@
 #include "watch.h"
 
 #include <stdlib.h>
+#include <string.h>
 #include <uv.h>
 
 #include "log.h"
@@ -58,19 +59,47 @@ static void drop_events(struct w3dc_watch *w)
     w->count = 0;
 }
 
+/* The index in events[0, n) of the watch on folder, or n. */
+static size_t find_event(uv_fs_event_t **events, size_t n, const char *folder)
+{
+    for (size_t i = 0; i < n; i++) {
+        char path[4096];
+        size_t size = sizeof path;
+        if (events[i] && uv_fs_event_getpath(events[i], path, &size) == 0 &&
+            strcmp(path, folder) == 0)
+            return i;
+    }
+    return n;
+}
+
 size_t w3dc_watch_set(struct w3dc_watch *w, char *const *folders, size_t count)
 {
-    drop_events(w);
-    size_t failures = 0;
-    if (!(w->events = calloc(count ? count : 1, sizeof *w->events)))
+    /* A folder watched before keeps its watch: closing it would drop the
+     * events not yet read, and the rescan that calls this takes a while,
+     * so a package moved in meanwhile would go unseen until the next
+     * change (found by tests/faults: a package moved in during the rescan
+     * of two oversized ones stayed out for good). */
+    uv_fs_event_t **old = w->events;
+    size_t nold = w->count, failures = 0, added = 0;
+    if (!(w->events = calloc(count ? count : 1, sizeof *w->events))) {
+        w->events = old;
         return count;
+    }
+    w->count = 0;
     for (size_t i = 0; i < count; i++) {
+        size_t at = find_event(old, nold, folders[i]);
+        if (at < nold) {
+            w->events[w->count++] = old[at];
+            old[at] = NULL;
+            continue;
+        }
         uv_fs_event_t *e = malloc(sizeof *e);
         int rc = e ? uv_fs_event_init(w->debounce.loop, e) : UV_ENOMEM;
         if (rc == 0) {
             e->data = w;
             w->events[w->count++] = e;
             rc = uv_fs_event_start(e, on_event, folders[i], 0);
+            added += rc == 0;
         } else {
             free(e);
         }
@@ -80,6 +109,14 @@ size_t w3dc_watch_set(struct w3dc_watch *w, char *const *folders, size_t count)
             failures++;
         }
     }
+    for (size_t i = 0; i < nold; i++)
+        if (old[i])
+            uv_close((uv_handle_t *)old[i], free_handle);
+    free(old);
+    /* A folder new since the last set may have changed between the scan
+     * that found it and the start of its watch: one more look. */
+    if (added && nold)
+        uv_timer_start(&w->debounce, fire, w->debounce_ms, 0);
     return failures;
 }
 

@@ -65,6 +65,7 @@ fetch() {
     touch "$tmp/b"
 }
 hdr() { grep -i "^$1:" "$tmp/h" | head -n 1 | cut -d' ' -f2- | tr -d '\r'; }
+decoded_once() { fetch "$B/objects/grid/grid.s3d?repr=decoded"; [ "$code" = 200 ] && cmp -s "$tmp/b" "$tmp/grid.w3dv"; }
 wait_for() { for _ in $(seq 50); do "$@" && return 0; sleep 0.1; done; return 1; }
 # Every error body seen, checked at the end for paths and internals.
 errors=$tmp/error-bodies
@@ -291,6 +292,65 @@ keep_error
 t_check "error answers: nosniff too" test "$(hdr X-Content-Type-Options)" = nosniff
 t_check "error bodies: no paths, no traces" \
     bash -c "[ -s '$errors' ] && ! grep -qE '$tmp|/work/|/home/|/tmp/|\\.c:[0-9]|0x[0-9a-f]{6}|Traceback|#[0-9]+ ' '$errors'"
+
+# ---- content that is not what the catalog expects ---------------------------------
+# A FIFO in a content folder: opening one without O_NONBLOCK waits for a
+# writer, and the catalog is read on the loop thread (the whole server
+# froze).  One beside the files, one named like a live recording (the
+# catalog opens those unasked), one named by a package as its mesh, one as
+# a package's JSON itself.
+mkfifo "$tmp/content/grid/stray.fifo" "$tmp/content/grid/clip-live.bba"
+mkdir -p "$tmp/spare/fifo-mesh" "$tmp/spare/fifo-json"
+srv_package "$tmp/spare/fifo-mesh" fifo-mesh mesh.s3d
+mkfifo "$tmp/spare/fifo-mesh/mesh.s3d" "$tmp/spare/fifo-json/fifo-json.json"
+mv "$tmp/spare/fifo-mesh" "$tmp/spare/fifo-json" "$tmp/content/"
+t_check "FIFO named by a package: listed invalid, not a regular file" \
+    wait_for bash -c "curl -s -m 5 '$B/api/objects?all=1' | grep -q 'mesh.s3d: not a regular file'"
+t_check "FIFO as a package's JSON: listed invalid" \
+    wait_for bash -c "curl -s -m 5 '$B/api/objects?all=1' | grep -q '\"fifo-json\"'"
+t_check "FIFOs in package folders: /healthz answers" curl -sf -m 5 -o /dev/null "$B/healthz"
+t_check "FIFOs in package folders: the grid still served" decoded_once
+rm -rf "$tmp/content/fifo-mesh" "$tmp/content/fifo-json" "$tmp/content/grid/stray.fifo" \
+    "$tmp/content/grid/clip-live.bba"
+
+# A file rewritten in place, same size, its mtime set back to the very
+# nanosecond it had: the bytes changed, so must the ETag and the decoded
+# form (the catalog kept the old hash on path, size, whole-second mtime and
+# inode).  rwref holds the new bytes from the start, for reference.
+cube_raw 1 >"$tmp/cube-a.txt" && "$W3DC" encode "$tmp/cube-a.txt" -o "$tmp/cube-a.s3d" >/dev/null
+cube_raw 1.5 >"$tmp/cube-b.txt" && "$W3DC" encode "$tmp/cube-b.txt" -o "$tmp/cube-b.s3d" >/dev/null
+mkdir -p "$tmp/spare/rw" "$tmp/spare/rwref"
+cp "$tmp/cube-a.s3d" "$tmp/spare/rw/rw.s3d" && srv_package "$tmp/spare/rw" rw rw.s3d
+cp "$tmp/cube-b.s3d" "$tmp/spare/rwref/rw.s3d" && srv_package "$tmp/spare/rwref" rwref rw.s3d
+mv "$tmp/spare/rw" "$tmp/spare/rwref" "$tmp/content/"
+t_check "rewrite in place: the two meshes have the same size" \
+    test "$(wc -c <"$tmp/cube-a.s3d")" = "$(wc -c <"$tmp/cube-b.s3d")"
+t_check "rewrite in place: the package is served" wait_for curl -sf -m 5 -o /dev/null "$B/objects/rw/rw.s3d"
+fetch "$B/objects/rw/rw.s3d"
+old_etag=$(hdr ETag)
+fetch "$B/objects/rw/rw.s3d?repr=decoded"
+cp "$tmp/b" "$tmp/rw-old.w3dv"
+fetch "$B/objects/rwref/rw.s3d?repr=decoded"
+cp "$tmp/b" "$tmp/rw-new.w3dv"
+same=$(python3 - "$tmp/content/rw/rw.s3d" "$tmp/cube-b.s3d" <<'PY'
+import os, sys
+st = os.stat(sys.argv[1])
+with open(sys.argv[1], "r+b") as f:
+    f.write(open(sys.argv[2], "rb").read())
+os.utime(sys.argv[1], ns=(st.st_atime_ns, st.st_mtime_ns))
+now = os.stat(sys.argv[1])
+print("same" if (now.st_mtime_ns, now.st_size, now.st_ino) == (st.st_mtime_ns, st.st_size, st.st_ino) else "differ")
+PY
+)
+t_check "rewrite in place: same inode, size and mtime to the nanosecond ($same)" test "$same" = same
+new_etag() { fetch "$B/objects/rw/rw.s3d"; [ "$code" = 200 ] && [ "$(hdr ETag)" != "$old_etag" ]; }
+t_check "rewrite in place: a new ETag ($old_etag, then $(curl -s -m 5 -D - -o /dev/null "$B/objects/rw/rw.s3d" | grep -i ^etag: | tr -d '\r' | cut -d' ' -f2))" wait_for new_etag
+t_check "rewrite in place: the new bytes" cmp -s "$tmp/b" "$tmp/cube-b.s3d"
+fetch -H "If-None-Match: $old_etag" "$B/objects/rw/rw.s3d"
+t_check "rewrite in place: the old ETag no longer gets a 304 ($code)" test "$code" = 200
+fetch "$B/objects/rw/rw.s3d?repr=decoded"
+t_check "rewrite in place: the decoded form is the new mesh's" \
+    bash -c "cmp -s '$tmp/b' '$tmp/rw-new.w3dv' && ! cmp -s '$tmp/b' '$tmp/rw-old.w3dv'"
 
 # ---- the disk cache: full, not a folder, killed mid-write ------------------------------------
 srv_stop

@@ -205,6 +205,30 @@ TEST(server_error_replies_are_json)
     w3dc_reply_release(&r);
 }
 
+TEST(server_error_json_is_valid_utf8)
+{
+    /* A target's bytes echoed in a message: a lone continuation byte, an
+     * overlong '/', a surrogate, a sequence cut at the end; kept: é, 😀. */
+    struct w3dc_reply r;
+    w3dc_reply_init(&r);
+    w3dc_reply_error(&r, 404, "x\x80y\xc0\xafz\xed\xa0\x80\xc3\xa9\xf0\x9f\x98\x80\xe2\x82");
+    const char want[] = "{\"error\": {\"status\": 404, \"message\": \"x\\ufffdy\\ufffd\\ufffdz"
+                        "\\ufffd\\ufffd\\ufffd\xc3\xa9\xf0\x9f\x98\x80\\ufffd\\ufffd\"}}\n";
+    ASSERT_EQ_INT(r.length, strlen(want));
+    ASSERT_MEM_EQ(r.buf->data, want, strlen(want));
+    w3dc_reply_release(&r);
+}
+
+TEST(server_secret_compare)
+{
+    ASSERT(w3dc_http_secret_equal("token", "token"));
+    ASSERT(!w3dc_http_secret_equal("tokem", "token"));
+    ASSERT(!w3dc_http_secret_equal("toke", "token"));
+    ASSERT(!w3dc_http_secret_equal("tokentoken", "token"));  /* the secret repeated */
+    ASSERT(!w3dc_http_secret_equal("", "token"));
+    ASSERT(!w3dc_http_secret_equal("", ""));  /* no secret, no access */
+}
+
 TEST(server_config_names_the_option)
 {
     static const struct { const char *json, *error; } cases[] = {
@@ -291,6 +315,12 @@ TEST(server_policy_serves_each_client_best)
     ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=16&memory=16", 100000, mesh), W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("webgl=3", 100, mesh), -1);
     ASSERT_EQ_INT(choose("cores=0", 100, mesh), -1);
+    /* Integers are digits: strtod's forms are refused. */
+    ASSERT_EQ_INT(choose("cores=1e3", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("cores=0x10", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("cores=%208", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("cores=", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=0008", 100, mesh), W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("memory=x", 100, mesh), -1);
     ASSERT_EQ_INT(choose("save_data=yes", 100, mesh), -1);
 }
