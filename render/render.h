@@ -129,6 +129,12 @@ struct w3dc_render_load_options {
     const struct w3dc_sc3dmc_limits *limits;
     uint32_t max_texture_side;  /* larger textures are skipped (warning);
                                    0 = 8192 */
+    /* May be NULL: called with each mesh stream before it is decoded;
+     * nonzero refuses it (W3DC_RENDER_OVER_LIMIT, "NAME: msg"), so that a
+     * caller can apply its own memory rules (the server's decode limits). */
+    int (*check_mesh)(void *user, const uint8_t *data, size_t size, char *msg,
+                      size_t msg_size);
+    void *check_user;
 };
 
 /* Loads a package: `package` is the JSON document's bytes; every file it

@@ -3,12 +3,15 @@
  * pose.h); this file strings them together, and holds the module's only
  * file I/O (the folder reader at the end). */
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "image.h"
 #include "package.h"
@@ -96,6 +99,12 @@ static int load_mesh(struct loader *l, struct w3dc__shape *shape, const char *na
     int rc = read_file(l, name, &data, &size);
     if (rc != 0)
         return rc;
+    char why[200] = "";
+    if (l->opt && l->opt->check_mesh &&
+        l->opt->check_mesh(l->opt->check_user, data, size, why, sizeof why) != 0) {
+        free(data);
+        return w3dc__render_fail(l->err, W3DC_RENDER_OVER_LIMIT, "%s: %s", name, why);
+    }
     rc = w3dc_sc3dmc_decode(data, size, l->opt ? l->opt->limits : NULL, NULL, &mesh, &serr);
     if (rc == W3DC_SC3DMC_OK)
         rc = w3dc_vbuf_from_sc3dmc(&mesh, nbones, nmaterials, &shape->vbuf, &vsize, &serr);
@@ -426,11 +435,17 @@ void w3dc_render_scene_info(const struct w3dc_render_scene *scene,
 
 static int read_path(const char *path, uint8_t **data, size_t *size, char *msg, size_t msg_size)
 {
-    FILE *file = fopen(path, "rb");
+    /* O_NONBLOCK: a FIFO's open would wait for a writer (a poster job
+     * would hold its thread for good); regular files only. */
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    struct stat st;
+    FILE *file = NULL;
     uint8_t *buf = NULL;
     long len;
-    if (!file) {
-        snprintf(msg, msg_size, "%s", strerror(errno));
+    if (fd < 0 || fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) || !(file = fdopen(fd, "rb"))) {
+        snprintf(msg, msg_size, "%s", fd < 0 ? strerror(errno) : "not a regular file");
+        if (fd >= 0)
+            close(fd);
         return -1;
     }
     if (fseek(file, 0, SEEK_END) != 0 || (len = ftell(file)) < 0 || fseek(file, 0, SEEK_SET) != 0) {

@@ -6,6 +6,7 @@
 
 #include "log.h"
 #include "render.h"
+#include "repr.h"
 
 /* Idle contexts; at most one per pool thread ever exists, since each job
  * holds one while it renders. */
@@ -52,6 +53,13 @@ static void warn_poster(void *package_path, const char *message)
     w3dc_log(W3DC_LOG_WARN, "poster of %s: %s", (const char *)package_path, message);
 }
 
+/* A mesh is refused as a poster for what refuses its decoded form: a
+ * scene holds the same arrays. */
+static int check_mesh(void *limits, const uint8_t *data, size_t size, char *msg, size_t msgsize)
+{
+    return w3dc_repr_mesh_check(data, size, limits, msg, msgsize);
+}
+
 int w3dc_poster_render(const char *package_path, const struct w3dc_poster_params *p,
                        struct w3dc_buf **out, char *msg, size_t msgsize)
 {
@@ -59,7 +67,10 @@ int w3dc_poster_render(const char *package_path, const struct w3dc_poster_params
     struct w3dc_render_scene *scene = NULL;
     struct w3dc_sc3dmc_limits limits = W3DC_SC3DMC_LIMITS_DEFAULT;
     limits.max_vertices = p->max_vertices;
-    struct w3dc_render_load_options opt = {warn_poster, (void *)package_path, &limits, 0};
+    struct w3dc_repr_limits repr = {p->max_vertices, p->max_bytes ? p->max_bytes : limits.max_bytes};
+    limits.max_bytes = (size_t)repr.max_bytes;
+    struct w3dc_render_load_options opt = {warn_poster, (void *)package_path, &limits, 0,
+                                           check_mesh, &repr};
     *out = NULL;
     if (w3dc_render_scene_load_file(package_path, &opt, &scene, &err) != 0) {
         snprintf(msg, msgsize, "poster: %s", err.message[0] ? err.message : w3dc_render_strerror(err.result));

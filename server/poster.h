@@ -14,13 +14,15 @@
 struct w3dc_poster_params {
     uint32_t width, height;  /* pixels, checked by the caller */
     double time;             /* seconds into the first clip */
-    uint32_t max_vertices;   /* decode limit of the scene's meshes */
+    uint32_t max_vertices;   /* decode limits of the scene's meshes, the */
+    uint64_t max_bytes;      /* same as for their decoded forms (repr.h) */
 };
 
 /* Renders the package at package_path.  Returns 0 with *out (one
  * reference), or the HTTP status of the failure (422: the package's
- * content does not load; 500: no GL context or memory) with a message for
- * the client in msg. */
+ * content does not load, or a mesh is over the limits, refused with the
+ * reason its ?repr=decoded gets, w3dc_repr_mesh_check; 500: no GL context
+ * or memory) with a message for the client in msg. */
 int w3dc_poster_render(const char *package_path, const struct w3dc_poster_params *p,
                        struct w3dc_buf **out, char *msg, size_t msgsize);
 /* Destroys the pooled contexts (at exit, when no poster job runs). */

@@ -41,35 +41,76 @@ const char *w3dc_repr_tag(enum w3dc_kind kind)
                                         : "w3da" W3DC_REPR__XSTR(W3DC_VBUF_VERSION);
 }
 
+/* What a mesh's decoded form holds at once, from the probe (before any
+ * allocation), at the worst of its three stages: the decoder's output and
+ * scratch; then the output, the W3DV conversion's scratch (vbuf_sc3dmc.c:
+ * per vertex a sub-mesh index, 4 joints as u16 and u8, 4 weights; per
+ * triangle its sorted u32 and u16 indices) and the W3DV; then the W3DV and
+ * its copy into a shared buffer, or the W3DV and its gzip variant (never
+ * larger: a larger one is not kept).  The W3DV is no larger than the
+ * decoder's output (the same arrays or narrower ones, docs/VBUF.md) plus
+ * its header and sub-mesh table, one entry per vertex at most. */
+static uint64_t mesh_peak(const struct w3dc_sc3dmc_info *info)
+{
+    uint64_t v = info->ncoord, t = info->ntriangles;
+    uint64_t w3dv = info->output_bytes + 4096 + 16 * v;
+    uint64_t convert = v * (4 + 8 + 4 + 16) + t * 3 * (4 + 2);
+    uint64_t decode = info->output_bytes + info->scratch_bytes;
+    uint64_t peak = info->output_bytes + convert + w3dv;
+    if (decode > peak)
+        peak = decode;
+    return 2 * w3dv > peak ? 2 * w3dv : peak;
+}
+
+int w3dc_repr_mesh_check(const unsigned char *data, size_t size,
+                         const struct w3dc_repr_limits *limits, char *msg, size_t msgsize)
+{
+    struct w3dc_sc3dmc_limits lim = W3DC_SC3DMC_LIMITS_DEFAULT;
+    lim.max_vertices = limits->max_vertices;
+    lim.max_bytes = SIZE_MAX;  /* the bytes are checked below, with all that is held */
+    struct w3dc_sc3dmc_info info;
+    struct w3dc_sc3dmc_error e = {0};
+    int rc = w3dc_sc3dmc_probe(data, size, &lim, &info, &e);
+    if (rc == W3DC_SC3DMC_OVER_LIMIT && info.ncoord > limits->max_vertices) {
+        snprintf(msg, msgsize, "the mesh has %u vertices, over the server's limit of %u",
+                 info.ncoord, limits->max_vertices);
+        return 422;
+    }
+    if (rc != W3DC_SC3DMC_OK) {
+        snprintf(msg, msgsize, "mesh: %s", e.message[0] ? e.message : w3dc_sc3dmc_strerror(rc));
+        return 422;
+    }
+    uint64_t peak = mesh_peak(&info);
+    if (peak > limits->max_bytes) {
+        snprintf(msg, msgsize,
+                 "decoding holds %llu bytes at once (decoder output and scratch, the W3DV, its "
+                 "copy and gzip variant), over the server's limit of %llu",
+                 (unsigned long long)peak, (unsigned long long)limits->max_bytes);
+        return 422;
+    }
+    return 0;
+}
+
 static int build_mesh(const unsigned char *data, size_t size, uint32_t nbones,
                       uint32_t nmaterials, const struct w3dc_repr_limits *limits,
                       struct w3dc_buf **out, char *msg, size_t msgsize)
 {
+    int status = w3dc_repr_mesh_check(data, size, limits, msg, msgsize);
+    if (status)
+        return status;
     struct w3dc_sc3dmc_limits lim = W3DC_SC3DMC_LIMITS_DEFAULT;
     lim.max_vertices = limits->max_vertices;
     lim.max_bytes = limits->max_bytes;
-    struct w3dc_sc3dmc_info info;
     struct w3dc_sc3dmc_error e = {0};
-    int rc = w3dc_sc3dmc_probe(data, size, &lim, &info, &e);
-    if (rc == W3DC_SC3DMC_OK && info.output_bytes + info.scratch_bytes > limits->max_bytes) {
-        snprintf(msg, msgsize, "decoding needs %zu bytes, over the server's limit of %llu",
-                 info.output_bytes + info.scratch_bytes, (unsigned long long)limits->max_bytes);
-        return 422;
-    }
     struct w3dc_sc3dmc_mesh mesh = {0};
-    if (rc == W3DC_SC3DMC_OK)
-        rc = w3dc_sc3dmc_decode(data, size, &lim, NULL, &mesh, &e);
+    int rc = w3dc_sc3dmc_decode(data, size, &lim, NULL, &mesh, &e);
     unsigned char *bytes = NULL;
     size_t n = 0;
     if (rc == W3DC_SC3DMC_OK)
         rc = w3dc_vbuf_from_sc3dmc(&mesh, nbones, nmaterials, &bytes, &n, &e);
     w3dc_sc3dmc_mesh_free(&mesh);
     if (rc != W3DC_SC3DMC_OK) {
-        if (rc == W3DC_SC3DMC_OVER_LIMIT && info.ncoord > limits->max_vertices)
-            snprintf(msg, msgsize, "the mesh has %u vertices, over the server's limit of %u",
-                     info.ncoord, limits->max_vertices);
-        else
-            snprintf(msg, msgsize, "mesh: %s", e.message[0] ? e.message : w3dc_sc3dmc_strerror(rc));
+        snprintf(msg, msgsize, "mesh: %s", e.message[0] ? e.message : w3dc_sc3dmc_strerror(rc));
         return rc == W3DC_SC3DMC_NO_MEMORY ? 500 : 422;
     }
     *out = w3dc_buf_copy(bytes, n);

@@ -20,7 +20,9 @@
 
 struct w3dc_repr_limits {
     uint32_t max_vertices;
-    uint64_t max_bytes;   /* decoder output + scratch + the container */
+    /* Memory held at once by one decode: decoder output and scratch, the
+     * container, its copy and its gzip variant (limits.decode_bytes). */
+    uint64_t max_bytes;
 };
 
 /* True when files of this kind have a decoded representation here. */
@@ -30,6 +32,14 @@ int w3dc_repr_available(enum w3dc_kind kind);
 const char *w3dc_repr_format(enum w3dc_kind kind);
 const char *w3dc_repr_type(enum w3dc_kind kind);
 const char *w3dc_repr_tag(enum w3dc_kind kind);
+
+/* Probes an SC3DMC stream and checks that decoding it (into W3DV, or into
+ * a poster's scene: the same arrays) stays within limits.  Returns 0, or
+ * 422 with the reason for the client in msg ("the mesh has N vertices,
+ * over the server's limit", "decoding holds N bytes at once, over ...", or
+ * the decoder's message for a stream that does not probe). */
+int w3dc_repr_mesh_check(const unsigned char *data, size_t size,
+                         const struct w3dc_repr_limits *limits, char *msg, size_t msgsize);
 
 /* What a representation is made from. */
 struct w3dc_repr_input {

@@ -169,7 +169,7 @@ done:
 int w3dc_cmd_render(int argc, char **argv)
 {
     struct w3dc_render_params params = W3DC_RENDER_PARAMS_DEFAULT;
-    struct w3dc_render_load_options options = {warn, NULL, NULL, 0};
+    struct w3dc_render_load_options options = {warn, NULL, NULL, 0, NULL, NULL};
     const char *input = NULL, *output = NULL;
     struct w3dc_render_scene *scene = NULL;
     struct w3dc_render_context *ctx = NULL;

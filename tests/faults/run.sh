@@ -426,6 +426,39 @@ for delay in 0.05 0.1 0.2 0.3 0.5 0.8; do
 done
 t_check "kill -9 during cache writes: $whole of 6 restarts served the whole decoded form" test "$whole" = 6 -a "$tries" = 6
 
+# ---- a decode's memory within limits.decode_bytes -------------------------------
+# A small stream becomes a large W3DV (the 63,001-vertex grid: 2 MB from
+# 0.3 MB; a 4.2M-vertex one 151 MB from 59 KB), held with the decoder's
+# arrays, its copy and its gzip variant: decode_bytes must bound all of it,
+# not only the decoder's output and scratch.  The server names what a decode
+# holds ("holds N bytes at once"): N covers the W3DV twice at least; with N
+# it decodes, with N - 1 it refuses.
+decode_limited() {  # decode_limited BYTES: a fresh server, empty disk cache
+    srv_config '"limits": {"decode_bytes": '"$1"'}'
+    rm -rf "$tmp/cache-limit" && mkdir -p "$tmp/cache-limit"
+    srv_start "$tmp/cache-limit"
+}
+held=""
+if decode_limited 1024; then
+    fetch "$B/objects/large/large.s3d?repr=decoded"
+    held=$(python3 -c "import json,re,sys; m=re.search(r'holds (\d+) bytes', json.load(open(sys.argv[1]))['error']['message']); print(m.group(1) if m else '')" "$tmp/b" 2>/dev/null)
+    t_check "decode_bytes 1024: 422 naming what the decode holds ($code, $held bytes)" test "$code" = 422 -a -n "$held"
+    srv_stop
+fi
+if [ -n "$held" ] && decode_limited "$held"; then
+    fetch "$B/objects/large/large.s3d?repr=decoded"
+    w3dv=$(wc -c <"$tmp/b")
+    echo "     decode_bytes $held: W3DV $w3dv bytes"
+    t_check "decode_bytes at what it holds: decoded" test "$code" = 200 -a "$w3dv" -gt 0
+    t_check "decode_bytes at what it holds: it counts the W3DV and its copy (2 x $w3dv <= $held)" test $((2 * w3dv)) -le "$held"
+    srv_stop
+fi
+if [ -n "$held" ] && decode_limited $((held - 1)); then
+    fetch "$B/objects/large/large.s3d?repr=decoded"
+    t_check "decode_bytes one byte less: 422 ($code)" test "$code" = 422
+    srv_stop
+fi
+
 # ---- the connection limit ------------------------------------------------------------------
 # Slow clients fill every slot; once the header deadline ends them, new
 # clients must be served again (MHD re-arms its listening socket only at

@@ -205,7 +205,7 @@ static void fixture_free(struct fixture *fx)
 static int fixture_load(struct fixture *fx, struct w3dc_render_scene **scene,
                         struct w3dc_render_error *err)
 {
-    struct w3dc_render_load_options opt = {count_warning, fx, NULL, 0};
+    struct w3dc_render_load_options opt = {count_warning, fx, NULL, 0, NULL, NULL};
     return w3dc_render_scene_load(fx->json, strlen(fx->json), folder_read, &fx->folder, &opt,
                                   scene, err);
 }

@@ -1,6 +1,7 @@
 /* Unit tests of the server's pure parts: request targets, HTTP semantics,
  * the configuration, the capability choice, the caches and the job queue
  * (on a real libuv loop, which must close cleanly). */
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -12,6 +13,9 @@
 #include "http.h"
 #include "jobs.h"
 #include "policy.h"
+#include "poster.h"
+#include "repr.h"
+#include "sc3dmc.h"
 #include "stream.h"
 #include "test.h"
 
@@ -573,4 +577,74 @@ TEST(server_jobs_share_one_key)
     uv_walk(&loop, count_handle, &open_handles);
     ASSERT_EQ_INT(open_handles, 0);
     ASSERT_EQ_INT(uv_loop_close(&loop), 0);
+}
+
+/* A unit cube (8 vertices, 12 triangles), encoded: *s3d is malloc'd. */
+static int cube_stream(unsigned char **s3d, size_t *size)
+{
+    float coords[8 * 3];
+    static const uint32_t tri[12 * 3] = {0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1,
+                                         2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3};
+    for (int v = 0; v < 8; v++)
+        for (int c = 0; c < 3; c++)
+            coords[3 * v + c] = (float)(v >> (2 - c) & 1);
+    struct w3dc_sc3dmc_mesh mesh = {0};
+    struct w3dc_sc3dmc_encode_params params = W3DC_SC3DMC_ENCODE_DEFAULTS;
+    mesh.ncoord = 8;
+    mesh.ntriangles = 12;
+    mesh.coords = coords;
+    mesh.triangles = (uint32_t *)tri;
+    return w3dc_sc3dmc_encode(&mesh, &params, s3d, size, NULL, NULL);
+}
+
+static int write_text(const char *path, const void *data, size_t size)
+{
+    FILE *f = fopen(path, "wb");
+    int ok = f && fwrite(data, 1, size, f) == size;
+    return (f && fclose(f) == 0 && ok) ? 0 : -1;
+}
+
+/* A mesh whose decoded form is refused for its memory is refused as a
+ * poster too, with the same reason; with room, both are made. */
+TEST(server_posters_obey_the_decode_limits)
+{
+    static const char package[] =
+        "{\"object\": {\"name\": \"cube\", \"shapes\": [{\"filename\": \"cube.s3d\", "
+        "\"transform\": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1], \"materials\": [{}]}]}}";
+    char dir[] = "/tmp/w3dc-unit-poster.XXXXXX", path[128], json[128], repr_msg[256], poster_msg[256];
+    unsigned char *s3d = NULL;
+    size_t size = 0;
+    ASSERT(mkdtemp(dir));
+    ASSERT_EQ_INT(cube_stream(&s3d, &size), 0);
+    snprintf(path, sizeof path, "%s/cube.s3d", dir);
+    snprintf(json, sizeof json, "%s/cube.json", dir);
+    ASSERT_EQ_INT(write_text(path, s3d, size), 0);
+    ASSERT_EQ_INT(write_text(json, package, sizeof package - 1), 0);
+
+    struct w3dc_repr_limits tight = {1000, 1024};
+    struct w3dc_repr_input in = {W3DC_KIND_MESH, s3d, size, NULL, 0, 0, 1, NULL};
+    struct w3dc_buf *out = NULL;
+    ASSERT_EQ_INT(w3dc_repr_build(&in, &tight, &out, repr_msg, sizeof repr_msg), 422);
+    ASSERT(strstr(repr_msg, "over the server's limit of 1024") != NULL);
+    struct w3dc_poster_params p = {64, 64, 0, tight.max_vertices, tight.max_bytes};
+    ASSERT_EQ_INT(w3dc_poster_render(json, &p, &out, poster_msg, sizeof poster_msg), 422);
+    ASSERT(out == NULL);
+    ASSERT(strstr(poster_msg, repr_msg) != NULL);  /* the same reason */
+    p.max_vertices = 7;                             /* a cube has 8 */
+    p.max_bytes = 1 << 30;
+    ASSERT_EQ_INT(w3dc_poster_render(json, &p, &out, poster_msg, sizeof poster_msg), 422);
+    ASSERT(strstr(poster_msg, "8 vertices, over the server's limit of 7") != NULL);
+
+    struct w3dc_repr_limits room = {1000, 1 << 30};
+    ASSERT_EQ_INT(w3dc_repr_build(&in, &room, &out, repr_msg, sizeof repr_msg), 0);
+    w3dc_buf_unref(out);
+    p.max_vertices = room.max_vertices;
+    ASSERT_EQ_INT(w3dc_poster_render(json, &p, &out, poster_msg, sizeof poster_msg), 0);
+    ASSERT(out && out->size > 8 && memcmp(out->data, "\x89PNG", 4) == 0);
+    w3dc_buf_unref(out);
+    w3dc_poster_shutdown();
+    free(s3d);
+    unlink(path);
+    unlink(json);
+    rmdir(dir);
 }
