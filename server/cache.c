@@ -1,11 +1,16 @@
 #include "cache.h"
 
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -198,6 +203,7 @@ struct w3dc_buf *w3dc_disk_cache_read(const char *dir, const char *key)
     if (!(b = w3dc_buf_new((size_t)size)) || w3dc_read_full(fd, b->data, b->size) != 0 ||
         crc(b->data, b->size) != get32(h + 20))
         goto corrupt;
+    futimens(fd, NULL);  /* recently used: the bound evicts by mtime */
     close(fd);
     return b;
 corrupt:
@@ -223,6 +229,8 @@ static int write_all(int fd, const unsigned char *p, size_t n)
     }
     return 0;
 }
+
+static void grew(const char *dir, uint64_t bytes);
 
 int w3dc_disk_cache_write(const char *dir, const char *key, const struct w3dc_buf *b)
 {
@@ -257,10 +265,131 @@ int w3dc_disk_cache_write(const char *dir, const char *key, const struct w3dc_bu
         close(fd);
         errno = write_errno;
     }
-    if (ok)
+    if (ok) {
+        grew(dir, DISK_HEADER + b->size);
         return 0;
+    }
     int why = errno;
     unlink(tmp);
     errno = why;  /* the reason of the write, close or rename (ENOSPC, EROFS...) */
     return -1;
+}
+
+/* ---- the folder's bound ------------------------------------------------------- */
+
+/* One bound per process: the server has one disk cache folder. */
+static pthread_mutex_t bound_lock = PTHREAD_MUTEX_INITIALIZER;
+static char bound_dir[1024];
+static uint64_t bound_bytes;              /* 0 = none */
+static _Atomic uint64_t known_bytes;      /* the folder's size, as of the last trim plus writes */
+
+struct file_entry {
+    char *name;
+    uint64_t bytes;
+    struct timespec used;
+};
+
+static int older_first(const void *a, const void *b)
+{
+    const struct timespec *x = &((const struct file_entry *)a)->used;
+    const struct timespec *y = &((const struct file_entry *)b)->used;
+    return x->tv_sec != y->tv_sec ? (x->tv_sec < y->tv_sec ? -1 : 1)
+                                  : (x->tv_nsec > y->tv_nsec) - (x->tv_nsec < y->tv_nsec);
+}
+
+/* A temporary file that no writer will rename: its process is gone (the
+ * name says which, ".tmp.PID.N"), or it is older than any write takes. */
+static int stale_temporary(const char *name, const struct stat *st, time_t now)
+{
+    const char *t = strstr(name, ".tmp.");
+    if (!t)
+        return 0;
+    char *end;
+    long pid = strtol(t + 5, &end, 10);
+    if (now - st->st_mtime > 60)
+        return 1;
+    return pid > 0 && *end == '.' && kill((pid_t)pid, 0) != 0 && errno == ESRCH;
+}
+
+/* Lists dir, removes the stale temporary files, then, when the entries
+ * are over max (0: none), the oldest until the rest is within 90 % of it
+ * (so that the writes that follow do not each list the folder again).
+ * bound_lock held. */
+static int trim(const char *dir, uint64_t max, struct w3dc_disk_cache_stats *st)
+{
+    memset(st, 0, sizeof *st);
+    DIR *d = opendir(dir);
+    if (!d)
+        return -1;
+    struct file_entry *files = NULL;
+    size_t n = 0, cap = 0;
+    time_t now = time(NULL);
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        struct stat fs;
+        if (e->d_name[0] == '.' || fstatat(dirfd(d), e->d_name, &fs, AT_SYMLINK_NOFOLLOW) != 0 ||
+            !S_ISREG(fs.st_mode))
+            continue;
+        if (stale_temporary(e->d_name, &fs, now)) {
+            st->stale += unlinkat(dirfd(d), e->d_name, 0) == 0;
+            continue;
+        }
+        if (strstr(e->d_name, ".tmp."))
+            continue;  /* being written */
+        if (n == cap) {
+            size_t grown_cap = cap ? 2 * cap : 256;
+            struct file_entry *grown = realloc(files, grown_cap * sizeof *grown);
+            if (!grown)
+                break;
+            files = grown;
+            cap = grown_cap;
+        }
+        if (!(files[n].name = strdup(e->d_name)))
+            break;
+        files[n].bytes = (uint64_t)fs.st_size;
+        files[n].used = fs.st_mtim;
+        st->bytes += files[n].bytes;
+        n++;
+    }
+    qsort(files, n, sizeof *files, older_first);
+    uint64_t target = max && st->bytes > max ? max - max / 10 : UINT64_MAX;
+    for (size_t i = 0; i < n; i++) {
+        if (st->bytes > target && unlinkat(dirfd(d), files[i].name, 0) == 0) {
+            st->bytes -= files[i].bytes;
+            st->evicted++;
+        } else {
+            st->files++;
+        }
+        free(files[i].name);
+    }
+    free(files);
+    closedir(d);
+    atomic_store(&known_bytes, st->bytes);
+    return 0;
+}
+
+int w3dc_disk_cache_bound(const char *dir, uint64_t max_bytes, struct w3dc_disk_cache_stats *out)
+{
+    struct w3dc_disk_cache_stats st;
+    pthread_mutex_lock(&bound_lock);
+    snprintf(bound_dir, sizeof bound_dir, "%s", dir);
+    bound_bytes = max_bytes;
+    int rc = trim(dir, max_bytes, &st);
+    pthread_mutex_unlock(&bound_lock);
+    if (out)
+        *out = st;
+    return rc;
+}
+
+/* After a write of bytes into dir: trims the folder once its known size is
+ * over the bound.  A thread that finds another trimming leaves it to it. */
+static void grew(const char *dir, uint64_t bytes)
+{
+    uint64_t now = atomic_fetch_add(&known_bytes, bytes) + bytes;
+    if (pthread_mutex_trylock(&bound_lock) != 0)
+        return;
+    struct w3dc_disk_cache_stats st;
+    if (bound_bytes && now > bound_bytes && strcmp(dir, bound_dir) == 0)
+        trim(dir, bound_bytes, &st);
+    pthread_mutex_unlock(&bound_lock);
 }

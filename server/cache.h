@@ -11,7 +11,9 @@
  * CRC-32 of the payload, CRC-32 of the header): a truncated or corrupted
  * file fails the check, is removed and is never served.  Keys are made of
  * the content hash and the decoder version, so a changed input or a new
- * decoder never meets an old entry.  Safe from any thread. */
+ * decoder never meets an old entry.  The folder is bounded in bytes
+ * (w3dc_disk_cache_bound): past the bound the least recently used entries
+ * go (a read refreshes an entry's mtime).  Safe from any thread. */
 #ifndef W3DC_CACHE_H
 #define W3DC_CACHE_H
 
@@ -51,5 +53,18 @@ struct w3dc_buf *w3dc_disk_cache_read(const char *dir, const char *key);
 /* Writes b under key (temporary file, fsync-free rename).  Returns 0, or -1
  * with errno set to the reason. */
 int w3dc_disk_cache_write(const char *dir, const char *key, const struct w3dc_buf *b);
+
+struct w3dc_disk_cache_stats {
+    uint64_t files, bytes;        /* entries kept, with their headers */
+    uint64_t evicted, stale;      /* entries removed; temporary files removed */
+};
+/* Bounds the folder dir to max_bytes from now on (0: no bound), for every
+ * write of this process, and trims it at once: temporary files that a
+ * killed writer left (`KEY.tmp.PID.N` whose PID is gone, or older than a
+ * minute) are removed, then the least recently used entries until the rest
+ * fits.  A write that takes the folder's known size over the bound trims
+ * it again.  Several instances may share the folder, each with its bound.
+ * out may be NULL.  Returns 0, or -1 when dir cannot be listed. */
+int w3dc_disk_cache_bound(const char *dir, uint64_t max_bytes, struct w3dc_disk_cache_stats *out);
 
 #endif

@@ -50,6 +50,8 @@ static const struct option options[] = {
     NUM("limits.decode_vertices", OPT_UINT, limits.decode_vertices, 1, 1 << 28),
     NUM("limits.decode_bytes", OPT_U64, limits.decode_bytes, 1024, 68719476736.0),
     NUM("limits.memory_cache_bytes", OPT_U64, limits.memory_cache_bytes, 0, 1099511627776.0),
+    NUM("limits.disk_cache_bytes", OPT_U64, limits.disk_cache_bytes, 1048576, 17592186044416.0),
+    NUM("limits.queued_jobs", OPT_UINT, limits.queued_jobs, 1, 65536),
     NUM("limits.poster_max", OPT_UINT, limits.poster_max, 16, 4096),
     NUM("limits.shutdown_s", OPT_UINT, limits.shutdown_s, 0, 3600),
     STR("cache_control.raw", cache_control.raw),
@@ -90,6 +92,8 @@ void w3dc_config_defaults(struct w3dc_config *c)
     c->limits.decode_vertices = 4u << 20;
     c->limits.decode_bytes = (uint64_t)1 << 30;
     c->limits.memory_cache_bytes = (uint64_t)256 << 20;
+    c->limits.disk_cache_bytes = (uint64_t)2 << 30;
+    c->limits.queued_jobs = 64;  /* jobs.h: W3DC_JOBS_QUEUE_DEFAULT */
     c->limits.poster_max = 2048;
     c->limits.shutdown_s = 10;
     /* Raw files and decoded forms are revalidated by ETag after an hour;

@@ -36,6 +36,8 @@ struct w3dc_config {
         uint32_t decode_vertices;    /* per mesh */
         uint64_t decode_bytes;       /* per decoded representation */
         uint64_t memory_cache_bytes; /* the in-memory LRU */
+        uint64_t disk_cache_bytes;   /* the disk cache folder */
+        unsigned queued_jobs;        /* jobs waiting, per cost class */
         unsigned poster_max;         /* largest poster side in pixels */
         unsigned shutdown_s;         /* how long SIGTERM waits for requests */
     } limits;

@@ -2,10 +2,23 @@
  *
  * At most `max_running` jobs run at once, so that the pool (of `threads`
  * workers, config.h) always has a thread for file-system requests; more
- * wait in a FIFO on the loop thread.  Jobs have a key (the representation's
- * cache key): a request for a key that is already queued or running joins
- * that job instead of starting another, and every joined waiter is woken
- * once the job is done.
+ * wait on the loop thread.  Jobs have a key (the representation's cache
+ * key): a request for a key that is already queued or running joins that
+ * job instead of starting another, and every joined waiter is woken once
+ * the job is done.
+ *
+ * Public servers get more requests than they can work off, so the queue
+ * has a policy (w3dc_jobs_set_policy):
+ * - bounded: at most max_queued jobs wait per cost class; past that a new
+ *   job is refused (W3DC_JOBS_FULL: the caller answers 503 + Retry-After);
+ * - fair: cheap jobs (a small decode) and expensive ones (a poster, a large
+ *   decode) wait in two FIFOs, a cheap job starts first, and expensive ones
+ *   take at most max_running - 1 slots, so a cheap job never waits behind
+ *   queued expensive ones, nor behind running ones when max_running > 1;
+ * - abandoned work is dropped: a queued job whose waiters have all left
+ *   (w3dc_jobs_leave) is taken out before it runs, and the policy's cancel
+ *   is called instead of work and done.  A job submitted without a waiter
+ *   (a warm-up) always runs.
  *
  * Threading: every function here is called on the loop thread; `work` runs
  * on a pool thread and must touch only its own argument; `done` and the
@@ -48,18 +61,46 @@ struct w3dc_job_spec {
     int (*progress)(void *arg);
 };
 
-/* A job queue on loop; NULL when memory is out. */
+/* What submit returns past the bound of the job's class. */
+#define W3DC_JOBS_FULL (-2)
+/* The default bound of each class (a job waits for its turn, not for
+ * minutes). */
+#define W3DC_JOBS_QUEUE_DEFAULT 64
+
+struct w3dc_jobs_policy {
+    size_t max_queued;              /* per class, >= 1 */
+    /* The class of a job, from its arg: nonzero = expensive.  NULL: every
+     * job is cheap. */
+    int (*expensive)(void *arg);
+    /* Called on the loop thread with the arg of a queued job dropped for
+     * want of waiters (the job's reference to arg is the callee's).  NULL:
+     * jobs are never dropped. */
+    void (*cancel)(void *arg);
+};
+
+/* A job queue on loop, with max_queued W3DC_JOBS_QUEUE_DEFAULT and no
+ * classes nor cancellation; NULL when memory is out. */
 struct w3dc_jobs *w3dc_jobs_new(struct uv_loop_s *loop, unsigned max_running);
+/* Sets the policy for the jobs submitted from now on (copied). */
+void w3dc_jobs_set_policy(struct w3dc_jobs *j, const struct w3dc_jobs_policy *policy);
 /* Frees the queue; every job must be done (w3dc_jobs_pending == 0). */
 void w3dc_jobs_free(struct w3dc_jobs *j);
 /* The arg of the job with this key that is queued or running, or NULL. */
 void *w3dc_jobs_find(const struct w3dc_jobs *j, const char *key);
-/* Adds waiter (may be NULL: nobody waits, as for a warm-up) to the job of spec->key, starting the job (spec copied) when
- * there is none.  Returns 1 when a new job was made, 0 when the waiter
- * joined a job, -1 when memory is out (nothing changed; spec->arg is the
- * caller's). */
+/* Adds waiter (may be NULL: nobody waits, as for a warm-up) to the job of
+ * spec->key, starting the job (spec copied) when there is none.  Returns 1
+ * when a new job was made, 0 when the waiter joined a job, -1 when memory
+ * is out, W3DC_JOBS_FULL when the job's class has max_queued jobs waiting
+ * (in both cases nothing changed; spec->arg is the caller's). */
 int w3dc_jobs_submit(struct w3dc_jobs *j, const struct w3dc_job_spec *spec,
                      const struct w3dc_waiter *waiter);
+/* The waiter whose arg is arg no longer waits for the job of key (its
+ * client went away): it is removed and will not be woken.  A queued job
+ * left without waiters is dropped (the policy's cancel); a running one
+ * finishes, for the caches.  Nothing happens when there is no such job. */
+void w3dc_jobs_leave(struct w3dc_jobs *j, const char *key, void *arg);
+/* Jobs waiting to start, of the cheap (0) or expensive (1) class. */
+size_t w3dc_jobs_queued(const struct w3dc_jobs *j, int expensive);
 /* Calls the progress of every running job that has one, waking the
  * waiters of those that ask; the caller polls while jobs are pending
  * (loop.c: every 10 ms).  Returns w3dc_jobs_pending. */

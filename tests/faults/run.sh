@@ -425,6 +425,42 @@ for delay in 0.05 0.1 0.2 0.3 0.5 0.8; do
     srv_stop
 done
 t_check "kill -9 during cache writes: $whole of 6 restarts served the whole decoded form" test "$whole" = 6 -a "$tries" = 6
+t_check "kill -9 during cache writes: no temporary file left after the restarts ($(find "$tmp/cache-kill" -name '*.tmp.*' | wc -l))" \
+    test "$(find "$tmp/cache-kill" -name '*.tmp.*' | wc -l)" = 0
+# A killed writer's temporary file (its PID gone) goes at start; a live
+# writer's stays.
+sleep 1000 & live_writer=$!
+bash -c 'exit 0' & dead=$!; wait "$dead"
+: >"$tmp/cache-kill/0123-w3dv1.tmp.$dead.7"
+: >"$tmp/cache-kill/4567-w3dv1.tmp.$live_writer.3"
+srv_start "$tmp/cache-kill" && srv_stop
+t_check "start: a dead writer's temporary file is removed" test ! -e "$tmp/cache-kill/0123-w3dv1.tmp.$dead.7"
+t_check "start: a live writer's temporary file is kept" test -e "$tmp/cache-kill/4567-w3dv1.tmp.$live_writer.3"
+kill "$live_writer"; wait "$live_writer" 2>/dev/null
+
+# The disk cache within limits.disk_cache_bytes: 60 distinct posters of
+# about 35 KB each into a 1 MiB folder; the oldest go, the newest stay.
+srv_config '"limits": {"disk_cache_bytes": 1048576}'
+mkdir -p "$tmp/cache-bound"
+if srv_start "$tmp/cache-bound"; then
+    ok=0
+    for i in $(seq 60); do
+        [ "$(curl -s -m 30 -o /dev/null -w '%{http_code}' "$B/objects/grid/poster.png?w=128&h=$((127 + i))")" = 200 ] && ok=$((ok + 1))
+    done
+    bytes=$(du -sb "$tmp/cache-bound" | cut -f1) files=$(find "$tmp/cache-bound" -type f | wc -l)
+    echo "     60 distinct posters, bound 1 MiB: $ok served, $files files, $bytes bytes on disk"
+    t_check "disk cache bound: all 60 posters served" test "$ok" = 60
+    t_check "disk cache bound: the folder within 1 MiB ($bytes bytes, $files files)" test "$bytes" -le $((1048576 + 4096))
+    srv_stop
+    srv_start "$tmp/cache-bound"
+    curl -s -m 30 -o /dev/null "$B/objects/grid/poster.png?w=128&h=187"
+    newest=$(metric w3dc_disk_cache_hits_total)
+    curl -s -m 30 -o /dev/null "$B/objects/grid/poster.png?w=128&h=128"
+    oldest=$(( $(metric w3dc_disk_cache_hits_total) - newest ))
+    t_check "disk cache bound: after a restart the newest poster is read from disk ($newest hit), the oldest was evicted ($oldest)" \
+        test "$newest" = 1 -a "$oldest" = 0
+    srv_stop
+fi
 
 # ---- a decode's memory within limits.decode_bytes -------------------------------
 # A small stream becomes a large W3DV (the 63,001-vertex grid: 2 MB from

@@ -648,3 +648,123 @@ TEST(server_posters_obey_the_decode_limits)
     unlink(json);
     rmdir(dir);
 }
+
+/* Jobs held at a gate: each work says it started (in order) and waits for
+ * the test's go, so that the test sees which jobs run and which wait. */
+struct gated {
+    uv_sem_t started, go;
+    int order;                 /* works started so far */
+};
+
+struct gated_job {
+    struct gated *gate;
+    int expensive;
+    int started_as;            /* 1-based start order, 0 = never ran */
+    int dones, wakes, cancels;
+};
+
+static void gated_work(void *arg)
+{
+    struct gated_job *g = arg;
+    g->started_as = __atomic_add_fetch(&g->gate->order, 1, __ATOMIC_RELAXED);
+    uv_sem_post(&g->gate->started);
+    uv_sem_wait(&g->gate->go);
+}
+
+static void gated_done(void *arg)
+{
+    ((struct gated_job *)arg)->dones++;
+}
+
+static void gated_wake(void *arg)
+{
+    ((struct gated_job *)arg)->wakes++;
+}
+
+static int gated_expensive(void *arg)
+{
+    return ((struct gated_job *)arg)->expensive;
+}
+
+static void gated_cancel(void *arg)
+{
+    ((struct gated_job *)arg)->cancels++;
+}
+
+static int submit_gated(struct w3dc_jobs *j, const char *key, struct gated_job *g, int wait)
+{
+    struct w3dc_job_spec spec = {key, gated_work, gated_done, g, NULL};
+    struct w3dc_waiter w = {gated_wake, g};
+    return w3dc_jobs_submit(j, &spec, wait ? &w : NULL);
+}
+
+/* Lets every job through and runs the loop until they are done. */
+static void open_gate(uv_loop_t *loop, struct gated *gate, int jobs)
+{
+    for (int i = 0; i < jobs; i++)
+        uv_sem_post(&gate->go);
+    uv_run(loop, UV_RUN_DEFAULT);
+}
+
+TEST(server_jobs_are_bounded_fair_and_dropped_when_abandoned)
+{
+    uv_loop_t loop;
+    ASSERT_EQ_INT(uv_loop_init(&loop), 0);
+    struct gated gate = {.order = 0};
+    ASSERT_EQ_INT(uv_sem_init(&gate.started, 0), 0);
+    ASSERT_EQ_INT(uv_sem_init(&gate.go, 0), 0);
+    struct w3dc_jobs *j = w3dc_jobs_new(&loop, 2);
+    ASSERT(j);
+    struct w3dc_jobs_policy policy = {2, gated_expensive, gated_cancel};
+    w3dc_jobs_set_policy(j, &policy);
+    struct gated_job e1 = {.gate = &gate, .expensive = 1}, e2 = e1, e3 = e1, e4 = e1;
+    struct gated_job c1 = {.gate = &gate}, c2 = c1;
+
+    /* Fair: one expensive job runs, the others wait; a cheap one submitted
+     * after them takes the other slot at once. */
+    ASSERT_EQ_INT(submit_gated(j, "e1", &e1, 1), 1);
+    ASSERT_EQ_INT(submit_gated(j, "e2", &e2, 1), 1);
+    ASSERT_EQ_INT(submit_gated(j, "e3", &e3, 1), 1);
+    ASSERT_EQ_INT(submit_gated(j, "c1", &c1, 1), 1);
+    uv_sem_wait(&gate.started);
+    uv_sem_wait(&gate.started);
+    ASSERT(e1.started_as && c1.started_as && !e2.started_as && !e3.started_as);
+    ASSERT_EQ_INT(w3dc_jobs_queued(j, 1), 2);
+    ASSERT_EQ_INT(w3dc_jobs_queued(j, 0), 0);
+
+    /* Bounded per class: a third expensive job waiting is refused, a
+     * waiter may still join a queued one, and cheap jobs have their own
+     * bound. */
+    ASSERT_EQ_INT(submit_gated(j, "e4", &e4, 1), W3DC_JOBS_FULL);
+    ASSERT_EQ_INT(submit_gated(j, "e2", &e2, 1), 0);
+    ASSERT_EQ_INT(submit_gated(j, "c2", &c2, 1), 1);
+    ASSERT_EQ_INT(w3dc_jobs_queued(j, 0), 1);  /* both slots are taken */
+
+    /* Abandoned: e2's two waiters leave, it is dropped without running;
+     * e3 was also submitted by a warm-up (no waiter): it stays; a running
+     * job's waiter leaves: the job finishes, nobody is woken. */
+    w3dc_jobs_leave(j, "e2", &e2);
+    ASSERT_EQ_INT(e2.cancels, 1);
+    ASSERT(w3dc_jobs_find(j, "e2") == NULL);
+    ASSERT_EQ_INT(submit_gated(j, "e3", &e3, 0), 0);
+    w3dc_jobs_leave(j, "e3", &e3);
+    ASSERT_EQ_INT(e3.cancels, 0);
+    ASSERT(w3dc_jobs_find(j, "e3") == &e3);
+    w3dc_jobs_leave(j, "e1", &e1);
+    w3dc_jobs_leave(j, "none", &e1);  /* no such job: nothing */
+    ASSERT_EQ_INT(w3dc_jobs_pending(j), 4);  /* e1, c1 running; c2, e3 queued */
+
+    open_gate(&loop, &gate, 4);
+    ASSERT_EQ_INT(e1.dones, 1);
+    ASSERT_EQ_INT(e1.wakes, 0);
+    ASSERT_EQ_INT(e2.started_as, 0);
+    ASSERT_EQ_INT(e2.dones + e2.wakes, 0);
+    ASSERT(c2.started_as && e3.started_as);
+    ASSERT_EQ_INT(c1.wakes + c2.wakes, 2);
+    ASSERT_EQ_INT(e3.dones, 1);
+    ASSERT_EQ_INT(w3dc_jobs_pending(j), 0);
+    w3dc_jobs_free(j);
+    uv_sem_destroy(&gate.started);
+    uv_sem_destroy(&gate.go);
+    ASSERT_EQ_INT(uv_loop_close(&loop), 0);
+}
