@@ -1,5 +1,6 @@
 #include "poster.h"
 
+#include <math.h>
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -51,6 +52,21 @@ void w3dc_poster_shutdown(void)
 static void warn_poster(void *package_path, const char *message)
 {
     w3dc_log(W3DC_LOG_WARN, "poster of %s: %s", (const char *)package_path, message);
+}
+
+static uint32_t bucket(uint32_t side, uint32_t max_side)
+{
+    uint32_t b = 16;
+    while (b < side && b < max_side)
+        b *= 2;
+    return b < max_side ? b : max_side;
+}
+
+void w3dc_poster_normalise(struct w3dc_poster_params *p, uint32_t max_side, int animated)
+{
+    p->width = bucket(p->width, max_side);
+    p->height = bucket(p->height, max_side);
+    p->time = animated && p->time > 0 ? floor(p->time * 10) / 10 : 0;
 }
 
 /* A mesh is refused as a poster for what refuses its decoded form: a

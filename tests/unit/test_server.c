@@ -604,6 +604,25 @@ static int write_text(const char *path, const void *data, size_t size)
     return (f && fclose(f) == 0 && ok) ? 0 : -1;
 }
 
+TEST(server_poster_sizes_are_few)
+{
+    static const struct { uint32_t w, h; double t; int animated; uint32_t want_w, want_h; double want_t; } cases[] = {
+        {16, 16, 0, 0, 16, 16, 0},       {17, 16, 0, 0, 32, 16, 0},
+        {512, 300, 1.25, 1, 512, 512, 1.2}, {513, 512, 1.25, 0, 1024, 512, 0},
+        {2000, 2048, 0.05, 1, 2048, 2048, 0}, {1500, 16, 7.0, 1, 1024, 16, 7.0},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+        struct w3dc_poster_params p = {cases[i].w, cases[i].h, cases[i].t, 0, 0};
+        w3dc_poster_normalise(&p, i == 5 ? 1024 : 2048, cases[i].animated);
+        ASSERT_EQ_INT(p.width, cases[i].want_w);
+        ASSERT_EQ_INT(p.height, cases[i].want_h);
+        ASSERT(p.time == cases[i].want_t);
+    }
+    struct w3dc_poster_params odd = {1000, 1000, 0, 0, 0};
+    w3dc_poster_normalise(&odd, 1000, 0);  /* a maximum that is no power of two */
+    ASSERT_EQ_INT(odd.width, 1000);
+}
+
 /* A mesh whose decoded form is refused for its memory is refused as a
  * poster too, with the same reason; with room, both are made. */
 TEST(server_posters_obey_the_decode_limits)
