@@ -351,7 +351,8 @@ static int trim(const char *dir, uint64_t max, struct w3dc_disk_cache_stats *st)
         st->bytes += files[n].bytes;
         n++;
     }
-    qsort(files, n, sizeof *files, older_first);
+    if (n)
+        qsort(files, n, sizeof *files, older_first);
     uint64_t target = max && st->bytes > max ? max - max / 10 : UINT64_MAX;
     for (size_t i = 0; i < n; i++) {
         if (st->bytes > target && unlinkat(dirfd(d), files[i].name, 0) == 0) {

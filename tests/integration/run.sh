@@ -364,6 +364,12 @@ curl -s -H "X-Forwarded-For: 203.0.113.9" -A "probe/1.0" -o /dev/null "$B/health
 sleep 0.2
 t_check "access log: combined format with request time" \
     grep -qE '^203\.0\.113\.9 - - \[[0-9]{2}/[A-Z][a-z]{2}/[0-9]{4}:[0-9:]{8} \+0000\] "GET /healthz\?xff HTTP/1\.1" 200 [0-9]+ "-" "probe/1\.0" [0-9]+\.[0-9]{3}$' "$tmp/access.log"
+# A trusted proxy's X-Forwarded-For is text: it must not add a quote or a
+# field to the line (escaped as nginx does).
+curl -s -H $'X-Forwarded-For: 198.51.100.7"\x7f\\' -o /dev/null "$B/healthz?xff2"
+sleep 0.2
+t_check "access log: a forwarded address is escaped" \
+    grep -qF '198.51.100.7\x22\x7F\x5C - - [' "$tmp/access.log"
 
 # ---- hot reload -------------------------------------------------------------------------------
 
