@@ -10,7 +10,11 @@
  * - an ETag matches a list that is exactly itself, its weak form, or a
  *   list that names it after the header's own entries;
  * - a date that parses formats back to a text that parses to the same
- *   time, and every time our formatter writes parses back to itself. */
+ *   time, and every time our formatter writes parses back to itself;
+ * - an error reply whose message is the header value (a client's bytes
+ *   echoed) is JSON and well-formed UTF-8 (iconv is the judge). */
+#include <cjson/cJSON.h>
+#include <iconv.h>
 #include <inttypes.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -72,6 +76,29 @@ static void check_date(const char *s, uint64_t bits)
         abort();
 }
 
+static void check_error_json(const char *message)
+{
+    struct w3dc_reply r;
+    w3dc_reply_init(&r);
+    w3dc_reply_error(&r, 400, "%s", message);
+    if (!r.buf)
+        abort();
+    char copy[4096], out[4096], *in = copy, *o = out;
+    size_t left = r.length, room = sizeof out;
+    if (left > sizeof copy)
+        abort();
+    memcpy(copy, r.buf->data, left);
+    iconv_t cd = iconv_open("UTF-8", "UTF-8");
+    if (cd == (iconv_t)-1 || iconv(cd, &in, &left, &o, &room) == (size_t)-1)
+        abort();
+    iconv_close(cd);
+    cJSON *doc = cJSON_ParseWithLength((const char *)r.buf->data, r.length);
+    if (!cJSON_IsString(cJSON_GetObjectItem(cJSON_GetObjectItem(doc, "error"), "message")))
+        abort();
+    cJSON_Delete(doc);
+    w3dc_reply_release(&r);
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     char text[1024];
@@ -89,5 +116,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     check_range(text, bits);
     check_etag(text, arg);
     check_date(text, bits);
+    check_error_json(text);
     return 0;
 }
