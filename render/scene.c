@@ -8,6 +8,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "image.h"
 #include "package.h"
@@ -96,6 +98,12 @@ static int load_mesh(struct loader *l, struct w3dc__shape *shape, const char *na
     int rc = read_file(l, name, &data, &size);
     if (rc != 0)
         return rc;
+    char why[200] = "";
+    if (l->opt && l->opt->check_mesh &&
+        l->opt->check_mesh(l->opt->check_user, data, size, why, sizeof why) != 0) {
+        free(data);
+        return w3dc__render_fail(l->err, W3DC_RENDER_OVER_LIMIT, "%s: %s", name, why);
+    }
     rc = w3dc_sc3dmc_decode(data, size, l->opt ? l->opt->limits : NULL, NULL, &mesh, &serr);
     if (rc == W3DC_SC3DMC_OK)
         rc = w3dc_vbuf_from_sc3dmc(&mesh, nbones, nmaterials, &shape->vbuf, &vsize, &serr);

@@ -2,7 +2,6 @@
 
 #include <cjson/cJSON.h>
 #include <ctype.h>
-#include <fcntl.h>
 #include <inttypes.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -228,6 +227,54 @@ enum w3dc_outcome w3dc_reply_buf(struct w3dc_reply *r, int status, const char *t
     return W3DC_DONE;
 }
 
+/* The length of the well-formed UTF-8 sequence at s (RFC 3629 §4: no
+ * overlong forms, no surrogates, nothing past U+10FFFF), or 0. */
+static size_t utf8_length(const unsigned char *s)
+{
+    unsigned char c = s[0];
+    size_t n = c < 0x80 ? 1 : c >= 0xc2 && c <= 0xdf ? 2 : c >= 0xe0 && c <= 0xef ? 3
+             : c >= 0xf0 && c <= 0xf4 ? 4 : 0;
+    unsigned char lo = c == 0xe0 ? 0xa0 : c == 0xf0 ? 0x90 : 0x80;
+    unsigned char hi = c == 0xed ? 0x9f : c == 0xf4 ? 0x8f : 0xbf;
+    for (size_t i = 1; i < n; i++, lo = 0x80, hi = 0xbf)
+        if (s[i] < lo || s[i] > hi)
+            return 0;  /* also stops at the NUL */
+    return n;
+}
+
+/* s with each byte that is not part of well-formed UTF-8 (a client's
+ * target echoed in a message, a message cut mid-sequence) replaced by
+ * U+FFFD, so that a JSON body made of it is always valid (RFC 8259 §8.1). */
+static void utf8_sanitize(char *out, size_t room, const char *s)
+{
+    size_t n = 0;
+    while (*s && n + 4 < room) {
+        size_t len = utf8_length((const unsigned char *)s);
+        if (len) {
+            memcpy(out + n, s, len);
+            s += len;
+            n += len;
+        } else {
+            memcpy(out + n, "\xef\xbf\xbd", 3);
+            s++;
+            n += 3;
+        }
+    }
+    out[n] = '\0';
+}
+
+int w3dc_http_secret_equal(const char *given, const char *secret)
+{
+    /* Time depends on the given length only: every given byte is compared
+     * (with the secret's bytes repeated), and a length mismatch is one
+     * more difference, not an early return. */
+    size_t n = strlen(secret), k = strlen(given);
+    unsigned diff = (unsigned)(k != n) | (unsigned)(n == 0);
+    for (size_t i = 0; i < k; i++)
+        diff |= (unsigned char)given[i] ^ (unsigned char)secret[n ? i % n : 0];
+    return diff == 0;
+}
+
 struct w3dc_buf *w3dc_json_buf(cJSON *doc)
 {
     char *text = doc ? cJSON_PrintUnformatted(doc) : NULL;
@@ -263,11 +310,12 @@ enum w3dc_outcome w3dc_reply_json(struct w3dc_reply *r, int status, cJSON *doc)
 
 enum w3dc_outcome w3dc_reply_error(struct w3dc_reply *r, int status, const char *fmt, ...)
 {
-    char message[512];
+    char raw[512], message[3 * sizeof raw];
     va_list ap;
     va_start(ap, fmt);
-    vsnprintf(message, sizeof message, fmt, ap);
+    vsnprintf(raw, sizeof raw, fmt, ap);
     va_end(ap);
+    utf8_sanitize(message, sizeof message, raw);
     cJSON *doc = cJSON_CreateObject(), *error = cJSON_AddObjectToObject(doc, "error");
     cJSON_AddNumberToObject(error, "status", status);
     cJSON_AddStringToObject(error, "message", message);
@@ -452,10 +500,9 @@ static int open_entity(struct w3dc_entity *e)
 {
     if (e->fd >= 0 || !e->path)
         return 0;
-    int fd = open(e->path, O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
     struct stat st;
-    if (fd < 0 || fstat(fd, &st) != 0 || !S_ISREG(st.st_mode) ||
-        (uint64_t)st.st_size != e->size || st.st_mtime != e->mtime) {
+    int fd = w3dc_open_regular(e->path, &st);
+    if (fd < 0 || (uint64_t)st.st_size != e->size || st.st_mtime != e->mtime) {
         if (fd >= 0)
             close(fd);
         return -1;

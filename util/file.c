@@ -12,7 +12,9 @@ int w3dc_file_read(const char *path, size_t max, unsigned flags, unsigned char *
     struct stat own;
     unsigned char *buf = NULL;
     size_t done = 0;
-    int fd = open(path, O_RDONLY | O_CLOEXEC | (flags & W3DC_FILE_NOFOLLOW ? O_NOFOLLOW : 0));
+    /* O_NONBLOCK: a FIFO's open would wait for a writer (holding a pool
+     * thread, or the loop, for good); only regular files are read. */
+    int fd = open(path, O_RDONLY | O_CLOEXEC | O_NONBLOCK | (flags & W3DC_FILE_NOFOLLOW ? O_NOFOLLOW : 0));
     if (!st)
         st = &own;
     if (fd < 0 || fstat(fd, st) != 0) {

@@ -65,6 +65,7 @@ fetch() {
     touch "$tmp/b"
 }
 hdr() { grep -i "^$1:" "$tmp/h" | head -n 1 | cut -d' ' -f2- | tr -d '\r'; }
+decoded_once() { fetch "$B/objects/grid/grid.s3d?repr=decoded"; [ "$code" = 200 ] && cmp -s "$tmp/b" "$tmp/grid.w3dv"; }
 wait_for() { for _ in $(seq 50); do "$@" && return 0; sleep 0.1; done; return 1; }
 # Every error body seen, checked at the end for paths and internals.
 errors=$tmp/error-bodies
@@ -292,6 +293,65 @@ t_check "error answers: nosniff too" test "$(hdr X-Content-Type-Options)" = nosn
 t_check "error bodies: no paths, no traces" \
     bash -c "[ -s '$errors' ] && ! grep -qE '$tmp|/work/|/home/|/tmp/|\\.c:[0-9]|0x[0-9a-f]{6}|Traceback|#[0-9]+ ' '$errors'"
 
+# ---- content that is not what the catalog expects ---------------------------------
+# A FIFO in a content folder: opening one without O_NONBLOCK waits for a
+# writer, and the catalog is read on the loop thread (the whole server
+# froze).  One beside the files, one named like a live recording (the
+# catalog opens those unasked), one named by a package as its mesh, one as
+# a package's JSON itself.
+mkfifo "$tmp/content/grid/stray.fifo" "$tmp/content/grid/clip-live.bba"
+mkdir -p "$tmp/spare/fifo-mesh" "$tmp/spare/fifo-json"
+srv_package "$tmp/spare/fifo-mesh" fifo-mesh mesh.s3d
+mkfifo "$tmp/spare/fifo-mesh/mesh.s3d" "$tmp/spare/fifo-json/fifo-json.json"
+mv "$tmp/spare/fifo-mesh" "$tmp/spare/fifo-json" "$tmp/content/"
+t_check "FIFO named by a package: listed invalid, not a regular file" \
+    wait_for bash -c "curl -s -m 5 '$B/api/objects?all=1' | grep -q 'mesh.s3d: not a regular file'"
+t_check "FIFO as a package's JSON: listed invalid" \
+    wait_for bash -c "curl -s -m 5 '$B/api/objects?all=1' | grep -q '\"fifo-json\"'"
+t_check "FIFOs in package folders: /healthz answers" curl -sf -m 5 -o /dev/null "$B/healthz"
+t_check "FIFOs in package folders: the grid still served" decoded_once
+rm -rf "$tmp/content/fifo-mesh" "$tmp/content/fifo-json" "$tmp/content/grid/stray.fifo" \
+    "$tmp/content/grid/clip-live.bba"
+
+# A file rewritten in place, same size, its mtime set back to the very
+# nanosecond it had: the bytes changed, so must the ETag and the decoded
+# form (the catalog kept the old hash on path, size, whole-second mtime and
+# inode).  rwref holds the new bytes from the start, for reference.
+cube_raw 1 >"$tmp/cube-a.txt" && "$W3DC" encode "$tmp/cube-a.txt" -o "$tmp/cube-a.s3d" >/dev/null
+cube_raw 1.5 >"$tmp/cube-b.txt" && "$W3DC" encode "$tmp/cube-b.txt" -o "$tmp/cube-b.s3d" >/dev/null
+mkdir -p "$tmp/spare/rw" "$tmp/spare/rwref"
+cp "$tmp/cube-a.s3d" "$tmp/spare/rw/rw.s3d" && srv_package "$tmp/spare/rw" rw rw.s3d
+cp "$tmp/cube-b.s3d" "$tmp/spare/rwref/rw.s3d" && srv_package "$tmp/spare/rwref" rwref rw.s3d
+mv "$tmp/spare/rw" "$tmp/spare/rwref" "$tmp/content/"
+t_check "rewrite in place: the two meshes have the same size" \
+    test "$(wc -c <"$tmp/cube-a.s3d")" = "$(wc -c <"$tmp/cube-b.s3d")"
+t_check "rewrite in place: the package is served" wait_for curl -sf -m 5 -o /dev/null "$B/objects/rw/rw.s3d"
+fetch "$B/objects/rw/rw.s3d"
+old_etag=$(hdr ETag)
+fetch "$B/objects/rw/rw.s3d?repr=decoded"
+cp "$tmp/b" "$tmp/rw-old.w3dv"
+fetch "$B/objects/rwref/rw.s3d?repr=decoded"
+cp "$tmp/b" "$tmp/rw-new.w3dv"
+same=$(python3 - "$tmp/content/rw/rw.s3d" "$tmp/cube-b.s3d" <<'PY'
+import os, sys
+st = os.stat(sys.argv[1])
+with open(sys.argv[1], "r+b") as f:
+    f.write(open(sys.argv[2], "rb").read())
+os.utime(sys.argv[1], ns=(st.st_atime_ns, st.st_mtime_ns))
+now = os.stat(sys.argv[1])
+print("same" if (now.st_mtime_ns, now.st_size, now.st_ino) == (st.st_mtime_ns, st.st_size, st.st_ino) else "differ")
+PY
+)
+t_check "rewrite in place: same inode, size and mtime to the nanosecond ($same)" test "$same" = same
+new_etag() { fetch "$B/objects/rw/rw.s3d"; [ "$code" = 200 ] && [ "$(hdr ETag)" != "$old_etag" ]; }
+t_check "rewrite in place: a new ETag ($old_etag, then $(curl -s -m 5 -D - -o /dev/null "$B/objects/rw/rw.s3d" | grep -i ^etag: | tr -d '\r' | cut -d' ' -f2))" wait_for new_etag
+t_check "rewrite in place: the new bytes" cmp -s "$tmp/b" "$tmp/cube-b.s3d"
+fetch -H "If-None-Match: $old_etag" "$B/objects/rw/rw.s3d"
+t_check "rewrite in place: the old ETag no longer gets a 304 ($code)" test "$code" = 200
+fetch "$B/objects/rw/rw.s3d?repr=decoded"
+t_check "rewrite in place: the decoded form is the new mesh's" \
+    bash -c "cmp -s '$tmp/b' '$tmp/rw-new.w3dv' && ! cmp -s '$tmp/b' '$tmp/rw-old.w3dv'"
+
 # ---- the disk cache: full, not a folder, killed mid-write ------------------------------------
 srv_stop
 t_check "server stops cleanly" test "$stop_rc" = 0
@@ -365,6 +425,75 @@ for delay in 0.05 0.1 0.2 0.3 0.5 0.8; do
     srv_stop
 done
 t_check "kill -9 during cache writes: $whole of 6 restarts served the whole decoded form" test "$whole" = 6 -a "$tries" = 6
+t_check "kill -9 during cache writes: no temporary file left after the restarts ($(find "$tmp/cache-kill" -name '*.tmp.*' | wc -l))" \
+    test "$(find "$tmp/cache-kill" -name '*.tmp.*' | wc -l)" = 0
+# A killed writer's temporary file (its PID gone) goes at start; a live
+# writer's stays.
+sleep 1000 & live_writer=$!
+bash -c 'exit 0' & dead=$!; wait "$dead"
+: >"$tmp/cache-kill/0123-w3dv1.tmp.$dead.7"
+: >"$tmp/cache-kill/4567-w3dv1.tmp.$live_writer.3"
+srv_start "$tmp/cache-kill" && srv_stop
+t_check "start: a dead writer's temporary file is removed" test ! -e "$tmp/cache-kill/0123-w3dv1.tmp.$dead.7"
+t_check "start: a live writer's temporary file is kept" test -e "$tmp/cache-kill/4567-w3dv1.tmp.$live_writer.3"
+kill "$live_writer"; wait "$live_writer" 2>/dev/null
+
+# The disk cache within limits.disk_cache_bytes: 60 distinct posters of
+# about 35 KB each into a 1 MiB folder; the oldest go, the newest stay.
+srv_config '"limits": {"disk_cache_bytes": 1048576}'
+mkdir -p "$tmp/cache-bound"
+if srv_start "$tmp/cache-bound"; then
+    ok=0
+    for i in $(seq 60); do
+        [ "$(curl -s -m 30 -o /dev/null -w '%{http_code}' "$B/objects/grid/poster.png?w=128&h=$((127 + i))")" = 200 ] && ok=$((ok + 1))
+    done
+    bytes=$(du -sb "$tmp/cache-bound" | cut -f1) files=$(find "$tmp/cache-bound" -type f | wc -l)
+    echo "     60 distinct posters, bound 1 MiB: $ok served, $files files, $bytes bytes on disk"
+    t_check "disk cache bound: all 60 posters served" test "$ok" = 60
+    t_check "disk cache bound: the folder within 1 MiB ($bytes bytes, $files files)" test "$bytes" -le $((1048576 + 4096))
+    srv_stop
+    srv_start "$tmp/cache-bound"
+    curl -s -m 30 -o /dev/null "$B/objects/grid/poster.png?w=128&h=187"
+    newest=$(metric w3dc_disk_cache_hits_total)
+    curl -s -m 30 -o /dev/null "$B/objects/grid/poster.png?w=128&h=128"
+    oldest=$(( $(metric w3dc_disk_cache_hits_total) - newest ))
+    t_check "disk cache bound: after a restart the newest poster is read from disk ($newest hit), the oldest was evicted ($oldest)" \
+        test "$newest" = 1 -a "$oldest" = 0
+    srv_stop
+fi
+
+# ---- a decode's memory within limits.decode_bytes -------------------------------
+# A small stream becomes a large W3DV (the 63,001-vertex grid: 2 MB from
+# 0.3 MB; a 4.2M-vertex one 151 MB from 59 KB), held with the decoder's
+# arrays, its copy and its gzip variant: decode_bytes must bound all of it,
+# not only the decoder's output and scratch.  The server names what a decode
+# holds ("holds N bytes at once"): N covers the W3DV twice at least; with N
+# it decodes, with N - 1 it refuses.
+decode_limited() {  # decode_limited BYTES: a fresh server, empty disk cache
+    srv_config '"limits": {"decode_bytes": '"$1"'}'
+    rm -rf "$tmp/cache-limit" && mkdir -p "$tmp/cache-limit"
+    srv_start "$tmp/cache-limit"
+}
+held=""
+if decode_limited 1024; then
+    fetch "$B/objects/large/large.s3d?repr=decoded"
+    held=$(python3 -c "import json,re,sys; m=re.search(r'holds (\d+) bytes', json.load(open(sys.argv[1]))['error']['message']); print(m.group(1) if m else '')" "$tmp/b" 2>/dev/null)
+    t_check "decode_bytes 1024: 422 naming what the decode holds ($code, $held bytes)" test "$code" = 422 -a -n "$held"
+    srv_stop
+fi
+if [ -n "$held" ] && decode_limited "$held"; then
+    fetch "$B/objects/large/large.s3d?repr=decoded"
+    w3dv=$(wc -c <"$tmp/b")
+    echo "     decode_bytes $held: W3DV $w3dv bytes"
+    t_check "decode_bytes at what it holds: decoded" test "$code" = 200 -a "$w3dv" -gt 0
+    t_check "decode_bytes at what it holds: it counts the W3DV and its copy (2 x $w3dv <= $held)" test $((2 * w3dv)) -le "$held"
+    srv_stop
+fi
+if [ -n "$held" ] && decode_limited $((held - 1)); then
+    fetch "$B/objects/large/large.s3d?repr=decoded"
+    t_check "decode_bytes one byte less: 422 ($code)" test "$code" = 422
+    srv_stop
+fi
 
 # ---- the connection limit ------------------------------------------------------------------
 # Slow clients fill every slot; once the header deadline ends them, new

@@ -2,6 +2,7 @@
  * the configuration, the capability choice, the caches and the job queue
  * (on a real libuv loop, which must close cleanly). */
 #include <cjson/cJSON.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -13,6 +14,9 @@
 #include "http.h"
 #include "jobs.h"
 #include "policy.h"
+#include "poster.h"
+#include "repr.h"
+#include "sc3dmc.h"
 #include "stream.h"
 #include "test.h"
 
@@ -218,6 +222,30 @@ TEST(server_error_replies_are_json)
     w3dc_reply_release(&r);
 }
 
+TEST(server_error_json_is_valid_utf8)
+{
+    /* A target's bytes echoed in a message: a lone continuation byte, an
+     * overlong '/', a surrogate, a sequence cut at the end; kept: é, 😀. */
+    struct w3dc_reply r;
+    w3dc_reply_init(&r);
+    w3dc_reply_error(&r, 404, "x\x80y\xc0\xafz\xed\xa0\x80\xc3\xa9\xf0\x9f\x98\x80\xe2\x82");
+    const char want[] = "{\"error\": {\"status\": 404, \"message\": \"x\\ufffdy\\ufffd\\ufffdz"
+                        "\\ufffd\\ufffd\\ufffd\xc3\xa9\xf0\x9f\x98\x80\\ufffd\\ufffd\"}}\n";
+    ASSERT_EQ_INT(r.length, strlen(want));
+    ASSERT_MEM_EQ(r.buf->data, want, strlen(want));
+    w3dc_reply_release(&r);
+}
+
+TEST(server_secret_compare)
+{
+    ASSERT(w3dc_http_secret_equal("token", "token"));
+    ASSERT(!w3dc_http_secret_equal("tokem", "token"));
+    ASSERT(!w3dc_http_secret_equal("toke", "token"));
+    ASSERT(!w3dc_http_secret_equal("tokentoken", "token"));  /* the secret repeated */
+    ASSERT(!w3dc_http_secret_equal("", "token"));
+    ASSERT(!w3dc_http_secret_equal("", ""));  /* no secret, no access */
+}
+
 TEST(server_config_names_the_option)
 {
     static const struct { const char *json, *error; } cases[] = {
@@ -317,6 +345,12 @@ TEST(server_policy_serves_each_client_best)
                   W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("webgl=3", 100, mesh), -1);
     ASSERT_EQ_INT(choose("cores=0", 100, mesh), -1);
+    /* Integers are digits: strtod's forms are refused. */
+    ASSERT_EQ_INT(choose("cores=1e3", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("cores=0x10", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("cores=%208", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("cores=", 100, mesh), -1);
+    ASSERT_EQ_INT(choose("decoders=sc3dmc&cores=0008", 100, mesh), W3DC_DECIDE_CLIENT);
     ASSERT_EQ_INT(choose("memory=x", 100, mesh), -1);
     ASSERT_EQ_INT(choose("save_data=yes", 100, mesh), -1);
     ASSERT_EQ_INT(choose("engine=asm", 100, mesh), -1);
@@ -570,5 +604,214 @@ TEST(server_jobs_share_one_key)
     int open_handles = 0;
     uv_walk(&loop, count_handle, &open_handles);
     ASSERT_EQ_INT(open_handles, 0);
+    ASSERT_EQ_INT(uv_loop_close(&loop), 0);
+}
+
+/* A unit cube (8 vertices, 12 triangles), encoded: *s3d is malloc'd. */
+static int cube_stream(unsigned char **s3d, size_t *size)
+{
+    float coords[8 * 3];
+    static const uint32_t tri[12 * 3] = {0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5, 0, 4, 5, 0, 5, 1,
+                                         2, 3, 7, 2, 7, 6, 0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3};
+    for (int v = 0; v < 8; v++)
+        for (int c = 0; c < 3; c++)
+            coords[3 * v + c] = (float)(v >> (2 - c) & 1);
+    struct w3dc_sc3dmc_mesh mesh = {0};
+    struct w3dc_sc3dmc_encode_params params = W3DC_SC3DMC_ENCODE_DEFAULTS;
+    mesh.ncoord = 8;
+    mesh.ntriangles = 12;
+    mesh.coords = coords;
+    mesh.triangles = (uint32_t *)tri;
+    return w3dc_sc3dmc_encode(&mesh, &params, s3d, size, NULL, NULL);
+}
+
+static int write_text(const char *path, const void *data, size_t size)
+{
+    FILE *f = fopen(path, "wb");
+    int ok = f && fwrite(data, 1, size, f) == size;
+    return (f && fclose(f) == 0 && ok) ? 0 : -1;
+}
+
+TEST(server_poster_sizes_are_few)
+{
+    static const struct { uint32_t w, h; double t; int animated; uint32_t want_w, want_h; double want_t; } cases[] = {
+        {16, 16, 0, 0, 16, 16, 0},       {17, 16, 0, 0, 32, 16, 0},
+        {512, 300, 1.25, 1, 512, 512, 1.2}, {513, 512, 1.25, 0, 1024, 512, 0},
+        {2000, 2048, 0.05, 1, 2048, 2048, 0}, {1500, 16, 7.0, 1, 1024, 16, 7.0},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
+        struct w3dc_poster_params p = {cases[i].w, cases[i].h, cases[i].t, 0, 0};
+        w3dc_poster_normalise(&p, i == 5 ? 1024 : 2048, cases[i].animated);
+        ASSERT_EQ_INT(p.width, cases[i].want_w);
+        ASSERT_EQ_INT(p.height, cases[i].want_h);
+        ASSERT(p.time == cases[i].want_t);
+    }
+    struct w3dc_poster_params odd = {1000, 1000, 0, 0, 0};
+    w3dc_poster_normalise(&odd, 1000, 0);  /* a maximum that is no power of two */
+    ASSERT_EQ_INT(odd.width, 1000);
+}
+
+/* A mesh whose decoded form is refused for its memory is refused as a
+ * poster too, with the same reason; with room, both are made. */
+TEST(server_posters_obey_the_decode_limits)
+{
+    static const char package[] =
+        "{\"object\": {\"name\": \"cube\", \"shapes\": [{\"filename\": \"cube.s3d\", "
+        "\"transform\": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1], \"materials\": [{}]}]}}";
+    char dir[] = "/tmp/w3dc-unit-poster.XXXXXX", path[128], json[128], repr_msg[256], poster_msg[256];
+    unsigned char *s3d = NULL;
+    size_t size = 0;
+    ASSERT(mkdtemp(dir));
+    ASSERT_EQ_INT(cube_stream(&s3d, &size), 0);
+    snprintf(path, sizeof path, "%s/cube.s3d", dir);
+    snprintf(json, sizeof json, "%s/cube.json", dir);
+    ASSERT_EQ_INT(write_text(path, s3d, size), 0);
+    ASSERT_EQ_INT(write_text(json, package, sizeof package - 1), 0);
+
+    struct w3dc_repr_limits tight = {1000, 1024};
+    struct w3dc_repr_input in = {W3DC_KIND_MESH, s3d, size, NULL, 0, 0, 1, NULL};
+    struct w3dc_buf *out = NULL;
+    ASSERT_EQ_INT(w3dc_repr_build(&in, &tight, &out, repr_msg, sizeof repr_msg), 422);
+    ASSERT(strstr(repr_msg, "over the server's limit of 1024") != NULL);
+    struct w3dc_poster_params p = {64, 64, 0, tight.max_vertices, tight.max_bytes};
+    ASSERT_EQ_INT(w3dc_poster_render(json, &p, &out, poster_msg, sizeof poster_msg), 422);
+    ASSERT(out == NULL);
+    ASSERT(strstr(poster_msg, repr_msg) != NULL);  /* the same reason */
+    p.max_vertices = 7;                             /* a cube has 8 */
+    p.max_bytes = 1 << 30;
+    ASSERT_EQ_INT(w3dc_poster_render(json, &p, &out, poster_msg, sizeof poster_msg), 422);
+    ASSERT(strstr(poster_msg, "8 vertices, over the server's limit of 7") != NULL);
+
+    struct w3dc_repr_limits room = {1000, 1 << 30};
+    ASSERT_EQ_INT(w3dc_repr_build(&in, &room, &out, repr_msg, sizeof repr_msg), 0);
+    w3dc_buf_unref(out);
+    p.max_vertices = room.max_vertices;
+    ASSERT_EQ_INT(w3dc_poster_render(json, &p, &out, poster_msg, sizeof poster_msg), 0);
+    ASSERT(out && out->size > 8 && memcmp(out->data, "\x89PNG", 4) == 0);
+    w3dc_buf_unref(out);
+    w3dc_poster_shutdown();
+    free(s3d);
+    unlink(path);
+    unlink(json);
+    rmdir(dir);
+}
+
+/* Jobs held at a gate: each work says it started (in order) and waits for
+ * the test's go, so that the test sees which jobs run and which wait. */
+struct gated {
+    uv_sem_t started, go;
+    int order;                 /* works started so far */
+};
+
+struct gated_job {
+    struct gated *gate;
+    int expensive;
+    int started_as;            /* 1-based start order, 0 = never ran */
+    int dones, wakes, cancels;
+};
+
+static void gated_work(void *arg)
+{
+    struct gated_job *g = arg;
+    g->started_as = __atomic_add_fetch(&g->gate->order, 1, __ATOMIC_RELAXED);
+    uv_sem_post(&g->gate->started);
+    uv_sem_wait(&g->gate->go);
+}
+
+static void gated_done(void *arg)
+{
+    ((struct gated_job *)arg)->dones++;
+}
+
+static void gated_wake(void *arg)
+{
+    ((struct gated_job *)arg)->wakes++;
+}
+
+static int gated_expensive(void *arg)
+{
+    return ((struct gated_job *)arg)->expensive;
+}
+
+static void gated_cancel(void *arg)
+{
+    ((struct gated_job *)arg)->cancels++;
+}
+
+static int submit_gated(struct w3dc_jobs *j, const char *key, struct gated_job *g, int wait)
+{
+    struct w3dc_job_spec spec = {key, gated_work, gated_done, g, NULL};
+    struct w3dc_waiter w = {gated_wake, g};
+    return w3dc_jobs_submit(j, &spec, wait ? &w : NULL);
+}
+
+/* Lets every job through and runs the loop until they are done. */
+static void open_gate(uv_loop_t *loop, struct gated *gate, int jobs)
+{
+    for (int i = 0; i < jobs; i++)
+        uv_sem_post(&gate->go);
+    uv_run(loop, UV_RUN_DEFAULT);
+}
+
+TEST(server_jobs_are_bounded_fair_and_dropped_when_abandoned)
+{
+    uv_loop_t loop;
+    ASSERT_EQ_INT(uv_loop_init(&loop), 0);
+    struct gated gate = {.order = 0};
+    ASSERT_EQ_INT(uv_sem_init(&gate.started, 0), 0);
+    ASSERT_EQ_INT(uv_sem_init(&gate.go, 0), 0);
+    struct w3dc_jobs *j = w3dc_jobs_new(&loop, 2);
+    ASSERT(j);
+    struct w3dc_jobs_policy policy = {2, gated_expensive, gated_cancel};
+    w3dc_jobs_set_policy(j, &policy);
+    struct gated_job e1 = {.gate = &gate, .expensive = 1}, e2 = e1, e3 = e1, e4 = e1;
+    struct gated_job c1 = {.gate = &gate}, c2 = c1;
+
+    /* Fair: one expensive job runs, the others wait; a cheap one submitted
+     * after them takes the other slot at once. */
+    ASSERT_EQ_INT(submit_gated(j, "e1", &e1, 1), 1);
+    ASSERT_EQ_INT(submit_gated(j, "e2", &e2, 1), 1);
+    ASSERT_EQ_INT(submit_gated(j, "e3", &e3, 1), 1);
+    ASSERT_EQ_INT(submit_gated(j, "c1", &c1, 1), 1);
+    uv_sem_wait(&gate.started);
+    uv_sem_wait(&gate.started);
+    ASSERT(e1.started_as && c1.started_as && !e2.started_as && !e3.started_as);
+    ASSERT_EQ_INT(w3dc_jobs_queued(j, 1), 2);
+    ASSERT_EQ_INT(w3dc_jobs_queued(j, 0), 0);
+
+    /* Bounded per class: a third expensive job waiting is refused, a
+     * waiter may still join a queued one, and cheap jobs have their own
+     * bound. */
+    ASSERT_EQ_INT(submit_gated(j, "e4", &e4, 1), W3DC_JOBS_FULL);
+    ASSERT_EQ_INT(submit_gated(j, "e2", &e2, 1), 0);
+    ASSERT_EQ_INT(submit_gated(j, "c2", &c2, 1), 1);
+    ASSERT_EQ_INT(w3dc_jobs_queued(j, 0), 1);  /* both slots are taken */
+
+    /* Abandoned: e2's two waiters leave, it is dropped without running;
+     * e3 was also submitted by a warm-up (no waiter): it stays; a running
+     * job's waiter leaves: the job finishes, nobody is woken. */
+    w3dc_jobs_leave(j, "e2", &e2);
+    ASSERT_EQ_INT(e2.cancels, 1);
+    ASSERT(w3dc_jobs_find(j, "e2") == NULL);
+    ASSERT_EQ_INT(submit_gated(j, "e3", &e3, 0), 0);
+    w3dc_jobs_leave(j, "e3", &e3);
+    ASSERT_EQ_INT(e3.cancels, 0);
+    ASSERT(w3dc_jobs_find(j, "e3") == &e3);
+    w3dc_jobs_leave(j, "e1", &e1);
+    w3dc_jobs_leave(j, "none", &e1);  /* no such job: nothing */
+    ASSERT_EQ_INT(w3dc_jobs_pending(j), 4);  /* e1, c1 running; c2, e3 queued */
+
+    open_gate(&loop, &gate, 4);
+    ASSERT_EQ_INT(e1.dones, 1);
+    ASSERT_EQ_INT(e1.wakes, 0);
+    ASSERT_EQ_INT(e2.started_as, 0);
+    ASSERT_EQ_INT(e2.dones + e2.wakes, 0);
+    ASSERT(c2.started_as && e3.started_as);
+    ASSERT_EQ_INT(c1.wakes + c2.wakes, 2);
+    ASSERT_EQ_INT(e3.dones, 1);
+    ASSERT_EQ_INT(w3dc_jobs_pending(j), 0);
+    w3dc_jobs_free(j);
+    uv_sem_destroy(&gate.started);
+    uv_sem_destroy(&gate.go);
     ASSERT_EQ_INT(uv_loop_close(&loop), 0);
 }
