@@ -229,8 +229,10 @@ TEST(server_error_json_is_valid_utf8)
     struct w3dc_reply r;
     w3dc_reply_init(&r);
     w3dc_reply_error(&r, 404, "x\x80y\xc0\xafz\xed\xa0\x80\xc3\xa9\xf0\x9f\x98\x80\xe2\x82");
-    const char want[] = "{\"error\": {\"status\": 404, \"message\": \"x\\ufffdy\\ufffd\\ufffdz"
-                        "\\ufffd\\ufffd\\ufffd\xc3\xa9\xf0\x9f\x98\x80\\ufffd\\ufffd\"}}\n";
+#define R "\xef\xbf\xbd"  /* U+FFFD */
+    const char want[] = "{\"error\":{\"status\":404,\"message\":\"x" R "y" R R "z" R R R
+                        "\xc3\xa9\xf0\x9f\x98\x80" R R "\"}}\n";
+#undef R
     ASSERT_EQ_INT(r.length, strlen(want));
     ASSERT_MEM_EQ(r.buf->data, want, strlen(want));
     w3dc_reply_release(&r);
