@@ -330,7 +330,13 @@ static enum w3dc_outcome submit(struct w3dc_forms *s, const char *key, struct ou
     enum w3dc_outcome out = W3DC_PENDING;
     if (!o && (!fresh || !fresh->path || (s->cfg->cache_dir[0] && !fresh->cache_dir)))
         goto no_memory;  /* fresh could not be made whole */
-    if (w3dc_jobs_submit(s->jobs, &spec, w) < 0)  /* starts fresh, or joins o's job */
+    int submitted = w3dc_jobs_submit(s->jobs, &spec, w);  /* starts fresh, or joins o's job */
+    if (submitted == W3DC_JOBS_FULL) {
+        out = w3dc_reply_error(r, 503, "too many jobs waiting; retry shortly");
+        w3dc_reply_header(r, "Retry-After", "1");
+        goto done;
+    }
+    if (submitted < 0)
         goto no_memory;
     if (o)
         o->refs++;  /* the request's */
@@ -466,6 +472,28 @@ int w3dc_forms_decoded_size(const struct w3dc_forms *s, const struct w3dc_object
 
 /* ---- life cycle ------------------------------------------------------------ */
 
+/* A stream of at least this many bytes (SC3DMC: ~500k triangles) is an
+ * expensive decode, like every poster: such jobs queue apart from the
+ * cheap ones, which never wait behind them (jobs.h). */
+#define EXPENSIVE_STREAM_BYTES (1u << 20)
+
+static int job_expensive(void *arg)
+{
+    const struct outcome *o = arg;
+    return o->poster || o->size >= EXPENSIVE_STREAM_BYTES;
+}
+
+static void job_cancel(void *arg)
+{
+    outcome_unref(arg);
+}
+
+static void set_job_policy(struct w3dc_forms *s)
+{
+    struct w3dc_jobs_policy p = {s->cfg->limits.queued_jobs, job_expensive, job_cancel};
+    w3dc_jobs_set_policy(s->jobs, &p);
+}
+
 struct w3dc_forms *w3dc_forms_new(const struct w3dc_config *cfg, struct uv_loop_s *loop,
                                   struct w3dc_metrics *m)
 {
@@ -479,6 +507,7 @@ struct w3dc_forms *w3dc_forms_new(const struct w3dc_config *cfg, struct uv_loop_
         w3dc_forms_free(s);
         return NULL;
     }
+    set_job_policy(s);
     return s;
 }
 
@@ -499,6 +528,7 @@ int w3dc_forms_configure(struct w3dc_forms *s)
         return -1;
     w3dc_cache_free(s->cache);
     s->cache = cache;
+    set_job_policy(s);
     return 0;
 }
 
@@ -532,6 +562,12 @@ void w3dc_forms_stats(const struct w3dc_forms *s, struct w3dc_cache_stats *out)
 uint64_t w3dc_forms_sizes_changed(const struct w3dc_forms *s)
 {
     return s->sizes_changed;
+}
+
+int w3dc_forms_leave(struct w3dc_forms *s, void *held, void *waiter_arg)
+{
+    const struct outcome *o = held;
+    return o && w3dc_jobs_leave(s->jobs, o->key, waiter_arg);
 }
 
 void w3dc_forms_release(void **held)

@@ -56,6 +56,10 @@ void w3dc_forms_stats(const struct w3dc_forms *f, struct w3dc_cache_stats *out);
 /* A count that changes whenever a new decoded size becomes known (the
  * catalog's decoded_bytes change with it). */
 uint64_t w3dc_forms_sizes_changed(const struct w3dc_forms *f);
+/* The request whose waiter arg is waiter_arg, holding `held`, went away
+ * while it waited for that job: it no longer waits (a queued job nobody
+ * waits for is dropped).  Returns 1 when it was the job's waiter. */
+int w3dc_forms_leave(struct w3dc_forms *f, void *held, void *waiter_arg);
 /* Gives back what a request held (its `held` slot, then NULL). */
 void w3dc_forms_release(void **held);
 

@@ -231,19 +231,22 @@ int w3dc_jobs_submit(struct w3dc_jobs *j, const struct w3dc_job_spec *spec,
     return 1;
 }
 
-void w3dc_jobs_leave(struct w3dc_jobs *j, const char *key, void *arg)
+int w3dc_jobs_leave(struct w3dc_jobs *j, const char *key, void *arg)
 {
     struct job *job = find(j, key);
     if (!job)
-        return;
+        return 0;
+    size_t before = job->waiters.count;
     w3dc_waiters_cancel(&job->waiters, arg);
+    int left = job->waiters.count < before;
     struct queue *q = &j->queues[job->expensive];
     if (job->waiters.count || job->keep || !j->policy.cancel ||
         !unlink_job(&q->head, &q->tail, job))
-        return;  /* still wanted, or running */
+        return left;  /* still wanted, or running */
     q->count--;
     j->pending--;
     void *job_arg = job->spec.arg;
     job_free(job);
     j->policy.cancel(job_arg);
+    return left;
 }

@@ -97,8 +97,9 @@ int w3dc_jobs_submit(struct w3dc_jobs *j, const struct w3dc_job_spec *spec,
 /* The waiter whose arg is arg no longer waits for the job of key (its
  * client went away): it is removed and will not be woken.  A queued job
  * left without waiters is dropped (the policy's cancel); a running one
- * finishes, for the caches.  Nothing happens when there is no such job. */
-void w3dc_jobs_leave(struct w3dc_jobs *j, const char *key, void *arg);
+ * finishes, for the caches.  Returns 1 when arg was among its waiters,
+ * 0 when it was not (or there is no such job). */
+int w3dc_jobs_leave(struct w3dc_jobs *j, const char *key, void *arg);
 /* Jobs waiting to start, of the cheap (0) or expensive (1) class. */
 size_t w3dc_jobs_queued(const struct w3dc_jobs *j, int expensive);
 /* Calls the progress of every running job that has one, waking the

@@ -352,19 +352,10 @@ static int take_name(const char **p, char out[NAME_MAX_LEN])
     return 0;
 }
 
-/* "Bearer <token>", compared in time independent of where it differs. */
-static int authorized(const struct w3dc_live *lv, const char *h)
+/* The token of "Bearer <token>", or NULL. */
+static const char *bearer(const char *h)
 {
-    if (!h || strncmp(h, "Bearer ", 7) != 0)
-        return 0;
-    h += 7;
-    size_t n = strlen(lv->token);
-    if (strlen(h) != n)
-        return 0;
-    unsigned char diff = 0;
-    for (size_t i = 0; i < n; i++)
-        diff |= (unsigned char)(h[i] ^ lv->token[i]);
-    return diff == 0;
+    return h && strncmp(h, "Bearer ", 7) == 0 ? h + 7 : NULL;
 }
 
 /* ---- handlers ----------------------------------------------------------------------- */
@@ -619,9 +610,12 @@ enum w3dc_outcome w3dc_live_stream(struct w3dc_live *lv, struct w3dc_request *re
     /* A publisher: its token is checked before a byte of its body is kept. */
     if (!lv->token[0])
         return fail(r, 403, "live publishing is off on this server");
-    if (!authorized(lv, req->authorization)) {
+    const char *token = bearer(req->authorization);
+    /* Compared in a time that tells nothing of the token (http.h). */
+    if (!token || !w3dc_http_secret_equal(token, lv->token)) {
         lv->refused++;
-        return fail(r, 401, "a publisher's bearer token is needed");
+        return fail(r, 401, token ? "the bearer token does not match"
+                                  : "a publisher's bearer token is needed");
     }
     if (req->method == W3DC_METHOD_DELETE)
         return handle_delete(st, r);

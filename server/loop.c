@@ -571,8 +571,8 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
     w3dc_metrics_request(w3dc_site_metrics(s->site), rq->state.route ? rq->state.route : "none",
                          rq->status, rq->bytes);
     s->inflight--;
-    if (rq->waiting)
-        rq->orphan = 1;  /* its job still names it as a waiter */
+    if (rq->waiting && !w3dc_site_leave(s->site, &rq->state, rq))
+        rq->orphan = 1;  /* what it waits for still names it: freed by the wake */
     else
         request_free(rq);
     if (s->stopping)
@@ -742,11 +742,15 @@ static void on_hup(uv_signal_t *sig, int signum)
         w3dc_log(W3DC_LOG_ERROR, "SIGHUP: config: %s (the previous configuration stays)", err);
         return;
     }
-    if (w3dc_site_configure(s->site, &cfg, err, sizeof err) != 0)
-        w3dc_log(W3DC_LOG_ERROR, "SIGHUP: %s", err);
+    if (w3dc_site_configure(s->site, &cfg, err, sizeof err) != 0) {
+        w3dc_log(W3DC_LOG_ERROR, "SIGHUP: %s (the previous configuration stays)", err);
+        return;
+    }
     w3dc_log_set_level(cfg.log_level);
     if (w3dc_access_open(cfg.access_log) != 0)
         w3dc_log(W3DC_LOG_ERROR, "access_log %s: %s", cfg.access_log, strerror(errno));
+    if (cfg.cache_dir[0] && w3dc_disk_cache_bound(cfg.cache_dir, cfg.limits.disk_cache_bytes, NULL) != 0)
+        w3dc_log(W3DC_LOG_WARN, "disk cache %s: cannot bound it", cfg.cache_dir);
     rewatch(s);
     w3dc_log(W3DC_LOG_INFO, "SIGHUP: configuration and catalog reloaded");
 }

@@ -4,6 +4,7 @@
 #include <cjson/cJSON.h>
 #include <errno.h>
 #include <inttypes.h>
+#include <math.h>
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -271,13 +272,21 @@ static enum w3dc_outcome serve_poster(struct ctx *c, const struct w3dc_object *o
         if (o->files[i].mtime > mtime)
             mtime = o->files[i].mtime;
     }
-    char key[W3DC_FORM_KEY_MAX], variant[48];
-    snprintf(variant, sizeof variant, "png%d-%dx%d-%d", W3DC_RENDER_VERSION, (int)w, (int)h, (int)t);
-    snprintf(key, sizeof key, "%016" PRIx64 "-%.40s", hash, variant);
+    /* A few sizes and, for an animated object only, times: each is a job
+     * and a cache entry (poster.h). */
+    int animated = 0;
+    for (size_t i = 0; i < o->nshapes; i++)
+        animated |= o->shapes[i].nclips > 0;
     struct w3dc_poster_params params = {.width = (uint32_t)w,
                                         .height = (uint32_t)h,
                                         .time = (double)t / 1000,
-                                        .max_vertices = s->cfg.limits.decode_vertices};
+                                        .max_vertices = s->cfg.limits.decode_vertices,
+                                        .max_bytes = s->cfg.limits.decode_bytes};
+    w3dc_poster_normalise(&params, s->cfg.limits.poster_max, animated);
+    char key[W3DC_FORM_KEY_MAX], variant[48];
+    snprintf(variant, sizeof variant, "png%d-%ux%u-%ld", W3DC_RENDER_VERSION, params.width,
+             params.height, lround(params.time * 1000));
+    snprintf(key, sizeof key, "%016" PRIx64 "-%.40s", hash, variant);
     struct w3dc_form form;
     enum w3dc_outcome found = w3dc_forms_poster(s->forms, key, o->files[0].path, &params,
                                                 &c->state->held, c->r, c->waiter, &form);
@@ -489,6 +498,11 @@ enum w3dc_outcome w3dc_site_dispatch(struct w3dc_site *s, struct w3dc_request *r
     return out;
 }
 
+int w3dc_site_leave(struct w3dc_site *s, struct w3dc_request_state *state, void *waiter_arg)
+{
+    return w3dc_forms_leave(s->forms, state->held, waiter_arg);
+}
+
 void w3dc_site_release(struct w3dc_site *s, struct w3dc_request_state *state)
 {
     (void)s;
@@ -602,7 +616,15 @@ int w3dc_site_configure(struct w3dc_site *s, const struct w3dc_config *cfg, char
     }
     w3dc_live_configure(s->live, cfg);
     set_www_root(s);
-    return w3dc_site_rescan(s, err, errsize);
+    if (w3dc_site_rescan(s, err, errsize) == 0)
+        return 0;
+    /* A configuration whose content cannot be read is not taken: the
+     * previous one stays whole (its catalog too), for the next reload. */
+    s->cfg = old;
+    w3dc_forms_configure(s->forms);
+    w3dc_live_configure(s->live, &s->cfg);
+    set_www_root(s);
+    return -1;
 }
 
 void w3dc_site_free(struct w3dc_site *s)

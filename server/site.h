@@ -77,5 +77,9 @@ enum w3dc_outcome w3dc_site_dispatch(struct w3dc_site *s, struct w3dc_request *r
                                      const char *target, struct w3dc_request_state *state,
                                      struct w3dc_reply *r, const struct w3dc_waiter *waiter);
 void w3dc_site_release(struct w3dc_site *s, struct w3dc_request_state *state);
+/* A request that waits (W3DC_PENDING) went away: 1 when it waited for a
+ * job and no longer does (its waiter, arg waiter_arg, is gone and will not
+ * be woken), 0 when something else may still wake it. */
+int w3dc_site_leave(struct w3dc_site *s, struct w3dc_request_state *state, void *waiter_arg);
 
 #endif
