@@ -312,7 +312,8 @@ async function testFallbacks(context) {
 // at most 10.8 for a right view).  Negative controls from the same page:
 // the viewer at another time (skinned) or yaw (static) than the poster must
 // fail the same bounds.
-const POSTER_SIZE = { width: 320, height: 240 };
+// A size the server makes as asked (posters come in power-of-two sides).
+const POSTER_SIZE = { width: 256, height: 256 };
 const POSTER_TOLERANCE = 32, POSTER_MAX_MEAN = 1.5, POSTER_MAX_OFF = 0.01, POSTER_MAX_BLOCK = 16;
 async function testPosterMatch(context) {
     const skinned = OBJECTS.find(o => o.kind === 'skinned'), still = OBJECTS.find(o => o.kind === 'static');

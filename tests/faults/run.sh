@@ -438,28 +438,76 @@ t_check "start: a dead writer's temporary file is removed" test ! -e "$tmp/cache
 t_check "start: a live writer's temporary file is kept" test -e "$tmp/cache-kill/4567-w3dv1.tmp.$live_writer.3"
 kill "$live_writer"; wait "$live_writer" 2>/dev/null
 
-# The disk cache within limits.disk_cache_bytes: 60 distinct posters of
-# about 35 KB each into a 1 MiB folder; the oldest go, the newest stay.
+# The disk cache within limits.disk_cache_bytes: the 49 distinct posters
+# of sides 16 to 1024 (posters come in power-of-two sides, poster.h),
+# several MB in all, into a 1 MiB folder; the oldest go, the newest stay.
 srv_config '"limits": {"disk_cache_bytes": 1048576}'
 mkdir -p "$tmp/cache-bound"
 if srv_start "$tmp/cache-bound"; then
     ok=0
-    for i in $(seq 60); do
-        [ "$(curl -s -m 30 -o /dev/null -w '%{http_code}' "$B/objects/grid/poster.png?w=128&h=$((127 + i))")" = 200 ] && ok=$((ok + 1))
+    for w in 16 32 64 128 256 512 1024; do
+        for h in 16 32 64 128 256 512 1024; do
+            [ "$(curl -s -m 30 -o /dev/null -w '%{http_code}' "$B/objects/grid/poster.png?w=$w&h=$h")" = 200 ] && ok=$((ok + 1))
+        done
     done
     bytes=$(du -sb "$tmp/cache-bound" | cut -f1) files=$(find "$tmp/cache-bound" -type f | wc -l)
-    echo "     60 distinct posters, bound 1 MiB: $ok served, $files files, $bytes bytes on disk"
-    t_check "disk cache bound: all 60 posters served" test "$ok" = 60
+    echo "     49 distinct posters, bound 1 MiB: $ok served, $files files, $bytes bytes on disk"
+    t_check "disk cache bound: all 49 posters served" test "$ok" = 49
     t_check "disk cache bound: the folder within 1 MiB ($bytes bytes, $files files)" test "$bytes" -le $((1048576 + 4096))
     srv_stop
     srv_start "$tmp/cache-bound"
-    curl -s -m 30 -o /dev/null "$B/objects/grid/poster.png?w=128&h=187"
+    curl -s -m 30 -o /dev/null "$B/objects/grid/poster.png?w=1024&h=1024"
     newest=$(metric w3dc_disk_cache_hits_total)
-    curl -s -m 30 -o /dev/null "$B/objects/grid/poster.png?w=128&h=128"
+    curl -s -m 30 -o /dev/null "$B/objects/grid/poster.png?w=16&h=16"
     oldest=$(( $(metric w3dc_disk_cache_hits_total) - newest ))
     t_check "disk cache bound: after a restart the newest poster is read from disk ($newest hit), the oldest was evicted ($oldest)" \
         test "$newest" = 1 -a "$oldest" = 0
     srv_stop
+else
+    t_fail "disk cache bound: the server did not start"
+fi
+
+# Poster jobs nobody waits for: 300 requests of the static grid at 300
+# times, each abandoned after 50 ms, cost one render (a still object has
+# one poster per size, poster.h); 30 of 30 distinct sizes, abandoned the
+# same way, leave most of their queued jobs undone (dropped before they
+# run, jobs.h); a decode asked for meanwhile is answered.
+mkdir -p "$tmp/cache-abandon"
+if srv_start "$tmp/cache-abandon"; then
+    before=$(metric w3dc_decode_seconds_count) clients=()
+    for t in $(seq 300); do
+        curl -s -m 0.05 -o /dev/null "$B/objects/grid/poster.png?w=16&t=$t" &
+        clients+=($!)
+    done
+    wait "${clients[@]}"
+    renders_one() {
+        local n last=-1
+        for _ in $(seq 100); do  # until no job finishes for 0.5 s
+            n=$(metric w3dc_decode_seconds_count)
+            [ "$n" = "$last" ] && break
+            last=$n
+            sleep 0.5
+        done
+        echo $((n - $1))
+    }
+    one=$(renders_one "$before")
+    t_check "300 abandoned poster requests of a still object at 300 times: $one render" test "$one" -le 1
+    before=$(metric w3dc_decode_seconds_count) clients=() n=0
+    for w in 32 64 128 256 512; do
+        for h in 16 32 64 128 256 512; do
+            curl -s -m 0.05 -o /dev/null "$B/objects/grid/poster.png?w=$w&h=$h" &
+            clients+=($!) n=$((n + 1))
+        done
+    done
+    fetch "$B/objects/large/large.s3d?repr=decoded"
+    decoded=$code
+    wait "${clients[@]}"
+    done_jobs=$(( $(renders_one "$before") - 1 ))  # less the decode
+    t_check "$n abandoned distinct posters: $done_jobs rendered, the rest dropped; a decode meanwhile: $decoded" \
+        test "$done_jobs" -lt $((n / 2)) -a "$decoded" = 200
+    srv_stop
+else
+    t_fail "abandoned posters: the server did not start"
 fi
 
 # ---- a decode's memory within limits.decode_bytes -------------------------------

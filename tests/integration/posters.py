@@ -17,7 +17,8 @@ import urllib.error
 import urllib.request
 
 base, obj, raw = sys.argv[1], sys.argv[2], sys.argv[3]
-SIZES = [(64 + 24 * i, 48 + 16 * i) for i in range(16)]
+# Posters come in power-of-two sides (server/poster.h): 16 of those.
+SIZES = [(w, h) for w in (32, 64, 128, 256) for h in (32, 64, 128, 256)]
 SIDE = ("/healthz", f"/objects/{obj}/{raw}")
 lock = threading.Lock()
 finished = []  # seconds from the start at which each poster was answered

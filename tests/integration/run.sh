@@ -299,8 +299,11 @@ fetch "$B/objects/corrupt/corrupt.s3d?repr=decoded"
 t_check "decoded: a known failure is not decoded again" test "$code" = 422 -a "$(jobs)" = "$jobs_before"
 
 # Posters: rendered on the pool, then cached like the decoded forms.
-fetch "$B/objects/cube/poster.png?w=64&h=48"
-t_check "poster: a PNG of the asked size" test "$code $(hdr Content-Type) $(python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(); print(d[:8] == b'\x89PNG\r\n\x1a\n', *struct.unpack('>II', d[16:24]))" "$tmp/b")" = "200 image/png True 64 48"
+png_size() { python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(); print(d[:8] == b'\x89PNG\r\n\x1a\n', *struct.unpack('>II', d[16:24]))" "$tmp/b"; }
+fetch "$B/objects/cube/poster.png?w=64&h=32"
+t_check "poster: a PNG of the asked size" test "$code $(hdr Content-Type) $(png_size)" = "200 image/png True 64 32"
+fetch "$B/objects/cube/poster.png?w=50&h=33"
+t_check "poster: a side between powers of two is rounded up (50x33 -> 64x64)" test "$code $(png_size)" = "200 True 64 64"
 petag=$(hdr ETag)
 fetch -H "If-None-Match: $petag" "$B/objects/cube/poster.png?w=64&h=48"
 t_check "poster: 304" test "$code" = 304
