@@ -58,7 +58,18 @@ struct w3dc__ac_dec {
 void w3dc__bit_model_update(struct w3dc__bit_model *m);
 void w3dc__data_model_update(struct w3dc__data_model *m);
 
-/* The per-symbol decoder steps are inline: they are the inner loop. */
+/* The per-symbol decoder steps are inline: they are the inner loop.  gcc's
+ * flatten (the hot functions') inlines them at any depth; clang 14's only
+ * one level down, which left the symbol decoder out of line, its decoder
+ * state in memory: the WebAssembly build (clang) forces the steps that
+ * other steps call inline (dragon 871k, node: 69 -> 63.5 ms).  Forced in
+ * the gcc build, they made it slower (39.8 -> 43.9 ms). */
+#ifdef __wasm__
+#define W3DC__AC_INLINE static inline __attribute__((always_inline))
+#else
+#define W3DC__AC_INLINE static inline
+#endif
+
 static inline uint32_t w3dc__ac_next_byte(struct w3dc__ac_dec *d)
 {
     return d->p < d->end ? *d->p++ : 0;
@@ -66,8 +77,8 @@ static inline uint32_t w3dc__ac_next_byte(struct w3dc__ac_dec *d)
 
 /* Inline, as every decoder step is: a decoder whose address no other
  * file sees stays in registers. */
-static inline void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p,
-                                     const uint8_t *end)
+W3DC__AC_INLINE void w3dc__ac_dec_init(struct w3dc__ac_dec *d, const uint8_t *p,
+                                      const uint8_t *end)
 {
     d->p = p;
     d->end = end;
@@ -166,7 +177,7 @@ static inline unsigned w3dc__ac_dec_bit(struct w3dc__ac_dec *d, struct w3dc__bit
     return bit;
 }
 
-static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__data_model *m)
+W3DC__AC_INLINE uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__data_model *m)
 {
     uint32_t s, hi, x, y, L = d->length >> W3DC__DM_SHIFT;
     if (m->nsym <= W3DC__DM_SMALL) {
@@ -220,8 +231,8 @@ static inline uint32_t w3dc__ac_dec_symbol(struct w3dc__ac_dec *d, struct w3dc__
 }
 
 /* Exp-Golomb of order k (§5.2); -1 when the value would exceed 2^32 - 1. */
-static inline int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
-                                             struct w3dc__bit_model *b1)
+W3DC__AC_INLINE int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
+                                              struct w3dc__bit_model *b1)
 {
     uint64_t v = 0;
     while (w3dc__ac_dec_bit(d, b1)) {
@@ -235,8 +246,8 @@ static inline int64_t w3dc__ac_dec_expgolomb(struct w3dc__ac_dec *d, uint32_t k,
 
 /* Escape coding (§5.3): symbol < M, or M followed by Exp-Golomb; -1 when
  * the value exceeds 2^32 - 1. */
-static inline int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__data_model *m,
-                                           uint32_t M, uint32_t k, struct w3dc__bit_model *b1)
+W3DC__AC_INLINE int64_t w3dc__ac_dec_escaped(struct w3dc__ac_dec *d, struct w3dc__data_model *m,
+                                            uint32_t M, uint32_t k, struct w3dc__bit_model *b1)
 {
     int64_t u = w3dc__ac_dec_symbol(d, m), e;
     if (u != (int64_t)M)
