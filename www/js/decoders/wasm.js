@@ -187,8 +187,10 @@ let loading = null;
  * bba } (see the top of this file), rejects where WebAssembly is missing,
  * forbidden or the module cannot be fetched. */
 export function loadDecoders() {
-  // The JS modules load while the module compiles.
-  loading ??= Promise.all([instantiate(), import('./sc3dmc.js'), import('./anm.js'), import('./bba.js')])
-    .then((parts) => build(...parts));
+  // The JS modules load while the module compiles; xform.js too, which
+  // anm.js imports: fetched with the others, not after anm.js arrives
+  // (cold CesiumMan in Chromium: it came last, 15-20 ms after the rest).
+  loading ??= Promise.all([instantiate(), import('./sc3dmc.js'), import('./anm.js'), import('./bba.js'),
+    import('./xform.js')]).then(([x, sc3dmcJs, anmJs, bbaJs]) => build(x, sc3dmcJs, anmJs, bbaJs));
   return loading;
 }
