@@ -59,6 +59,7 @@ struct server {
     int stopping;
     struct connection *connections;  /* every open one, for the header deadline */
     uv_timer_t deadlines;            /* checks them once a second */
+    unsigned progress_ticks;         /* of the progress timer */
     unsigned idle_s;                 /* MHD's idle timeout, set at start */
     int64_t open_peak;               /* most connections open since the last trim */
 };
@@ -69,6 +70,7 @@ struct server {
  * (slow loris). */
 struct connection {
     struct connection *prev, *next;
+    struct request *waiting;  /* its request, while suspended for a job */
     MHD_socket fd;
     uint64_t deadline;  /* uv_hrtime(); 0 while a request is answered */
     int timed_out;
@@ -86,6 +88,7 @@ struct request {
     int answered;         /* reply was made from the headers: sent once the body is in */
     int waiting;          /* suspended for a job */
     int orphan;           /* completed while waiting: freed by the wake */
+    int abandoned;        /* its client hung up while it waited: closed */
     int status;
     uint64_t bytes;
     uint64_t start_ns;
@@ -233,6 +236,9 @@ static void wake(void *arg)
 {
     struct request *rq = arg;
     rq->waiting = 0;
+    struct connection *k = rq->orphan ? NULL : connection_of(rq->conn);
+    if (k)
+        k->waiting = NULL;
     if (rq->orphan) {
         request_free(rq);
         return;
@@ -282,9 +288,40 @@ static void body_reader_free(void *cls)
     free(br);
 }
 
+/* True when the peer of fd has closed (or reset) its side: a request it
+ * waits for has no one to answer. */
+static int peer_gone(MHD_socket fd)
+{
+    char c;
+    ssize_t n = recv(fd, &c, 1, MSG_PEEK | MSG_DONTWAIT);
+    return n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR);
+}
+
+/* libmicrohttpd does not watch a suspended connection, so a client that
+ * hangs up while its request waits for a job would only be noticed once
+ * the job is done: the waiting requests' sockets are looked at here, and
+ * one whose client is gone leaves its job (which is dropped when nobody
+ * else waits for it) and is resumed to be closed. */
+static void leave_abandoned(struct server *s)
+{
+    for (struct connection *k = s->connections; k; k = k->next) {
+        struct request *rq = k->waiting;
+        if (!rq || !peer_gone(k->fd) || !w3dc_site_leave(s->site, &rq->state, rq))
+            continue;
+        k->waiting = NULL;
+        rq->waiting = 0;
+        rq->abandoned = 1;
+        MHD_resume_connection(rq->conn);
+        kick(s);
+    }
+}
+
 static void on_progress(uv_timer_t *t)
 {
     struct server *s = t->data;
+    /* Every 100 ms (10 of the progress ticks). */
+    if (++s->progress_ticks % 10 == 0)
+        leave_abandoned(s);
     if (w3dc_site_poll(s->site) == 0)
         uv_timer_stop(t);
 }
@@ -460,6 +497,9 @@ static enum MHD_Result dispatch(struct request *rq)
                                                &rq->reply, &waiter);
     if (out == W3DC_PENDING) {
         rq->waiting = 1;
+        struct connection *k = connection_of(rq->conn);
+        if (k)
+            k->waiting = rq;
         MHD_suspend_connection(rq->conn);
         if (!uv_is_active((uv_handle_t *)&s->progress))
             uv_timer_start(&s->progress, on_progress, 10, 10);
@@ -481,7 +521,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     (void)cls;
     (void)url;  /* decoded by MHD; we parse the raw target instead */
     struct request *rq = *req_cls;
-    if (!rq)
+    if (!rq || rq->abandoned)
         return MHD_NO;
     /* The first call comes when the headers are in: libmicrohttpd 0.9.75
      * closes a connection whose response is queued then (the body might
@@ -546,6 +586,8 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
     *req_cls = NULL;
     struct connection *k = connection_of(conn);
     uncork(k);
+    if (k)
+        k->waiting = NULL;
     if (k && k->timed_out)
         rq->status = 408;  /* as nginx logs a client_header_timeout */
     else if (toe != MHD_REQUEST_TERMINATED_COMPLETED_OK && rq->status < 400)
