@@ -93,6 +93,8 @@ export class Renderer {
         this.programs = new Map();
         this.meshes = new Map();    // decoded mesh -> its GPU buffers
         this.textures = new Map();  // image -> texture
+        this.unmipped = [];         // textures without their mipmaps yet
+        this.frames = 0;
         const d = this.derivatives && version === 1 ? { HAS_DERIVATIVES: true } : {};
         this.background = program(gl, S.prelude(version === 2, 'vertex', {}) + S.backgroundVertex,
                                   S.prelude(version === 2, 'fragment', {}) + S.backgroundFragment, ['aCorner']);
@@ -131,10 +133,11 @@ export class Renderer {
     }
 
     // Starts compiling the programs a scene will likely need before it is
-    // decoded: the static one, and the palette one of a skeleton that fits
-    // uniforms.
-    warm(skinned) {
-        this.modelProgram('static');
+    // decoded: the static one for static shapes, the palette one of a
+    // skeleton that fits uniforms for skinned ones (each compile is tens of
+    // milliseconds of a software GPU before the first frame).
+    warm({ still, skinned }) {
+        if (still) this.modelProgram('static');
         if (skinned) this.modelProgram(this.paletteMode(1));
     }
 
@@ -177,13 +180,26 @@ export class Renderer {
         gl.bindTexture(gl.TEXTURE_2D, t);
         gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
         gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA, gl.RGBA, gl.UNSIGNED_BYTE, src);
-        gl.generateMipmap(gl.TEXTURE_2D);
-        gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+        gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR);
         gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+        this.unmipped.push(t);
         gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_S, gl.REPEAT);
         gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.REPEAT);
         if (this.aniso) gl.texParameterf(gl.TEXTURE_2D, this.aniso.TEXTURE_MAX_ANISOTROPY_EXT, 4);
         return t;
+    }
+
+    // The mipmaps of the textures uploaded since the last frame.  The
+    // first frame is drawn without them (a software GPU spends tens of
+    // milliseconds on a 2048² chain); every later frame has them.
+    completeMipmaps() {
+        const gl = this.gl;
+        for (const t of this.unmipped) {
+            gl.bindTexture(gl.TEXTURE_2D, t);
+            gl.generateMipmap(gl.TEXTURE_2D);
+            gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+        }
+        this.unmipped = [];
     }
 
     // GPU resources of one shape: vertex buffers, index buffer, textures,
@@ -289,9 +305,11 @@ export class Renderer {
 
     // Draws one frame.  palettes: per shape, the bone matrices K (skin.js)
     // or null for a static shape; cpuSkin(shape, positions, normals) fills
-    // the buffers of a shape skinned on the CPU.
+    // the buffers of a shape skinned on the CPU.  Returns true when the
+    // frame lacked mipmaps that the next one will have (draw again).
     draw(canvas, camera, scene, palettes, cpuSkin) {
         const gl = this.gl;
+        if (this.frames++) this.completeMipmaps();
         const aspect = this.resize(canvas);
         camera.update(aspect);
         multiply(this.viewProj, camera.proj, camera.view);
@@ -299,7 +317,7 @@ export class Renderer {
         gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
         this.drawBackground(aspect);
         this.drawGround(scene);
-        if (scene.hidden) return;  // the test hook's background-only frame
+        if (scene.hidden) return this.unmipped.length > 0;  // the test hook's background-only frame
 
         // Key and fill lights follow the camera: from its upper right and
         // its left, expressed in world space from the view matrix's rows.
@@ -331,6 +349,7 @@ export class Renderer {
         }
         gl.depthMask(true);
         gl.disable(gl.BLEND);
+        return this.unmipped.length > 0;
     }
 
     bindShape(shape, palette, cpuSkin, camera, key, fill) {

@@ -197,7 +197,7 @@ export class Viewer {
         this.stats.set('reason', reason);
         this.emit('manifest', { name: manifest.name || this.id, path, reason });
         this.showPlaceholder(manifest);
-        this.renderer.warm(shapes.some(s => s.skeleton));
+        this.renderer.warm({ still: shapes.some(s => !s.skeleton), skinned: shapes.some(s => s.skeleton) });
 
         // Downloads, all at once, each URL once (shapes may share a texture
         // or, as instances, a mesh); the bar counts body bytes against the
@@ -601,8 +601,8 @@ export class Viewer {
             if (clip) [frame, ready] = [at.frame, clip.framesReady];
             return s.skin.poseAt(clip, at);
         });
-        this.renderer.draw(this.canvas, this.camera, this.scene, this.palettes,
-                           (shape, positions, normals) => skinVertices(shape.mesh, this.palettes[shape.index], positions, normals));
+        const again = this.renderer.draw(this.canvas, this.camera, this.scene, this.palettes,
+            (shape, positions, normals) => skinVertices(shape.mesh, this.palettes[shape.index], positions, normals));
         // The first frame of an animation drawn in play (the browser tests
         // compare it with the clip body's end).
         const state = this.state;
@@ -611,7 +611,7 @@ export class Viewer {
         state.framesReady = ready;
         state.time = this.time;
         state.clip = this.clipName;
-        this.dirty = false;
+        this.dirty = again;  // the next frame completes this one (its mipmaps)
     }
 
     tick(now) {
