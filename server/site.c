@@ -205,7 +205,11 @@ static enum w3dc_outcome handle_manifest(struct ctx *c)
         return w3dc_reply_error(c->r, 503, "server out of memory");
     char etag[48];
     w3dc_http_etag(etag, sizeof etag, w3dc_catalog_hash(b->data, b->size), b->size, "");
-    enum w3dc_outcome out = serve_json(c, b, NULL, etag);
+    /* Made per profile, so compressed per request (a few KB), as
+     * nginx's gzip module would. */
+    struct w3dc_buf *gz = w3dc_buf_gzip(b);
+    enum w3dc_outcome out = serve_json(c, b, gz, etag);
+    w3dc_buf_unref(gz);
     w3dc_buf_unref(b);
     return out;
 }
