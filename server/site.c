@@ -20,6 +20,7 @@
 #include "policy.h"
 #include "render.h"
 #include "repr.h"
+#include "www.h"
 
 struct w3dc_site {
     struct w3dc_config cfg;
@@ -35,6 +36,7 @@ struct w3dc_site {
     char listing_etag[2][48];
     uint64_t listing_live, listing_sizes;
     struct w3dc_buf *health;  /* /healthz's body, NULL until asked for after a rescan */
+    struct w3dc_www *www;     /* the viewer's files that go gzipped */
 };
 
 static void drop_listings(struct w3dc_site *s)
@@ -74,10 +76,16 @@ static enum w3dc_outcome serve_www_file(struct ctx *c, const char *relative)
                             .size = (uint64_t)st.st_size,
                             .path = real,
                             .fd = -1};
+    /* Scripts, styles and WebAssembly from memory with their gzip form. */
+    if (w3dc_www_get(c->s->www, real, &st, &e.buf, &e.gzip) == 0)
+        e.path = NULL;
     /* nginx's ETag for static files: modification time and size. */
     w3dc_http_etag(e.etag, sizeof e.etag, (uint64_t)st.st_mtime ^ ((uint64_t)st.st_ino << 32),
                    e.size, "");
-    return w3dc_http_serve(c->req, &e, c->r);
+    enum w3dc_outcome out = w3dc_http_serve(c->req, &e, c->r);
+    w3dc_buf_unref(e.buf);
+    w3dc_buf_unref(e.gzip);
+    return out;
 }
 
 static enum w3dc_outcome handle_index(struct ctx *c)
@@ -586,7 +594,7 @@ struct w3dc_site *w3dc_site_new(const struct w3dc_config *cfg, struct uv_loop_s 
     }
     s->cfg = *cfg;
     if (!(s->forms = w3dc_forms_new(&s->cfg, loop, &s->metrics)) ||
-        !(s->live = w3dc_live_new(cfg))) {
+        !(s->live = w3dc_live_new(cfg)) || !(s->www = w3dc_www_new())) {
         snprintf(err, errsize, "out of memory");
         goto fail;
     }
@@ -640,6 +648,7 @@ void w3dc_site_free(struct w3dc_site *s)
     w3dc_buf_unref(s->health);
     w3dc_forms_free(s->forms);
     w3dc_live_free(s->live);
+    w3dc_www_free(s->www);
     w3dc_poster_shutdown();
     free(s);
 }

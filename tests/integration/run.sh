@@ -63,6 +63,7 @@ package "$content/escape" escape escape.s3d outside.png
 ln -s /etc/hostname "$content/cube/link.txt"
 echo '<!doctype html><title>w3dc</title>' >"$tmp/www/index.html"
 echo 'export const x = 1;' >"$tmp/www/js/app.js"
+for i in $(seq 200); do echo "export const line$i = 'the same words on every line';"; done >"$tmp/www/js/big.js"
 printf '\0asm\1\0\0\0' >"$tmp/www/js/w3dc.0123456789abcdef.wasm"
 
 config() {  # config EXTRA-JSON-FIELDS
@@ -126,6 +127,15 @@ t_check "viewer: /www/ files revalidate" test "$(hdr Cache-Control)" = no-cache
 fetch "$B/www/js/w3dc.0123456789abcdef.wasm"
 t_check "viewer: a content-named .wasm is immutable application/wasm" test "$code" = 200 -a \
     "$(hdr Content-Type)" = application/wasm -a "$(hdr Cache-Control)" = "public, max-age=31536000, immutable"
+fetch -H "Accept-Encoding: gzip" "$B/www/js/big.js"
+t_check "viewer: a script goes gzipped to a client that accepts it" bash -c "[ '$code' = 200 ] && [ '$(hdr Content-Encoding)' = gzip ] &&
+    [ '$(hdr Vary)' = Accept-Encoding ] && gunzip -c '$tmp/b' | cmp -s - '$tmp/www/js/big.js'"
+sed -i 's/same words/other words/' "$tmp/www/js/big.js"
+fetch -H "Accept-Encoding: gzip" "$B/www/js/big.js"
+t_check "viewer: a script changed on disk goes gzipped as it is now" bash -c "[ '$(hdr Content-Encoding)' = gzip ] &&
+    gunzip -c '$tmp/b' | cmp -s - '$tmp/www/js/big.js'"
+fetch "$B/www/js/big.js"
+t_check "viewer: and as it is to a client without gzip" bash -c "[ -z '$(hdr Content-Encoding)' ] && cmp -s '$tmp/b' '$tmp/www/js/big.js'"
 fetch "$B/www/nothing.js"
 t_check "viewer: missing file is a 404 JSON" test "$code" = 404 -a "$(hdr Content-Type)" = application/json
 
