@@ -282,6 +282,17 @@ TEST(site_live_publishing_is_an_ordinary_route)
     ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
     ASSERT(is_error(&c.r, 401));
     ASSERT(w3dc_reply_get(&c.r, "WWW-Authenticate") != NULL);
+    cJSON *refusal = body_json(&c.r);
+    ASSERT_EQ_STR(cJSON_GetStringValue(cJSON_GetObjectItem(cJSON_GetObjectItem(refusal, "error"), "message")),
+                  "the bearer token does not match");
+    cJSON_Delete(refusal);
+    end(&f, &c);
+    begin(&c, "POST");
+    ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
+    refusal = body_json(&c.r);
+    ASSERT_EQ_STR(cJSON_GetStringValue(cJSON_GetObjectItem(cJSON_GetObjectItem(refusal, "error"), "message")),
+                  "a publisher's bearer token is needed");
+    cJSON_Delete(refusal);
     end(&f, &c);
     /* With the token the route asks for the body, bounded. */
     begin(&c, "POST");
