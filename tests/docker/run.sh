@@ -70,7 +70,11 @@ done
 t_check "packages: all known to apt ($(echo $build_pkgs | wc -w) build, $(echo $runtime_pkgs | wc -w) runtime)${unknown:+; unknown:$unknown}" test -z "$unknown"
 t_check "packages: the build stage has no test or benchmark tool${test_only:+ ($test_only)}" test -z "$test_only"
 
-if [ -x "$W3DC_BIN/w3dc" ] && [ -x "$W3DC_BIN/w3dc-server" ]; then
+if [ "${W3DC_CONFIG:-release}" != release ]; then
+    # The image ships the release build; a sanitize build also loads the
+    # sanitizers' runtimes, which no image has.
+    t_skip "runtime: its packages provide every library the programs load: this is the ${W3DC_CONFIG} build, the image's is release"
+elif [ -x "$W3DC_BIN/w3dc" ] && [ -x "$W3DC_BIN/w3dc-server" ]; then
     # What the runtime packages bring in: them and their dependencies.
     closure=" $(apt-cache depends --recurse --no-recommends --no-suggests --no-conflicts --no-breaks \
         --no-replaces --no-enhances $runtime_pkgs 2>/dev/null | grep -v '^ ' | sed 's/:.*//' | sort -u | tr '\n' ' ') "
