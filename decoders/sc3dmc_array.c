@@ -119,25 +119,40 @@ static int decode_faces(struct w3dc__array *a, struct w3dc__ac_dec *ac)
     return 0;
 }
 
-/* Flattened: with the coder inlined, its state (ac, never addressed
- * outside this function) stays in registers across the symbols. */
-W3DC__HOT __attribute__((flatten)) int w3dc__array_decode(struct w3dc__array *a,
-                                                          struct w3dc__in *in)
+/* The values of vertices from to end, flattened: with the coder inlined,
+ * its state (ac, copied in and out) stays in registers across the
+ * symbols. */
+W3DC__HOT __attribute__((flatten, noinline)) static int
+decode_values(struct w3dc__array *a, uint32_t from, uint32_t end)
 {
-    struct w3dc__ac_dec ac;
-    int rc = w3dc__array_open(a, in);
-    if (rc)
-        return rc;
-    ac = a->ac;
-    if (a->is_normal && a->mode == W3DC_SC3DMC_PRED_SURF_NORMALS &&
-        (rc = decode_faces(a, &ac)) != 0)
-        return rc;
-    for (uint32_t v = 0; v < a->n; v++) {
+    struct w3dc__ac_dec ac = a->ac;
+    int rc;
+    for (uint32_t v = from; v < end; v++) {
         if ((rc = w3dc__array_begin(a, &ac, v)) != 0)
             return rc;
         for (uint32_t i = 0; i < a->dim; i++)
             if ((rc = w3dc__array_value(a, &ac, v, i)) != 0)
                 return rc;
+    }
+    a->ac = ac;
+    return 0;
+}
+
+int w3dc__array_decode(struct w3dc__array *a, struct w3dc__in *in)
+{
+    int rc = w3dc__array_open(a, in);
+    if (rc)
+        return rc;
+    if (a->is_normal && a->mode == W3DC_SC3DMC_PRED_SURF_NORMALS) {
+        struct w3dc__ac_dec ac = a->ac;
+        if ((rc = decode_faces(a, &ac)) != 0)
+            return rc;
+        a->ac = ac;
+    }
+    for (uint32_t v = 0; v < a->n; v += W3DC__VERTICES_PER_CALL) {
+        uint32_t end = a->n - v < W3DC__VERTICES_PER_CALL ? a->n : v + W3DC__VERTICES_PER_CALL;
+        if ((rc = decode_values(a, v, end)) != 0)
+            return rc;
     }
     return w3dc__array_close(a, in);
 }

@@ -497,16 +497,19 @@ static inline void coord_step(struct rec *r, struct w3dc__ac_dec *ac, uint32_t i
         w3dc__array_value(a, ac, r->focus, i);
 }
 
-/* The reconstruction loop of §6.2 over the opened blocks: flattened, so
- * that each symbol reader and fan step is inlined into it. */
-__attribute__((flatten)) static int reconstruct(struct rec *r, struct syms *numfans,
-                                                struct syms *degrees, struct syms *configs)
+/* The reconstruction loop of §6.2 over the opened blocks, for the foci
+ * from r->focus to end (the next call goes on from there; see
+ * W3DC__VERTICES_PER_CALL): flattened, so that each symbol reader and fan
+ * step is inlined into it. */
+W3DC__HOT __attribute__((flatten, noinline)) static int
+reconstruct(struct rec *r, uint32_t end, struct syms *numfans, struct syms *degrees,
+            struct syms *configs)
 {
     struct w3dc__conn *c = r->c;
     uint32_t *valence = c->visited + c->visited_cap;
     struct w3dc__ac_dec ac = c->coords->ac;  /* the coordinates' coder */
     int rc;
-    for (r->focus = 0; r->focus < c->ncoord; r->focus++) {
+    for (; r->focus < end; r->focus++) {
         uint32_t conquered, before = r->ntri;
         int64_t nf = 0;
         if (r->focus == r->next)
@@ -538,11 +541,12 @@ __attribute__((flatten)) static int reconstruct(struct rec *r, struct syms *numf
             gather_candidates(r, before);
         coord_step(r, &ac, 2);
     }
+    c->coords->ac = ac;
     return 0;
 }
 
-W3DC__HOT int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
-                                struct w3dc_sc3dmc_error *err)
+int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const uint8_t *base,
+                      struct w3dc_sc3dmc_error *err)
 {
     struct syms numfans, degrees, configs, ops, ind;
     struct rec r = {c, &ops, &ind, 0, 0, 0, c->visited, 0, 0, {0}, err, (size_t)(in->p - base)};
@@ -570,8 +574,13 @@ W3DC__HOT int w3dc__conn_decode(struct w3dc__conn *c, struct w3dc__in *in, const
      * returned if the connectivity has none (w3dc__array_close). */
     c->cand_mode = w3dc__array_open(c->coords, in) == 0 ? c->coords->cmode
                                                         : W3DC_SC3DMC_PRED_NONE;
-    if ((rc = front_init(&r)) == 0)
-        rc = reconstruct(&r, &numfans, &degrees, &configs);
+    rc = front_init(&r);
+    while (!rc && r.focus < c->ncoord) {
+        uint32_t left = c->ncoord - r.focus;
+        uint32_t end = left < W3DC__VERTICES_PER_CALL ? c->ncoord
+                                                      : r.focus + W3DC__VERTICES_PER_CALL;
+        rc = reconstruct(&r, end, &numfans, &degrees, &configs);
+    }
     front_free(&r);
     if (rc)
         return rc;

@@ -604,6 +604,13 @@ float w3dc__idelta(float min, float max, unsigned qbits);
  * it the same wherever the linker puts them. */
 #define W3DC__HOT __attribute__((aligned(64)))
 
+/* Vertices per call of the decoders' per-vertex loops.  A WebAssembly
+ * engine swaps a function's baseline code for its optimised code only on
+ * a later call (V8 has no on-stack replacement for WebAssembly): a loop
+ * over the whole mesh in one call would run a first decode in the
+ * baseline tier throughout (bench/wasm.sh, docs/HACKING.md). */
+#define W3DC__VERTICES_PER_CALL 1024u
+
 /* Sets err (if any) and returns code.  Cold: the paths to it leave the
  * decoders' inner loops. */
 int w3dc__fail(struct w3dc_sc3dmc_error *err, int code, size_t offset, uint32_t item,

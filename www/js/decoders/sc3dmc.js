@@ -324,9 +324,11 @@ class ArithDecoder {
   // Exp-Golomb of order k (§5.2): unary prefix with the adaptive model,
   // suffix with the static one; -1 for values past 32 bits (corrupt data).
   expGolomb(k, b1) {
-    let v = 0;
+    // step = 2^k, doubled along (a power by ** costs V8 a call).
+    let v = 0, step = 2 ** k;
     while (this.bit(b1)) {
-      v += 2 ** k;
+      v += step;
+      step *= 2;
       if (++k > EG_MAX_BITS) return -1;
     }
     let r = 0;
