@@ -7,7 +7,8 @@
 # into JS typed arrays (positions and indices copied out).  Warm: median
 # decode after warm-up; cold: the first decode with the module's loading,
 # compilation and instantiation, in a fresh process or page (median of
-# COLD_RUNS).  Target (issue 20): w3dc >= 1.5x Draco, warm and cold.
+# COLD_RUNS; in node also in CPU time).  Target (issue 20): w3dc >= 1.5x
+# Draco, warm and cold.
 #
 # The meshes: positions and triangles only, as bench/sc3dmc.sh prepares
 # them: our stream from sc3dmc_bench (its encoder at 12 bits), Draco's
@@ -75,21 +76,25 @@ done
 json() { node -e 'const r = JSON.parse(process.argv[1]); console.log(eval(process.argv[2]))' "$1" "$2"; }
 median() { printf '%s\n' "$@" | sort -g | sed -n "$((($# + 1) / 2))p"; }
 ratio() { echo "$1 $2" | awk '{ r = $1 / $2; printf "%.2fx %s", r, (r >= 1.5 ? "met" : "MISSED") }'; }
-line() { printf '%-9s %-11s %-5s %10.2f %10.2f   %s\n' "$1" "$2" "$3" "$4" "$5" "$(ratio "$5" "$4")"; }
+line() { printf '%-9s %-11s %-8s %10.2f %10.2f   %s\n' "$1" "$2" "$3" "$4" "$5" "$(ratio "$5" "$4")"; }
 
 echo "wasm bench: SC3DMC decode into JS typed arrays, w3dc WebAssembly vs Draco's (draco3d $(json "$(cat "$here/wasm/node_modules/draco3d/package.json")" r.version)); 12 bits"
 echo "warm: median of $RUNS decodes after warm-up (node: CPU time, median of 3 alternating rounds; chromium: wall time)"
 echo "cold: wall time of the first decode with loading and instantiation, median of $COLD_RUNS fresh processes/pages"
-printf '%-9s %-11s %-5s %10s %10s   %s\n' where mesh mode w3dc_ms draco_ms 'draco/w3dc (target >= 1.5)'
+echo "cold_cpu (node): the same processes' CPU time, compiler threads included (less disturbed by a busy machine)"
+printf '%-9s %-11s %-8s %10s %10s   %s\n' where mesh mode w3dc_ms draco_ms 'draco/w3dc (target >= 1.5)'
 for m in $meshes; do
     r=$(node "$here/wasm/bench.mjs" warm "$out/$m.s3d" "$out/$m.drc" "$RUNS") || { echo "wasm bench: node $m failed"; exit 1; }
     line node "$m" warm "$(json "$r" r.w3dc)" "$(json "$r" r.draco)"
-    ours=() theirs=()
+    ours=() theirs=() ours_cpu=() theirs_cpu=()
     for _ in $(seq "$COLD_RUNS"); do
-        ours+=("$(json "$(node "$here/wasm/bench.mjs" cold w3dc "$out/$m.s3d")" r.ms)")
-        theirs+=("$(json "$(node "$here/wasm/bench.mjs" cold draco "$out/$m.drc")" r.ms)")
+        r=$(node "$here/wasm/bench.mjs" cold w3dc "$out/$m.s3d")
+        ours+=("$(json "$r" r.ms)") ours_cpu+=("$(json "$r" r.cpu)")
+        r=$(node "$here/wasm/bench.mjs" cold draco "$out/$m.drc")
+        theirs+=("$(json "$r" r.ms)") theirs_cpu+=("$(json "$r" r.cpu)")
     done
     line node "$m" cold "$(median "${ours[@]}")" "$(median "${theirs[@]}")"
+    line node "$m" cold_cpu "$(median "${ours_cpu[@]}")" "$(median "${theirs_cpu[@]}")"
 done
 if [ -x "${CHROMIUM:-/usr/bin/chromium}" ] && [ -d "$root/tests/browser/node_modules/playwright-core" ]; then
     r=$(node "$here/wasm/bench.mjs" browser "$out" "$RUNS" "$COLD_RUNS" $meshes) || { echo "wasm bench: chromium failed"; exit 1; }

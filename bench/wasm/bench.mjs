@@ -4,6 +4,7 @@
 //
 //   node bench.mjs warm FILE.s3d FILE.drc RUNS      node, both, warm medians
 //   node bench.mjs cold w3dc|draco FILE             node, one cold decode
+//                                                   (wall and CPU time)
 //   node bench.mjs browser DIR RUNS COLD NAME...    headless Chromium: DIR
 //                                                   holds NAME.s3d, NAME.drc
 // Each prints JSON.  Warm: the median of RUNS decodes after RUNS/3 warm-up
@@ -103,15 +104,18 @@ async function warm(s3dFile, drcFile, runs) {
   return { triangles: ours.indices.length / 3, dracoTriangles: theirs.indices.length / 3, w3dc: median(w), draco: median(k) };
 }
 
+// ms: wall time; cpu: the process's CPU time, the compiler's threads
+// included (a busy shared machine stretches the first, not the second).
 async function cold(which, file) {
   const bytes = new Uint8Array(readFileSync(file));
-  const t = performance.now();
+  const t = performance.now(), c0 = process.cpuUsage();
   if (which === 'w3dc') w3dcDecode(await nodeW3dc(), bytes);
   else {
     const { M, decoder } = await nodeDraco();
     dracoDecode(M, decoder, bytes);
   }
-  return { ms: performance.now() - t };
+  const c = process.cpuUsage(c0);
+  return { ms: performance.now() - t, cpu: (c.user + c.system) / 1000 };
 }
 
 // ---- Chromium ---------------------------------------------------------------
