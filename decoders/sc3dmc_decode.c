@@ -138,7 +138,7 @@ static int parse_start(struct header_reader *h, const uint8_t *data, size_t size
 }
 
 /* Encode mode, crease angle, flags and the element counts, bounded by lim
- * before anything is allocated; with m, its header fields. */
+ * before anything is allocated, into info and m's header fields. */
 static void parse_counts(struct header_reader *h, size_t size,
                          const struct w3dc_sc3dmc_limits *lim, struct w3dc_sc3dmc_info *info,
                          struct w3dc_sc3dmc_mesh *m)
@@ -170,18 +170,16 @@ static void parse_counts(struct header_reader *h, size_t size,
     info->ntriangles = hr_u32(h, "ntriangles");
     hr_check(h, info->ntriangles <= lim->max_triangles, W3DC_SC3DMC_OVER_LIMIT, "ntriangles",
              info->ntriangles);
-    if (m) {
-        m->stream_type = info->stream_type;
-        m->stream_size = info->stream_size;
-        m->encode_mode = W3DC__TFAN;
-        m->crease_angle = crease;
-        m->flags = flags;
-        m->ncoord = info->ncoord;
-        m->nnormal = info->nnormal;
-        m->ntriangles = info->ntriangles;
-        m->nfloat = info->nfloat;
-        m->nint = info->nint;
-    }
+    m->stream_type = info->stream_type;
+    m->stream_size = info->stream_size;
+    m->encode_mode = W3DC__TFAN;
+    m->crease_angle = crease;
+    m->flags = flags;
+    m->ncoord = info->ncoord;
+    m->nnormal = info->nnormal;
+    m->ntriangles = info->ntriangles;
+    m->nfloat = info->nfloat;
+    m->nint = info->nint;
 }
 
 /* The coordinates' and the normals' ranges and quantisation. */
@@ -189,32 +187,30 @@ static void parse_geometry(struct header_reader *h, struct w3dc_sc3dmc_info *inf
                            struct w3dc_sc3dmc_mesh *m)
 {
     for (int d = 0; d < 3; d++) {
-        float lo = hr_f32(h, "coord min"), hi = hr_f32(h, "coord max");
-        if (m) {
-            m->coord_min[d] = lo;
-            m->coord_max[d] = hi;
-        }
+        m->coord_min[d] = hr_f32(h, "coord min");
+        m->coord_max[d] = hr_f32(h, "coord max");
     }
-    info->coord_qbits = hr_u8(h, "coord qbits");
+    info->coord_qbits = m->coord_qbits = hr_u8(h, "coord qbits");
     hr_qbits(h, info->coord_qbits);
     if (info->nnormal) {
         hr_check(h, hr_u32(h, "normal index count") == 0, W3DC_SC3DMC_BAD_HEADER,
                  "normal index count", 0);
-        hr_minmax(h, 3, m ? m->normal_min : NULL, m ? m->normal_max : NULL);
+        hr_minmax(h, 3, m->normal_min, m->normal_max);
         hr_check(h, hr_u8(h, "normal per-vertex") == 1, W3DC_SC3DMC_BAD_HEADER,
                  "normals not per vertex", 0);
-        info->normal_qbits = hr_u8(h, "normal qbits");
+        info->normal_qbits = m->normal_qbits = hr_u8(h, "normal qbits");
         hr_qbits(h, info->normal_qbits);
     }
 }
 
-/* The float and integer attributes' descriptions. */
+/* The float and integer attributes' descriptions, into info and, when m
+ * has them (a decode), m's descriptors (the probe drops the ranges). */
 static void parse_attributes(struct header_reader *h, struct w3dc_sc3dmc_info *info,
                              struct w3dc_sc3dmc_mesh *m)
 {
     uint32_t v;
     for (uint32_t a = 0; a < info->nfloat && !h->rc; a++) {
-        struct w3dc_sc3dmc_float_attr *fa = m ? &m->floats[a] : NULL;
+        struct w3dc_sc3dmc_float_attr *fa = m->floats ? &m->floats[a] : NULL;
         uint32_t dim;
         v = hr_u32(h, "float attribute count");
         hr_check(h, v == info->ncoord, W3DC_SC3DMC_BAD_HEADER,
@@ -254,7 +250,7 @@ static void parse_attributes(struct header_reader *h, struct w3dc_sc3dmc_info *i
                  "int attribute not per vertex", a);
         info->ints[a].dim = (uint8_t)dim;
         info->ints[a].type = (uint8_t)hr_u8(h, "int attribute type");
-        if (m) {
+        if (m->ints) {
             m->ints[a].dim = dim;
             m->ints[a].type = info->ints[a].type;
         }
@@ -281,27 +277,59 @@ static void parse_connectivity(struct header_reader *h, const struct w3dc_sc3dmc
              info->ntriangles);
 }
 
-/* Parses the header and the connectivity mask and maxV2T, in the order of
- * the stream; with m, also fills the header fields and attribute
- * descriptions of m.  The probe runs it without m, the decode with. */
+/* The header as parsed, once per probe or decode: what the probe reports,
+ * the header fields of the mesh a decode returns (its floats and ints: the
+ * attributes' descriptors while they are parsed, or NULL in a probe), and
+ * where the connectivity begins. */
+struct header {
+    struct w3dc_sc3dmc_info info;
+    struct w3dc_sc3dmc_mesh mesh;
+    uint32_t maxv2t;
+    size_t conn_offset;
+};
+
+/* Parses the header, connectivity mask and maxV2T in the order of the
+ * stream, in two steps: up to the attributes (the counts, bounded before
+ * anything is allocated), then the attributes (into descriptors from
+ * `descriptors` when not NULL, which a decode releases) and the
+ * connectivity's fields.  Returns 0 or the first failure. */
 static int parse_header(const uint8_t *data, size_t size, const struct w3dc_sc3dmc_limits *lim,
-                        struct w3dc_sc3dmc_info *info, struct w3dc_sc3dmc_mesh *m,
-                        uint32_t *maxv2t, size_t *conn_offset, struct w3dc_sc3dmc_error *err)
+                        const struct w3dc_sc3dmc_allocator *descriptors, struct header *hdr,
+                        struct w3dc_sc3dmc_error *err)
 {
     struct header_reader h = {{data, data + size, 0}, data, err, 0};
-    memset(info, 0, sizeof *info);
+    struct w3dc_sc3dmc_info *info = &hdr->info;
+    struct w3dc_sc3dmc_mesh *m = &hdr->mesh;
+    memset(hdr, 0, sizeof *hdr);
     if (parse_start(&h, data, size, info) != 0)
         return h.rc;
     parse_counts(&h, size, lim, info, m);
     parse_geometry(&h, info, m);
-    parse_attributes(&h, info, m);
-    *conn_offset = hr_offset(&h);
-    parse_connectivity(&h, lim, info, maxv2t);
     if (h.rc)
         return h.rc;
-    if (m)
-        m->triangle_order_coded = info->triangle_order_coded;
-    return 0;
+    if (descriptors && (info->nfloat || info->nint)) {
+        size_t floats = info->nfloat * sizeof *m->floats;
+        uint8_t *p = descriptors->alloc(descriptors->user, floats + info->nint * sizeof *m->ints);
+        if (!p)
+            return w3dc__fail(err, W3DC_SC3DMC_NO_MEMORY, 0, 0, "attribute descriptors");
+        memset(p, 0, floats + info->nint * sizeof *m->ints);
+        m->floats = (struct w3dc_sc3dmc_float_attr *)(void *)p;
+        m->ints = (struct w3dc_sc3dmc_int_attr *)(void *)(p + floats);
+    }
+    parse_attributes(&h, info, m);
+    hdr->conn_offset = hr_offset(&h);
+    parse_connectivity(&h, lim, info, &hdr->maxv2t);
+    m->triangle_order_coded = info->triangle_order_coded;
+    return h.rc;
+}
+
+/* Releases what parse_header allocated. */
+static void header_release(struct header *hdr, const struct w3dc_sc3dmc_allocator *descriptors)
+{
+    if (hdr->mesh.floats)  /* the ints follow in the same allocation */
+        descriptors->release(descriptors->user, hdr->mesh.floats);
+    hdr->mesh.floats = NULL;
+    hdr->mesh.ints = NULL;
 }
 
 /* Whether the full vertex -> triangle lists are needed: by the arrays
@@ -334,22 +362,29 @@ static int decode_sizes(struct w3dc_sc3dmc_info *info, uint32_t maxv2t)
     return bad;
 }
 
+/* The header, and whether a decode fits the limits: its sizes. */
+static int probe(const void *data, size_t size, const struct w3dc_sc3dmc_limits *limits,
+                 const struct w3dc_sc3dmc_allocator *descriptors, struct header *hdr,
+                 struct w3dc_sc3dmc_error *err)
+{
+    struct w3dc_sc3dmc_info *info = &hdr->info;
+    int rc = parse_header(data, size, limits, descriptors, hdr, err);
+    if (rc == 0 && (decode_sizes(info, hdr->maxv2t) != 0 || info->output_bytes > limits->max_bytes ||
+                    info->scratch_bytes > limits->max_bytes - info->output_bytes))
+        rc = w3dc__fail(err, W3DC_SC3DMC_OVER_LIMIT, 0, 0, "decode needs %zu + %zu bytes",
+                        info->output_bytes, info->scratch_bytes);
+    if (rc != 0 && descriptors)
+        header_release(hdr, descriptors);
+    return rc;
+}
+
 int w3dc_sc3dmc_probe(const void *data, size_t size, const struct w3dc_sc3dmc_limits *limits,
                       struct w3dc_sc3dmc_info *info, struct w3dc_sc3dmc_error *err)
 {
-    uint32_t maxv2t;
-    size_t conn;
-    int rc;
-    if (!limits)
-        limits = &default_limits;
-    if ((rc = parse_header(data, size, limits, info, NULL, &maxv2t, &conn, err)) != 0)
-        return rc;
-    if (decode_sizes(info, maxv2t) != 0 || info->output_bytes > limits->max_bytes ||
-        info->scratch_bytes > limits->max_bytes - info->output_bytes)
-        return w3dc__fail(err, W3DC_SC3DMC_OVER_LIMIT, 0, 0,
-                          "decode needs %zu + %zu bytes", info->output_bytes,
-                          info->scratch_bytes);
-    return 0;
+    struct header hdr;
+    int rc = probe(data, size, limits ? limits : &default_limits, NULL, &hdr, err);
+    *info = hdr.info;
+    return rc;
 }
 
 struct decoder {
@@ -443,12 +478,11 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
                        const struct w3dc_sc3dmc_allocator *allocator,
                        struct w3dc_sc3dmc_mesh *mesh, struct w3dc_sc3dmc_error *err)
 {
-    struct w3dc_sc3dmc_info info;
+    struct header hdr;
     struct decoder d;
     struct w3dc__in in;
     uint8_t *block = NULL, *scratch = NULL, *p;
-    uint32_t maxv2t;
-    size_t conn_off, n, front_limit;
+    size_t n, front_limit;
     int rc;
     struct w3dc__array arr;
 
@@ -457,37 +491,41 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         allocator = &lib_allocator;
     if (!limits)
         limits = &default_limits;
-    if ((rc = w3dc_sc3dmc_probe(data, size, limits, &info, err)) != 0)
+    if ((rc = probe(data, size, limits, allocator, &hdr, err)) != 0)
         return rc;
-    n = info.ncoord;
+    const struct w3dc_sc3dmc_info *info = &hdr.info;
+    const uint32_t maxv2t = hdr.maxv2t;
+    n = info->ncoord;
     /* The front's lists may grow into what the limit leaves. */
-    front_limit = limits->max_bytes - info.output_bytes - info.scratch_bytes + W3DC__FRONT_BYTES;
-    block = allocator->alloc(allocator->user, info.output_bytes);
+    front_limit = limits->max_bytes - info->output_bytes - info->scratch_bytes + W3DC__FRONT_BYTES;
+    block = allocator->alloc(allocator->user, info->output_bytes);
     /* The front's lists come apart: they grow. */
-    scratch = allocator->alloc(allocator->user, info.scratch_bytes - W3DC__FRONT_BYTES);
+    scratch = allocator->alloc(allocator->user, info->scratch_bytes - W3DC__FRONT_BYTES);
     if (!block || !scratch) {
         rc = w3dc__fail(err, W3DC_SC3DMC_NO_MEMORY, 0, 0, "%zu + %zu bytes",
-                        info.output_bytes, info.scratch_bytes);
+                        info->output_bytes, info->scratch_bytes);
         goto fail;
     }
+    /* The header's fields, then the output arrays carved from the block,
+     * the descriptors first (copied from the header's). */
+    *mesh = hdr.mesh;
     p = block;
     mesh->floats = (struct w3dc_sc3dmc_float_attr *)(void *)carve(
-        &p, (uint64_t)info.nfloat * sizeof *mesh->floats);
+        &p, (uint64_t)info->nfloat * sizeof *mesh->floats);
     mesh->ints = (struct w3dc_sc3dmc_int_attr *)(void *)carve(
-        &p, (uint64_t)info.nint * sizeof *mesh->ints);
-    memset(mesh->floats, 0, info.nfloat * sizeof *mesh->floats);
-    memset(mesh->ints, 0, info.nint * sizeof *mesh->ints);
+        &p, (uint64_t)info->nint * sizeof *mesh->ints);
+    if (info->nfloat)
+        memcpy(mesh->floats, hdr.mesh.floats, info->nfloat * sizeof *mesh->floats);
+    if (info->nint)
+        memcpy(mesh->ints, hdr.mesh.ints, info->nint * sizeof *mesh->ints);
+    header_release(&hdr, allocator);
     mesh->coords = (float *)(void *)carve(&p, 12 * (uint64_t)n);
-    mesh->normals = info.nnormal ? (float *)(void *)carve(&p, 12 * (uint64_t)n) : NULL;
-    mesh->triangles = (uint32_t *)(void *)carve(&p, 12 * (uint64_t)info.ntriangles);
-    if ((rc = parse_header(data, size, limits, &info, mesh, &maxv2t, &conn_off, err)) != 0)
-        goto fail;
-    for (uint32_t a = 0; a < info.nfloat; a++)
+    mesh->normals = info->nnormal ? (float *)(void *)carve(&p, 12 * (uint64_t)n) : NULL;
+    mesh->triangles = (uint32_t *)(void *)carve(&p, 12 * (uint64_t)info->ntriangles);
+    for (uint32_t a = 0; a < info->nfloat; a++)
         mesh->floats[a].data = (float *)(void *)carve(&p, 4 * (uint64_t)n * mesh->floats[a].dim);
-    for (uint32_t a = 0; a < info.nint; a++)
+    for (uint32_t a = 0; a < info->nint; a++)
         mesh->ints[a].data = (int32_t *)(void *)carve(&p, 4 * (uint64_t)n * mesh->ints[a].dim);
-    mesh->coord_qbits = info.coord_qbits;
-    mesh->normal_qbits = info.normal_qbits;
 
     memset(&d, 0, sizeof d);
     d.base = data;
@@ -496,9 +534,9 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     p = scratch;
     d.conn.models = (struct w3dc__data_model *)(void *)carve(
         &p, NMODELS * sizeof(struct w3dc__data_model));
-    if (needs_v2t(&info)) {
+    if (needs_v2t(info)) {
         d.conn.v2t.head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)n);
-        d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info.ntriangles);
+        d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info->ntriangles);
     }
     d.conn.alloc = allocator;
     d.conn.front_limit = front_limit;
@@ -508,32 +546,32 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         &p, (2 * (uint64_t)maxv2t + 2) * sizeof(struct w3dc__spoke));
     /* The coordinates are not decoded yet: their slots hold the records. */
     d.conn.cand = (uint32_t *)(void *)mesh->coords;
-    d.conn.ncoord = info.ncoord;
-    d.conn.ntri = info.ntriangles;
+    d.conn.ncoord = info->ncoord;
+    d.conn.ntri = info->ntriangles;
     d.conn.maxv2t = maxv2t;
-    d.conn.ascii = info.stream_type == W3DC_SC3DMC_ASCII;
-    d.conn.order_coded = info.triangle_order_coded;
+    d.conn.ascii = info->stream_type == W3DC_SC3DMC_ASCII;
+    d.conn.order_coded = info->triangle_order_coded;
     d.conn.tris = mesh->triangles;
 
-    in.p = d.base + conn_off + (d.conn.ascii ? 6 : 5);  /* after mask and maxV2T */
+    in.p = d.base + hdr.conn_offset + (d.conn.ascii ? 6 : 5);  /* after mask and maxV2T */
     in.end = d.end;
     in.ascii = d.conn.ascii;
     /* The coordinates are decoded with the connectivity (struct w3dc__conn). */
-    array_init(&arr, &d, d.conn.models + W3DC__CONN_MODELS, "coord", info.ncoord, 3,
+    array_init(&arr, &d, d.conn.models + W3DC__CONN_MODELS, "coord", info->ncoord, 3,
                mesh->coords);
     arr.records = 1;
     d.conn.coords = &arr;
     if ((rc = w3dc__conn_decode(&d.conn, &in, d.base, err)) != 0)
         goto fail;
-    mesh->connectivity_bytes = (uint32_t)(in.p - (d.base + conn_off));
+    mesh->connectivity_bytes = (uint32_t)(in.p - (d.base + hdr.conn_offset));
     if ((rc = w3dc__array_close(&arr, &in)) != 0)
         goto fail;
     mesh->coord_pred = arr.mode;
     mesh->coord_bytes = array_bytes(&arr);
-    if (info.nnormal || info.nfloat || info.nint)
+    if (info->nnormal || info->nfloat || info->nint)
         w3dc__conn_v2t(&d.conn);  /* the other arrays search the mesh */
-    if (info.nnormal) {
-        array_init(&arr, &d, d.conn.models, "normal", info.nnormal, 3, mesh->normals);
+    if (info->nnormal) {
+        array_init(&arr, &d, d.conn.models, "normal", info->nnormal, 3, mesh->normals);
         arr.is_normal = 1;
         if ((rc = w3dc__array_decode(&arr, &in)) != 0)
             goto fail;
@@ -541,30 +579,30 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
         mesh->normal_bytes = array_bytes(&arr);
         if (arr.mode == W3DC_SC3DMC_PRED_SURF_NORMALS)
             rc = surface_normals(&d, mesh->normals, (const int32_t *)(void *)mesh->coords,
-                                 info.nnormal, info.normal_qbits);
+                                 info->nnormal, info->normal_qbits);
         else
-            dequantize(mesh->normals, info.nnormal, 3, mesh->normal_min, mesh->normal_max,
-                       info.normal_qbits);
+            dequantize(mesh->normals, info->nnormal, 3, mesh->normal_min, mesh->normal_max,
+                       info->normal_qbits);
         if (rc)
             goto fail;
     }
-    dequantize(mesh->coords, info.ncoord, 3, mesh->coord_min, mesh->coord_max, info.coord_qbits);
-    for (uint32_t a = 0; a < info.nfloat; a++) {
+    dequantize(mesh->coords, info->ncoord, 3, mesh->coord_min, mesh->coord_max, info->coord_qbits);
+    for (uint32_t a = 0; a < info->nfloat; a++) {
         struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
         char name[32];
         snprintf(name, sizeof name, "float attribute %u", (unsigned)a);
-        array_init(&arr, &d, d.conn.models, name, info.ncoord, fa->dim, fa->data);
+        array_init(&arr, &d, d.conn.models, name, info->ncoord, fa->dim, fa->data);
         if ((rc = w3dc__array_decode(&arr, &in)) != 0)
             goto fail;
         fa->pred = arr.mode;
         fa->section_bytes = array_bytes(&arr);
-        dequantize(fa->data, info.ncoord, fa->dim, fa->min, fa->max, fa->qbits);
+        dequantize(fa->data, info->ncoord, fa->dim, fa->min, fa->max, fa->qbits);
     }
-    for (uint32_t a = 0; a < info.nint; a++) {
+    for (uint32_t a = 0; a < info->nint; a++) {
         struct w3dc_sc3dmc_int_attr *ia = &mesh->ints[a];
         char name[32];
         snprintf(name, sizeof name, "int attribute %u", (unsigned)a);
-        array_init(&arr, &d, d.conn.models, name, info.ncoord, ia->dim, ia->data);
+        array_init(&arr, &d, d.conn.models, name, info->ncoord, ia->dim, ia->data);
         arr.is_int = 1;
         if ((rc = w3dc__array_decode(&arr, &in)) != 0)
             goto fail;
@@ -576,7 +614,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
                         "%zu bytes after the last array", (size_t)(d.end - in.p));
         goto fail;
     }
-    if (info.triangle_order_coded &&
+    if (info->triangle_order_coded &&
         (rc = w3dc__conn_order(&d.conn, d.base, d.end, d.conn.v2t.next, err)) != 0)
         goto fail;
     allocator->release(allocator->user, scratch);
@@ -584,6 +622,7 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     mesh->allocator = *allocator;
     return 0;
 fail:
+    header_release(&hdr, allocator);
     if (block)
         allocator->release(allocator->user, block);
     if (scratch)
