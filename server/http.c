@@ -180,6 +180,15 @@ void w3dc_reply_release(struct w3dc_reply *r)
     r->body = W3DC_BODY_NONE;
 }
 
+/* The value of fmt when it is a constant or "%s", else NULL: most headers
+ * are one of these, which a copy formats in a tenth of vsnprintf's time. */
+static const char *verbatim(const char *fmt, va_list ap)
+{
+    if (strcmp(fmt, "%s") == 0)
+        return va_arg(ap, const char *);
+    return strchr(fmt, '%') ? NULL : fmt;
+}
+
 int w3dc_reply_header(struct w3dc_reply *r, const char *name, const char *fmt, ...)
 {
     if (r->nheaders == W3DC_REPLY_MAX_HEADERS)
@@ -187,8 +196,17 @@ int w3dc_reply_header(struct w3dc_reply *r, const char *name, const char *fmt, .
     size_t room = sizeof r->storage - r->used;
     va_list ap;
     va_start(ap, fmt);
-    int n = vsnprintf(r->storage + r->used, room, fmt, ap);
+    const char *value = verbatim(fmt, ap);
     va_end(ap);
+    int n = -1;
+    if (value && strlen(value) < room) {
+        n = (int)strlen(value);
+        memcpy(r->storage + r->used, value, (size_t)n + 1);
+    } else if (!value) {
+        va_start(ap, fmt);
+        n = vsnprintf(r->storage + r->used, room, fmt, ap);
+        va_end(ap);
+    }
     if (n < 0 || (size_t)n >= room)
         return -1;
     r->headers[r->nheaders].name = name;
@@ -422,9 +440,19 @@ int w3dc_http_accepts_gzip(const char *header)
 
 void w3dc_http_date(time_t t, char *out, size_t size)
 {
-    struct tm tm;
-    gmtime_r(&t, &tm);
-    strftime(out, size, "%a, %d %b %Y %H:%M:%S GMT", &tm);
+    /* Each thread's last date: a file's Last-Modified, asked per request,
+     * costs a copy instead of gmtime_r and strftime. */
+    static _Thread_local time_t last = (time_t)-1;
+    static _Thread_local char text[40];
+    if (t != last) {
+        struct tm tm;
+        gmtime_r(&t, &tm);
+        strftime(text, sizeof text, "%a, %d %b %Y %H:%M:%S GMT", &tm);
+        last = t;
+    }
+    size_t n = strlen(text) < size ? strlen(text) : size - 1;
+    memcpy(out, text, n);
+    out[n] = '\0';
 }
 
 time_t w3dc_http_parse_date(const char *s)

@@ -74,6 +74,11 @@ static void quoted(FILE *f, const char *s)
     fputc('"', f);
 }
 
+int w3dc_access_enabled(void)
+{
+    return access_file != NULL;
+}
+
 void w3dc_access_write(const struct w3dc_access *a)
 {
     if (!access_file)

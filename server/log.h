@@ -28,5 +28,8 @@ struct w3dc_access {
     double seconds;
 };
 void w3dc_access_write(const struct w3dc_access *a);
+/* True when an access log is open: without one, a request's line need not
+ * be gathered. */
+int w3dc_access_enabled(void);
 
 #endif

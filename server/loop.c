@@ -62,6 +62,7 @@ struct server {
     unsigned progress_ticks;         /* of the progress timer */
     unsigned idle_s;                 /* MHD's idle timeout, set at start */
     int64_t open_peak;               /* most connections open since the last trim */
+    struct request *spare;           /* the last request freed, for the next */
 };
 
 /* A client connection, from accept to close.  Its request line and headers
@@ -102,10 +103,13 @@ struct request {
 
 /* A request with its fields cleared, but for the big buffers that are
  * written before they are read (a calloc of them cost more per request
- * than the rest of the dispatch). */
-static struct request *request_new(void)
+ * than the rest of the dispatch).  The last one freed is taken again:
+ * malloc and free of its size cost as much again (glibc consolidates its
+ * fast bins for every allocation that large). */
+static struct request *request_new(struct server *s)
 {
-    struct request *rq = malloc(sizeof *rq);
+    struct request *rq = s->spare ? s->spare : malloc(sizeof *rq);
+    s->spare = NULL;
     if (rq) {
         memset(rq, 0, offsetof(struct request, reply));
         w3dc_reply_init(&rq->reply);
@@ -131,7 +135,10 @@ static void request_free(struct request *rq)
     w3dc_reply_release(&rq->reply);
     free(rq->body);
     free(rq->target);
-    free(rq);
+    if (rq->srv->spare)
+        free(rq);
+    else
+        rq->srv->spare = rq;
 }
 
 /* ---- driving MHD from the loop --------------------------------------------- */
@@ -211,7 +218,7 @@ static void on_deadlines(uv_timer_t *t)
 static void *on_uri(void *cls, const char *uri, struct MHD_Connection *conn)
 {
     struct server *s = cls;
-    struct request *rq = request_new();
+    struct request *rq = request_new(s);
     if (!rq)
         return NULL;
     rq->srv = s;
@@ -574,6 +581,27 @@ static void client_address(const struct server *s, struct MHD_Connection *c, cha
         }
 }
 
+/* The request's line in the access log, when there is one. */
+static void log_access(const struct server *s, const struct request *rq)
+{
+    if (!w3dc_access_enabled())
+        return;
+    char addr[INET6_ADDRSTRLEN + 8];
+    client_address(s, rq->conn, addr, sizeof addr);
+    struct w3dc_access a = {
+        .addr = addr,
+        .method = rq->req.method_name ? rq->req.method_name : "-",
+        .target = rq->target,
+        .version = rq->version ? rq->version : "HTTP/1.1",
+        .referer = header(rq->conn, "Referer"),
+        .agent = header(rq->conn, "User-Agent"),
+        .status = rq->status,
+        .bytes = rq->bytes,
+        .seconds = (double)(uv_hrtime() - rq->start_ns) * 1e-9,
+    };
+    w3dc_access_write(&a);
+}
+
 static void check_stopped(struct server *s);
 
 static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
@@ -596,20 +624,7 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
      * header time for its next request. */
     if (k)
         k->deadline = uv_hrtime() + s->idle_s * (uint64_t)1000000000 + header_ns(s);
-    char addr[INET6_ADDRSTRLEN + 8];
-    client_address(s, conn, addr, sizeof addr);
-    struct w3dc_access a = {
-        .addr = addr,
-        .method = rq->req.method_name ? rq->req.method_name : "-",
-        .target = rq->target,
-        .version = rq->version ? rq->version : "HTTP/1.1",
-        .referer = header(conn, "Referer"),
-        .agent = header(conn, "User-Agent"),
-        .status = rq->status,
-        .bytes = rq->bytes,
-        .seconds = (double)(uv_hrtime() - rq->start_ns) * 1e-9,
-    };
-    w3dc_access_write(&a);
+    log_access(s, rq);
     w3dc_metrics_request(w3dc_site_metrics(s->site), rq->state.route ? rq->state.route : "none",
                          rq->status, rq->bytes);
     s->inflight--;
@@ -888,6 +903,7 @@ done:
     uv_walk(&s.loop, close_handle, NULL);
     uv_run(&s.loop, UV_RUN_DEFAULT);  /* the close callbacks */
     w3dc_site_free(s.site);
+    free(s.spare);
     uv_loop_close(&s.loop);
     w3dc_access_close();
     return rc;
