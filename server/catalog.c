@@ -20,6 +20,13 @@
 /* w3dc_package_parse's default cap on a package's text. */
 #define MAX_PACKAGE_BYTES (1u << 20)
 
+/* Files up to HELD_FILE_BYTES are held in memory with the catalog (which
+ * reads every file anyway, for its hash), up to HELD_TOTAL_BYTES in all:
+ * served from there, a small file costs no open, fstat and close per
+ * request, and its bytes are always those its ETag names. */
+#define HELD_FILE_BYTES (64u << 10)
+#define HELD_TOTAL_BYTES (64u << 20)
+
 uint64_t w3dc_catalog_hash(const void *data, size_t size)
 {
     const unsigned char *p = data;
@@ -54,6 +61,7 @@ struct loader {
     struct w3dc_object *obj;
     char *err;
     size_t errsize;
+    uint64_t *held;                  /* the catalog's bytes of small files held */
 };
 
 static int fail(struct loader *l, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
@@ -183,6 +191,8 @@ static int add_file(struct loader *l, const char *name, enum w3dc_kind kind)
                     (unsigned long long)f->size, (unsigned long long)cap);
     }
     const struct w3dc_file *same = kind == W3DC_KIND_PACKAGE ? NULL : unchanged(l, real, &st);
+    int hold = kind != W3DC_KIND_PACKAGE && f->size <= HELD_FILE_BYTES &&
+               *l->held + f->size <= HELD_TOTAL_BYTES;
     int rc = 0;
     if (same) {
         f->hash = same->hash;
@@ -190,6 +200,7 @@ static int add_file(struct loader *l, const char *name, enum w3dc_kind kind)
         f->triangles = same->triangles;
         f->bones = same->bones;
         f->frames = same->frames;
+        f->body = hold ? w3dc_buf_ref(same->body) : NULL;
     } else {
         struct w3dc_buf *b = w3dc_buf_new((size_t)f->size);
         if (!b)
@@ -200,13 +211,15 @@ static int add_file(struct loader *l, const char *name, enum w3dc_kind kind)
             rc = probe(l, f, b->data);
         if (rc == 0) {
             f->hash = w3dc_catalog_hash(b->data, b->size);
-            if (kind == W3DC_KIND_PACKAGE) {
+            if (kind == W3DC_KIND_PACKAGE || hold)
                 f->body = w3dc_buf_ref(b);
+            if (kind == W3DC_KIND_PACKAGE)
                 f->gzip = w3dc_buf_gzip(b);
-            }
         }
         w3dc_buf_unref(b);
     }
+    if (f->body && kind != W3DC_KIND_PACKAGE)
+        *l->held += f->size;
     close(fd);
     w3dc_http_etag(f->etag, sizeof f->etag, f->hash, f->size, "");
     return rc ? rc : (int)(o->nfiles - 1);
@@ -358,10 +371,10 @@ static void object_free(struct w3dc_object *o)
 static int load_object(const char *folder, const char *id,
                        const struct w3dc_catalog_limits *limits,
                        const struct w3dc_object *prev, time_t prev_scanned,
-                       struct w3dc_object *o, char *err, size_t errsize)
+                       struct w3dc_object *o, uint64_t *held, char *err, size_t errsize)
 {
     char msg[320], package[W3DC_CATALOG_NAME_MAX];
-    struct loader l = {folder, limits, prev, prev_scanned, o, msg, sizeof msg};
+    struct loader l = {folder, limits, prev, prev_scanned, o, msg, sizeof msg, held};
     memset(o, 0, sizeof *o);
     snprintf(o->id, sizeof o->id, "%s", id);
     snprintf(package, sizeof package, "%s.json", id);
@@ -444,6 +457,7 @@ int w3dc_catalog_build(const char *content, const struct w3dc_catalog_limits *li
         return -1;
     }
     int rc = -1;
+    uint64_t held = 0;
     out->objects = calloc(nids + 1, sizeof *out->objects);
     out->invalid = calloc(nids + 1, sizeof *out->invalid);
     out->folders = calloc(nids + 1, sizeof *out->folders);
@@ -469,7 +483,7 @@ int w3dc_catalog_build(const char *content, const struct w3dc_catalog_limits *li
         struct w3dc_object *o = &out->objects[out->nobjects];
         struct w3dc_invalid *bad = &out->invalid[out->ninvalid];
         if (load_object(folder, ids[i], limits, prev ? w3dc_catalog_find(prev, ids[i]) : NULL,
-                        prev ? prev->scanned : 0, o, bad->error, sizeof bad->error) == 0) {
+                        prev ? prev->scanned : 0, o, &held, bad->error, sizeof bad->error) == 0) {
             out->nobjects++;
         } else {
             snprintf(bad->id, sizeof bad->id, "%s", ids[i]);

@@ -47,7 +47,9 @@ struct w3dc_file {
     ino_t ino;
     char etag[48];
     uint32_t vertices, triangles, bones, frames;  /* from the probes */
-    struct w3dc_buf *body, *gzip;     /* the package JSON, held in memory */
+    /* Held in memory: the package JSON (and its gzip form), and the small
+     * files (up to 64 KiB each, 64 MiB in all; catalog.c); else NULL. */
+    struct w3dc_buf *body, *gzip;
 };
 
 struct w3dc_material {
