@@ -63,6 +63,7 @@ struct server {
     unsigned idle_s;                 /* MHD's idle timeout, set at start */
     int64_t open_peak;               /* most connections open since the last trim */
     struct request *spare;           /* the last request freed, for the next */
+    struct kept *kept;               /* KEPT responses (see kept_slot) */
 };
 
 /* A client connection, from accept to close.  Its request line and headers
@@ -188,13 +189,18 @@ static void trim_heap(struct server *s)
     s->open_peak = open;
 }
 
+static void kept_sweep(struct server *s, int all);
+
 /* Once a second: shuts down the connections whose headers are late (MHD
  * then reads their end of stream and closes them, and reports their
- * request as ended), trims the heap after a burst and lets the site end
- * what has timed out (silent live publishers). */
+ * request as ended), lets go of the kept responses whose buffer has left
+ * its cache, trims the heap after a burst and lets the site end what has
+ * timed out (silent live publishers). */
+
 static void on_deadlines(uv_timer_t *t)
 {
     struct server *s = t->data;
+    kept_sweep(s, 0);
     trim_heap(s);
     w3dc_site_tick(s->site);
     uint64_t now = uv_hrtime();
@@ -387,7 +393,8 @@ static void push(struct connection *k)
     }
 }
 
-static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
+/* The libmicrohttpd response of a reply (whose body it takes), or NULL. */
+static struct MHD_Response *make_response(struct request *rq, struct w3dc_reply *r)
 {
     struct MHD_Response *resp;
     switch (r->body) {
@@ -431,17 +438,101 @@ static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
         break;
     }
     w3dc_reply_release(r);
-    if (!resp)
-        return MHD_NO;
     /* A 304 carries the length a 200 would have (RFC 9110 §8.6), not the
      * "Content-Length: 0" that libmicrohttpd would give its empty body. */
-    for (size_t i = 0; i < r->nheaders; i++)
+    for (size_t i = 0; resp && i < r->nheaders; i++)
         MHD_add_response_header(resp, r->headers[i].name, r->headers[i].value);
+    return resp;
+}
+
+/* ---- responses kept for the next request ------------------------------------ */
+
+/* A reply from a buffer that a cache or the catalog holds (a small file, a
+ * decoded form) is the same for every request that gets it: its response
+ * is kept and queued again, which saves making it and its headers (three
+ * allocations per header) each time; libmicrohttpd counts a response's
+ * users and adds Date, Content-Length and Connection per request.  A slot
+ * per buffer (by its address); a kept response holds its buffer, so the
+ * once-a-second timer drops those that nobody else holds any more (their
+ * cache let them go): none outlives its cache by more than a second. */
+#define KEPT 16
+
+struct kept {
+    struct MHD_Response *resp;
+    struct w3dc_buf *buf;  /* the response's reference */
+    uint64_t offset, length;
+    int status;
+    size_t nheaders, used;
+    const char *names[W3DC_REPLY_MAX_HEADERS];
+    char storage[W3DC_REPLY_HEADER_BYTES];
+};
+
+static struct kept *kept_slot(struct server *s, const struct w3dc_buf *b)
+{
+    return &s->kept[((uintptr_t)b >> 6) % KEPT];
+}
+
+/* True when k was made from a reply equal to r (the headers' values are
+ * laid out in r->storage in order). */
+static int kept_matches(const struct kept *k, const struct w3dc_reply *r)
+{
+    if (!k->resp || k->buf != r->buf || k->offset != r->offset || k->length != r->length ||
+        k->status != r->status || k->nheaders != r->nheaders || k->used != r->used ||
+        memcmp(k->storage, r->storage, r->used) != 0)
+        return 0;
+    for (size_t i = 0; i < r->nheaders; i++)
+        if (k->names[i] != r->headers[i].name && strcmp(k->names[i], r->headers[i].name) != 0)
+            return 0;
+    return 1;
+}
+
+static void kept_drop(struct kept *k)
+{
+    if (k->resp)
+        MHD_destroy_response(k->resp);  /* the last user frees it, and its buffer */
+    k->resp = NULL;
+    k->buf = NULL;
+}
+
+/* Keeps resp, just made from r whose body was b. */
+static void kept_store(struct kept *k, struct MHD_Response *resp, const struct w3dc_reply *r,
+                       struct w3dc_buf *b)
+{
+    kept_drop(k);
+    *k = (struct kept){resp, b, r->offset, r->length, r->status, r->nheaders, r->used, {0}, {0}};
+    for (size_t i = 0; i < r->nheaders; i++)
+        k->names[i] = r->headers[i].name;
+    memcpy(k->storage, r->storage, r->used);
+}
+
+/* The kept responses whose buffer only they hold go (all of them at the
+ * end). */
+static void kept_sweep(struct server *s, int all)
+{
+    for (struct kept *k = s->kept; k && k < s->kept + KEPT; k++)
+        if (k->resp && (all || atomic_load(&k->buf->refs) == 1))
+            kept_drop(k);
+}
+
+static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
+{
+    struct w3dc_buf *b = r->body == W3DC_BODY_BUF ? r->buf : NULL;
+    /* Shared: held by a cache or the catalog besides this reply. */
+    struct kept *k = rq->srv->kept && b && atomic_load(&b->refs) > 1 ? kept_slot(rq->srv, b) : NULL;
+    int found = k && kept_matches(k, r);
+    struct MHD_Response *resp = found ? k->resp : make_response(rq, r);
+    if (found)
+        w3dc_reply_release(r);
+    if (!resp)
+        return MHD_NO;
     rq->status = r->status;
     int head = rq->req.method == W3DC_METHOD_HEAD;
     rq->bytes = head || r->status == 304 || r->length == W3DC_LENGTH_UNKNOWN ? 0 : r->length;
     enum MHD_Result ok = MHD_queue_response(rq->conn, (unsigned)r->status, resp);
-    MHD_destroy_response(resp);
+    if (k && !found)
+        kept_store(k, resp, r, b);
+    else if (!found)
+        MHD_destroy_response(resp);
     return ok;
 }
 
@@ -846,6 +937,7 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
     }
     if ((fd = listen_on(&s, cfg->listen)) < 0)
         goto done;
+    s.kept = calloc(KEPT, sizeof *s.kept);  /* without: every response is made anew */
     s.mhd = MHD_start_daemon(
         MHD_USE_EPOLL | MHD_ALLOW_SUSPEND_RESUME | MHD_USE_TURBO, 0, NULL, NULL, on_request, &s,
         MHD_OPTION_LISTEN_SOCKET, fd,
@@ -899,6 +991,8 @@ done:
     if (s.mhd)
         MHD_stop_daemon(s.mhd);
     s.mhd = NULL;
+    kept_sweep(&s, 1);
+    free(s.kept);
     w3dc_watch_close(s.watch);
     uv_walk(&s.loop, close_handle, NULL);
     uv_run(&s.loop, UV_RUN_DEFAULT);  /* the close callbacks */
