@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # w3dc-server against nginx, side by side in one run, on the loopback:
-# a raw .s3d (sendfile) and a decoded buffer (from w3dc's memory cache; for
+# a raw .s3d (7 KB: w3dc holds files that small with its catalog, nginx
+# sendfiles it) and a decoded buffer (from w3dc's memory cache; for
 # nginx the same bytes as a static file), with 1, 64 and 512 keep-alive
 # connections.  Both servers get one worker (w3dc is one event loop) pinned
 # to one CPU, wrk (one thread) to another, so neither steals the other's
