@@ -9,6 +9,9 @@
 # interleaved (their order alternating), since neighbours on a shared
 # machine move single runs a lot: the table gives medians, each ratio is
 # the median of the rounds' w3dc/nginx ratios, with their spread (min-max).
+# Beside requests per second, each server's own CPU time per request
+# (from /proc/PID/schedstat, nginx's worker for nginx), which neighbours
+# on a busy host move far less than r/s.
 # w3dc's RSS is taken after a warm-up (both representations fetched and
 # cached) and after each round: flat means no growth across rounds.
 #
@@ -84,17 +87,28 @@ http {
 }
 EOF
 taskset -c "$server_cpu" "$NGINX" -p "$tmp/nginx" -c "$tmp/nginx/nginx.conf" -e "$tmp/nginx/logs/error.log" &
-pids+=($!)
+npid=$!
+pids+=($npid)
 for _ in $(seq 100); do curl -sf -o /dev/null "http://127.0.0.1:$nport/objects/grid/grid.s3d" && break; sleep 0.1; done
+nworker=$(pgrep -P "$npid" | head -1)
 
-# wrk URL CONNECTIONS [SECONDS] -> "requests/s p99-ms"
+# Nanoseconds of CPU a process has run (the first field of schedstat).
+cpu_ns() { awk '{ print $1 }' "/proc/$1/schedstat"; }
+
+# wrk URL CONNECTIONS PID [SECONDS] -> "requests/s p99-ms cpu-us-per-request"
 run() {
-    taskset -c "$client_cpu" wrk -t 1 -c "$2" -d "${3:-$seconds}s" --latency "$1" 2>/dev/null | awk '
+    local before after
+    before=$(cpu_ns "$3")
+    taskset -c "$client_cpu" wrk -t 1 -c "$2" -d "${4:-$seconds}s" --latency "$1" 2>/dev/null >"$tmp/wrk.out"
+    after=$(cpu_ns "$3")
+    awk -v ns=$((after - before)) '
+        /requests in/ { n = $1 }
         /Requests\/sec:/ { rps = $2 }
         $1 == "99%" { v = $2; u = v; sub(/[0-9.]+/, "", u); sub(/[a-z]+$/, "", v)
                       ms = u == "us" ? v / 1000 : u == "s" ? v * 1000 : v }
-        END { printf "%.0f %.3f\n", rps, ms }'
+        END { printf "%.0f %.3f %.2f\n", rps, ms, (n > 0 ? ns / 1000 / n : 0) }' "$tmp/wrk.out"
 }
+pid_of() { [ "$1" = nginx ] && echo "$nworker" || echo "$wpid"; }
 url() {  # url w3dc|nginx raw|decoded
     local port=$wport
     [ "$1" = nginx ] && port=$nport
@@ -107,20 +121,20 @@ url() {  # url w3dc|nginx raw|decoded
 
 # Warm-up: both representations, through both servers, once at full load.
 for what in raw decoded; do
-    for srv in w3dc nginx; do run "$(url $srv $what)" 64 1 >/dev/null; done
+    for srv in w3dc nginx; do run "$(url $srv $what)" 64 "$(pid_of $srv)" 1 >/dev/null; done
 done
 rss=("$(rss_mb $wpid)")
 
-# results[what.conns.server] = "r/s p99" per round, space-separated pairs
-declare -A rps p99
+# rps/p99/cpu[what.conns.server] = one value per round, space-separated
+declare -A rps p99 cpu
 for ((r = 0; r < rounds; r++)); do
     order="w3dc nginx"
     [ $((r % 2)) -eq 1 ] && order="nginx w3dc"
     for what in raw decoded; do
         for c in 1 64 512; do
             for srv in $order; do
-                read -r a b < <(run "$(url $srv $what)" $c)
-                rps[$what.$c.$srv]+="$a " p99[$what.$c.$srv]+="$b "
+                read -r a b u < <(run "$(url $srv $what)" $c "$(pid_of $srv)")
+                rps[$what.$c.$srv]+="$a " p99[$what.$c.$srv]+="$b " cpu[$what.$c.$srv]+="$u "
             done
         done
     done
@@ -139,18 +153,19 @@ ratios() {
 echo "w3dc-server vs nginx $("$NGINX" -v 2>&1 | sed 's|.*/||'), loopback, $(nproc) cores;" \
      "servers on CPU $server_cpu, wrk -t1 on CPU $client_cpu; $rounds rounds of ${seconds}s, medians"
 echo "grid.s3d $(wc -c <"$content/grid/grid.s3d") bytes raw, $(wc -c <"$tmp/www/objects/grid/grid.w3dv") bytes decoded"
-printf '%-8s %5s | %10s %8s | %10s %8s | %5s %-11s | %5s %-11s\n' what conns "w3dc r/s" "p99 ms" \
-    "nginx r/s" "p99 ms" "r/s x" "(spread)" "p99 x" "(spread)"
+printf '%-8s %5s | %10s %8s | %10s %8s | %5s %-11s | %5s %-11s | %11s %-11s\n' what conns "w3dc r/s" "p99 ms" \
+    "nginx r/s" "p99 ms" "r/s x" "(spread)" "p99 x" "(spread)" "CPU/req x" "(spread)"
 for what in raw decoded; do
     for c in 1 64 512; do
         k=$what.$c
         read -r rm rs < <(ratios "${rps[$k.w3dc]}" "${rps[$k.nginx]}")
         read -r pm ps < <(ratios "${p99[$k.w3dc]}" "${p99[$k.nginx]}")
+        read -r cm cs < <(ratios "${cpu[$k.w3dc]}" "${cpu[$k.nginx]}")
         # shellcheck disable=SC2086
-        printf '%-8s %5d | %10.0f %8.3f | %10.0f %8.3f | %5s %-11s | %5s %-11s\n' $what $c \
+        printf '%-8s %5d | %10.0f %8.3f | %10.0f %8.3f | %5s %-11s | %5s %-11s | %11s %-11s\n' $what $c \
             "$(median ${rps[$k.w3dc]})" "$(median ${p99[$k.w3dc]})" \
-            "$(median ${rps[$k.nginx]})" "$(median ${p99[$k.nginx]})" "$rm" "($rs)" "$pm" "($ps)"
+            "$(median ${rps[$k.nginx]})" "$(median ${p99[$k.nginx]})" "$rm" "($rs)" "$pm" "($ps)" "$cm" "($cs)"
     done
 done
 echo "w3dc-server RSS MB: ${rss[0]} after the warm-up, then after each round: ${rss[*]:1}"
-echo "targets: r/s ratio >= 0.90, p99 ratio <= 1.50, RSS flat across rounds"
+echo "targets: r/s ratio >= 1.00, CPU per request ratio <= 1.00, p99 ratio <= 1.50, RSS flat across rounds"
