@@ -17,6 +17,12 @@
 
 #define MAX_FAILURES 64
 #define KEY_MAX W3DC_FORM_KEY_MAX
+/* The known sizes kept at most: 4096 entries of 96 bytes, 384 KiB.  Every
+ * distinct form made adds one (a poster size, a decoded file), so without
+ * a bound the table grew by a key per distinct request; past it the
+ * oldest goes, which costs a manifest only its exact size for that form
+ * until it is made again. */
+#define MAX_KNOWN_SIZES 4096
 
 /* A decode job's inputs and result, shared by the job and every request
  * that waits for it (loop thread only, hence a plain count). */
@@ -62,8 +68,9 @@ struct w3dc_forms {
     struct w3dc_metrics *metrics;
     struct w3dc_cache *cache;
     struct w3dc_jobs *jobs;
-    struct known_size *sizes;
+    struct known_size *sizes;  /* MAX_KNOWN_SIZES once the first is known */
     size_t nsizes;
+    size_t oldest;             /* the next to go once the table is full */
     uint64_t sizes_changed;
     struct failure failures[MAX_FAILURES];
     size_t nfailures;
@@ -227,11 +234,14 @@ static void remember_size(struct w3dc_forms *s, const char *key, uint64_t identi
     size_t at = known_at(s, key);
     struct known_size *k = at < s->nsizes ? &s->sizes[at] : NULL;
     if (!k) {
-        struct known_size *grown = realloc(s->sizes, (s->nsizes + 1) * sizeof *grown);
-        if (!grown)
+        if (!s->sizes && !(s->sizes = malloc(MAX_KNOWN_SIZES * sizeof *s->sizes)))
             return;
-        s->sizes = grown;
-        k = &s->sizes[s->nsizes++];
+        if (s->nsizes < MAX_KNOWN_SIZES)
+            k = &s->sizes[s->nsizes++];
+        else {  /* full: the oldest entry makes room (insertion order is a ring) */
+            k = &s->sizes[s->oldest];
+            s->oldest = (s->oldest + 1) % MAX_KNOWN_SIZES;
+        }
         snprintf(k->key, sizeof k->key, "%s", key);
         s->sizes_changed++;  /* the catalog's decoded_bytes changed */
     }

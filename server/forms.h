@@ -2,7 +2,7 @@
  * keeps.  It owns the decode and poster jobs (jobs.h, on the pool), the
  * memory cache and the disk cache (cache.h), the decoded sizes it has seen
  * (so that manifests and the catalog give exact sizes after a form left
- * the memory cache) and the failures it remembers (so that a corrupt
+ * the memory cache; the last 4096 forms made, oldest out first) and the failures it remembers (so that a corrupt
  * stream is not decoded again for every request).
  *
  * A form is looked up by key (its content hash and variant): found in the
