@@ -53,7 +53,12 @@ void w3dc_http_methods(unsigned set, char *out, size_t size);
 struct w3dc_request {
     enum w3dc_method method;
     const char *method_name;
-    int lacks_host;  /* HTTP/1.1 (or later) without a Host header */
+    /* Why the loop refused the request's framing (no Host or two, a length
+     * told twice, a transfer coding other than chunked, headers over the
+     * limit...), or NULL: the site answers refusal_status with it, first
+     * thing, and closes the connection. */
+    const char *refusal;
+    int refusal_status;
     size_t nargs;
     struct { char *name, *value; } args[W3DC_HTTP_MAX_ARGS];
     const char *if_none_match, *if_modified_since, *if_range;

@@ -28,9 +28,13 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <signal.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
+#include <linux/sockios.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -64,17 +68,22 @@ struct server {
     int64_t open_peak;               /* most connections open since the last trim */
 };
 
-/* A client connection, from accept to close.  Its request line and headers
- * must be in by `deadline`, else it is shut down: MHD's idle timeout
- * restarts with every byte, so it cannot end a client that dribbles them
- * (slow loris). */
+/* A client connection, from accept to close.  Its request, line, headers
+ * and body, must be in by `deadline`, else it is shut down: MHD's idle
+ * timeout restarts with every byte, so it cannot end a client that
+ * dribbles them (slow loris, slow body).  A streamed reply must drain
+ * (see drain_stalled), else the connection is shut down too. */
 struct connection {
     struct connection *prev, *next;
     struct request *waiting;  /* its request, while suspended for a job */
     MHD_socket fd;
     uint64_t deadline;  /* uv_hrtime(); 0 while a request is answered */
+    uint64_t line_ns;   /* when the request line of the current request came */
     int timed_out;
     int corked;         /* TCP_CORK set for the reply being sent */
+    int streaming;      /* a produced body (a live stream) is being sent */
+    int stalled;        /* shut down for not draining it */
+    uint64_t drain_since, drain_mark;  /* see drain_stalled */
 };
 
 /* One request, from its first line to its completion. */
@@ -82,6 +91,7 @@ struct request {
     struct server *srv;
     struct MHD_Connection *conn;
     char *target;
+    const char *raw_target;  /* MHD's, in its line buffer: see target_has_nul */
     struct w3dc_request_state state;
     const char *version;  /* MHD's, valid until completion */
     int started;          /* the access handler has seen it */
@@ -89,8 +99,10 @@ struct request {
     int waiting;          /* suspended for a job */
     int orphan;           /* completed while waiting: freed by the wake */
     int abandoned;        /* its client hung up while it waited: closed */
-    int status;
+    int status;           /* of the reply queued, 0 before */
     uint64_t bytes;
+    uint64_t received;        /* bytes of body */
+    uint64_t acked_at_reply;  /* the connection's bytes acknowledged when it was queued */
     uint64_t start_ns;
     unsigned char *body;  /* what the route takes of the body */
     size_t body_cap;
@@ -165,8 +177,8 @@ static void drive(struct server *s)
         uv_timer_stop(&s->timer);
 }
 
-/* libmicrohttpd mallocs a connection's memory pool (header_bytes + 4 KiB,
- * under its 32 KiB mmap threshold), so a burst of connections leaves their
+/* libmicrohttpd mallocs a connection's memory pool (pool_bytes: 36 KiB by
+ * default, just over glibc's first mmap threshold, which then rises), so a burst of connections leaves their
  * pools in glibc's heap after they close (512 connections: 10 MB), which
  * glibc does not hand back unless the free space is at the heap's top.
  * Once that many connections have gone, the free pages go back. */
@@ -179,6 +191,97 @@ static void trim_heap(struct server *s)
         return;
     malloc_trim(0);
     s->open_peak = open;
+}
+
+/* ---- deadlines: a request's reception, a stream's draining ---------------- */
+
+/* glibc's tcp_info ends at tcpi_total_retrans; the kernel's goes on with
+ * these (linux/tcp.h, which clashes with netinet/tcp.h; Linux 4.1). */
+struct tcp_info_acked {
+    struct tcp_info base;
+    uint64_t pacing_rate, max_pacing_rate, bytes_acked;
+};
+_Static_assert(offsetof(struct tcp_info_acked, bytes_acked) == 120, "tcpi_bytes_acked's offset");
+
+/* The bytes of the connection that its client's TCP acknowledged. */
+static int tcp_acked(MHD_socket fd, uint64_t *acked)
+{
+    struct tcp_info_acked ti;
+    socklen_t len = sizeof ti;
+    if (getsockopt(fd, IPPROTO_TCP, TCP_INFO, &ti, &len) != 0 || len < sizeof ti)
+        return -1;  /* not TCP (a Unix socket), or a kernel before 4.1 */
+    *acked = ti.bytes_acked;
+    return 0;
+}
+
+/* A request's body must come at BODY_MIN_RATE at least: its reception has
+ * the header time from its request line plus a second for each
+ * BODY_MIN_RATE bytes received, counted up to what its route takes (or
+ * BODY_FREE_BYTES).  MHD's idle timeout restarts with every byte, so alone
+ * it let a body trickle a byte a second for ever (nginx's
+ * client_body_timeout, per read, has the same hole).  8 KiB/s is a
+ * 64 kbit/s uplink; a live publisher's 1 MiB body gets 128 s more, a body
+ * that no route takes 8 s at most. */
+#define BODY_MIN_RATE 8192
+#define BODY_FREE_BYTES (64 << 10)
+
+static void reception_deadline(struct request *rq, struct connection *k)
+{
+    uint64_t credited = rq->req.body_limit > BODY_FREE_BYTES ? rq->req.body_limit : BODY_FREE_BYTES;
+    if (credited > rq->received)
+        credited = rq->received;
+    if (k)
+        k->deadline = k->line_ns + header_ns(rq->srv) + credited * 1000000000 / BODY_MIN_RATE;
+}
+
+/* The whole request is in: no deadline while it is answered. */
+static void reception_done(struct connection *k)
+{
+    if (k)
+        k->deadline = 0;
+}
+
+/* A streamed reply's client must take what waits for it in the socket:
+ * DRAIN_MIN_BYTES (one push block) each limits.timeout_s, or all of it.
+ * Else a viewer that never reads holds its connection for good: MHD's
+ * idle timeout counts every write into the socket buffers as activity and
+ * every frame resumes the stream.  TCP only (a Unix socket has no
+ * acknowledgements to count). */
+#define DRAIN_MIN_BYTES (16 << 10)
+
+static void drain_start(struct connection *k)
+{
+    if (!k)
+        return;
+    k->streaming = 1;
+    k->drain_since = uv_hrtime();
+    if (tcp_acked(k->fd, &k->drain_mark) != 0)
+        k->streaming = 0;
+}
+
+static int drain_stalled(const struct server *s, struct connection *k, uint64_t now)
+{
+    int queued;
+    uint64_t acked;
+    if (ioctl(k->fd, SIOCOUTQ, &queued) != 0 || tcp_acked(k->fd, &acked) != 0)
+        return 0;
+    if (queued == 0 || acked - k->drain_mark >= DRAIN_MIN_BYTES) {
+        k->drain_since = now;
+        k->drain_mark = acked;
+        return 0;
+    }
+    return now - k->drain_since >= s->idle_s * (uint64_t)1000000000;
+}
+
+/* Shut down with a reset: its unsent stream is dropped, not left in the
+ * kernel with a FIN behind it that the client's closed window never lets
+ * through. */
+static void drop_stalled(struct connection *k)
+{
+    struct linger reset = {1, 0};
+    k->stalled = 1;
+    setsockopt(k->fd, SOL_SOCKET, SO_LINGER, &reset, sizeof reset);
+    shutdown(k->fd, SHUT_RDWR);
 }
 
 /* Once a second: shuts down the connections whose headers are late (MHD
@@ -197,6 +300,9 @@ static void on_deadlines(uv_timer_t *t)
             k->timed_out = 1;
             shutdown(k->fd, SHUT_RDWR);
             w3dc_site_metrics(s->site)->header_timeouts++;
+            closed = 1;
+        } else if (k->streaming && !k->stalled && drain_stalled(s, k, now)) {
+            drop_stalled(k);
             closed = 1;
         }
     if (closed && s->mhd)
@@ -217,13 +323,15 @@ static void *on_uri(void *cls, const char *uri, struct MHD_Connection *conn)
     rq->srv = s;
     rq->conn = conn;
     rq->target = strdup(uri ? uri : "");
+    rq->raw_target = uri;
     rq->start_ns = uv_hrtime();
-    rq->status = 500;
     s->inflight++;
     /* The request line is in: its headers have header_timeout_s from now
      * (a keep-alive connection's next request may have less, see
      * on_completed). */
     struct connection *k = connection_of(conn);
+    if (k)
+        k->line_ns = rq->start_ns;
     if (k && k->deadline > rq->start_ns + header_ns(s))
         k->deadline = rq->start_ns + header_ns(s);
     return rq;
@@ -405,6 +513,8 @@ static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
         }
         if (resp && r->push)
             push(connection_of(rq->conn));
+        if (resp)
+            drain_start(connection_of(rq->conn));
         break;
     }
     case W3DC_BODY_FD:
@@ -431,6 +541,9 @@ static enum MHD_Result queue_reply(struct request *rq, struct w3dc_reply *r)
     for (size_t i = 0; i < r->nheaders; i++)
         MHD_add_response_header(resp, r->headers[i].name, r->headers[i].value);
     rq->status = r->status;
+    struct connection *k = connection_of(rq->conn);
+    if (!k || tcp_acked(k->fd, &rq->acked_at_reply) != 0)
+        rq->acked_at_reply = UINT64_MAX;  /* unknown: see settle */
     int head = rq->req.method == W3DC_METHOD_HEAD;
     rq->bytes = head || r->status == 304 || r->length == W3DC_LENGTH_UNKNOWN ? 0 : r->length;
     enum MHD_Result ok = MHD_queue_response(rq->conn, (unsigned)r->status, resp);
@@ -443,6 +556,88 @@ static const char *header(struct MHD_Connection *c, const char *name)
     return MHD_lookup_connection_value(c, MHD_HEADER_KIND, name);
 }
 
+/* ---- refusals of the request's framing ----------------------------------- */
+
+/* libmicrohttpd hands the target as a C string, so a NUL in it ("GET
+ * /healthz\0junk") cut it and the rest was ignored.  In 0.9.75 the
+ * version follows the target in MHD's line buffer (the space between them
+ * overwritten by a NUL): a target shorter than what lies between the two
+ * had a NUL inside.  The distance is checked against the line's bound, so
+ * a version kept elsewhere ("" for HTTP/0.9) is no match. */
+static int target_has_nul(const struct request *rq, const char *version)
+{
+    uintptr_t start = (uintptr_t)rq->raw_target, end = start + strlen(rq->target) + 1;
+    uintptr_t at = (uintptr_t)version;
+    return rq->raw_target && at > end && at - start <= w3dc_site_config(rq->srv->site)->limits.header_bytes;
+}
+
+/* The header fields that frame a request, counted. */
+struct framing {
+    unsigned hosts, lengths, encodings;
+    const char *encoding;
+};
+
+static enum MHD_Result count_framing(void *cls, enum MHD_ValueKind kind, const char *name,
+                                     const char *value)
+{
+    (void)kind;
+    struct framing *f = cls;
+    if (strcasecmp(name, "Host") == 0)
+        f->hosts++;
+    else if (strcasecmp(name, "Content-Length") == 0)
+        f->lengths++;
+    else if (strcasecmp(name, "Transfer-Encoding") == 0) {
+        f->encodings++;
+        f->encoding = value;
+    }
+    return MHD_YES;
+}
+
+/* Why the request is refused before any route sees it (and its status),
+ * or NULL.  The framing rules are nginx's, where libmicrohttpd is more
+ * lenient: a body whose length two fields may tell is request smuggling's
+ * tool. */
+static const char *framing_refusal(const struct request *rq, const char *version, int *status)
+{
+    struct MHD_Connection *c = rq->conn;
+    const union MHD_ConnectionInfo *info = MHD_get_connection_info(c, MHD_CONNECTION_INFO_REQUEST_HEADER_SIZE);
+    struct framing f = {0};
+    MHD_get_connection_values(c, MHD_HEADER_KIND, count_framing, &f);
+    *status = 400;
+    if (info && info->header_size > w3dc_site_config(rq->srv->site)->limits.header_bytes) {
+        *status = 431;  /* RFC 6585 §5 */
+        return "the request line and headers are over limits.header_bytes";
+    }
+    if (target_has_nul(rq, version))
+        return "the request target has a NUL byte";
+    /* RFC 9112 §3.2: HTTP/1.0 needs no Host, later versions one. */
+    if (!f.hosts && strcmp(version, MHD_HTTP_VERSION_1_0) != 0)
+        return "an HTTP/1.1 request needs a Host header";
+    if (f.hosts > 1)
+        return "more than one Host header";
+    /* RFC 9112 §6.3: a length told twice is an unrecoverable error (nginx
+     * refuses even two equal ones), and a length with a transfer coding
+     * may be refused. */
+    if (f.lengths > 1)
+        return "more than one Content-Length header";
+    if (f.lengths && f.encodings)
+        return "Content-Length with Transfer-Encoding";
+    /* RFC 9112 §6.1: a transfer coding not understood is a 501; chunked
+     * alone is the one we take. */
+    if (f.encodings && (f.encodings > 1 || strcasecmp(f.encoding, "chunked") != 0)) {
+        *status = 501;
+        return "only Transfer-Encoding: chunked is implemented";
+    }
+    return NULL;
+}
+
+/* The request has a body to receive (RFC 9112 §6.3). */
+static int has_body(struct MHD_Connection *c)
+{
+    const char *length = header(c, "Content-Length");
+    return header(c, "Transfer-Encoding") || (length && strcmp(length, "0") != 0);
+}
+
 /* The request's method and headers, from MHD's. */
 static void fill_request(struct request *rq, const char *method, const char *version)
 {
@@ -451,8 +646,7 @@ static void fill_request(struct request *rq, const char *method, const char *ver
     rq->version = version;
     req->method_name = method;
     req->method = w3dc_http_method(method);
-    /* HTTP/1.0 needs no Host; later versions do (RFC 9112 §3.2). */
-    req->lacks_host = strcmp(version, MHD_HTTP_VERSION_1_0) != 0 && !header(conn, "Host");
+    req->refusal = framing_refusal(rq, version, &req->refusal_status);
     req->if_none_match = header(conn, "If-None-Match");
     req->if_modified_since = header(conn, "If-Modified-Since");
     req->if_range = header(conn, "If-Range");
@@ -528,19 +722,29 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
      * not have been read), so the answer waits for the last call, which
      * comes once the whole request is in.  A POST's route sees the headers
      * at the first call, to say whether it takes the body and how much. */
+    struct connection *k = connection_of(conn);
     if (!rq->started) {
         rq->started = 1;
-        struct connection *k = connection_of(conn);
-        if (k)
-            k->deadline = 0;  /* the headers are in: no deadline while it is answered */
         fill_request(rq, method, version);
+        if (rq->req.refusal) {  /* answered and closed now, its body unread */
+            reception_done(k);
+            rq->req.body_read = 1;
+            return dispatch(rq);
+        }
+        if (has_body(conn))
+            reception_deadline(rq, k);
+        else
+            reception_done(k);
         return rq->req.method == W3DC_METHOD_POST ? dispatch(rq) : MHD_YES;
     }
     if (*upload_size) {
         size_t n = *upload_size;
         *upload_size = 0;
+        rq->received += n;
+        reception_deadline(rq, k);
         return keep_body(rq, upload_data, n) == 0 ? MHD_YES : MHD_NO;
     }
+    reception_done(k);
     if (rq->answered)
         return queue_reply(rq, &rq->reply);
     rq->req.body_read = 1;
@@ -574,6 +778,37 @@ static void client_address(const struct server *s, struct MHD_Connection *c, cha
         }
 }
 
+/* What the access log and the metrics say of a request that ended (nginx's
+ * rules): 408 when its reception deadline ended it; the status of the
+ * reply queued, with the bytes of it that the client acknowledged when
+ * the send was cut short or the length was unknown (a stream); when no
+ * reply of ours was queued, libmicrohttpd's (the 400, 414 or 431 it
+ * answered itself), else 499 for a client that went away before an
+ * answer, as when nothing of the reply reached it. */
+static void settle(struct request *rq, struct connection *k, enum MHD_RequestTerminationCode toe)
+{
+    uint64_t acked;
+    if (k && k->timed_out) {
+        rq->status = 408;
+        rq->bytes = 0;
+        return;
+    }
+    if (!rq->status) {
+        const union MHD_ConnectionInfo *info = MHD_get_connection_info(rq->conn, MHD_CONNECTION_INFO_HTTP_STATUS);
+        rq->status = info && info->http_status ? (int)info->http_status : 499;
+        return;
+    }
+    int cut = toe != MHD_REQUEST_TERMINATED_COMPLETED_OK;
+    if (!k || !(cut || k->streaming) || rq->acked_at_reply == UINT64_MAX || tcp_acked(k->fd, &acked) != 0)
+        return;  /* whole (or not TCP: the reply's length stands) */
+    acked -= rq->acked_at_reply;
+    if (cut && acked == 0) {
+        rq->status = 499;
+        rq->bytes = 0;
+    } else if (k->streaming || acked < rq->bytes)
+        rq->bytes = acked;  /* the reply's headers included */
+}
+
 static void check_stopped(struct server *s);
 
 static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
@@ -588,10 +823,9 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **req_cls,
     uncork(k);
     if (k)
         k->waiting = NULL;
-    if (k && k->timed_out)
-        rq->status = 408;  /* as nginx logs a client_header_timeout */
-    else if (toe != MHD_REQUEST_TERMINATED_COMPLETED_OK && rq->status < 400)
-        rq->status = 499;  /* nginx's code for a client that went away */
+    settle(rq, k, toe);
+    if (k)
+        k->streaming = 0;
     /* A keep-alive connection may idle for MHD's timeout, then has the
      * header time for its next request. */
     if (k)
@@ -808,6 +1042,17 @@ static void kick(struct server *s)
 
 /* ---- run ------------------------------------------------------------------------- */
 
+/* The connection's memory pool holds the request line and headers, about
+ * 48 bytes of MHD's per header field beside their bytes, and the reply's
+ * headers: twice limits.header_bytes and 4 KiB.  The limit itself is
+ * framing_refusal's (431), exact; MHD refuses past its pool only (414 or
+ * 431).  Sized as header_bytes + 4 KiB, MHD took heads up to 3.8 KiB over
+ * the limit, and near its top had no room left for the reply. */
+static size_t pool_bytes(const struct w3dc_config *cfg)
+{
+    return (size_t)(2 * cfg->limits.header_bytes + 4096);
+}
+
 int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flags *flags)
 {
     /* The pool's size is read once, when libuv first uses the pool. */
@@ -839,10 +1084,7 @@ int w3dc_server_run(const struct w3dc_config *cfg, const struct w3dc_config_flag
         MHD_OPTION_NOTIFY_CONNECTION, on_connection, &s,
         MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->limits.connections,
         MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)cfg->limits.timeout_s,
-        /* The connection's memory pool holds the request line and headers
-         * (over the limit: 414 or 431, answered by MHD) and the reply's
-         * headers. */
-        MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)(cfg->limits.header_bytes + 4096),
+        MHD_OPTION_CONNECTION_MEMORY_LIMIT, pool_bytes(cfg),
         MHD_OPTION_SIGPIPE_HANDLED_BY_APP, 1,
         MHD_OPTION_END);
     if (!s.mhd) {

@@ -463,8 +463,8 @@ static enum w3dc_outcome route_request(struct ctx *c, const char *target,
                                        const struct route **route)
 {
     struct w3dc_request *req = c->req;
-    if (req->lacks_host) {  /* RFC 9112 §3.2: a server MUST answer 400 */
-        w3dc_reply_error(c->r, 400, "an HTTP/1.1 request needs a Host header");
+    if (req->refusal) {  /* e.g. RFC 9112 §3.2: a server MUST answer 400 */
+        w3dc_reply_error(c->r, req->refusal_status, "%s", req->refusal);
         if (w3dc_reply_header(c->r, "Connection", "close"))  /* a client that broken gets no more */
             return w3dc_reply_error(c->r, 500, "internal error (reply headers)");
         return W3DC_DONE;

@@ -5,7 +5,9 @@ Opens N connections that dribble a request's headers one byte every
 INTERVAL seconds (slow loris), and meanwhile times ordinary GET requests on
 fresh connections.  With --after-request, each slow connection first makes
 one whole request and reads its answer, then dribbles its next request
-(keep-alive).  Prints one JSON line:
+(keep-alive).  With --post PATH, each sends a POST's headers whole (a
+1 MiB Content-Length, the --header lines) and --burst bytes of its body at
+once, then dribbles the rest of the body (slow body).  Prints one JSON line:
   {"slow": N, "closed_by_server": K, "refused": R, "closed_after_max_s": T,
    "normal": M, "normal_errors": E, "normal_p50_ms": .., "normal_p99_ms": ..,
    "normal_max_ms": .., "seconds": S}
@@ -30,7 +32,17 @@ async def whole_request(reader, writer):
     await reader.readexactly(length[0] if length else 0)
 
 
-async def slow_client(host, port, interval, deadline, after_request, closed, refused):
+def post_request(path, headers, burst):
+    """(what goes at once, what is dribbled) of a slow POST."""
+    head = ("POST %s HTTP/1.1\r\nHost: slow\r\nContent-Length: %d\r\n%s\r\n"
+            % (path, BODY_BYTES, "".join(h + "\r\n" for h in headers))).encode()
+    return head + b"a" * burst, b"a" * (BODY_BYTES - burst)
+
+
+BODY_BYTES = 1 << 20
+
+
+async def slow_client(host, port, interval, deadline, after_request, post, closed, refused):
     try:
         reader, writer = await asyncio.open_connection(host, port)
     except OSError:
@@ -41,6 +53,10 @@ async def slow_client(host, port, interval, deadline, after_request, closed, ref
     try:
         if after_request:
             await whole_request(reader, writer)
+        if post:
+            first, request = post_request(*post)
+            writer.write(first)
+            await writer.drain()
         start = time.monotonic()
         for byte in request:
             if time.monotonic() > deadline:
@@ -91,12 +107,16 @@ async def main():
     ap.add_argument("--path", default="/healthz")
     ap.add_argument("--after-request", action="store_true",
                     help="each slow connection first makes one whole request")
+    ap.add_argument("--post", metavar="PATH", help="dribble a POST body to PATH")
+    ap.add_argument("--header", action="append", default=[], help="a header line of the POST")
+    ap.add_argument("--burst", type=int, default=0, help="body bytes sent at once")
     args = ap.parse_args()
     if not ipaddress.ip_address(args.host).is_loopback:
         raise SystemExit("slowclient: only loopback targets")
     deadline = time.monotonic() + min(args.seconds, 600)
     closed, refused, latencies, errors = [], [], [], []
-    slow = [slow_client(args.host, args.port, args.interval, deadline, args.after_request,
+    post = (args.post, args.header, min(args.burst, BODY_BYTES - 1)) if args.post else None
+    slow = [slow_client(args.host, args.port, args.interval, deadline, args.after_request, post,
                         closed, refused)
             for _ in range(args.slow)]
     await asyncio.sleep(0)
