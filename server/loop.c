@@ -605,7 +605,9 @@ static const char *framing_refusal(const struct request *rq, const char *version
     MHD_get_connection_values(c, MHD_HEADER_KIND, count_framing, &f);
     *status = 400;
     if (info && info->header_size > w3dc_site_config(rq->srv->site)->limits.header_bytes) {
-        *status = 431;  /* RFC 6585 §5 */
+        /* RFC 9110 §15.5.15 when the target is what the site would refuse
+         * as too long, else RFC 6585 §5. */
+        *status = strlen(rq->target) >= W3DC_HTTP_MAX_PATH ? 414 : 431;
         return "the request line and headers are over limits.header_bytes";
     }
     if (target_has_nul(rq, version))

@@ -242,13 +242,22 @@ for c in \
     "400|b'GET /he\x00lthz HTTP/1.1\r\nHost: x\r\n\r\n'" \
     "505|b'GET /healthz HTTP/9.9\r\nHost: x\r\n\r\n'" \
     "400|b'GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n'" \
-    "400|b'GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: 99999999999999999999\r\n\r\n'"; do
+    "400|b'GET /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: 99999999999999999999\r\n\r\n'" \
+    "=400|b'POST /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n'" \
+    "=400|b'POST /healthz HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\nContent-Length: 6\r\n\r\nhello!'" \
+    "=501|b'POST /healthz HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: gzip, chunked\r\n\r\n0\r\n\r\n'" \
+    "=501|b'POST /live/grid/clip HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\nTransfer-Encoding: gzip\r\n\r\n0\r\n\r\n'" \
+    "=400|b'GET /healthz HTTP/1.1\r\nHost: x\r\nHost: y\r\n\r\n'" \
+    "=400|b'GET /healthz\x00junk HTTP/1.1\r\nHost: x\r\n\r\n'" \
+    "=405|b'POST /healthz HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n5\r\nhello\r\n0\r\n\r\n'"; do
     want=${c%%|*} req=${c#*|}
     line=$(raw "$req")
     got=$(status_of "$line")
-    # 400 stands for any 4xx; "close" for a 4xx or no answer (not HTTP).
-    t_check "hostile request answered $want, got '${line:0:40}': ${req:0:60}" \
-        bash -c "[ '$got' = '$want' ] || { [ '$want' != 414 -a '$want' != 431 -a '$want' != 505 ] && [ '$got' -ge 400 ] 2>/dev/null && [ '$got' -lt 500 ]; } || [ '$want/$got' = close/none ]"
+    # 400 stands for any 4xx, =400 for 400 exactly (the framing refused as
+    # nginx does, before any route: RFC 9112 §3.2, §6.1, §6.3; a NUL in
+    # the target is not /healthz); "close" for a 4xx or no answer (not HTTP).
+    t_check "hostile request answered $want, got '${line:0:40}': ${req:0:70}" \
+        bash -c "[ '$got' = '${want#=}' ] || { [ '$want' != 414 -a '$want' != 431 -a '$want' != 505 -a '${want#=}' = '$want' ] && [ '$got' -ge 400 ] 2>/dev/null && [ '$got' -lt 500 ]; } || [ '$want/$got' = close/none ]"
 done
 t_check "hostile requests: still serving" curl -sf -m 5 -o /dev/null "$B/healthz"
 # RFC 9112 §3.2: an HTTP/1.1 request without Host is a 400, on every route;
@@ -259,6 +268,13 @@ for t in /healthz /live/grid/clip; do
 done
 line=$(raw "b'GET /healthz HTTP/1.0\r\n\r\n'")
 t_check "HTTP/1.0 without Host: served, got '$line'" test "$(status_of "$line")" = 200
+# limits.header_bytes is the limit, exact (libmicrohttpd's pool took
+# 3.8 KiB more): a head of 16384 bytes is served, one of 16385 is a 431.
+head_of() { echo "b'GET /healthz HTTP/1.1\r\nHost: x\r\nX-Pad: ' + b'a' * ($1 - 43) + b'\r\n\r\n'"; }
+line=$(raw "$(head_of 16384)")
+t_check "a request head of header_bytes (16384) is served, got '$line'" test "$(status_of "$line")" = 200
+line=$(raw "$(head_of 16385)")
+t_check "a request head of header_bytes + 1 is a 431, got '$line'" test "$(status_of "$line")" = 431
 
 for m in TRACE CONNECT PROPFIND PUT DELETE FOO; do
     fetch -X "$m" "$B/objects/grid/grid.s3d"
@@ -505,6 +521,50 @@ if srv_start "$tmp/cache-abandon"; then
     done_jobs=$(( $(renders_one "$before") - 1 ))  # less the decode
     t_check "$n abandoned distinct posters: $done_jobs rendered, the rest dropped; a decode meanwhile: $decoded" \
         test "$done_jobs" -lt $((n / 2)) -a "$decoded" = 200
+    # 300 poster requests at once, the large object's biggest sides first
+    # (98 distinct jobs of two objects, the rest joining them or over
+    # limits.queued_jobs), all abandoned after 50 ms; then a normal client
+    # and a cheap decode (the grid's, not made yet).  Both are answered, and
+    # the decode is not queued behind the poster jobs: at most those that
+    # ran when it came (decode_jobs, 2) are done before it.
+    before=$(metric w3dc_decode_seconds_count)
+    python3 - "$port" >"$tmp/posters.json" <<'PY'
+import json, socket, sys, time
+port = int(sys.argv[1])
+sides = [1024, 512, 256, 128, 64, 32, 16]
+targets = ["/objects/%s/poster.png?w=%d&h=%d" % (o, w, h) for o in ("large", "grid") for w in sides for h in sides]
+held = []
+for i in range(300):
+    s = socket.create_connection(("127.0.0.1", port))
+    s.sendall(b"GET %s HTTP/1.1\r\nHost: x\r\n\r\n" % targets[i % len(targets)].encode())
+    held.append(s)
+time.sleep(0.05)
+for s in held:
+    s.close()
+def timed(path):
+    t = time.monotonic()
+    s = socket.create_connection(("127.0.0.1", port), timeout=30)
+    s.sendall(b"GET %s HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n" % path.encode())
+    data = b""
+    while True:
+        c = s.recv(65536)
+        if not c:
+            break
+        data += c
+    return data.split(b" ", 2)[1].decode(), round((time.monotonic() - t) * 1000, 1), data
+h = timed("/healthz")
+d = timed("/objects/grid/grid.s3d?repr=decoded")
+jobs = [l.split()[1] for l in timed("/metrics")[2].decode().splitlines() if l.startswith("w3dc_decode_seconds_count ")]
+print(json.dumps({"healthz": h[0], "healthz_ms": h[1], "decode": d[0], "decode_ms": d[1], "jobs_then": jobs[0]}))
+PY
+    out=$(cat "$tmp/posters.json")
+    at=$(field jobs_then)
+    total=$(( $(renders_one "$before") - 1 ))
+    ahead=$((at - before - 1))
+    echo "     300 abandoned posters, then: $out; poster jobs done before the decode $ahead, in all $total"
+    t_check "300 abandoned posters: a normal client answered meanwhile ($(field healthz))" test "$(field healthz)" = 200
+    t_check "300 abandoned posters: a cheap decode answered, not behind them ($(field decode), $ahead poster jobs done before it, $total in all)" \
+        test "$(field decode)" = 200 -a "$ahead" -le 2
     srv_stop
 else
     t_fail "abandoned posters: the server did not start"
@@ -557,6 +617,119 @@ if srv_start; then
     srv_stop
 else
     t_fail "server starts with limits.connections 10"
+fi
+
+
+# ---- the access log says what happened ----------------------------------------------------------
+# No request starts as a 500: a 431 is logged as such (ours at
+# header_bytes + 1, libmicrohttpd's past its pool), a client that hangs up
+# before the answer as 499 (nginx's code), a download cut short with the
+# bytes its client acknowledged, not the file's length.
+srv_config '"access_log": "'$tmp/access.log'"'
+rm -rf "$tmp/cache-log" && mkdir -p "$tmp/cache-log"
+: >"$tmp/access.log"
+if srv_start "$tmp/cache-log"; then
+    raw "$(head_of 16385 | sed 's|/healthz|/healthz?ours|')" >/dev/null
+    raw "b'GET /healthz?pool HTTP/1.1\r\nHost: x\r\nX-Big: ' + b'b' * 200000 + b'\r\n\r\n'" >/dev/null
+    curl -s -m 0.1 -o /dev/null "$B/objects/large/poster.png?w=1024&h=1024"
+    curl -s -m 1 --limit-rate 1M -o /dev/null "$B/objects/big/big.png"
+    sleep 0.5
+    srv_stop
+    logged() { awk -v t="$1" '$7 == t {print $9, $10}' "$tmp/access.log" | head -n 1; }
+    for c in "/healthz?ours|431" "/healthz?pool|431" "/objects/large/poster.png?w=1024&h=1024|499"; do
+        t_check "access log: ${c%%|*} logged ${c#*|} ($(logged "${c%%|*}"))" test "$(logged "${c%%|*}" | cut -d' ' -f1)" = "${c#*|}"
+    done
+    set -- $(logged /objects/big/big.png)
+    echo "     a download cut after 1 s at 1 MiB/s: logged ${1:-none} ${2:-} of $((24 << 20)) bytes"
+    t_check "access log: a cut download is a 200 with the bytes received (${2:-none} of $((24 << 20)))" \
+        bash -c "[ '${1:-}' = 200 ] && [ '${2:-0}' -gt 0 ] && [ '${2:-0}' -lt $((24 << 20)) ]"
+    t_check "access log: no 500 ($(awk '$9 == 500' "$tmp/access.log" | wc -l))" test "$(awk '$9 == 500' "$tmp/access.log" | wc -l)" = 0
+else
+    t_fail "access log: the server did not start"
+fi
+
+# ---- slow request bodies ----------------------------------------------------------------------
+# A body dribbled a byte a second: MHD's idle timeout restarts with every
+# byte, so the reception has its own deadline and minimum rate (server/
+# loop.c: header_timeout_s from the request line, plus a second per 8 KiB
+# received, counted up to what the route takes).  100 publishers without
+# the token dribbling 1 MiB bodies after a 16 KiB burst: their memory stays
+# bounded (the token is checked before a byte of the body is kept), and all
+# are ended; then 40 on POST /healthz fill limits.connections 40 and a
+# normal client must still be answered once their deadline has passed.
+srv_config '"limits": {"timeout_s": 5, "header_timeout_s": 2}, "live": {"token": "'$live_token'"}'
+if srv_start; then
+    rss0=$(srv_rss_kb) peak=$rss0
+    python3 "$root/tests/load/slowclient.py" --port "$port" --slow 100 --seconds 8 --interval 1 \
+        --post /live/grid/clip --header "Authorization: Bearer not-$live_token" --burst 16384 >"$tmp/bodies.json" &
+    bodies=$!
+    while kill -0 "$bodies" 2>/dev/null; do
+        r=$(srv_rss_kb); [ "$r" -gt "$peak" ] && peak=$r
+        sleep 0.2
+    done
+    wait "$bodies"
+    out=$(cat "$tmp/bodies.json")
+    echo "     100 slow bodies: $out; RSS $rss0 KiB before, peak $peak KiB"
+    t_check "slow bodies: RSS within +16 MB under 100 of them ($((peak - rss0)) KiB more)" test $((peak - rss0)) -lt 16384
+    t_check "slow bodies: the server ended all 100 ($(field closed_by_server))" test "$(field closed_by_server)" = 100
+    t_check "slow bodies: a normal client served meanwhile, no error" test "$(field normal)" -gt 0 -a "$(field normal_errors)" = 0
+    srv_stop
+else
+    t_fail "slow bodies: the server did not start"
+fi
+srv_config '"limits": {"connections": 40, "timeout_s": 5, "header_timeout_s": 2}'
+if srv_start; then
+    out=$(python3 "$root/tests/load/slowclient.py" --port "$port" --slow 40 --seconds 8 --interval 1 --post /healthz)
+    echo "     40 slow bodies on 40 slots: $out"
+    t_check "slow bodies on every slot: all 40 ended by the server ($(field closed_by_server))" test "$(field closed_by_server)" = 40
+    t_check "slow bodies on every slot: a normal client answered after their deadline, no error" \
+        test "$(field normal)" -gt 0 -a "$(field normal_errors)" = 0
+    srv_stop
+else
+    t_fail "slow bodies: the server did not start with limits.connections 40"
+fi
+
+# ---- live viewers that never read ----------------------------------------------------------------
+# 39 viewers with a tiny receive buffer that read nothing, a publisher at
+# 250 frames/s, limits.connections 40: each viewer must take what waits in
+# its socket, or 16 KiB of it, every timeout_s (server/loop.c); a reader
+# that never does holds its slot no longer, and a normal client is served.
+gltf=${W3DC_SHARED:-}/content/CesiumMan/glTF/CesiumMan.gltf
+if t_have_shared && [ -f "$gltf" ] && "$W3DC_BIN/w3dc" pack "$gltf" -o "$tmp/content/CesiumMan" --name CesiumMan >"$tmp/pack.log" 2>&1; then
+    pkg=$tmp/content/CesiumMan/CesiumMan.json
+    clip=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["object"]["shapes"][0]["animation"]["bba_streams"][0]["name"])' "$pkg")
+    srv_config '"limits": {"connections": 40, "timeout_s": 3, "header_timeout_s": 2}, "live": {"token": "'$live_token'", "fps": 1000}'
+    if srv_start; then
+        "$W3DC_BIN/w3dc" live "$pkg" --clip "$clip" --url "$B" --token "$live_token" --loop --seconds 40 --fps 250 \
+            2>"$tmp/publisher.log" & publisher=$!
+        for _ in $(seq 100); do curl -s -m 2 "$B/live/" | grep -q "\"$clip\"" && break; sleep 0.1; done
+        python3 - "$port" "/live/CesiumMan/$clip" <<'PY' & stallers=$!
+import socket, sys, time
+held = []
+for _ in range(39):
+    s = socket.socket()
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 2048)
+    s.connect(("127.0.0.1", int(sys.argv[1])))
+    s.sendall(b"GET %s HTTP/1.1\r\nHost: x\r\n\r\n" % sys.argv[2].encode())
+    held.append(s)
+time.sleep(25)  # reads nothing
+PY
+        sleep 1
+        started=$(date +%s.%N)
+        fetch -m 20 "$B/healthz"
+        served=$code
+        waited=$(python3 -c "import sys,time; print('%.1f' % (time.time() - float(sys.argv[1])))" "$started")
+        t_check "viewers that never read: a normal client served while they hold on ($served after $waited s)" test "$served" = 200
+        viewers() { curl -s -m 5 "$B/metrics" | awk '$1 == "w3dc_live_viewers"{print $2}'; }
+        t_check "viewers that never read: all 39 dropped ($(viewers) left)" wait_for test "$(viewers)" = 0
+        kill "$stallers" "$publisher" 2>/dev/null; wait "$stallers" "$publisher" 2>/dev/null
+        srv_stop
+    else
+        t_fail "viewers that never read: the server did not start"
+    fi
+    rm -rf "$tmp/content/CesiumMan"
+else
+    t_skip "viewers that never read: ../shared/content/CesiumMan is absent (or did not pack)"
 fi
 
 t_summary faults

@@ -206,20 +206,19 @@ TEST(site_every_error_is_json_with_its_status)
     /* A refusal of the loop's (HTTP/1.1 without Host: 400; a transfer
      * coding not implemented: 501), on every route family alike, before
      * the route, and the connection closed. */
-    begin(&c, "GET");
-    c.req.refusal = "an HTTP/1.1 request needs a Host header";
-    c.req.refusal_status = 400;
-    ASSERT_EQ_INT(dispatch(&f, &c, "/live/"), W3DC_DONE);
-    ASSERT(is_error(&c.r, 400));
-    ASSERT_EQ_STR(w3dc_reply_get(&c.r, "Connection"), "close");
-    end(&f, &c);
-    begin(&c, "POST");
-    c.req.refusal = "only Transfer-Encoding: chunked is implemented";
-    c.req.refusal_status = 501;
-    ASSERT_EQ_INT(dispatch(&f, &c, "/live/grid/clip"), W3DC_DONE);
-    ASSERT(is_error(&c.r, 501));
-    ASSERT_EQ_STR(w3dc_reply_get(&c.r, "Connection"), "close");
-    end(&f, &c);
+    static const struct { const char *method, *target, *why; int status; } refusals[] = {
+        {"GET", "/live/", "an HTTP/1.1 request needs a Host header", 400},
+        {"POST", "/live/grid/clip", "only Transfer-Encoding: chunked is implemented", 501},
+    };
+    for (size_t i = 0; i < sizeof refusals / sizeof *refusals; i++) {
+        begin(&c, refusals[i].method);
+        c.req.refusal = refusals[i].why;
+        c.req.refusal_status = refusals[i].status;
+        ASSERT_EQ_INT(dispatch(&f, &c, refusals[i].target), W3DC_DONE);
+        ASSERT(is_error(&c.r, refusals[i].status));
+        ASSERT_EQ_STR(w3dc_reply_get(&c.r, "Connection"), "close");
+        end(&f, &c);
+    }
     /* 416: a range past the end. */
     begin(&c, "GET");
     c.req.range = "bytes=1000-";
