@@ -21,7 +21,7 @@ ifeq ($(config),fuzz)
 CC := clang
 endif
 
-PKGS := libuv libmicrohttpd libcjson zlib osmesa assimp
+PKGS := libuv libmicrohttpd libcjson zlib osmesa assimp hiredis
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 

@@ -295,14 +295,18 @@ static int is_recording(const struct dirent *e)
     return e->d_name[0] != '.' && n > k && strcmp(e->d_name + n - k, RECORDING_SUFFIX) == 0;
 }
 
-/* The recordings live streams left in the folder are clips of the first
- * shape with a skeleton (the one a live stream animates), named after the
- * file without ".bba" ("{clip}-live"), unless the package names the file
- * itself.  A recording that does not load (over the size limit, damaged)
- * is left out with a warning: the author's package stays valid. */
-static int add_recordings(struct loader *l)
+/* The recordings of live streams in folder (the object's recordings
+ * folder, or the object's own, where older versions wrote them) are clips
+ * of the first shape with a skeleton (the one a live stream animates),
+ * named after the file without ".bba" ("{clip}-live"), unless the package
+ * names the file itself (or a file of that name is in already).  A
+ * recording that does not load (over the size limit, damaged) is left out
+ * with a warning: the author's package stays valid. */
+static int add_recordings(struct loader *l, const char *folder)
 {
     struct w3dc_object *o = l->obj;
+    const char *own = l->folder;
+    l->folder = folder;  /* add_file's files lie inside it */
     struct w3dc_shape *s = NULL;
     for (size_t i = 0; i < o->nshapes && !s; i++)
         if (o->shapes[i].skeleton >= 0)
@@ -334,6 +338,7 @@ static int add_recordings(struct loader *l)
     }
     if (n >= 0)
         free(names);
+    l->folder = own;
     return rc;
 }
 
@@ -355,7 +360,7 @@ static void object_free(struct w3dc_object *o)
 
 /* Loads object id from folder; on failure the object is freed and err
  * says why, prefixed with the package's file name. */
-static int load_object(const char *folder, const char *id,
+static int load_object(const char *folder, const char *recordings, const char *id,
                        const struct w3dc_catalog_limits *limits,
                        const struct w3dc_object *prev, time_t prev_scanned,
                        struct w3dc_object *o, char *err, size_t errsize)
@@ -369,7 +374,9 @@ static int load_object(const char *folder, const char *id,
     if (rc == 0)
         rc = read_package(&l, o->files[0].body);
     if (rc == 0)
-        rc = add_recordings(&l);
+        rc = add_recordings(&l, folder);
+    if (rc == 0 && recordings)
+        rc = add_recordings(&l, recordings);
     if (rc < 0) {
         /* add_file's messages already start with the file's name. */
         if (strncmp(msg, package, strlen(package)) == 0)
@@ -423,7 +430,19 @@ static char **list_ids(const char *root, size_t *count)
     return ids ? ids : calloc(1, sizeof *ids);
 }
 
-int w3dc_catalog_build(const char *content, const struct w3dc_catalog_limits *limits,
+/* The real path of {root}/{id} into out when it is a folder inside root. */
+static int inside(const char *root, const char *id, char out[PATH_MAX])
+{
+    char joined[PATH_MAX];
+    struct stat st;
+    size_t rlen = strlen(root);
+    return (size_t)snprintf(joined, sizeof joined, "%s/%s", root, id) < sizeof joined &&
+           realpath(joined, out) && stat(out, &st) == 0 && S_ISDIR(st.st_mode) &&
+           strncmp(out, root, rlen) == 0 && out[rlen] == '/';
+}
+
+int w3dc_catalog_build(const char *content, const char *recordings,
+                       const struct w3dc_catalog_limits *limits,
                        const struct w3dc_catalog *prev, struct w3dc_catalog *out,
                        char *err, size_t errsize)
 {
@@ -446,12 +465,17 @@ int w3dc_catalog_build(const char *content, const struct w3dc_catalog_limits *li
     int rc = -1;
     out->objects = calloc(nids + 1, sizeof *out->objects);
     out->invalid = calloc(nids + 1, sizeof *out->invalid);
-    out->folders = calloc(nids + 1, sizeof *out->folders);
-    if (!out->objects || !out->invalid || !out->folders || !(out->folders[0] = strdup(root)))
+    /* The content folder and the recordings folder (absent: none yet),
+     * then each object's folder and recordings folder. */
+    char rec_root[PATH_MAX];
+    int have_rec = recordings && recordings[0] && realpath(recordings, rec_root);
+    out->folders = calloc(2 * nids + 2, sizeof *out->folders);
+    if (!out->objects || !out->invalid || !out->folders || !(out->folders[0] = strdup(root)) ||
+        (have_rec && !(out->folders[1] = strdup(rec_root))))
         goto done;
-    out->nfolders = 1;
+    out->nfolders = 1 + (size_t)have_rec;
     for (size_t i = 0; i < nids; i++) {
-        char joined[PATH_MAX], folder[PATH_MAX];
+        char joined[PATH_MAX], folder[PATH_MAX], rec[PATH_MAX];
         struct stat st;
         size_t rlen = strlen(root);
         if ((size_t)snprintf(joined, sizeof joined, "%s/%s", root, ids[i]) >= sizeof joined ||
@@ -466,9 +490,13 @@ int w3dc_catalog_build(const char *content, const struct w3dc_catalog_limits *li
         if (!(out->folders[out->nfolders] = strdup(folder)))
             goto done;
         out->nfolders++;
+        int have = have_rec && inside(rec_root, ids[i], rec);
+        if (have && !(out->folders[out->nfolders] = strdup(rec)))
+            goto done;
+        out->nfolders += (size_t)have;
         struct w3dc_object *o = &out->objects[out->nobjects];
         struct w3dc_invalid *bad = &out->invalid[out->ninvalid];
-        if (load_object(folder, ids[i], limits, prev ? w3dc_catalog_find(prev, ids[i]) : NULL,
+        if (load_object(folder, have ? rec : NULL, ids[i], limits, prev ? w3dc_catalog_find(prev, ids[i]) : NULL,
                         prev ? prev->scanned : 0, o, bad->error, sizeof bad->error) == 0) {
             out->nobjects++;
         } else {

@@ -102,10 +102,12 @@ struct w3dc_catalog_limits {
     uint64_t max_file_bytes;          /* per file */
 };
 
-/* Builds the catalog of the folder content into *out.  prev (may be NULL)
- * is the catalog this one replaces.  Returns 0, or -1 when content cannot
+/* Builds the catalog of the folder content into *out, with the live
+ * recordings of object id in {recordings}/{id}/ (live.h; NULL or absent:
+ * none) as clips.  prev (may be NULL) is the catalog this one replaces.  Returns 0, or -1 when content cannot
  * be read at all or memory is out (err says which). */
-int w3dc_catalog_build(const char *content, const struct w3dc_catalog_limits *limits,
+int w3dc_catalog_build(const char *content, const char *recordings,
+                       const struct w3dc_catalog_limits *limits,
                        const struct w3dc_catalog *prev, struct w3dc_catalog *out,
                        char *err, size_t errsize);
 void w3dc_catalog_free(struct w3dc_catalog *c);

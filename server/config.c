@@ -75,6 +75,10 @@ static const struct option options[] = {
     NUM("live.fps", OPT_UINT, live.fps, 1, 10000),
     NUM("live.window", OPT_UINT, live.window, 1, 65536),
     NUM("live.idle_s", OPT_UINT, live.idle_s, 1, 86400),
+    STR("live.redis", live.redis),
+    STR("live.redis_password", live.redis_password),
+    STR("live.record_dir", live.record_dir),
+    NUM("live.record_bytes", OPT_U64, live.record_bytes, 1024, 1099511627776.0),
     LIST("trusted_proxies", proxies, nproxies),
     NUM("watch_debounce_ms", OPT_UINT, watch_debounce_ms, 0, 10000),
 };
@@ -126,6 +130,10 @@ void w3dc_config_defaults(struct w3dc_config *c)
     c->live.fps = 240;
     c->live.window = 256;
     c->live.idle_s = 10;
+    /* Beside the content folder, never in it: it may be read-only, and it
+     * is watched (a recording written there held hot reload back). */
+    snprintf(c->live.record_dir, sizeof c->live.record_dir, "recordings");
+    c->live.record_bytes = (uint64_t)256 << 20;  /* 30 min at 30 fps of 4 KiB frames: 216 MiB */
     c->watch_debounce_ms = 100;
 }
 

@@ -69,6 +69,11 @@ struct w3dc_config {
         unsigned fps;                /* frames accepted per stream per second */
         unsigned window;             /* frames kept per stream for viewers */
         unsigned idle_s;             /* a publisher silent this long has gone */
+        char redis[1024];            /* "redis://HOST:PORT[/DB]" or "unix:PATH": streams
+                                      * shared by every instance; "" = in memory, one instance */
+        char redis_password[256];    /* Redis AUTH; "" = none */
+        char record_dir[1024];       /* recordings: {record_dir}/{id}/{clip}-live.bba */
+        uint64_t record_bytes;       /* one recording at most (its frames stop there) */
     } live;
 
     size_t nproxies;                 /* peers whose X-Forwarded-For we trust */

@@ -30,10 +30,22 @@
 
 struct w3dc_live;
 
+struct uv_loop_s;
+
 /* A live service writing recordings under cfg->content, with cfg->live's
  * token and limits.  An empty token = publishing is off (POST/DELETE
- * answer 403).  NULL when memory is out. */
-struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg);
+ * answer 403).  With cfg->live.redis, streams are shared by every
+ * instance through Redis on loop (live_redis.h): any instance takes any
+ * publisher's request and serves any viewer, each keeping a mirror of
+ * every stream (the window, its viewers); the instance that took a
+ * stream's header records it.  Redis down is no error: live requests
+ * answer 503 until it is back.  NULL with a message in err when memory is
+ * out or live.redis is not a Redis address. */
+struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg, struct uv_loop_s *loop, char *err,
+                                size_t errsize);
+/* 0 when live streams are shared through Redis and Redis cannot be
+ * reached (/healthz says so), else 1. */
+int w3dc_live_available(struct w3dc_live *lv);
 /* A reloaded configuration (SIGHUP): its token applies from now on; the
  * limits stay those of the start (streams and their windows are sized). */
 void w3dc_live_configure(struct w3dc_live *lv, const struct w3dc_config *cfg);

@@ -36,6 +36,7 @@ struct w3dc_site {
     char listing_etag[2][48];
     uint64_t listing_live, listing_sizes;
     struct w3dc_buf *health;  /* /healthz's body, NULL until asked for after a rescan */
+    int live_up;              /* w3dc_live_available, as /healthz says it */
     struct w3dc_www *www;     /* the viewer's files that go gzipped */
 };
 
@@ -98,19 +99,33 @@ static enum w3dc_outcome handle_www(struct ctx *c)
     return serve_www_file(c, c->rest);
 }
 
-/* /healthz's body, made when the catalog is (its figures change with it). */
-static struct w3dc_buf *health_doc(const struct w3dc_catalog *catalog)
+/* /healthz's body, made when the catalog is (its figures change with it)
+ * and when live streams become available or unavailable (Redis). */
+static struct w3dc_buf *health_doc(const struct w3dc_catalog *catalog, int live_up)
 {
     cJSON *doc = cJSON_CreateObject();
     cJSON_AddStringToObject(doc, "status", "ok");
+    cJSON_AddStringToObject(doc, "live", live_up ? "ok" : "unavailable");
     cJSON_AddNumberToObject(doc, "objects", (double)catalog->nobjects);
     cJSON_AddNumberToObject(doc, "invalid", (double)catalog->ninvalid);
     return w3dc_json_buf(doc);
 }
 
+/* Live streams became available or unavailable (Redis): /healthz changes. */
+static void health_live(struct w3dc_site *s)
+{
+    int up = w3dc_live_available(s->live);
+    if (up != s->live_up) {
+        s->live_up = up;
+        w3dc_buf_unref(s->health);
+        s->health = NULL;
+    }
+}
+
 static enum w3dc_outcome handle_healthz(struct ctx *c)
 {
-    if (!c->s->health && !(c->s->health = health_doc(&c->s->catalog)))
+    health_live(c->s);
+    if (!c->s->health && !(c->s->health = health_doc(&c->s->catalog, c->s->live_up)))
         return w3dc_reply_error(c->r, 503, "server out of memory");
     w3dc_reply_buf(c->r, 200, "application/json", c->s->health);
     return w3dc_reply_no_store(c->r);
@@ -536,7 +551,8 @@ int w3dc_site_rescan(struct w3dc_site *s, char *err, size_t errsize)
 {
     struct w3dc_catalog_limits lim = {s->cfg.limits.file_bytes};
     struct w3dc_catalog next;
-    if (w3dc_catalog_build(s->cfg.content, &lim, &s->catalog, &next, err, errsize))
+    if (w3dc_catalog_build(s->cfg.content, s->cfg.live.record_dir, &lim, &s->catalog, &next, err,
+                           errsize))
         return -1;
     /* Drop the cached forms of files that changed or went away. */
     for (size_t i = 0; i < s->catalog.nobjects; i++) {
@@ -593,15 +609,21 @@ struct w3dc_site *w3dc_site_new(const struct w3dc_config *cfg, struct uv_loop_s 
         return NULL;
     }
     s->cfg = *cfg;
-    if (!(s->forms = w3dc_forms_new(&s->cfg, loop, &s->metrics)) ||
-        !(s->live = w3dc_live_new(cfg)) || !(s->www = w3dc_www_new())) {
+    if (!(s->forms = w3dc_forms_new(&s->cfg, loop, &s->metrics)) || !(s->www = w3dc_www_new())) {
         snprintf(err, errsize, "out of memory");
         goto fail;
     }
+    if (!(s->live = w3dc_live_new(cfg, loop, err, errsize)))
+        goto fail;
+    s->live_up = 1;
     if (cfg->cache_dir[0] && make_folders(cfg->cache_dir) != 0) {
         snprintf(err, errsize, "cache_dir %s: %s", cfg->cache_dir, strerror(errno));
         goto fail;
     }
+    /* Made now, so that the catalog watches it from the start. */
+    if (cfg->live.record_dir[0] && make_folders(cfg->live.record_dir) != 0)
+        w3dc_log(W3DC_LOG_WARN, "live.record_dir %s: %s (live streams cannot start)",
+                 cfg->live.record_dir, strerror(errno));
     s->metrics.extra = live_metrics;
     s->metrics.extra_arg = s->live;
     set_www_root(s);

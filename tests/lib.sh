@@ -42,5 +42,7 @@ t_wait_healthz() {
     done
     return 1
 }
+# t_wait_all PID...: waits for each; true when every one exited 0.
+t_wait_all() { local p ok=0; for p in "$@"; do wait "$p" || ok=1; done; return $ok; }
 # t_stop PID: SIGTERM, then its exit status in $t_rc.
 t_stop() { kill -TERM "$1" 2>/dev/null; wait "$1"; t_rc=$?; }

@@ -6,6 +6,11 @@
  * header goes first (numOutputFrames set to 0, "unknown (live)", BBA.md
  * §5.2), then one POST per frame at the time the frame is shown (§5.6:
  * output frame j at j / fps seconds), then a DELETE that ends the stream.
+ * A server that cannot take a request now (503: its live backend, Redis,
+ * is down; no answer: an instance went away) gets it again after a pause
+ * that doubles from RETRY_FIRST_MS to RETRY_MAX_MS; a stream the server
+ * no longer has (404: it ended while the backend was away) is started
+ * again with its header, and goes on at the next I-frame (BBA.md §5.4).
  * HTTP/1.1 over one keep-alive TCP connection, written here: libcurl is
  * not a dependency of w3dc. */
 #include <errno.h>
@@ -169,6 +174,30 @@ static int client_call(struct client *c, const char *method, const char *path, c
     }
     fprintf(stderr, "w3dc live: %s %s: no answer from the server\n", method, path);
     return -1;
+}
+
+#define RETRY_FIRST_MS 100
+#define RETRY_MAX_MS 5000
+
+static uint64_t now_ns(clockid_t clock);
+
+/* client_call, again after a pause while the server answers 502 or 503
+ * or not at all, until a signal or the monotonic time end. */
+static int call_retrying(struct client *c, const char *method, const char *path, const void *body,
+                         size_t size, char *msg, size_t msgsize, uint64_t end)
+{
+    unsigned pause_ms = RETRY_FIRST_MS;
+    for (;;) {
+        int status = client_call(c, method, path, body, size, msg, msgsize);
+        if ((status > 0 && status != 502 && status != 503) || stop_signal ||
+            now_ns(CLOCK_MONOTONIC) + pause_ms * 1000000ull >= end)
+            return status;
+        fprintf(stderr, "w3dc live: %s %s: %s: again in %u ms\n", method, path,
+                status > 0 ? msg : "no answer", pause_ms);
+        struct timespec ts = {pause_ms / 1000, (long)(pause_ms % 1000) * 1000000};
+        nanosleep(&ts, NULL);  /* EINTR: a signal */
+        pause_ms = 2 * pause_ms < RETRY_MAX_MS ? 2 * pause_ms : RETRY_MAX_MS;
+    }
 }
 
 /* ---- the clip -------------------------------------------------------------------------------- */
@@ -373,14 +402,15 @@ int w3dc_cmd_live(int argc, char **argv)
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
 
-    int status = client_call(&c, "POST", path, cl.data, cl.header_size, msg, sizeof msg);
+    uint64_t start = now_ns(CLOCK_MONOTONIC), sent = 0, refused = 0;
+    uint64_t end = seconds > 0 ? start + (uint64_t)(seconds * 1e9) : UINT64_MAX;
+    int status = call_retrying(&c, "POST", path, cl.data, cl.header_size, msg, sizeof msg, end);
     if (status != 201) {
         if (status > 0)
             fprintf(stderr, "w3dc live: POST %s: %d %s\n", path, status, msg);
         goto done;
     }
-    uint64_t start = now_ns(CLOCK_MONOTONIC), sent = 0, refused = 0;
-    uint64_t end = seconds > 0 ? start + (uint64_t)(seconds * 1e9) : UINT64_MAX;
+    int need_i = 0;  /* started again: P-frames wait for the next I-frame */
     for (uint64_t pass = 0; !stop_signal; pass++) {
         for (size_t k = 0; k < cl.nframes && !stop_signal; k++) {
             uint64_t due = start + (uint64_t)((double)(pass * cl.outputs + cl.shown[k]) * 1e9 / fps);
@@ -396,10 +426,30 @@ int w3dc_cmd_live(int argc, char **argv)
             sleep_until(due);
             if (stop_signal)
                 break;
+            /* frameType follows frameSize (BBA.md §5.3) */
+            int is_i = cl.data[cl.offset[k] + 4] == W3DC_BBA_FRAME_I;
+            if (need_i && !is_i)
+                continue;
+            need_i = 0;
             if (trace)
                 fprintf(trace, "%" PRIu64 " %" PRIu64 "\n", sent + refused, now_ns(CLOCK_REALTIME));
-            status = client_call(&c, "POST", path, cl.data + cl.offset[k],
-                                 cl.offset[k + 1] - cl.offset[k], msg, sizeof msg);
+            const unsigned char *frame = cl.data + cl.offset[k];
+            size_t size = cl.offset[k + 1] - cl.offset[k];
+            status = call_retrying(&c, "POST", path, frame, size, msg, sizeof msg, end);
+            if (status == 404) {
+                fprintf(stderr, "w3dc live: frame %zu: %s: starting the stream again\n", k, msg);
+                status = call_retrying(&c, "POST", path, cl.data, cl.header_size, msg, sizeof msg,
+                                       end);
+                if (status != 201) {
+                    if (status > 0)
+                        fprintf(stderr, "w3dc live: POST %s: %d %s\n", path, status, msg);
+                    goto done;
+                }
+                need_i = !is_i;
+                if (need_i)
+                    continue;
+                status = call_retrying(&c, "POST", path, frame, size, msg, sizeof msg, end);
+            }
             if (status < 0)
                 goto done;
             if (status == 204) {
@@ -413,7 +463,7 @@ int w3dc_cmd_live(int argc, char **argv)
             break;
     }
 finished:
-    status = client_call(&c, "DELETE", path, "", 0, msg, sizeof msg);
+    status = call_retrying(&c, "DELETE", path, "", 0, msg, sizeof msg, UINT64_MAX);
     if (status != 200) {
         if (status > 0)
             fprintf(stderr, "w3dc live: DELETE %s: %d %s\n", path, status, msg);

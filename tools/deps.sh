@@ -4,13 +4,13 @@
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 
-# Build: compilers and libraries.  Tests: curl, nginx, wrk, chromium.
+# Build: compilers and libraries.  Tests: curl, nginx, wrk, chromium, redis-server.
 # Benchmarks: draco (the baseline codec).  Fuzzing: clang's runtime.
 # The WebAssembly decoders: wasm-ld, wasi-libc and clang's wasm32 runtime.
 packages="build-essential pkg-config clang libclang-rt-14-dev
   libuv1-dev libmicrohttpd-dev libcjson-dev libstb-dev libosmesa6-dev
-  libassimp-dev zlib1g-dev
-  curl nginx wrk chromium python3 nodejs npm
+  libassimp-dev zlib1g-dev libhiredis-dev
+  curl nginx wrk chromium python3 nodejs npm redis-server
   libdraco-dev draco
   lld wasi-libc libclang-rt-14-dev-wasm32"
 

@@ -22,10 +22,11 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 
 build_packages="make build-essential pkg-config ca-certificates
   libuv1-dev libmicrohttpd-dev libcjson-dev libstb-dev libosmesa6-dev libassimp-dev zlib1g-dev
+  libhiredis-dev
   nodejs npm"
 # The shared libraries of the -dev packages above that the programs link
 # (tests/docker/run.sh checks the list against ldd).
-runtime_packages="libuv1 libmicrohttpd12 libcjson1 libosmesa6 libassimp5 zlib1g"
+runtime_packages="libuv1 libmicrohttpd12 libcjson1 libosmesa6 libassimp5 zlib1g libhiredis0.14"
 
 packages() {
     case ${1:-} in

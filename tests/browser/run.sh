@@ -66,7 +66,7 @@ live_token=browser-live-token
 # page_port: the origin cors.origins grants.
 page_port=$(t_free_port)
 while [ "$page_port" = "$port" ]; do page_port=$(t_free_port); done
-echo "{\"live\": {\"token\": \"$live_token\"}, \"cors\": {\"origins\": [\"http://127.0.0.1:$page_port\"]}}" >"$work/w3dc.json"
+echo "{\"live\": {\"token\": \"$live_token\", \"record_dir\": \"$work/recordings\"}, \"cors\": {\"origins\": [\"http://127.0.0.1:$page_port\"]}}" >"$work/w3dc.json"
 # From the project's folder: the viewer is its www/.
 t_spawn env -C "$root" "$W3DC_BIN/w3dc-server" --config "$work/w3dc.json" \
     --listen "127.0.0.1:$port" --content "$work/content" --cache "$work/cache" --log-level warn \

@@ -54,7 +54,9 @@ rmdir "$tmp/content/bombs"
 
 # header_timeout_s 2: well under the idle timeout and the 8 s downloads.
 live_token=faults-token
-srv_config '"limits": {"decode_vertices": 70000, "timeout_s": 5, "header_timeout_s": 2}, "live": {"token": "'$live_token'"}'
+# Recordings in a folder of their own (live.record_dir), capped small.
+record_bytes=20000
+srv_config '"limits": {"decode_vertices": 70000, "timeout_s": 5, "header_timeout_s": 2}, "live": {"token": "'$live_token'", "record_dir": "'$tmp/recordings'", "record_bytes": '$record_bytes'}'
 srv_start || { t_fail "server starts"; t_summary faults; exit 1; }
 t_pass "server starts"
 
@@ -186,6 +188,38 @@ wait "$viewer"
 vrc=$?
 t_check "live viewer: its response ended whole with the stream (curl exit $vrc)" \
     bash -c "[ $vrc = 0 ] && cmp -s '$tmp/live-view' '$tmp/live-header'"
+
+# Hot reload while a live stream is published: the recording went into the
+# watched package folder and every frame restarted the reload's debounce (a
+# new package appeared only after the stream ended).  Polled for 1 s at
+# most; the recording stops at live.record_bytes with a log line.
+gltf=${W3DC_SHARED:-}/content/CesiumMan/glTF/CesiumMan.gltf
+if [ -f "$gltf" ] && "$W3DC" pack "$gltf" -o "$tmp/spare/CesiumMan" --name CesiumMan >/dev/null 2>&1; then
+    "$W3DC" live "$tmp/spare/CesiumMan/CesiumMan.json" --clip clip0 --id grid --url "$B" \
+        --token "$live_token" --loop --seconds 60 --fps 60 2>"$tmp/reload-pub.log" & publisher=$!
+    publishing() { curl -s "$B/live/" | grep -q '"clip":"clip0"'; }
+    wait_for publishing
+    sleep 1  # frames flow
+    mkdir -p "$tmp/spare/fresh" && cp "$tmp/content/grid/grid.s3d" "$tmp/spare/fresh/fresh.s3d"
+    srv_package "$tmp/spare/fresh" fresh fresh.s3d
+    mv "$tmp/spare/fresh" "$tmp/content/"
+    listed() { curl -s -m 1 "$B/api/objects" | grep -q '"fresh"'; }
+    seen=0
+    for _ in $(seq 20); do listed && { seen=1; break; }; sleep 0.05; done
+    t_check "hot reload during a live stream: a new package is listed within 1 s" test $seen = 1
+    t_check "... the stream was still live then" publishing
+    t_check "... and nothing was written into the content folder" \
+        test -z "$(find "$tmp/content" -name '*live*')"
+    kill -TERM "$publisher"
+    wait "$publisher"
+    rec=$tmp/recordings/grid/clip0-live.bba
+    t_check "live.record_bytes: the recording stopped at the cap ($(wc -c <"$rec" 2>/dev/null) of $record_bytes bytes) and decodes" \
+        bash -c "[ -s '$rec' ] && [ \$(wc -c <'$rec') -le $record_bytes ] && '$W3DC' decode '$rec' >/dev/null"
+    t_check "... with a log line that says so" grep -q "live grid/clip0: recording stopped at [0-9]* bytes (live.record_bytes)" "$tmp/server.err"
+    rm -rf "$tmp/content/fresh"
+else
+    t_skip "hot reload during a live stream: needs ../shared/content/CesiumMan"
+fi
 
 # ---- decode bombs ------------------------------------------------------------------
 hwm() { awk '/^VmHWM:/{print $2}' "/proc/$pid/status"; }

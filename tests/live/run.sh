@@ -74,7 +74,8 @@ L=$B/live/CesiumMan/$clipname
 TOKEN=live-suite-token
 # A small window, so that the stalled viewer falls out of it quickly (its
 # socket buffers hold a few hundred frames first), and frames fast enough.
-echo "{\"live\": {\"token\": \"$TOKEN\", \"window\": 16, \"fps\": 1000}}" >"$tmp/w3dc.json"
+recs=$tmp/recordings/CesiumMan  # live.record_dir: not the content folder
+echo "{\"live\": {\"token\": \"$TOKEN\", \"window\": 16, \"fps\": 1000, \"record_dir\": \"$tmp/recordings\"}}" >"$tmp/w3dc.json"
 t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$tmp/content" \
     --listen "127.0.0.1:$port" >"$tmp/server.log" 2>&1
 server_pid=$t_pid
@@ -104,7 +105,7 @@ t_check "twelve streams of 63-byte names start" test $ok = 1
 long_streams() { listing | python3 -c 'import json,sys; print(len([s for s in json.load(sys.stdin)["streams"] if len(s["clip"]) == 63]))'; }
 t_check "GET /live/ lists them as JSON" test "$(long_streams)" = 12
 for i in $(seq 10 21); do curl -s -o /dev/null -X DELETE -H "Authorization: Bearer $TOKEN" "$B/live/CesiumMan/$long$i"; done
-rm -f "$tmp"/content/CesiumMan/"$long"*-live.bba
+rm -f "$recs/$long"*-live.bba
 t_check "they end" test "$(long_streams)" = 0
 
 # live_in DOC: the "live" clips of CesiumMan in the catalog (DOC=catalog)
@@ -164,10 +165,11 @@ else
 fi
 cat "$tmp/f/header" $(for i in $(seq "$last_i" $((nframes - 1))); do echo "$tmp/f/$(printf %03d "$i")"; done) >"$tmp/from_i"
 t_check "a late joiner starts at the latest I-frame ($last_i)" cmp -s "$tmp/late.bba" "$tmp/from_i"
-rec=$tmp/content/CesiumMan/$clipname-live.bba
+rec=$recs/$clipname-live.bba
 t_check "the recording is the header and every frame" cmp -s "$rec" "$tmp/whole"
 t_check "the recording decodes" decodes "$rec"
-t_check "no temporary file is left" test -z "$(ls -A "$tmp/content/CesiumMan" | grep '\.tmp$')"
+t_check "no temporary file is left" test -z "$(ls -A "$recs/.tmp")"
+t_check "nothing was written into the content folder" test -z "$(ls "$tmp/content/CesiumMan" | grep -- -live)"
 # The recording is a clip of the package from then on (the folder watch
 # rebuilds the catalog): "{clip}-live" in the catalog and the manifest.
 recorded_clip() { curl -s "$B/api/objects" | python3 -c 'import json,sys; o=[o for o in json.load(sys.stdin)["objects"] if o["id"]=="CesiumMan"][0]; sys.exit(sys.argv[1] not in o["clips"])' "$1"; }
@@ -210,9 +212,7 @@ kill -TERM "$publisher"  # it ends the stream (DELETE) and exits
 wait "$publisher"
 rc=$?
 t_check "w3dc live: every frame taken ($(tail -n 1 "$tmp/publisher.log"))" test $rc = 0
-ok=1
-for p in "${pids[@]}"; do wait "$p" || ok=0; done
-t_check "the publisher's end finished the 50 responses" test $ok = 1
+t_check "the publisher's end finished the 50 responses" t_wait_all "${pids[@]}"
 wait "$stalled"
 rc=$?
 t_check "the stalled viewer's response finished" test $rc = 0
@@ -242,7 +242,7 @@ t_check "a silent publisher's stream ends: the viewer's response finished cleanl
 t_check "... after the header and the frames it sent" \
     cmp -s "$tmp/silent.bba" <(cat "$tmp/f/header" "$tmp/f/000" "$tmp/f/001" "$tmp/f/002")
 t_check "... it is no longer listed" test -z "$(listing | grep '"silent"')"
-t_check "... and its recording is in place" cmp -s "$tmp/content/CesiumMan/silent-live.bba" "$tmp/silent.bba"
+t_check "... and its recording is in place" cmp -s "$recs/silent-live.bba" "$tmp/silent.bba"
 
 metrics=$(curl -s "$B/metrics")
 drops=$(grep -E '^w3dc_live_drops_total ' <<<"$metrics" | cut -d' ' -f2)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # w3dc behind a real nginx: config/nginx/w3dc.conf (ports and paths
-# replaced) in front of two w3dc-server instances that share a disk cache.
+# replaced) in front of two w3dc-server instances that share a disk cache
+# and, through a redis-server of their own, live streams (live.sh).
 # nginx runs in the foreground with its own prefix, pid, logs and temp
 # folders in a temporary directory.
 set -u
@@ -34,14 +35,34 @@ cp "$content/cube/cube.s3d" "$content/big/big.s3d"
 head -c $((64 << 20)) /dev/urandom >"$content/big/big.png"
 package "$content/big" big big.s3d big.png
 mkdir -p "$tmp/cache" "$tmp/nginx/cache" "$tmp/nginx/logs" "$tmp/nginx/temp"
-echo '{"access_log": "'"$tmp"'/w3dc-access.log"}' >"$tmp/w3dc.json"
-
 p1=$(t_free_port) p2=$(t_free_port) port=$(t_free_port)
-t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
-    --listen "127.0.0.1:$p1" 2>>"$tmp/w3dc.err"
-srv1=$t_pid
-t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
-    --listen "127.0.0.1:$p2" 2>>"$tmp/w3dc.err"
+
+# Live streams across the two instances need Redis and an animated package.
+gltf=${W3DC_SHARED:-}/content/CesiumMan/glTF/CesiumMan.gltf
+live_json=""
+if command -v redis-server >/dev/null && [ -f "$gltf" ] &&
+    "$W3DC" pack "$gltf" -o "$content/CesiumMan" --name CesiumMan >"$tmp/pack.log" 2>&1; then
+    rport=$(t_free_port)
+    redis_up() {
+        t_spawn redis-server --port "$rport" --bind 127.0.0.1 --save '' --appendonly no \
+            --dir "$tmp" >>"$tmp/redis.log" 2>&1
+        redis_pid=$t_pid
+    }
+    redis_up
+    LIVE_TOKEN=nginx-live-token
+    live_json=', "live": {"token": "'$LIVE_TOKEN'", "redis": "redis://127.0.0.1:'$rport'", "record_dir": "'$tmp/recordings'"}'
+fi
+echo '{"access_log": "'"$tmp"'/w3dc-access.log"'"$live_json"'}' >"$tmp/w3dc.json"
+
+# instance N: starts instance N (1 or 2) on port pN, its pid in srvN.
+instance() {
+    local p=p$1
+    t_spawn "$SERVER" --config "$tmp/w3dc.json" --content "$content" --cache "$tmp/cache" \
+        --listen "127.0.0.1:${!p}" 2>>"$tmp/w3dc$1.err"
+    eval "srv$1=$t_pid"
+}
+instance 1
+instance 2
 
 # The example, with this run's ports and folders.
 sed -e "s|127.0.0.1:8081|127.0.0.1:$p1|; s|127.0.0.1:8082|127.0.0.1:$p2|" \
@@ -76,7 +97,7 @@ B=http://127.0.0.1:$port
 if ! t_wait_healthz "http://127.0.0.1:$p1" || ! t_wait_healthz "http://127.0.0.1:$p2" ||
     ! t_wait_healthz "$B"; then
     t_fail "nginx and two w3dc-server instances start"
-    cat "$tmp/nginx/logs/error.log" "$tmp/w3dc.err"
+    cat "$tmp/nginx/logs/error.log" "$tmp"/w3dc*.err
     t_summary nginx
     exit 1
 fi
@@ -169,6 +190,12 @@ hits=$(curl -s "http://127.0.0.1:$p2/metrics" | awk '/^w3dc_disk_cache_hits_tota
 hits1=$(curl -s "http://127.0.0.1:$p1/metrics" | awk '/^w3dc_disk_cache_hits_total/{print $2}')
 t_check "shared disk cache: one instance decodes, the other reads" test $((hits + hits1)) -ge 1
 
+if [ -n "$live_json" ]; then
+    . "$here/live.sh"
+else
+    t_skip "live streams through nginx: needs redis-server and ../shared/content/CesiumMan"
+fi
+
 # One instance stops: nginx keeps serving from the other.
 t_stop "$srv1"
 for i in 1 2 3 4; do
@@ -177,5 +204,5 @@ for i in 1 2 3 4; do
 done
 t_check "one instance down: still served" test "$code" = 200
 
-t_check "no sanitizer report" bash -c "! grep -q 'runtime error\|AddressSanitizer\|LeakSanitizer' '$tmp/w3dc.err'"
+t_check "no sanitizer report" bash -c "! cat '$tmp'/w3dc*.err | grep -q 'runtime error\|AddressSanitizer\|LeakSanitizer'"
 t_summary nginx

@@ -49,6 +49,7 @@ static int fixture_open(struct fixture *f)
     w3dc_config_defaults(&cfg);
     snprintf(cfg.content, sizeof cfg.content, "%s/content", f->dir);
     snprintf(cfg.www, sizeof cfg.www, "%s/www", f->dir);
+    snprintf(cfg.live.record_dir, sizeof cfg.live.record_dir, "%s/recordings", f->dir);
     snprintf(cfg.cors.origins[0], sizeof cfg.cors.origins[0], "%s", ORIGIN);
     cfg.cors.norigins = 1;
     snprintf(cfg.live.token, sizeof cfg.live.token, "%s", TOKEN);
