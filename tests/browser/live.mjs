@@ -84,6 +84,12 @@ try {
     const exited = new Promise(r => publisher.once('exit', r));
     publisher.kill('SIGTERM');
     await exited;
+    const said = await until(async () => {
+        const t = await page.evaluate(() => document.getElementById('clock').textContent);
+        return /^live stream ended · retrying in \d+ s$/.test(t) && t;
+    }, 20000);
+    check('live: the page says the stream ended and that it retries, not a frozen LIVE', said,
+          await page.evaluate(() => document.getElementById('clock').textContent));
     const before = await count();
     publisher = publish();
     const resumed = await until(async () => {

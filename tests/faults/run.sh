@@ -55,7 +55,7 @@ rmdir "$tmp/content/bombs"
 # header_timeout_s 2: well under the idle timeout and the 8 s downloads.
 live_token=faults-token
 # Recordings in a folder of their own (live.record_dir), capped small.
-record_bytes=20000
+record_bytes=4096
 srv_config '"limits": {"decode_vertices": 70000, "timeout_s": 5, "header_timeout_s": 2}, "live": {"token": "'$live_token'", "record_dir": "'$tmp/recordings'", "record_bytes": '$record_bytes'}'
 srv_start || { t_fail "server starts"; t_summary faults; exit 1; }
 t_pass "server starts"
@@ -204,9 +204,9 @@ if [ -f "$gltf" ] && "$W3DC" pack "$gltf" -o "$tmp/spare/CesiumMan" --name Cesiu
     srv_package "$tmp/spare/fresh" fresh fresh.s3d
     mv "$tmp/spare/fresh" "$tmp/content/"
     listed() { curl -s -m 1 "$B/api/objects" | grep -q '"fresh"'; }
-    seen=0
-    for _ in $(seq 20); do listed && { seen=1; break; }; sleep 0.05; done
-    t_check "hot reload during a live stream: a new package is listed within 1 s" test $seen = 1
+    seen=0 polls=0
+    for polls in $(seq 20); do listed && { seen=1; break; }; sleep 0.05; done
+    t_check "hot reload during a live stream: a new package is listed within 1 s (poll $polls of 20, 50 ms apart)" test $seen = 1
     t_check "... the stream was still live then" publishing
     t_check "... and nothing was written into the content folder" \
         test -z "$(find "$tmp/content" -name '*live*')"

@@ -17,9 +17,9 @@ const RETRY_MIN_MS = 250, RETRY_MAX_MS = 4000;
 export class LivePlayer {
     /**
      * url: the live stream; skeletonUrl: the object's ANM (a ?repr=decoded
-     * suffix is dropped); onFrame() is called after each frame is applied.
-     * run() plays for the page's lifetime; it throws only when the skeleton
-     * does not load or parse (AnmError).
+     * suffix is dropped); onFrame() is called after each frame is applied
+     * and whenever status changes.  run() plays for the page's lifetime; it
+     * throws only when the skeleton does not load or parse (AnmError).
      */
     constructor(url, skeletonUrl, onFrame) {
         this.url = url;
@@ -28,6 +28,18 @@ export class LivePlayer {
         this.frames = 0;        // frames received over every connection
         this.connects = 0;
         this.locals = null;     // Float32Array, 16 per bone: the latest pose
+        // 'connecting', 'live' (frames come), 'ended' (the stream ended or is
+        // not live) or 'unreachable' (an HTTP error, a dropped connection,
+        // error says which); retryMs: the pause before the next attempt.
+        this.status = 'connecting';
+        this.error = null;
+        this.retryMs = 0;
+    }
+
+    setStatus(status, error = null) {
+        this.status = status;
+        this.error = error;
+        this.onFrame();
     }
 
     async run() {
@@ -53,15 +65,22 @@ export class LivePlayer {
                     this.locals = locals;
                     this.frames++;
                     retry = RETRY_MIN_MS;
-                    this.onFrame();
+                    if (this.status !== 'live') this.setStatus('live');
+                    else this.onFrame();
                 }
+                this.retryMs = retry;
+                this.setStatus('ended');
             } catch (e) {
                 console.warn('w3dc: live stream', this.url, 'dropped:', e.message);
+                this.retryMs = retry;
+                this.setStatus(e.status === 404 ? 'ended' : 'unreachable', e.message);
             }
             // Ended or dropped: the stream may come back (a publisher
-            // restarting), so keep asking, less and less often.
+            // restarting, an instance or Redis back), so keep asking, less
+            // and less often; the page says so meanwhile.
             await new Promise(r => setTimeout(r, retry));
             retry = Math.min(RETRY_MAX_MS, 2 * retry);
+            this.setStatus('connecting');
         }
     }
 }

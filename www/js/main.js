@@ -146,6 +146,11 @@ function showObject(id, params) {
         model.replaceChildren(box);
     });
 
+    // A live stream's state in words: never a frozen "LIVE" when no frame
+    // comes (liveplay.js retries meanwhile).
+    const liveLabel = l => l.status === 'live' ? `LIVE · ${l.frames}`
+        : l.status === 'connecting' ? 'LIVE · connecting…'
+        : `${l.status === 'ended' ? 'live stream ended' : 'live stream unreachable'} · retrying in ${Math.ceil(l.retryMs / 1000)} s`;
     // The controls follow the element: play state, time, live frames.
     const frame = () => {
         const paused = model.paused;
@@ -155,7 +160,7 @@ function showObject(id, params) {
             $('play').setAttribute('aria-label', paused ? 'Play' : 'Pause');
         }
         const d = model.duration, state = model.state;
-        const clock = state.live ? `LIVE · ${state.live.frames}` : live ? 'LIVE' : d > 0 ? `${model.currentTime.toFixed(2)} s` : null;
+        const clock = state.live ? liveLabel(state.live) : live ? 'LIVE' : d > 0 ? `${model.currentTime.toFixed(2)} s` : null;
         if (clock !== null && $('clock').textContent !== clock) $('clock').textContent = clock;
         if (d > 0 && !live) scrub.value = String(Math.round((model.currentTime / d) * 1000));
         requestAnimationFrame(frame);

@@ -397,12 +397,14 @@ export class Viewer {
         const { LivePlayer } = await import('./liveplay.js');
         const url = this.url(`/live/${encodeURIComponent(this.id)}/${encodeURIComponent(this.liveClip)}`);
         const live = new LivePlayer(url, withSkeleton.skeleton.url, () => {
-            this.state.live.frames = live.frames;
-            this.state.live.connects = live.connects;
+            Object.assign(this.state.live, { frames: live.frames, connects: live.connects,
+                                             status: live.status, error: live.error,
+                                             retryMs: live.retryMs });
             this.dirty = true;
         });
         this.live = live;
-        this.state.live = { clip: this.liveClip, frames: 0, connects: 0 };
+        this.state.live = { clip: this.liveClip, frames: 0, connects: 0, status: live.status,
+                            error: null, retryMs: 0 };
         await live.run();
     }
 
