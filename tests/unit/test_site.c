@@ -24,13 +24,14 @@ struct fixture {
     char dir[64];
     uv_loop_t loop;
     struct w3dc_site *site;
+    char err[256];  /* why w3dc_site_new failed */
 };
 
-static int fixture_open(struct fixture *f)
+/* With live.redis = redis ("" = live streams in memory). */
+static int fixture_open_with(struct fixture *f, const char *redis)
 {
     char path[128];
     struct w3dc_config cfg;
-    char err[256];
     snprintf(f->dir, sizeof f->dir, "/tmp/w3dc-site-XXXXXX");
     if (!mkdtemp(f->dir) || uv_loop_init(&f->loop) != 0)
         return -1;
@@ -53,9 +54,15 @@ static int fixture_open(struct fixture *f)
     snprintf(cfg.cors.origins[0], sizeof cfg.cors.origins[0], "%s", ORIGIN);
     cfg.cors.norigins = 1;
     snprintf(cfg.live.token, sizeof cfg.live.token, "%s", TOKEN);
+    snprintf(cfg.live.redis, sizeof cfg.live.redis, "%s", redis);
     w3dc_log_set_level(W3DC_LOG_ERROR);  /* the empty package folder is warned about */
-    f->site = w3dc_site_new(&cfg, &f->loop, err, sizeof err);
+    f->site = w3dc_site_new(&cfg, &f->loop, f->err, sizeof f->err);
     return f->site ? 0 : -1;
+}
+
+static int fixture_open(struct fixture *f)
+{
+    return fixture_open_with(f, "");
 }
 
 static void fixture_close(struct fixture *f)
@@ -347,4 +354,57 @@ TEST(site_live_publishing_is_an_ordinary_route)
     ASSERT_EQ_INT(produced(&v.r, got, sizeof got), W3DC_PRODUCED_END);
     end(&f, &v);
     fixture_close(&f);
+}
+
+/* live.redis that cannot be reached (port 1 refuses at once): the site
+ * starts, /healthz says live is unavailable, a publisher (past the token,
+ * checked first) and a viewer get 503 with the reason; a live.redis that
+ * is no Redis address is a configuration error. */
+TEST(site_live_without_its_redis_says_so)
+{
+    static const unsigned char header[] = {'B', 'B', 'A', '1', 1, 0, 0, 0, 0, 0, 0, 25,
+                                           0,   0,   0,   1,   0, 0, 0, 0, 0, 1, 0, 0, 0};
+    struct fixture f;
+    struct call c;
+    ASSERT_EQ_INT(fixture_open_with(&f, "redis://127.0.0.1:1"), 0);
+    begin(&c, "GET");
+    ASSERT_EQ_INT(dispatch(&f, &c, "/healthz"), W3DC_DONE);
+    cJSON *doc = body_json(&c.r);
+    ASSERT_EQ_INT(c.r.status, 200);
+    ASSERT_EQ_STR(cJSON_GetStringValue(cJSON_GetObjectItem(doc, "live")), "unavailable");
+    cJSON_Delete(doc);
+    end(&f, &c);
+    begin(&c, "POST");
+    ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
+    ASSERT(is_error(&c.r, 401));
+    end(&f, &c);
+    begin(&c, "POST");
+    c.req.authorization = "Bearer " TOKEN;
+    ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_BODY);
+    c.req.body_read = 1;
+    c.req.body = header;
+    c.req.body_size = sizeof header;
+    ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
+    ASSERT(is_error(&c.r, 503));
+    doc = body_json(&c.r);
+    ASSERT_EQ_STR(cJSON_GetStringValue(cJSON_GetObjectItem(cJSON_GetObjectItem(doc, "error"), "message")),
+                  "live streams are unavailable: the live backend (Redis) cannot be reached");
+    cJSON_Delete(doc);
+    end(&f, &c);
+    begin(&c, "GET");
+    ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
+    ASSERT(is_error(&c.r, 503));
+    end(&f, &c);
+    begin(&c, "GET");
+    ASSERT_EQ_INT(dispatch(&f, &c, "/objects/none/x.s3d"), W3DC_DONE);
+    ASSERT(is_error(&c.r, 404));  /* everything else is served as ever */
+    end(&f, &c);
+    fixture_close(&f);
+
+    ASSERT_EQ_INT(fixture_open_with(&f, "http://127.0.0.1:6379"), -1);
+    ASSERT(strstr(f.err, "is not redis://HOST:PORT[/DB] nor unix:PATH") != NULL);
+    uv_loop_close(&f.loop);
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", f.dir);
+    ASSERT_EQ_INT(system(cmd), 0);
 }
