@@ -105,11 +105,15 @@ while off < len(clip):
     k = 4 + struct.unpack(">I", clip[off:off + 4])[0]
     frames.append(zlib.crc32(clip[off:off + k])); off += k
 index = {h: i for i, h in enumerate(frames)}
-# The I-frames: frameType, the byte after frameSize, is 0 (BBA.md §5.3).
+# The I-frames' contents: frameType, the byte after frameSize, is 0
+# (BBA.md §5.3); what may follow each frame's content in the loop.
 off, i, intra = 22 + 3 * nb + (78 if clip[5] == 1 else 0), 0, set()
 while off < len(clip):
-    if clip[off + 4] == 0: intra.add(i)
+    if clip[off + 4] == 0: intra.add(frames[i])
     off += 4 + struct.unpack(">I", clip[off:off + 4])[0]; i += 1
+follows = {}
+for i, f in enumerate(frames):
+    follows.setdefault(f, set()).add(frames[(i + 1) % len(frames)])
 sent = {}  # clip index -> send times
 for line in open(sys.argv[2]):
     seq, ns = line.split()
@@ -121,11 +125,12 @@ for line in open(sys.argv[3]):
     v, h, t = line.split(); t = float(t)
     # Each viewer's frames follow the looped clip; a jump is a skip when it
     # lands on an I-frame (the server's window, live.h), else frames lost.
-    k = index.get(int(h), -1)
-    if v in last and k != (last[v] + 1) % len(frames):
-        if k in intra: skips += 1
+    # By content: a clip may repeat a frame (CesiumMan's last is its first).
+    h = int(h)
+    if v in last and h not in follows[last[v]]:
+        if h in intra: skips += 1
         else: lost += 1
-    last[v] = k
+    last[v] = h
     times = [s for s in sent.get(index.get(int(h), -1), []) if s <= t]
     # A frame published before the viewers joined (the latest I-frame on,
     # sent at once on joining) has no publish-to-viewer latency.
