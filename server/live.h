@@ -4,7 +4,9 @@
  * frames from the latest I-frame on (BBA.md §5.4: an I-frame is a random
  * access point), then every new frame as it arrives.  DELETE ends the
  * stream: viewers' responses end, and the frames become the file
- * {content}/{id}/{clip}-live.bba (temp file + rename).
+ * {record_dir}/{id}/{clip}-live.bba (live.record_dir, never the content
+ * folder: written in {record_dir}/{id}/.tmp/, renamed at the end; at most
+ * live.record_bytes, past which it stops with a log line).
  *
  * Fan-out: a frame is stored once, reference counted, in a window of the
  * last `window` frames per stream; every viewer holds a position in it.  A
@@ -32,7 +34,8 @@ struct w3dc_live;
 
 struct uv_loop_s;
 
-/* A live service writing recordings under cfg->content, with cfg->live's
+/* A live service writing recordings under cfg->live.record_dir (packages
+ * are cfg->content's folders), with cfg->live's
  * token and limits.  An empty token = publishing is off (POST/DELETE
  * answer 403).  With cfg->live.redis, streams are shared by every
  * instance through Redis on loop (live_redis.h): any instance takes any

@@ -332,24 +332,28 @@ void w3dc_liveredis_free(struct w3dc_liveredis *rd)
 
 /* ---- the reader ---------------------------------------------------------------- */
 
+/* The streams of one XREAD: their keys and the ids they read after. */
 struct xread {
-    const char **argv;
-    size_t argc, cap;
+    const char **keys, **ids;
+    size_t n, cap;
 };
 
 static void add_stream(void *ctx, const char *skey, const char *after)
 {
     struct xread *x = ctx;
-    if (x->argc + 2 > x->cap) {
+    if (x->n == x->cap) {
         size_t cap = x->cap ? 2 * x->cap : 16;
-        const char **grown = realloc(x->argv, cap * sizeof *grown);
-        if (!grown)
+        const char **keys = realloc(x->keys, cap * sizeof *keys);
+        if (keys)
+            x->keys = keys;
+        const char **ids = keys ? realloc(x->ids, cap * sizeof *ids) : NULL;
+        if (!ids)
             return;  /* this stream waits for the next XREAD */
-        x->argv = grown;
+        x->ids = ids;
         x->cap = cap;
     }
-    x->argv[x->argc++] = skey;
-    x->argv[x->argc++] = after;
+    x->keys[x->n] = skey;
+    x->ids[x->n++] = after;
 }
 
 /* Calls each(arg, entry) for the entries of an XRANGE reply, or of one
@@ -390,30 +394,23 @@ static void on_read(redisAsyncContext *ac, void *reply, void *arg)
 /* One XREAD for every stream mirrored, from each one's last entry. */
 static void read_next(struct w3dc_liveredis *rd)
 {
+    enum { FIXED = 6 };  /* XREAD COUNT n BLOCK ms STREAMS */
     if (!rd->async_up || rd->reading)
         return;
     struct xread x = {0};
-    add_stream(&x, "XREAD", "COUNT");
-    add_stream(&x, READ_COUNT, "BLOCK");
-    add_stream(&x, READ_BLOCK_MS, "STREAMS");
-    size_t head = x.argc;
     rd->hooks.streams(rd->hooks.arg, add_stream, &x);
-    if (x.argc > head) {
-        /* STREAMS k1 k2 ... id1 id2 ...: the pairs added are (key, id). */
-        const char **keys = malloc((x.argc - head) * sizeof *keys);
-        if (keys) {
-            size_t n = (x.argc - head) / 2;
-            for (size_t i = 0; i < n; i++) {
-                keys[i] = x.argv[head + 2 * i];
-                keys[n + i] = x.argv[head + 2 * i + 1];
-            }
-            memcpy(x.argv + head, keys, (x.argc - head) * sizeof *keys);
-            free(keys);
-            rd->reading = redisAsyncCommandArgv(rd->async, on_read, NULL, (int)x.argc, x.argv,
-                                                NULL) == REDIS_OK;
-        }
+    const char **argv = x.n ? malloc((FIXED + 2 * x.n) * sizeof *argv) : NULL;
+    if (argv) {
+        const char *fixed[FIXED] = {"XREAD", "COUNT", READ_COUNT, "BLOCK", READ_BLOCK_MS, "STREAMS"};
+        memcpy(argv, fixed, sizeof fixed);
+        memcpy(argv + FIXED, x.keys, x.n * sizeof *argv);
+        memcpy(argv + FIXED + x.n, x.ids, x.n * sizeof *argv);
+        rd->reading = redisAsyncCommandArgv(rd->async, on_read, NULL, (int)(FIXED + 2 * x.n), argv,
+                                            NULL) == REDIS_OK;
     }
-    free(x.argv);
+    free(argv);
+    free(x.keys);
+    free(x.ids);
 }
 
 void w3dc_liveredis_wake(struct w3dc_liveredis *rd)
@@ -489,9 +486,9 @@ int64_t w3dc_liveredis_start(struct w3dc_liveredis *rd, const char *name,
 int w3dc_liveredis_header(struct w3dc_liveredis *rd, const char *name, uint64_t gen,
                           unsigned char **header, size_t *size)
 {
-    char hkey[220];
-    w3dc_liveredis_stream_key(hkey, sizeof hkey - 8, name, gen);
-    strcat(hkey, ":header");
+    char skey[200], hkey[220];
+    w3dc_liveredis_stream_key(skey, sizeof skey, name, gen);
+    snprintf(hkey, sizeof hkey, "%s:header", skey);
     const char *argv[] = {"GET", hkey};
     redisReply *rep = command(rd, 2, argv, NULL);
     if (!rep)
