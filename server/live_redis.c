@@ -140,10 +140,12 @@ static const char *where(const struct w3dc_liveredis *rd, char *out, size_t size
     return out;
 }
 
-/* Both connections down; hooks.lost once. */
-static void lose(struct w3dc_liveredis *rd, const char *why)
+/* Both connections down; hooks.lost once.  why may be a connection's
+ * errstr: it is copied before the connection is freed. */
+static void lose(struct w3dc_liveredis *rd, const char *reason)
 {
-    char w[1100];
+    char w[1100], why[256];
+    snprintf(why, sizeof why, "%s", reason);
     if (rd->sync)
         redisFree(rd->sync);
     rd->sync = NULL;

@@ -178,6 +178,7 @@ static int client_call(struct client *c, const char *method, const char *path, c
 
 #define RETRY_FIRST_MS 100
 #define RETRY_MAX_MS 5000
+#define DELETE_RETRY_S 30  /* the end is retried this long (else the lease ends it) */
 
 static uint64_t now_ns(clockid_t clock);
 
@@ -463,7 +464,8 @@ int w3dc_cmd_live(int argc, char **argv)
             break;
     }
 finished:
-    status = call_retrying(&c, "DELETE", path, "", 0, msg, sizeof msg, UINT64_MAX);
+    status = call_retrying(&c, "DELETE", path, "", 0, msg, sizeof msg,
+                           now_ns(CLOCK_MONOTONIC) + DELETE_RETRY_S * 1000000000ull);
     if (status != 200) {
         if (status > 0)
             fprintf(stderr, "w3dc live: DELETE %s: %d %s\n", path, status, msg);

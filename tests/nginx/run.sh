@@ -204,5 +204,10 @@ for i in 1 2 3 4; do
 done
 t_check "one instance down: still served" test "$code" = 200
 
-t_check "no sanitizer report" bash -c "! cat '$tmp'/w3dc*.err | grep -q 'runtime error\|AddressSanitizer\|LeakSanitizer'"
+if cat "$tmp"/w3dc*.err | grep -q 'runtime error\|AddressSanitizer\|LeakSanitizer'; then
+    t_fail "no sanitizer report"
+    cat "$tmp"/w3dc*.err | grep -A 24 'runtime error\|AddressSanitizer\|LeakSanitizer' | head -n 40
+else
+    t_pass "no sanitizer report"
+fi
 t_summary nginx
