@@ -620,8 +620,10 @@ struct w3dc_site *w3dc_site_new(const struct w3dc_config *cfg, struct uv_loop_s 
         snprintf(err, errsize, "cache_dir %s: %s", cfg->cache_dir, strerror(errno));
         goto fail;
     }
-    /* Made now, so that the catalog watches it from the start. */
-    if (cfg->live.record_dir[0] && make_folders(cfg->live.record_dir) != 0)
+    /* Made now when publishing is on, so that the catalog watches it from
+     * the start (a token given later by SIGHUP: the folder is made with
+     * the first stream, and its recording listed at the next rescan). */
+    if (cfg->live.token[0] && cfg->live.record_dir[0] && make_folders(cfg->live.record_dir) != 0)
         w3dc_log(W3DC_LOG_WARN, "live.record_dir %s: %s (live streams cannot start)",
                  cfg->live.record_dir, strerror(errno));
     s->metrics.extra = live_metrics;
