@@ -4,7 +4,9 @@
  * frames from the latest I-frame on (BBA.md §5.4: an I-frame is a random
  * access point), then every new frame as it arrives.  DELETE ends the
  * stream: viewers' responses end, and the frames become the file
- * {content}/{id}/{clip}-live.bba (temp file + rename).
+ * {record_dir}/{id}/{clip}-live.bba (live.record_dir, never the content
+ * folder: written in {record_dir}/{id}/.tmp/, renamed at the end; at most
+ * live.record_bytes, past which it stops with a log line).
  *
  * Fan-out: a frame is stored once, reference counted, in a window of the
  * last `window` frames per stream; every viewer holds a position in it.  A
@@ -30,10 +32,23 @@
 
 struct w3dc_live;
 
-/* A live service writing recordings under cfg->content, with cfg->live's
+struct uv_loop_s;
+
+/* A live service writing recordings under cfg->live.record_dir (packages
+ * are cfg->content's folders), with cfg->live's
  * token and limits.  An empty token = publishing is off (POST/DELETE
- * answer 403).  NULL when memory is out. */
-struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg);
+ * answer 403).  With cfg->live.redis, streams are shared by every
+ * instance through Redis on loop (live_redis.h): any instance takes any
+ * publisher's request and serves any viewer, each keeping a mirror of
+ * every stream (the window, its viewers); the instance that took a
+ * stream's header records it.  Redis down is no error: live requests
+ * answer 503 until it is back.  NULL with a message in err when memory is
+ * out or live.redis is not a Redis address. */
+struct w3dc_live *w3dc_live_new(const struct w3dc_config *cfg, struct uv_loop_s *loop, char *err,
+                                size_t errsize);
+/* 0 when live streams are shared through Redis and Redis cannot be
+ * reached (/healthz says so), else 1. */
+int w3dc_live_available(struct w3dc_live *lv);
 /* A reloaded configuration (SIGHUP): its token applies from now on; the
  * limits stay those of the start (streams and their windows are sized). */
 void w3dc_live_configure(struct w3dc_live *lv, const struct w3dc_config *cfg);
