@@ -76,7 +76,7 @@ PROGRAMS    := $(W3DC) $(UNIT_TESTS) $(REPLAYS) $(if $(wildcard server/main.c),$
 WASM_CC  := clang
 WASM_TOOLCHAIN := $(and $(shell command -v wasm-ld),$(wildcard /usr/lib/wasm32-wasi/libc.a),\
   $(wildcard $(shell $(WASM_CC) -print-resource-dir 2>/dev/null)/lib/wasi/libclang_rt.builtins-wasm32.a))
-WASM_SRC := decoders/wasm/wasm.c decoders/anm.c decoders/xform.c \
+WASM_SRC := decoders/wasm/wasm.c decoders/anm.c decoders/xform.c decoders/bba.c \
   $(filter-out decoders/sc3dmc_encode.c,$(wildcard decoders/sc3dmc_*.c))
 # -ffp-contract=off: no fused multiply-adds, so floats equal the native
 # build's and the JS decoders'.  Asserts stay, as in the native release build.

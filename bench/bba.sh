@@ -7,6 +7,10 @@
 #      coding mode 1 at several error targets and mode 0 for comparison, and
 #      key-frame reduction (keyFrameIndex) at 30 and 60 fps.
 #      Published range for MPEG-4 BBA: 5-40 kbit/s at 25 fps (BBA.md §2.10).
+#   3. decodeAll in node, bba.js against the C decoder in WebAssembly
+#      (wasm.js), on CesiumMan's clip and the largest clip of the packed
+#      characters: loading (import; for wasm, instantiation), the first
+#      decode of a fresh process after it, and warm, median of ROUNDS alternating rounds (bench/bba_decode.mjs).
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$here")
@@ -30,6 +34,39 @@ for nb in 19 64; do
     printf '%6s %8s %10s %16s %14s\n' "$nb" "$(field bytes "$r")" "$(field kbit_per_s "$r")" \
         "$(field decode_fps "$r")" "$(field pose_fps "$r")"
 done
+
+echo
+if [ ! -f "$root/www/wasm/decoders.js" ] || ! command -v node >/dev/null || [ ! -d "$W3DC_SHARED/content" ]; then
+    echo "bba bench 3: skipped (needs node, ../shared/content and the WebAssembly decoders: make deps, make)"
+else
+    : "${ROUNDS:=5}"
+    echo "bba bench 3: decodeAll in node, bba.js vs WebAssembly; ms, median of $ROUNDS alternating rounds"
+    printf '%-22s %7s %6s %-10s %9s %9s %8s\n' clip bytes frames measure bba.js wasm js/wasm
+    for m in CesiumMan/glTF-Binary/CesiumMan.glb Fox/glTF-Binary/Fox.glb RobotExpressive/RobotExpressive.glb \
+             Quaternius_Robot/robot.glb; do
+        "$W3DC_BIN/w3dc" pack "$W3DC_SHARED/content/$m" -o "$out/bba-pack/$(basename "$m" .glb)" >/dev/null 2>&1 ||
+            { echo "bba bench 3: w3dc pack $m failed"; exit 1; }
+    done
+    cesium=$(ls "$out"/bba-pack/CesiumMan/*.bba | head -n 1)
+    largest=$(find "$out/bba-pack" -name '*.bba' -printf '%s %p\n' | sort -n | tail -n 1 | cut -d' ' -f2)
+    median() { printf '%s\n' "$@" | sort -g | sed -n "$((($# + 1) / 2))p"; }
+    for clip in "$cesium" "$largest"; do
+        declare -A v=()
+        for ((i = 0; i < ROUNDS; i++)); do
+            for k in js wasm; do
+                r=$(node "$here/bba_decode.mjs" "$k" "$clip" 15) || { echo "bba bench 3: node $k failed"; exit 1; }
+                for f in load first first_cpu warm; do v[$k.$f]="${v[$k.$f]:-} $(field "$f" "$r")"; done
+                frames=$(field frames "$r")
+            done
+        done
+        for f in load first first_cpu warm; do
+            js=$(median ${v[js.$f]}) wasm=$(median ${v[wasm.$f]})
+            printf '%-22s %7s %6s %-10s %9.3f %9.3f %7.2fx\n' "$(basename "$clip")" "$(stat -c %s "$clip")" "$frames" \
+                "$f" "$js" "$wasm" "$(echo "$js $wasm" | awk '{ print $1 / $2 }')"
+        done
+        unset v
+    done
+fi
 
 gltf=$W3DC_SHARED/content/CesiumMan/glTF/CesiumMan.gltf
 if [ ! -r "$gltf" ] || ! command -v python3 >/dev/null; then

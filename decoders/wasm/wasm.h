@@ -93,4 +93,43 @@ struct w3dc_wasm_anm {
 const struct w3dc_wasm_anm *w3dc_wasm_anm_parse(const void *data, size_t size,
                                                 uint32_t max_bones, int lenient);
 
+/* ---- BBA --------------------------------------------------------------- */
+
+/* A BBA stream decoded as its bytes arrive (bba.h's decoder behind a byte
+ * buffer of its own, as bba.js Decoder does it).  The records JS reads come
+ * first; `frame.updates` points at the decoder's struct w3dc_bba_update
+ * array, read in place (bone and mask at bytes 0 and 2, the 16 doubles at
+ * byte 8: wasm.c asserts that layout), the header's `bones` at its struct
+ * w3dc_bba_bone table (id at byte 0, rotation order at byte 2, 4 bytes
+ * each). */
+struct w3dc_wasm_bba_frame {
+    uint32_t type, skipped, key_frame_index, size, num_updates;
+    const void *updates;
+};
+struct w3dc_wasm_bba_header {
+    uint32_t coding_mode, flags, fps_num, fps_den, num_output_frames, num_bones, size;
+    const void *bones;
+    uint32_t nbits[6];
+    float min[6][3], max[6][3];
+};
+struct w3dc_wasm_bba;
+
+/* A decoder under limits (the three fields of struct w3dc_bba_limits), or
+ * NULL (out of memory, error record filled). */
+struct w3dc_wasm_bba *w3dc_wasm_bba_open(const uint32_t *limits);
+/* Room for size more bytes after the undecoded ones: JS writes the chunk
+ * there.  NULL = out of memory (error record filled). */
+void *w3dc_wasm_bba_push(struct w3dc_wasm_bba *s, size_t size);
+/* Decodes the next frame: 0 = a frame (s->frame; the header record is set
+ * from the first call that completes it), 1 = more bytes are needed, else
+ * the bba.h result code, with the error record filled; after an error every
+ * call returns that code again. */
+int w3dc_wasm_bba_next(struct w3dc_wasm_bba *s);
+/* The end-of-stream checks of bba.js Decoder.finish: 0, or the result code
+ * (TRUNCATED for a cut header or frame), with the error record filled. */
+int w3dc_wasm_bba_finish(struct w3dc_wasm_bba *s);
+/* Bytes pushed and not yet decoded. */
+uint32_t w3dc_wasm_bba_pending(const struct w3dc_wasm_bba *s);
+void w3dc_wasm_bba_close(struct w3dc_wasm_bba *s);
+
 #endif

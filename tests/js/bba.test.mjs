@@ -1,11 +1,13 @@
 // BBA stream decoder: streams of the independent ../shared/tools/bba_ref.py
 // (both coding modes) decoded to the same values, the incremental decoder
-// fed byte by byte, truncation and bit-flip sweeps, header checks.
+// fed byte by byte, truncation and bit-flip sweeps, header checks.  The
+// WebAssembly build (wasm.js) is held to bba.js object for object on the
+// same streams, whole, byte by byte, cut and flipped.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawnSync } from 'node:child_process';
 import { BbaError, Decoder, decodeAll, probe, validate, quantize, dequantize, CODED } from '../../www/js/decoders/bba.js';
-import { python3, shared, sharedPath, throwsCode } from './common.mjs';
+import { decoderSets, python3, shared, sharedPath, throwsCode } from './common.mjs';
 
 // Random streams from bba_ref.py, with the frames its own decoder reads back.
 const DRIVER = `
@@ -120,6 +122,65 @@ test('bba: single-bit flips throw a BbaError or decode within the ranges', { ski
       }
     }
   }
+});
+
+// bba.js's outcome of fn(decoders): its value, or the error's code.
+const outcome = (fn) => {
+  try {
+    return fn();
+  } catch (e) {
+    if (!(e instanceof BbaError)) throw e;
+    return e.code;
+  }
+};
+
+const wasmSet = (await decoderSets()).find((s) => s.name === 'wasm');
+test('bba: the WebAssembly Decoder returns the JS frames, object for object', { skip: NO_REF || wasmSet.skip }, () => {
+  const w = wasmSet.d.bba;
+  for (const s of streams) {
+    assert.deepStrictEqual(w.decodeAll(s.bytes), decodeAll(s.bytes));
+    assert.equal(w.validate(s.bytes), validate(s.bytes));
+  }
+  // Byte by byte: the header as soon as it is complete, then each frame.
+  for (const s of streams.slice(0, 4)) {
+    const a = new Decoder(), b = new w.Decoder();
+    for (let i = 0; i < s.bytes.length; i++) {
+      a.push(s.bytes.subarray(i, i + 1));
+      b.push(s.bytes.subarray(i, i + 1));
+      for (let f; (f = a.next());) assert.deepStrictEqual(b.next(), f, `byte ${i}`);
+      assert.equal(b.next(), null);
+      assert.deepStrictEqual(b.header, a.header);
+      assert.equal(b.pending, a.pending);
+    }
+    b.finish();
+    b.close();
+  }
+  // Cuts and single-bit flips: the same frames or the same code.
+  for (const s of streams.filter((x) => x.bytes.length < 3000).slice(0, 4)) {
+    for (let n = 0; n < s.bytes.length; n += 7) {
+      const cut = s.bytes.subarray(0, n);
+      assert.deepStrictEqual(outcome(() => w.decodeAll(cut)), outcome(() => decodeAll(cut)), `cut at ${n}`);
+    }
+    for (let i = 0; i < s.bytes.length * 8; i += 3) {
+      const bad = s.bytes.slice();
+      bad[i >> 3] ^= 1 << (i & 7);
+      assert.deepStrictEqual(outcome(() => w.decodeAll(bad)), outcome(() => decodeAll(bad)), `bit ${i}`);
+    }
+  }
+  // Limits, the sticky failure, and the argument check.
+  const s = streams[1].bytes;
+  for (const limits of [{ maxBones: 1 }, { maxOutputFrames: 1 }, { maxFrameBytes: 8 }])
+    assert.equal(outcome(() => w.decodeAll(s, limits)), outcome(() => decodeAll(s, limits)), JSON.stringify(limits));
+  const dec = new w.Decoder();
+  dec.push(Uint8Array.of(1, 2, 3));
+  assert.equal(throwsCode(assert, () => dec.next(), 'bad magic').code, 'BAD_MAGIC');
+  assert.equal(throwsCode(assert, () => dec.finish(), 'after a failure').code, 'BAD_MAGIC');
+  dec.close();
+  assert.equal(throwsCode(assert, () => dec.push(Uint8Array.of(1)), 'closed').code, 'BAD_MAGIC');
+  const closed = new w.Decoder();
+  closed.close();
+  assert.equal(throwsCode(assert, () => closed.next(), 'closed').code, 'BAD_ARGUMENT');
+  assert.throws(() => w.decodeAll([1, 2, 3]), TypeError);
 });
 
 // A mode-0 header by hand: magic, version, mode, flags, rate, frames, bones.

@@ -2,7 +2,7 @@
 // dump (../shared/vectors/sc3dmc/README.md, `decoded.txt`) and of
 // `w3dc decode FILE.s3d|.anm|.bba`, so that JS output compares with both as
 // text.  As a command, the dump of one file by the JS decoders or (--wasm)
-// by the WebAssembly build (BBA: always the JS decoder, see wasm.js):
+// by the WebAssembly build:
 //   node tests/js/dump.mjs [--wasm] [--lenient] FILE
 import { readFileSync } from 'node:fs';
 import { pathToFileURL } from 'node:url';

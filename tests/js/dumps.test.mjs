@@ -1,5 +1,5 @@
 // C/JS differential on the ANM and BBA dumps of docs/DUMPS.md: the JS
-// decoders (anm.js, bba.js, pose.js) print what `w3dc decode` prints, for
+// decoders (anm.js, bba.js, pose.js) and the WebAssembly BBA decoder print what `w3dc decode` prints, for
 // skeletons written here and for streams of ../shared/tools/bba_ref.py,
 // with and without a skeleton.
 import { test } from 'node:test';
@@ -13,7 +13,7 @@ import { decodeAll } from '../../www/js/decoders/bba.js';
 import * as pose from '../../www/js/decoders/pose.js';
 import { xformIdentity } from '../../www/js/decoders/xform.js';
 import { anmDump, bbaDump, stripComments } from './dump.mjs';
-import { python3, runW3dc, shared, sharedPath, w3dcDecodes } from './common.mjs';
+import { decoderSets, python3, runW3dc, shared, sharedPath, w3dcDecodes } from './common.mjs';
 import { writeAnm } from './writers.mjs';
 
 const dir = mkdtempSync(join(tmpdir(), 'w3dc-js-dumps-'));
@@ -81,24 +81,27 @@ for t in range(int(sys.argv[2])):
 `;
 
 const cBba = w3dcDecodes('.bba');
-test('dumps: JS BBA dump equals w3dc decode FILE.bba [--anm]', { skip: !cBba ? 'w3dc decode .bba not in $W3DC_BIN' : !python3 || !shared ? 'needs python3 and ../shared/tools/bba_ref.py' : false }, async (t) => {
+const bbaSets = (await decoderSets()).filter((s) => !s.skip);
+test(`dumps: BBA dump (${bbaSets.map((s) => s.name).join(', ')}) equals w3dc decode FILE.bba [--anm]`, { skip: !cBba ? 'w3dc decode .bba not in $W3DC_BIN' : !python3 || !shared ? 'needs python3 and ../shared/tools/bba_ref.py' : false }, async (t) => {
   const r = spawnSync(python3, ['-c', DRIVER, sharedPath('tools'), '6'], { encoding: 'utf8', maxBuffer: 1 << 28 });
   assert.equal(r.status, 0, r.stderr);
   const streams = r.stdout.trim().split('\n').map((hex) => new Uint8Array(Buffer.from(hex, 'hex')));
   for (const [i, bytes] of streams.entries()) {
     await t.test(`bba dump ${i >> 1} mode ${i & 1}`, () => {
-      const decoded = decodeAll(bytes);
       const bbaFile = file(bytes, '.bba');
-      // Without a skeleton: the stream's bones as roots at the identity.
-      const flat = { bones: decoded.header.bones.map((b) => ({ id: b.id, parent: -1, skeleton: 0, xform: xformIdentity() })), skeletonCount: 1, localCoordinates: 1, tolerated: 0 };
-      let c = runW3dc(['decode', bbaFile]);
-      assert.equal(c.status, 0, c.stderr);
-      assert.equal(diff(bbaDump(decoded, bytes.length, pose, pose.skeleton(flat), false), c.stdout), null);
+      const flatC = runW3dc(['decode', bbaFile]);
+      assert.equal(flatC.status, 0, flatC.stderr);
       // With a skeleton of the same boneIDs and one more bone.
-      const anmBytes = writeAnm([skeletonOf(decoded.header.numBones + 1, 7 + i)]);
-      c = runW3dc(['decode', bbaFile, '--anm', file(anmBytes, '.anm')]);
+      const anmBytes = writeAnm([skeletonOf(decodeAll(bytes).header.numBones + 1, 7 + i)]);
+      const c = runW3dc(['decode', bbaFile, '--anm', file(anmBytes, '.anm')]);
       assert.equal(c.status, 0, c.stderr);
-      assert.equal(diff(bbaDump(decoded, bytes.length, pose, pose.skeleton(parse(anmBytes)), true), c.stdout), null);
+      for (const { name, d } of bbaSets) {
+        const decoded = d.bba.decodeAll(bytes);
+        // Without a skeleton: the stream's bones as roots at the identity.
+        const flat = { bones: decoded.header.bones.map((b) => ({ id: b.id, parent: -1, skeleton: 0, xform: xformIdentity() })), skeletonCount: 1, localCoordinates: 1, tolerated: 0 };
+        assert.equal(diff(bbaDump(decoded, bytes.length, pose, pose.skeleton(flat), false), flatC.stdout), null, name);
+        assert.equal(diff(bbaDump(decoded, bytes.length, pose, pose.skeleton(parse(anmBytes)), true), c.stdout), null, name);
+      }
     });
   }
 });

@@ -75,6 +75,7 @@ test('pipeline: packed characters decode, pose and skin in JS', { skip: !shared 
         const c = runW3dc(['decode', join(dir, s.fileName), '--anm', join(dir, shape.animation.anmFilename)]);
         assert.equal(c.status, 0, c.stderr);
         assert.equal(stripComments(bbaDump(decodeAll(bba), bba.length, pose, skel, true)), stripComments(c.stdout), `${s.name}: dump`);
+        if (!wasm.skip) assert.equal(stripComments(bbaDump(wasm.d.bba.decodeAll(bba), bba.length, pose, skel, true)), stripComments(c.stdout), `${s.name}: wasm dump`);
         assert.ok(clip.numFrames >= 2, `${s.name}: ${clip.numFrames} frames`);
         assert.equal(clip.unknownBones, 0);
         for (let j = 0; j < clip.numFrames; j += Math.max(1, clip.numFrames >> 3)) {

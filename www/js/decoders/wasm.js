@@ -4,10 +4,15 @@
 //   const { sc3dmc, anm, bba } = await loadDecoders();
 //   sc3dmc.decode(bytes, limits)   as sc3dmc.js decode, decoded by the C
 //   anm.parse(bytes, options)      as anm.js parse, parsed by the C
+//   new bba.Decoder(limits)        as bba.js Decoder (push, next, finish,
+//                                  header, pending), decoded by the C; and
+//                                  close(), which frees its C state now
+//                                  (else it goes when the object is GC'd)
+//   bba.decodeAll / bba.validate   as bba.js's, through that Decoder
 //
 // Each object is the JS module's namespace with those functions replaced,
-// so sc3dmc.layoutFind, anm.bind, bba.Decoder... are there too (the JS
-// ones: metadata, or streams decoded a few hundred bytes at a time).
+// so sc3dmc.layoutFind, anm.bind, bba.probe, bba.eulerToQuat... are there
+// too (the JS ones: metadata and helpers).
 // Results are the JS decoders' to the bit: the same object shapes, the
 // same typed arrays, the same Sc3dmcError / AnmError with the C message and
 // result name as `code`.  The module is fetched and compiled once, streaming
@@ -25,6 +30,12 @@ const FA = { dim: 0, type: 1, qbits: 2, pred: 3, sectionBytes: 4, data: 5, min: 
 const IA = { dim: 0, type: 1, pred: 2, sectionBytes: 3, data: 4, words: 5 };
 const A = { boneCount: 0, skeletonCount: 1, localCoordinates: 2, tolerated: 3, bones: 4 };
 const B = { id: 0, parent: 1, skeleton: 2, xform: 3, words: 20 };
+// struct w3dc_wasm_bba: its frame record, then its header record.
+const BF = { type: 0, skipped: 1, keyFrameIndex: 2, size: 3, numUpdates: 4, updates: 5 };
+const BH = { codingMode: 6, flags: 7, fpsNum: 8, fpsDen: 9, numOutputFrames: 10, numBones: 11, size: 12,
+  bones: 13, nbits: 14, min: 20, max: 38 };
+const UPDATE_BYTES = 136;   // struct w3dc_bba_update, read in place (wasm.h)
+const BBA_NEED_MORE = 1;
 // The error record: words, then its two strings at byte offsets.
 const ERR = { code: 0, offset: 1, item: 2, nameAt: 12, messageAt: 44 };
 const U32_MAX = 0xffffffff;
@@ -52,16 +63,18 @@ async function instantiate() {
 // Typed views of the module's memory, remade after it grows (growing
 // detaches the old buffer).
 function memoryViews(memory) {
-  let buffer = null, u32, i32, f32, u8;
+  let buffer = null, u32, i32, f32, f64, u16, u8;
   return () => {
     if (buffer !== memory.buffer) {
       buffer = memory.buffer;
       u32 = new Uint32Array(buffer);
       i32 = new Int32Array(buffer);
       f32 = new Float32Array(buffer);
+      f64 = new Float64Array(buffer);
+      u16 = new Uint16Array(buffer);
       u8 = new Uint8Array(buffer);
     }
-    return { buffer, u32, i32, f32, u8 };
+    return { buffer, u32, i32, f32, f64, u16, u8 };
   };
 }
 
@@ -92,10 +105,11 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
   function failure(ErrorClass, strerror) {
     const { u8, i32 } = views(), at = x.w3dc_wasm_error();
     const code = cString(u8, at + ERR.nameAt, 32), message = cString(u8, at + ERR.messageAt, 160);
-    // SC3DMC's C messages start with the code's message, ANM's do not.
+    // SC3DMC's C messages start with the code's message, ANM's do not,
+    // BBA's are the code's message alone.
     const prefix = `${strerror(code)}: `;
-    return new ErrorClass(code, message.startsWith(prefix) ? message.slice(prefix.length) : message,
-      i32[(at >> 2) + ERR.offset], i32[(at >> 2) + ERR.item]);
+    const detail = message.startsWith(prefix) ? message.slice(prefix.length) : message === strerror(code) ? undefined : message;
+    return new ErrorClass(code, detail, i32[(at >> 2) + ERR.offset], i32[(at >> 2) + ERR.item]);
   }
 
   function decode(bytes, limits = sc3dmcJs.LIMITS_DEFAULT) {
@@ -119,7 +133,84 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
     return anmOf(views(), at >> 2);
   }
 
-  return { sc3dmc: { ...sc3dmcJs, decode }, anm: { ...anmJs, parse }, bba: bbaJs };
+  const bbaLimitsAt = x.w3dc_wasm_alloc(4 * 3);
+  const bbaFailure = () => failure(bbaJs.BbaError, bbaJs.strerror);
+  const closing = new FinalizationRegistry((s) => x.w3dc_wasm_bba_close(s));
+
+  class Decoder {
+    constructor(limits = bbaJs.LIMITS_DEFAULT) {
+      const l = { ...bbaJs.LIMITS_DEFAULT, ...limits };
+      const words = [l.maxBones, l.maxOutputFrames, l.maxFrameBytes];
+      views().u32.set(words.map((v) => Math.min(Math.max(Math.floor(v), 0), U32_MAX)), bbaLimitsAt >> 2);
+      this.s = x.w3dc_wasm_bba_open(bbaLimitsAt);
+      if (!this.s) throw bbaFailure();
+      closing.register(this, this.s, this);
+      this.limits = limits;
+      this.header = null;
+      this.frames = 0;
+      this.outputFrames = 0;
+      this.failed = null;
+    }
+
+    push(chunk) {
+      if (!(chunk instanceof Uint8Array)) throw new TypeError('bba: chunk must be a Uint8Array');
+      if (!this.s) throw this.failed;  // closed
+      if (!chunk.length) return;  // (no room asked: NULL would mean no memory)
+      const at = x.w3dc_wasm_bba_push(this.s, chunk.length);
+      if (!at) throw (this.failed = bbaFailure());
+      views().u8.set(chunk, at);
+    }
+
+    get pending() {
+      return this.s ? x.w3dc_wasm_bba_pending(this.s) : 0;
+    }
+
+    next() {
+      if (this.failed) throw this.failed;
+      const r = x.w3dc_wasm_bba_next(this.s);
+      if (r !== 0 && r !== BBA_NEED_MORE) throw (this.failed = bbaFailure());
+      const v = views(), w = this.s >> 2;
+      if (!this.header && v.u32[w + BH.numBones]) this.header = bbaHeaderOf(v, w);
+      if (r === BBA_NEED_MORE) return null;
+      const frame = bbaFrameOf(v, w);
+      if (!frame.skipped) {
+        this.frames++;
+        this.outputFrames += frame.keyFrameIndex + 1;
+      }
+      return frame;
+    }
+
+    finish() {
+      if (this.failed) throw this.failed;
+      if (x.w3dc_wasm_bba_finish(this.s) !== 0) throw (this.failed = bbaFailure());
+    }
+
+    close() {
+      closing.unregister(this);
+      x.w3dc_wasm_bba_close(this.s);
+      this.s = 0;
+      this.failed ??= new bbaJs.BbaError('BAD_ARGUMENT', 'the decoder is closed');
+    }
+  }
+
+  function decodeAll(bytes, limits = bbaJs.LIMITS_DEFAULT) {
+    if (!(bytes instanceof Uint8Array)) throw new TypeError('bba: bytes must be a Uint8Array');
+    const dec = new Decoder(limits);
+    try {
+      dec.push(bytes);
+      const frames = [];
+      for (let f; (f = dec.next());) frames.push(f);
+      dec.finish();
+      return { header: dec.header, frames };
+    } finally {
+      dec.close();
+    }
+  }
+
+  return {
+    sc3dmc: { ...sc3dmcJs, decode }, anm: { ...anmJs, parse },
+    bba: { ...bbaJs, Decoder, decodeAll, validate: (bytes, limits) => decodeAll(bytes, limits).frames.length },
+  };
 }
 
 // count elements of type T at byte at of the module's memory, in an
@@ -179,6 +270,37 @@ function anmOf({ u32, i32, f32 }, w) {
     });
   }
   return { bones, skeletonCount: u32[w + A.skeletonCount], localCoordinates: u32[w + A.localCoordinates], tolerated: u32[w + A.tolerated] };
+}
+
+// The header record of the BBA stream at word w, as bba.js probe returns it.
+function bbaHeaderOf({ u32, u16, u8, f32 }, w) {
+  const h = {
+    codingMode: u32[w + BH.codingMode], flags: u32[w + BH.flags], fpsNum: u32[w + BH.fpsNum],
+    fpsDen: u32[w + BH.fpsDen], numOutputFrames: u32[w + BH.numOutputFrames], numBones: u32[w + BH.numBones],
+    bones: [], quant: null, size: u32[w + BH.size],
+  };
+  for (let i = 0, at = u32[w + BH.bones]; i < h.numBones; i++, at += 4)
+    h.bones.push({ id: u16[at >> 1], rotationOrder: u8[at + 2] });
+  if (h.codingMode === 1) {
+    // Ranges of the T, S and C classes only; the others read 0 (§5.2).
+    const axes = (at, c) => (c === 0 || c === 2 || c === 5 ? Array.from(f32.subarray(w + at + 3 * c, w + at + 3 * c + 3)) : [0, 0, 0]);
+    h.quant = { nbits: Uint8Array.from(u32.subarray(w + BH.nbits, w + BH.nbits + 6)), min: [], max: [] };
+    for (let c = 0; c < 6; c++) {
+      h.quant.min.push(axes(BH.min, c));
+      h.quant.max.push(axes(BH.max, c));
+    }
+  }
+  return h;
+}
+
+// The frame record of the BBA stream at word w, as bba.js Decoder next
+// returns it (values copied out of the decoder's updates).
+function bbaFrameOf({ u32, u16, f64 }, w) {
+  const frame = { type: u32[w + BF.type], skipped: u32[w + BF.skipped] !== 0, keyFrameIndex: u32[w + BF.keyFrameIndex],
+    updates: [], size: u32[w + BF.size] };
+  for (let k = 0, at = u32[w + BF.updates]; k < u32[w + BF.numUpdates]; k++, at += UPDATE_BYTES)
+    frame.updates.push({ bone: u16[at >> 1], mask: u16[(at >> 1) + 1], value: f64.slice((at + 8) >> 3, (at + 8 >> 3) + 16) });
+  return frame;
 }
 
 let loading = null;
