@@ -7,33 +7,29 @@ joint's local TRS at t = k / FPS for k = 0 .. floor(duration * FPS).
 
 Output: "bones N frames F fps FPS", N lines "tx ty tz qx qy qz qw sx sy sz"
 (rest pose), F*N such lines (frame after frame).  The glTF evaluation is
-tests/anim/gltf_skin.py's."""
+tests/pack/reference.py's."""
 import os, sys
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'tests', 'anim'))
-import gltf_skin  # noqa: E402
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'tests', 'pack'))
+import reference  # noqa: E402
 
 
-def line(p):
-    return ' '.join('%.9g' % v for v in p['translation'] + p['rotation'] + p['scale'])
+def line(trs):
+    return ' '.join('%.9g' % v for part in trs for v in part)
 
 
 def main():
     path, fps = sys.argv[1], int(sys.argv[2])
-    g, bufs = gltf_skin.load(path)
+    g, bufs = reference.load(path)
     joints = g['skins'][0]['joints']
     an = g['animations'][0]
-    duration = max(max(x[0] for x in gltf_skin.accessor(g, bufs, s['input'])) for s in an['samplers'])
+    duration = max(max(x[0] for x in reference.accessor(g, bufs, s['input'])) for s in an['samplers'])
     frames = int(duration * fps + 1e-6) + 1
-    rest = gltf_skin.node_trs(g, bufs, -1.0)
-    for i, n in enumerate(g['nodes']):  # the rest pose, not the clip's first key
-        rest[i] = {'translation': list(n.get('translation', [0, 0, 0])),
-                   'rotation': list(n.get('rotation', [0, 0, 0, 1])),
-                   'scale': list(n.get('scale', [1, 1, 1]))}
+    rest = reference.local_trs(g, bufs, None, 0)  # the rest pose, not the clip's first key
     out = ['bones %d frames %d fps %d' % (len(joints), frames, fps)]
     out += [line(rest[j]) for j in joints]
     for k in range(frames):
-        trs = gltf_skin.node_trs(g, bufs, k / fps)
+        trs = reference.local_trs(g, bufs, 0, k / fps)
         out += [line(trs[j]) for j in joints]
     print('\n'.join(out))
 

@@ -155,8 +155,8 @@ def sample(doc, buffers, sampler, t):
     return [x + u * (y - x) for x, y in zip(values[k], values[k + 1])]
 
 
-def globals_at(doc, buffers, clip, t):
-    """Global matrix of every node at time t of animation `clip` (None: rest)."""
+def local_trs(doc, buffers, clip, t):
+    """[translation, rotation, scale] of every node at time t of animation `clip` (None: rest)."""
     trs = [list(node_trs(n)) for n in doc['nodes']]
     if clip is not None:
         anim = doc['animations'][clip]
@@ -166,6 +166,12 @@ def globals_at(doc, buffers, clip, t):
                 continue
             v = sample(doc, buffers, anim['samplers'][ch['sampler']], t)
             trs[tgt['node']][('translation', 'rotation', 'scale').index(tgt['path'])] = v
+    return trs
+
+
+def globals_at(doc, buffers, clip, t):
+    """Global matrix of every node at time t of animation `clip` (None: rest)."""
+    trs = local_trs(doc, buffers, clip, t)
     local = []
     for i, n in enumerate(doc['nodes']):
         local.append(mat_from_gltf(n['matrix']) if 'matrix' in n else mat_trs(*trs[i]))
