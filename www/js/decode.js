@@ -22,28 +22,31 @@ async function need(name) {
     return modules[name];
 }
 
-// Imports every decoder module, the WebAssembly ones first unless engine
-// is 'js'; returns the profile's decoder names that work here, the engine
-// that runs them ('wasm' or 'js'), and why the others do not.
+// Imports every decoder module, the WebAssembly ones over the JS ones
+// unless engine is 'js'; returns the profile's decoder names that work
+// here, the engine that runs them ('wasm' or 'js'), and why the others do
+// not.  Everything is asked for at once: in a Worker that starts cold,
+// each import waited for is a round trip more before the first decode.
 export async function loadDecoders(engine = 'wasm') {
-    const failures = {};
-    let ran = 'js';
-    if (engine === 'wasm') {
-        try {
-            const wasm = await (await import('./decoders/wasm.js')).loadDecoders();
-            for (const name of ['sc3dmc', 'anm', 'bba']) modules[name] = wasm[name];
-            ran = 'wasm';
-        } catch (e) {
-            failures.wasm = e.message || String(e);
-        }
-    }
+    const failures = {}, missing = {};
+    const wasm = engine === 'wasm' ? import('./decoders/wasm.js').then(m => m.loadDecoders()).catch(e => {
+        failures.wasm = e.message || String(e);
+        return null;
+    }) : null;
     await Promise.all(MODULES.map(async name => {
         try {
             await need(name);
         } catch (e) {
-            failures[name] = e.message || String(e);
+            missing[name] = e.message || String(e);
         }
     }));
+    let ran = 'js';
+    const built = await wasm;
+    if (built) {
+        for (const name of ['sc3dmc', 'anm', 'bba']) modules[name] = built[name];
+        ran = 'wasm';
+    }
+    for (const name of Object.keys(missing)) if (!modules[name]) failures[name] = missing[name];
     const decoders = Object.keys(NEEDS).filter(d => NEEDS[d].every(m => modules[m]));
     return { decoders, engine: ran, failures };
 }

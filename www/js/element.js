@@ -195,8 +195,8 @@ export class W3DCModel extends HTMLElement {
     get duration() { return this.viewer && this.viewer.scene ? this.viewer.duration() : 0; }
     get playbackRate() { return this.viewer ? this.viewer.speed : 1; }
     set playbackRate(r) { if (this.viewer) this.viewer.speed = Number(r) || 1; }
-    // The clip names of the object, known once its shapes are in (the
-    // clips event).
+    // The clip names of the object, known from its manifest (the clips
+    // event).
     get clips() { return this.viewer && this.viewer.scene ? [...this.viewer.scene.clipNames] : []; }
     // The clip playing (or about to, once buffered).
     get clip() { return this.viewer && (this.viewer.nextClip || this.viewer.clipName) || null; }

@@ -96,7 +96,7 @@ function showObject(id, params) {
         badge.classList.toggle('badge-poster', path === 'poster');
         if (path === 'poster') $('reset-view').hidden = $('hint').hidden = true;
     });
-    // The clip menu, again whenever a shape brings new clip names; the
+    // The clip menu, once the manifest gives the clip names; the
     // clips published live now (the manifest's "live") follow the packaged
     // ones: choosing one opens ?live=CLIP.  On a live page the menu offers
     // the way back to the packaged clips.

@@ -95,6 +95,11 @@ export class Renderer {
         this.textures = new Map();  // image -> texture
         this.unmipped = [];         // textures without their mipmaps yet
         this.frames = 0;
+        // The drawing buffer at the canvas's size now rather than at the
+        // first draw: a resize waits for the GPU process (hundreds of
+        // milliseconds of a software GPU starting up, or compiling the
+        // programs below), which then happens while the page loads.
+        this.resize(gl.canvas);
         const d = this.derivatives && version === 1 ? { HAS_DERIVATIVES: true } : {};
         this.background = program(gl, S.prelude(version === 2, 'vertex', {}) + S.backgroundVertex,
                                   S.prelude(version === 2, 'fragment', {}) + S.backgroundFragment, ['aCorner']);

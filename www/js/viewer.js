@@ -197,7 +197,6 @@ export class Viewer {
         this.stats.set('reason', reason);
         this.emit('manifest', { name: manifest.name || this.id, path, reason });
         this.showPlaceholder(manifest);
-        this.renderer.warm({ still: shapes.some(s => !s.skeleton), skinned: shapes.some(s => s.skeleton) });
 
         // Downloads, all at once, each URL once (shapes may share a texture
         // or, as instances, a mesh); the bar counts body bytes against the
@@ -275,9 +274,13 @@ export class Viewer {
         const bitmaps = new Map();
         const image = f => {
             if (!bitmaps.has(f)) {
+                // Uploaded as soon as decoded (renderer.texture keeps it for
+                // addShape): the upload waits for the GPU process, better
+                // while the shape's mesh still decodes than after.
                 bitmaps.set(f, f.done.then(() => createImageBitmap(new Blob([f.buffer]), { colorSpaceConversion: 'none', premultiplyAlpha: 'none' }))
-                    .catch(e => { throw e instanceof LoadError ? e : new LoadError(f.what, `the image does not decode (${e.message})`,
-                                                      'The texture file is damaged; re-pack the model.'); }));
+                    .then(bitmap => { this.renderer.texture(bitmap); return bitmap; },
+                          e => { throw e instanceof LoadError ? e : new LoadError(f.what, `the image does not decode (${e.message})`,
+                                                                      'The texture file is damaged; re-pack the model.'); }));
             }
             return bitmaps.get(f);
         };
@@ -298,7 +301,16 @@ export class Viewer {
         // and its streamed clip has a first frame (the bounds and the pose at
         // t = 0 need it), in whatever order that happens; the animation
         // waits for a short buffer (tick).
-        this.scene = { shapes: [], bounds: sceneBounds([]), clipNames: [], warnings: [], hidden: false };
+        // The clip names are the manifest's: the page lays its controls out
+        // now, so the canvas has its final size before the first frame
+        // (resizing it then would wait for the GPU process).
+        const names = [...new Set(clipNames)];
+        this.scene = { shapes: [], bounds: sceneBounds([]), clipNames: names, warnings: [], hidden: false };
+        if (names.length) this.emit('clips', { clips: names, live: manifest.live || [] });
+        // Then the model's programs compile in the GPU process while the
+        // files arrive (after the resize, which would wait for them).
+        this.renderer.resize(this.canvas);
+        this.renderer.warm({ still: shapes.some(s => !s.skeleton), skinned: shapes.some(s => s.skeleton) });
         await Promise.all(jobs.map(async (j, i) => {
             const [d, images] = await pending[i];
             const started = j.clips.filter(c => c.stream && c.stream.finished).map(c => c.stream);
@@ -359,11 +371,6 @@ export class Viewer {
             { uniform: 'GPU uniforms', texture: 'GPU texture', cpu: 'CPU' }[skinned.gpu.mode]} · ${skinned.skin.boneCount} bones` : 'none (static)');
         this.stats.values.paletteMode = skinned ? skinned.gpu.mode : 'static';
         this.state.shapes = scene.shapes.length;
-        const names = [...new Set(scene.shapes.filter(s => s.skin).flatMap(s => this.shapeJobs[s.index].clips.map(c => c.name)))];
-        if (names.length !== scene.clipNames.length) {
-            scene.clipNames = names;
-            this.emit('clips', { clips: names, live: this.manifest.live || [] });
-        }
         if (first) {
             this.camera = new OrbitCamera(this.canvas, () => { this.dirty = true; });
             for (const e of ['pointerdown', 'wheel']) this.canvas.addEventListener(e, () => { this.userMoved = true; }, { once: true });
