@@ -137,13 +137,17 @@ export class Renderer {
         return this.canPaletteTexture ? 'texture' : 'cpu';
     }
 
-    // Starts compiling the programs a scene will likely need before it is
-    // decoded: the static one for static shapes, the palette one of a
-    // skeleton that fits uniforms for skinned ones (each compile is tens of
-    // milliseconds of a software GPU before the first frame).
+    // Compiles the programs a scene will likely need before it is decoded:
+    // the static one for static shapes, the palette one of a skeleton that
+    // fits uniforms for skinned ones (each compile is tens of milliseconds
+    // of a software GPU before the first frame).  Then waits for every
+    // program so far (their link status, the uniforms), while the files
+    // are still downloading: the first draw would wait for them
+    // otherwise (marks on a cold Fox: 20-530 ms there, 3-20 ms here).
     warm({ still, skinned }) {
         if (still) this.modelProgram('static');
         if (skinned) this.modelProgram(this.paletteMode(1));
+        for (const p of [this.background, this.ground, ...this.programs.values()]) void p.u;
     }
 
     // The model program for a skinning mode ('cpu' draws with the static

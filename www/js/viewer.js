@@ -307,8 +307,8 @@ export class Viewer {
         const names = [...new Set(clipNames)];
         this.scene = { shapes: [], bounds: sceneBounds([]), clipNames: names, warnings: [], hidden: false };
         if (names.length) this.emit('clips', { clips: names, live: manifest.live || [] });
-        // Then the model's programs compile in the GPU process while the
-        // files arrive (after the resize, which would wait for them).
+        // Then the model's programs compile and link while the files
+        // arrive (after the resize, which would wait for them).
         this.renderer.resize(this.canvas);
         this.renderer.warm({ still: shapes.some(s => !s.skeleton), skinned: shapes.some(s => s.skeleton) });
         await Promise.all(jobs.map(async (j, i) => {
