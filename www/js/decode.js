@@ -189,11 +189,12 @@ export class BbaClip {
 
     // skeleton: decodeSkeleton's, with the raw ANM state: BBA addresses bones
     // by boneID and starts from the ANM fields, which a decoded (W3DS)
-    // skeleton does not carry.  Frames decode from then on.
-    attach(skeleton) {
+    // skeleton does not carry.  Frames decode from then on: at once, at
+    // most `limit` of them (drain's).
+    attach(skeleton, limit = Infinity) {
         if (!skeleton.skel) throw new Error('a raw BBA clip needs the raw ANM skeleton, but the skeleton came decoded (w3ds)');
         this.skeleton = skeleton;
-        this.drain();
+        return this.drain(limit);
     }
 
     // Takes the next bytes of the stream (copied); throws BbaError.
@@ -210,9 +211,12 @@ export class BbaClip {
         return this.clip;
     }
 
-    drain() {
-        const { pose, decoder } = this;
-        for (let f; (f = decoder.next());) {
+    // Makes the output frames the bytes so far allow, at most `limit` of
+    // them; true when it stopped at the limit (drain again for the rest).
+    drain(limit = Infinity) {
+        const { pose, decoder } = this, want = this.made + limit;
+        let capped = false;
+        for (let f; !(capped = this.keys !== null && this.keys.numFrames >= want) && (f = decoder.next());) {
             if (!this.keys) {
                 const h = decoder.header;
                 this.keys = new pose.Clip(this.skeleton.skel, h, decoder.limits.maxOutputFrames);
@@ -221,8 +225,8 @@ export class BbaClip {
             }
             this.keys.addFrame(f);
         }
-        const keys = this.keys, ready = keys ? keys.numFrames : 0, first = this.made;
-        if (ready <= first) return;
+        const keys = this.keys, ready = keys ? Math.min(keys.numFrames, want) : 0, first = this.made;
+        if (ready <= first) return capped;
         const B = this.header.boneCount, per = 16 * B, locals = new Float32Array((ready - first) * per);
         const at = this.at ??= new Float64Array(B * pose.POSE_STRIDE);
         for (let j = first; j < ready; j++) {
@@ -232,6 +236,7 @@ export class BbaClip {
         }
         this.made = ready;
         this.sink({ ...this.header, count: ready - first, locals });
+        return capped;
     }
 }
 
@@ -324,6 +329,10 @@ export class W3daClip {
     }
 }
 
+// Frames a streamed BBA clip makes in one go once its skeleton is in
+// (BbaClip.drain): a few milliseconds of work.
+const SLICE_FRAMES = 16;
+
 // Fetches a clip and decodes it as its body arrives, where decoding runs
 // (the decode Worker, else the page): a raw BBA clip (BbaClip, with the
 // raw ANM skeleton) or the server's W3DA (W3daClip, with the W3DS).
@@ -358,8 +367,19 @@ export async function streamClip(r, skeleton, onProgress) {
             const t = performance.now();
             const s = await decodeSkeleton({ format: decoded ? 'w3ds' : 'anm', buffer });
             ms += performance.now() - t;
-            timed(() => stream.attach(s));
+            // The body is often in by now: its first frame goes out at once
+            // (the first shape waits for it), the others in slices, each
+            // in a task of its own, so that a decode waiting in this Worker
+            // (the shape's mesh) runs between them.  (A W3DA's frames are
+            // only read: all at once.)
+            let more = false;
+            timed(() => { more = stream.attach(s, 1); });
             report(0);
+            while (more) {
+                await new Promise(resolve => setTimeout(resolve));
+                timed(() => { more = stream.drain(SLICE_FRAMES); });
+                report(0);
+            }
         });
         attached.catch(() => {});  // awaited below, after the body
         await fetchBytes(r.url, r.bytes, (n, chunk) => {
