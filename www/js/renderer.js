@@ -95,11 +95,6 @@ export class Renderer {
         this.textures = new Map();  // image -> texture
         this.unmipped = [];         // textures without their mipmaps yet
         this.frames = 0;
-        // The drawing buffer at the canvas's size now rather than at the
-        // first draw: a resize waits for the GPU process (hundreds of
-        // milliseconds of a software GPU starting up, or compiling the
-        // programs below), which then happens while the page loads.
-        this.resize(gl.canvas);
         const d = this.derivatives && version === 1 ? { HAS_DERIVATIVES: true } : {};
         this.background = program(gl, S.prelude(version === 2, 'vertex', {}) + S.backgroundVertex,
                                   S.prelude(version === 2, 'fragment', {}) + S.backgroundFragment, ['aCorner']);
@@ -137,17 +132,16 @@ export class Renderer {
         return this.canPaletteTexture ? 'texture' : 'cpu';
     }
 
-    // Compiles the programs a scene will likely need before it is decoded:
-    // the static one for static shapes, the palette one of a skeleton that
-    // fits uniforms for skinned ones (each compile is tens of milliseconds
-    // of a software GPU before the first frame).  Then waits for every
-    // program so far (their link status, the uniforms), while the files
-    // are still downloading: the first draw would wait for them
-    // otherwise (marks on a cold Fox: 20-530 ms there, 3-20 ms here).
+    // Starts compiling the programs a scene will likely need before it is
+    // decoded: the static one for static shapes, the palette one of a
+    // skeleton that fits uniforms for skinned ones (each compile is tens of
+    // milliseconds of a software GPU before the first frame).  Nothing
+    // here waits for the GPU process: a wait before the first draw
+    // (a resize, a link status) blocks the page while the files arrive,
+    // which measured slower than waiting at the first draw.
     warm({ still, skinned }) {
         if (still) this.modelProgram('static');
         if (skinned) this.modelProgram(this.paletteMode(1));
-        for (const p of [this.background, this.ground, ...this.programs.values()]) void p.u;
     }
 
     // The model program for a skinning mode ('cpu' draws with the static

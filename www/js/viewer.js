@@ -302,14 +302,10 @@ export class Viewer {
         // t = 0 need it), in whatever order that happens; the animation
         // waits for a short buffer (tick).
         // The clip names are the manifest's: the page lays its controls out
-        // now, so the canvas has its final size before the first frame
-        // (resizing it then would wait for the GPU process).
+        // now, not as the first shape appears.
         const names = [...new Set(clipNames)];
         this.scene = { shapes: [], bounds: sceneBounds([]), clipNames: names, warnings: [], hidden: false };
         if (names.length) this.emit('clips', { clips: names, live: manifest.live || [] });
-        // Then the model's programs compile and link while the files
-        // arrive (after the resize, which would wait for them).
-        this.renderer.resize(this.canvas);
         this.renderer.warm({ still: shapes.some(s => !s.skeleton), skinned: shapes.some(s => s.skeleton) });
         await Promise.all(jobs.map(async (j, i) => {
             const [d, images] = await pending[i];
