@@ -135,7 +135,10 @@ export class Renderer {
     // Starts compiling the programs a scene will likely need before it is
     // decoded: the static one for static shapes, the palette one of a
     // skeleton that fits uniforms for skinned ones (each compile is tens of
-    // milliseconds of a software GPU before the first frame).
+    // milliseconds of a software GPU before the first frame).  Nothing
+    // here waits for the GPU process: a wait before the first draw
+    // (a resize, a link status) blocks the page while the files arrive,
+    // which measured slower than waiting at the first draw.
     warm({ still, skinned }) {
         if (still) this.modelProgram('static');
         if (skinned) this.modelProgram(this.paletteMode(1));
