@@ -10,6 +10,21 @@ t_skip() { t__s=$((t__s + 1)); echo "skip $*"; }
 t_check() { local name=$1; shift; if "$@"; then t_pass "$name"; else t_fail "$name"; fi; }
 # True when ../shared is there; otherwise says why the caller skips.
 t_have_shared() { [ -d "${W3DC_SHARED:-}" ]; }
+# t_cases NAME OUT COMMAND...: runs COMMAND (a node script that prints
+# ok/FAIL/skip lines, as tests/browser's do), its output also into OUT, and
+# counts those lines; exiting abnormally with no FAIL line fails NAME.
+t_cases() {
+    local name=$1 out=$2 rc
+    shift 2
+    "$@" 2>&1 | tee "$out"
+    rc=${PIPESTATUS[0]}
+    t__p=$((t__p + $(grep -c '^ok ' "$out")))
+    t__f=$((t__f + $(grep -c '^FAIL ' "$out")))
+    t__s=$((t__s + $(grep -c '^skip ' "$out")))
+    if [ "$rc" -ne 0 ] && ! grep -q '^FAIL ' "$out"; then
+        t_fail "$name exited abnormally"
+    fi
+}
 t_summary() { echo "$1: $t__p passed, $t__f failed, $t__s skipped"; [ "$t__f" -eq 0 ]; }
 # A free TCP port on the loopback.
 t_free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])' 2>/dev/null || echo $((20000 + RANDOM % 20000)); }

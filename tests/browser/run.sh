@@ -86,16 +86,9 @@ fi
 
 # cases SCRIPT [ENV=VALUE...]: runs node SCRIPT and counts its ok/FAIL/skip lines.
 cases() {
-    local script=$1 out=$work/$1.out rc
+    local script=$1
     shift
-    env "$@" node "$here/$script" 2>&1 | tee "$out"
-    rc=${PIPESTATUS[0]}
-    t__p=$((t__p + $(grep -c '^ok ' "$out")))
-    t__f=$((t__f + $(grep -c '^FAIL ' "$out")))
-    t__s=$((t__s + $(grep -c '^skip ' "$out")))
-    if [ "$rc" -ne 0 ] && ! grep -q '^FAIL ' "$out"; then
-        t_fail "browser: $script exited abnormally"
-    fi
+    t_cases "browser: $script" "$work/$script.out" env "$@" node "$here/$script"
 }
 cases viewer.mjs W3DC_URL="http://127.0.0.1:$port" W3DC_SHOTS="$shots" W3DC_OBJECTS="$objects" W3DC_POSE="$pose"
 # W3DCLoader in a three.js r170 page (three.mjs).

@@ -14,7 +14,10 @@
 #   - kill -9 of Redis mid-stream: the viewers' responses end cleanly,
 #     /healthz says live is unavailable, the publisher is answered 503 and
 #     retries; Redis back (empty), the publisher starts the stream again
-#     and exits 0.
+#     and exits 0;
+#   - the viewer in Chromium through nginx (tests/browser/live.mjs), its
+#     requests on either instance: it gets ready, frames arrive and move
+#     the pose, it says when the stream ended and resumes when it is back.
 # Uses $B, $p1, $p2, $srv1, $srv2, $content, $tmp, $W3DC, $LIVE_TOKEN,
 # redis_up and instance from run.sh.
 frames_py="python3 $root/tests/live/bba_frames.py"
@@ -123,4 +126,13 @@ rc=$?
 t_check "Redis back: the publisher retried with backoff, started again and exits 0 ($(tail -n 1 "$tmp/pub3.log"))" \
     bash -c "[ $rc = 0 ] && grep -q 'again in' '$tmp/pub3.log' && grep -q 'starting the stream again' '$tmp/pub3.log'"
 t_check "Redis back: /healthz says live is ok" test "$(health_live "$p1") $(health_live "$p2")" = "ok ok"
+rm -f "$rec"
+
+# ---- the viewer in Chromium, through nginx
+if [ -x "${CHROMIUM:=/usr/bin/chromium}" ] && [ -d "$root/tests/browser/node_modules/playwright-core" ]; then
+    t_cases "live: the browser through nginx" "$tmp/browser-live.out" env W3DC_URL="$B" W3DC="$W3DC" \
+        W3DC_LIVE_TOKEN="$LIVE_TOKEN" W3DC_PACKAGE="$pkg" CHROMIUM="$CHROMIUM" node "$root/tests/browser/live.mjs"
+else
+    t_skip "live: the browser through nginx: no Chromium at $CHROMIUM or no playwright-core (run: make deps)"
+fi
 rm -f "$rec"
