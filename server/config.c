@@ -54,6 +54,7 @@ static const struct option options[] = {
     NUM("limits.memory_cache_bytes", OPT_U64, limits.memory_cache_bytes, 0, 1099511627776.0),
     NUM("limits.disk_cache_bytes", OPT_U64, limits.disk_cache_bytes, 1048576, 17592186044416.0),
     NUM("limits.queued_jobs", OPT_UINT, limits.queued_jobs, 1, 65536),
+    NUM("limits.known_sizes", OPT_UINT, limits.known_sizes, 1, 1 << 20),
     NUM("limits.poster_max", OPT_UINT, limits.poster_max, 16, 4096),
     NUM("limits.shutdown_s", OPT_UINT, limits.shutdown_s, 0, 3600),
     STR("cache_control.raw", cache_control.raw),
@@ -103,6 +104,7 @@ void w3dc_config_defaults(struct w3dc_config *c)
     c->limits.memory_cache_bytes = (uint64_t)256 << 20;
     c->limits.disk_cache_bytes = (uint64_t)2 << 30;
     c->limits.queued_jobs = 64;  /* jobs.h: W3DC_JOBS_QUEUE_DEFAULT */
+    c->limits.known_sizes = 4096;  /* of 96 bytes: 384 KiB (forms.c) */
     c->limits.poster_max = 2048;
     c->limits.shutdown_s = 10;
     /* Raw files and decoded forms are revalidated by ETag after an hour;

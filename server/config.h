@@ -38,6 +38,7 @@ struct w3dc_config {
         uint64_t memory_cache_bytes; /* the in-memory LRU */
         uint64_t disk_cache_bytes;   /* the disk cache folder */
         unsigned queued_jobs;        /* jobs waiting, per cost class */
+        unsigned known_sizes;        /* decoded sizes remembered for the catalog */
         unsigned poster_max;         /* largest poster side in pixels */
         unsigned shutdown_s;         /* how long SIGTERM waits for requests */
     } limits;

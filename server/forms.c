@@ -17,12 +17,11 @@
 
 #define MAX_FAILURES 64
 #define KEY_MAX W3DC_FORM_KEY_MAX
-/* The known sizes kept at most: 4096 entries of 96 bytes, 384 KiB.  Every
- * distinct form made adds one (a poster size, a decoded file), so without
- * a bound the table grew by a key per distinct request; past it the
- * oldest goes, which costs a manifest only its exact size for that form
- * until it is made again. */
-#define MAX_KNOWN_SIZES 4096
+/* The known sizes are kept up to limits.known_sizes (4096 entries of 96
+ * bytes, 384 KiB, by default).  Every distinct form made adds one (a poster
+ * size, a decoded file), so without a bound the table grew by a key per
+ * distinct request; past it the oldest goes, which costs a manifest only
+ * its exact size for that form until it is made again. */
 
 /* A decode job's inputs and result, shared by the job and every request
  * that waits for it (loop thread only, hence a plain count). */
@@ -68,8 +67,8 @@ struct w3dc_forms {
     struct w3dc_metrics *metrics;
     struct w3dc_cache *cache;
     struct w3dc_jobs *jobs;
-    struct known_size *sizes;  /* MAX_KNOWN_SIZES once the first is known */
-    size_t nsizes;
+    struct known_size *sizes;  /* sizes_cap once the first is known */
+    size_t sizes_cap, nsizes;
     size_t oldest;             /* the next to go once the table is full */
     uint64_t sizes_changed;
     struct failure failures[MAX_FAILURES];
@@ -234,13 +233,22 @@ static void remember_size(struct w3dc_forms *s, const char *key, uint64_t identi
     size_t at = known_at(s, key);
     struct known_size *k = at < s->nsizes ? &s->sizes[at] : NULL;
     if (!k) {
-        if (!s->sizes && !(s->sizes = malloc(MAX_KNOWN_SIZES * sizeof *s->sizes)))
-            return;
-        if (s->nsizes < MAX_KNOWN_SIZES)
+        size_t cap = s->cfg->limits.known_sizes;
+        if (s->sizes && s->sizes_cap != cap) {  /* a reload changed the bound: start again */
+            free(s->sizes);
+            s->sizes = NULL;
+            s->nsizes = s->oldest = 0;
+        }
+        if (!s->sizes) {
+            if (!(s->sizes = malloc(cap * sizeof *s->sizes)))
+                return;
+            s->sizes_cap = cap;
+        }
+        if (s->nsizes < cap)
             k = &s->sizes[s->nsizes++];
         else {  /* full: the oldest entry makes room (insertion order is a ring) */
             k = &s->sizes[s->oldest];
-            s->oldest = (s->oldest + 1) % MAX_KNOWN_SIZES;
+            s->oldest = (s->oldest + 1) % cap;
         }
         snprintf(k->key, sizeof k->key, "%s", key);
         s->sizes_changed++;  /* the catalog's decoded_bytes changed */

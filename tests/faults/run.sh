@@ -637,6 +637,34 @@ if [ -n "$held" ] && decode_limited $((held - 1)); then
     srv_stop
 fi
 
+# ---- the known sizes within limits.known_sizes ---------------------------------
+# Each decoded form made leaves its exact size for the catalog's
+# decoded_bytes (null until known); the table keeps limits.known_sizes of
+# them, the oldest out first.  Three one-mesh objects decoded in turn: with
+# the default bound all three are known, with 2 the first is forgotten.
+for n in 10 11 12; do
+    mkdir -p "$tmp/content/known$n"
+    srv_grid $n "$tmp/content/known$n/known$n.s3d"
+    srv_package "$tmp/content/known$n" "known$n" "known$n.s3d"
+done
+# known_after_three [CONFIG]: a fresh server decodes known10, 11, 12; prints
+# which of them the catalog knows the decoded size of.
+known_after_three() {
+    srv_config "${1:-}"
+    rm -rf "$tmp/cache-known" && mkdir -p "$tmp/cache-known"
+    srv_start "$tmp/cache-known" || { echo "server did not start"; return; }
+    for n in 10 11 12; do fetch "$B/objects/known$n/known$n.s3d?repr=decoded"; done
+    curl -s "$B/api/objects" | python3 -c 'import json,sys
+print(" ".join(o["id"] for o in json.load(sys.stdin)["objects"]
+               if o["id"].startswith("known") and o["decoded_bytes"] is not None))'
+    srv_stop
+}
+known=$(known_after_three)
+t_check "known sizes: with the default bound all three are known ($known)" test "$known" = "known10 known11 known12"
+known=$(known_after_three '"limits": {"known_sizes": 2}')
+t_check "known sizes: with limits.known_sizes 2 the oldest is forgotten ($known)" test "$known" = "known11 known12"
+rm -rf "$tmp/content"/known1[012]
+
 # ---- the connection limit ------------------------------------------------------------------
 # Slow clients fill every slot; once the header deadline ends them, new
 # clients must be served again (MHD re-arms its listening socket only at

@@ -11,7 +11,8 @@ the byte after frameSize), and a viewer that stalls.
                                     the live header, then runs of consecutive
                                     frames of CLIP played in a loop, each run
                                     starting at an I-frame; prints
-                                    'CAPTURE frames=N runs=R first=K' per file
+                                    'CAPTURE frames=N runs=R first=K last=L'
+                                    per file (K, L: the clip's frame indices)
   bba_frames.py stall HOST PORT PATH RELEASE OUT
                                     GET PATH with a tiny receive buffer, read
                                     nothing until the file RELEASE exists (at
@@ -53,7 +54,7 @@ def check(clip, capture):
         raise ValueError("does not start with the live header")
     _, got = split(capture)
     if not got:
-        return 0, 0, -1
+        return 0, 0, -1, -1
     where = {}
     for i, f in enumerate(frames):
         where.setdefault(f, []).append(i)
@@ -68,7 +69,7 @@ def check(clip, capture):
         pos = where[f][0]
         runs += 1
         first = pos if first is None else first
-    return len(got), runs, first
+    return len(got), runs, first, pos
 
 
 def dechunk(raw):
@@ -115,8 +116,8 @@ def main(argv):
         clip, bad = open(argv[2], "rb").read(), 0
         for name in argv[3:]:
             try:
-                n, runs, first = check(clip, open(name, "rb").read())
-                print("%s frames=%d runs=%d first=%d" % (name, n, runs, first))
+                n, runs, first, last = check(clip, open(name, "rb").read())
+                print("%s frames=%d runs=%d first=%d last=%d" % (name, n, runs, first, last))
             except (ValueError, struct.error) as e:
                 print("%s: %s" % (name, e))
                 bad += 1
