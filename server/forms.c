@@ -17,11 +17,6 @@
 
 #define MAX_FAILURES 64
 #define KEY_MAX W3DC_FORM_KEY_MAX
-/* The known sizes are kept up to limits.known_sizes (4096 entries of 96
- * bytes, 384 KiB, by default).  Every distinct form made adds one (a poster
- * size, a decoded file), so without a bound the table grew by a key per
- * distinct request; past it the oldest goes, which costs a manifest only
- * its exact size for that form until it is made again. */
 
 /* A decode job's inputs and result, shared by the job and every request
  * that waits for it (loop thread only, hence a plain count). */
@@ -228,6 +223,11 @@ done:
     o->seconds = now_seconds() - t0;
 }
 
+/* Known sizes are kept up to limits.known_sizes (4096 entries of 96
+ * bytes, 384 KiB, by default).  Every distinct form made adds one (a poster
+ * size, a decoded file), so without a bound the table grew by a key per
+ * distinct request; past it the oldest goes, which costs a manifest only
+ * its exact size for that form until it is made again. */
 static void remember_size(struct w3dc_forms *s, const char *key, uint64_t identity, uint64_t gzip)
 {
     size_t at = known_at(s, key);

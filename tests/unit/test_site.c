@@ -124,6 +124,16 @@ static cJSON *body_json(const struct w3dc_reply *r)
     return cJSON_ParseWithLength((const char *)r->buf->data + r->offset, (size_t)r->length);
 }
 
+/* The message of r's JSON error, copied into out ("" when it has none). */
+static const char *error_message(const struct w3dc_reply *r, char *out, size_t size)
+{
+    cJSON *doc = body_json(r);
+    const char *m = cJSON_GetStringValue(cJSON_GetObjectItem(cJSON_GetObjectItem(doc, "error"), "message"));
+    snprintf(out, size, "%s", m ? m : "");
+    cJSON_Delete(doc);
+    return out;
+}
+
 /* True when r is the JSON error of status. */
 static int is_error(const struct w3dc_reply *r, int status)
 {
@@ -299,17 +309,12 @@ TEST(site_live_publishing_is_an_ordinary_route)
     ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
     ASSERT(is_error(&c.r, 401));
     ASSERT(w3dc_reply_get(&c.r, "WWW-Authenticate") != NULL);
-    cJSON *refusal = body_json(&c.r);
-    ASSERT_EQ_STR(cJSON_GetStringValue(cJSON_GetObjectItem(cJSON_GetObjectItem(refusal, "error"), "message")),
-                  "the bearer token does not match");
-    cJSON_Delete(refusal);
+    char msg[256];
+    ASSERT_EQ_STR(error_message(&c.r, msg, sizeof msg), "the bearer token does not match");
     end(&f, &c);
     begin(&c, "POST");
     ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
-    refusal = body_json(&c.r);
-    ASSERT_EQ_STR(cJSON_GetStringValue(cJSON_GetObjectItem(cJSON_GetObjectItem(refusal, "error"), "message")),
-                  "a publisher's bearer token is needed");
-    cJSON_Delete(refusal);
+    ASSERT_EQ_STR(error_message(&c.r, msg, sizeof msg), "a publisher's bearer token is needed");
     end(&f, &c);
     /* With the token the route asks for the body, bounded. */
     begin(&c, "POST");
@@ -395,10 +400,9 @@ TEST(site_live_without_its_redis_says_so)
     c.req.body_size = sizeof header;
     ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
     ASSERT(is_error(&c.r, 503));
-    doc = body_json(&c.r);
-    ASSERT_EQ_STR(cJSON_GetStringValue(cJSON_GetObjectItem(cJSON_GetObjectItem(doc, "error"), "message")),
+    char msg[256];
+    ASSERT_EQ_STR(error_message(&c.r, msg, sizeof msg),
                   "live streams are unavailable: the live backend (Redis) cannot be reached");
-    cJSON_Delete(doc);
     end(&f, &c);
     begin(&c, "GET");
     ASSERT_EQ_INT(dispatch(&f, &c, "/live/pkg/clip"), W3DC_DONE);
