@@ -260,18 +260,38 @@ class ArithDecoder {
     this.pos = p + (bits >>> 3);
   }
 
-  bitStatic() {
-    const x = (1 << (BM_SHIFT - 1)) * (this.length >>> BM_SHIFT);
-    let bit = 0;
-    if (this.value >= x) {
-      bit = 1;
-      this.value -= x;
-      this.length -= x;
-    } else {
-      this.length = x;
+  // k static bits (probability 1/2, §5.2), the first the most significant,
+  // as the C's w3dc__ac_dec_bits_static: the split point of a bit is a whole
+  // number of units of 2^12 (length >>> 13 of them), so a bit needs only
+  // the units of length (u) and value (w); the state is rebuilt and
+  // renormalised only when the length falls below 2^24 (u below 2^12).
+  bitsStatic(k) {
+    let u = this.length >>> 12, f = this.length & 0xfff, r = 0;
+    let w = this.value >>> 12, low = this.value & 0xfff;   // value - x never borrows
+    while (k-- > 0) {
+      const h = u >>> 1;
+      if (w >= h) {
+        w -= h;
+        u -= h;
+        r = r * 2 + 1;
+      } else {
+        u = h;
+        f = 0;
+        r *= 2;
+      }
+      if (u < 0x1000) {
+        this.length = u * 0x1000 + f;
+        this.value = w * 0x1000 + low;
+        this.renorm();
+        u = this.length >>> 12;
+        f = this.length & 0xfff;
+        w = this.value >>> 12;
+        low = this.value & 0xfff;
+      }
     }
-    if (this.length < MIN_LEN) this.renorm();
-    return bit;
+    this.length = u * 0x1000 + f;
+    this.value = w * 0x1000 + low;
+    return r;
   }
 
   bit(m) {
@@ -304,10 +324,15 @@ class ArithDecoder {
       } else {
         s = m.table[t];
         let hi = m.table[t + 1] + 1;
-        while (hi - s > 1) {
-          const mid = (s + hi) >>> 1;
-          if (dist[mid] > dv) hi = mid;
-          else s = mid;
+        if (hi - s <= 2) {
+          // At most one boundary in the slot, dist[s + 1] (as the C).
+          if (dist[s + 1] <= dv) s++;
+        } else {
+          while (hi - s > 1) {
+            const mid = (s + hi) >>> 1;
+            if (dist[mid] > dv) hi = mid;
+            else s = mid;
+          }
         }
       }
     }
@@ -331,9 +356,7 @@ class ArithDecoder {
       step *= 2;
       if (++k > EG_MAX_BITS) return -1;
     }
-    let r = 0;
-    while (k-- > 0) r = r * 2 + this.bitStatic();
-    v += r;
+    v += this.bitsStatic(k);
     // >>> 0 makes it a small integer again (2 ** k gave a double), so the
     // fields it sizes (DataModel.n) keep one representation.
     return v > 0xffffffff ? -1 : v >>> 0;
