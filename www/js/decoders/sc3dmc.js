@@ -674,48 +674,14 @@ function decodeConnectivity(r, h) {
   // Spokes of the focus f: (y, c) for each triangle (f, y, c) around an
   // edge (f, y), y > f (any order).
   const spokeY = new Int32Array(visitedCap), spokeC = new Int32Array(visitedCap);
-  let next = 0, ntri = 0, nvis = 0, f = 0;
-  const bad = (code, what) => fail(code, `connectivity, focus vertex ${f}: ${what}`, start, f);
-  const newVertex = () => {
-    if (next === nv) bad('BAD_CONNECTIVITY', 'more vertices than ncoord');
-    if (nvis === visitedCap) bad('BAD_CONNECTIVITY', 'visited list over maxV2T');
-    visited[nvis++] = next;
-    return next++;
-  };
-  const codedVertex = () => {
-    if (ops.nextBit() === 0) return newVertex();
-    const i = indices.nextEscaped();
-    if (i < 0) {
-      if (-i - 1 >= nvis) bad('INDEX_OUT_OF_RANGE', 'visited-list index');
-      return visited[-i - 1];
-    }
-    if (i >= next - f) bad('INDEX_OUT_OF_RANGE', 'vertex index');
-    return f + i;
-  };
-  const visitedVertex = (k) => {
-    if (k >= nvis) bad('BAD_CONNECTIVITY', 'fan needs a visited vertex');
-    return visited[k];
-  };
-  let prev = 0;
-  // The fan's k-th vertex is w: emits triangle (f, prev, w) from k = 1.
-  const fanVertex = (k, w) => {
-    if (k > 0) {
-      if (ntri === nt) bad('BAD_CONNECTIVITY', 'more triangles than ntriangles');
-      if (w === prev || w === f || prev === f) bad('BAD_CONNECTIVITY', 'triangle repeats a vertex');
-      const t = ntri++;
-      tris[3 * t] = f; tris[3 * t + 1] = prev; tris[3 * t + 2] = w;
-      nextCorner[2 * t] = head[prev]; head[prev] = 2 * t;
-      nextCorner[2 * t + 1] = head[w]; head[w] = 2 * t + 1;
-    }
-    prev = w;
-  };
-
-  for (f = 0; f < nv; f++) {
-    if (f === next) next++;
+  const fans = new Fans(tris, v2t, visited, visitedCap, nv, ops, indices, start);
+  const bad = (code, what, f) => focusFail(code, what, start, f);
+  for (let f = 0; f < nv; f++) {
+    if (f === fans.next) fans.next++;
     // Conquered triangles (x, f, y) or (x, y, f), x < f: y > f is visited.
     let conquered = 0, nspokes = 0;
     for (let c = head[f]; c >= 0; c = nextCorner[c]) {
-      if (++conquered > maxV2T) bad('BAD_CONNECTIVITY', 'more triangles than maxV2T');
+      if (++conquered > maxV2T) bad('BAD_CONNECTIVITY', 'more triangles than maxV2T', f);
       const t3 = 3 * (c >> 1), y = tris[t3 + 2 - (c & 1)];
       if (y > f) {
         visited[nspokes] = y;
@@ -723,35 +689,111 @@ function decodeConnectivity(r, h) {
         spokeC[nspokes++] = tris[t3];
       }
     }
-    nvis = visitedList(visited, valence, nspokes);
-    const before = ntri;
+    fans.nvis = visitedList(visited, valence, nspokes);
+    const before = fans.ntri;
     const nf = numFans.nextEscaped();
-    if (nf < 0 || nf > nt) bad('BAD_CONNECTIVITY', 'fan count');
+    if (nf < 0 || nf > nt) bad('BAD_CONNECTIVITY', 'fan count', f);
     for (let fan = 0; fan < nf; fan++) {
       const degree = degrees.nextEscaped() + 2 - conquered;
       const cfg = configs.nextPlain();
-      if (cfg < 0 || cfg > 9) bad('BAD_CONNECTIVITY', 'fan configuration');
-      if (degree < 2 || degree > nt + 1) bad('BAD_CONNECTIVITY', 'fan degree');
-      const first = FAN_FIRST[cfg], last = FAN_LAST[cfg];
-      const ends = (first >= 0) + (last >= 0);
-      let k = 0;
-      if (first >= 0) fanVertex(k++, visitedVertex(first));
-      for (let j = 0; j < degree - ends; j++) fanVertex(k++, FAN_CODED[cfg] ? codedVertex() : newVertex());
-      if (last >= 0) fanVertex(k++, visitedVertex(last));
-      if (conquered + (ntri - before) > maxV2T) bad('BAD_CONNECTIVITY', 'more triangles than maxV2T');
+      if (cfg < 0 || cfg > 9) bad('BAD_CONNECTIVITY', 'fan configuration', f);
+      if (degree < 2 || degree > nt + 1) bad('BAD_CONNECTIVITY', 'fan degree', f);
+      fans.decode(f, degree, cfg);
+      if (conquered + (fans.ntri - before) > maxV2T) bad('BAD_CONNECTIVITY', 'more triangles than maxV2T', f);
     }
     if (cand) {
-      for (let t3 = 3 * before; t3 < 3 * ntri; t3 += 3) {
+      for (let t3 = 3 * before; t3 < 3 * fans.ntri; t3 += 3) {
         spokeY[nspokes] = tris[t3 + 1]; spokeC[nspokes++] = tris[t3 + 2];
         spokeY[nspokes] = tris[t3 + 2]; spokeC[nspokes++] = tris[t3 + 1];
       }
       cand.addSpokes(f, spokeY, spokeC, nspokes, para);
     }
   }
+  const { next, ntri } = fans;
   if (ntri !== nt || next !== nv)
     fail('BAD_CONNECTIVITY', `connectivity builds ${next} vertices and ${ntri} triangles, header says ${nv} and ${nt}`, start);
   for (const s of [numFans, degrees, configs, ops, indices]) s.close();
   return { tris, order, v2t, cand, para };
+}
+
+// The fans of the reconstruction (§6.2): its vertex and triangle counts
+// (next, ntri), the visited list of the focus (nvis entries) and the
+// triangles made, as the C's struct rec and decode_fan.
+class Fans {
+  constructor(tris, v2t, visited, visitedCap, nv, ops, indices, start) {
+    this.tris = tris;
+    this.head = v2t.head;
+    this.nextCorner = v2t.next;
+    this.visited = visited;
+    this.visitedCap = visitedCap;
+    this.nv = nv;
+    this.nt = tris.length / 3;
+    this.ops = ops;
+    this.indices = indices;
+    this.start = start;
+    this.next = 0;
+    this.ntri = 0;
+    this.nvis = 0;
+  }
+
+  // Fan configuration cfg of degree vertices around focus f: its k-th
+  // vertex w (§6.2 table: the first and last may be visited ones), and from
+  // k = 1 the triangle (f, prev, w).  The counts stay in locals throughout
+  // (registers, not the object's fields).
+  decode(f, degree, cfg) {
+    const { tris, head, nextCorner, visited, visitedCap, nv, nt } = this;
+    const first = FAN_FIRST[cfg], last = FAN_LAST[cfg], coded = FAN_CODED[cfg];
+    let next = this.next, ntri = this.ntri, nvis = this.nvis, prev = 0;
+    for (let k = 0; k < degree; k++) {
+      let w;
+      const end = k === 0 ? first : k === degree - 1 ? last : -1;
+      if (end >= 0) {
+        if (end >= nvis) this.fail('BAD_CONNECTIVITY', 'fan needs a visited vertex', f);
+        w = visited[end];
+      } else if (coded && this.ops.nextBit() !== 0) {
+        w = this.codedIndex(f, next, nvis);
+      } else {   // a new vertex
+        if (next === nv) this.fail('BAD_CONNECTIVITY', 'more vertices than ncoord', f);
+        if (nvis === visitedCap) this.fail('BAD_CONNECTIVITY', 'visited list over maxV2T', f);
+        visited[nvis++] = next;
+        w = next++;
+      }
+      if (k > 0) {
+        if (ntri === nt) this.fail('BAD_CONNECTIVITY', 'more triangles than ntriangles', f);
+        if (w === prev || w === f || prev === f) this.fail('BAD_CONNECTIVITY', 'triangle repeats a vertex', f);
+        const t = ntri++;
+        tris[3 * t] = f; tris[3 * t + 1] = prev; tris[3 * t + 2] = w;
+        nextCorner[2 * t] = head[prev]; head[prev] = 2 * t;
+        nextCorner[2 * t + 1] = head[w]; head[w] = 2 * t + 1;
+      }
+      prev = w;
+    }
+    this.next = next;
+    this.ntri = ntri;
+    this.nvis = nvis;
+  }
+
+  // The vertex of a coded index: a visited one (i < 0) or f + i.  Apart:
+  // a path rare in most meshes, whose first run would otherwise throw the
+  // fan loop's optimised code away.
+  codedIndex(f, next, nvis) {
+    const i = this.indices.nextEscaped();
+    if (i < 0) {
+      if (-i - 1 >= nvis) this.fail('INDEX_OUT_OF_RANGE', 'visited-list index', f);
+      return this.visited[-i - 1];
+    }
+    if (i >= next - f) this.fail('INDEX_OUT_OF_RANGE', 'vertex index', f);
+    return f + i;
+  }
+
+  fail(code, what, f) {
+    focusFail(code, what, this.start, f);
+  }
+}
+
+// A reconstruction error at focus vertex f of the connectivity at start.
+function focusFail(code, what, start, f) {
+  fail(code, `connectivity, focus vertex ${f}: ${what}`, start, f);
 }
 
 // The candidate mode of the coordinate array at r.pos (§8.1 mask: mode in
