@@ -22,6 +22,20 @@
 #include "repr.h"
 #include "www.h"
 
+/* A manifest is a function of its object and of the choice made for the
+ * client (decision and reason; the profile counts only through them),
+ * besides the staleness rules of w3dc_site's documents. */
+#define MANIFESTS 16
+#define REASON_MAX 200  /* a choice's reason, with its NUL */
+
+struct manifest {
+    char id[sizeof ((struct w3dc_object *)0)->id];  /* the object's; "" for a free slot */
+    enum w3dc_decision d;
+    char reason[REASON_MAX];
+    struct w3dc_buf *doc, *gz;
+    char etag[48];
+};
+
 struct w3dc_site {
     struct w3dc_config cfg;
     struct w3dc_catalog catalog;
@@ -30,22 +44,44 @@ struct w3dc_site {
     struct w3dc_metrics metrics;
     char www_root[PATH_MAX];
     struct w3dc_live *live;  /* the /live/ routes */
-    /* /api/objects without and with ?all=1, rebuilt when stale: when a live
-     * stream started or ended, or a decoded size became known */
+    /* The API documents, made once and served until stale: when a live
+     * stream started or ended, a decoded size became known (documents_live
+     * and documents_sizes are the counts they were made with) or the
+     * catalog was rebuilt.  /api/objects without and with ?all=1, and the
+     * last MANIFESTS manifests. */
     struct w3dc_buf *listing[2], *listing_gz[2];
     char listing_etag[2][48];
-    uint64_t listing_live, listing_sizes;
+    struct manifest manifests[MANIFESTS];
+    size_t manifest_next;  /* the slot the next new manifest takes */
+    uint64_t documents_live, documents_sizes;
     struct w3dc_buf *health;  /* /healthz's body, NULL until asked for after a rescan */
     int live_up;              /* w3dc_live_available, as /healthz says it */
     struct w3dc_www *www;     /* the viewer's files that go gzipped */
 };
 
-static void drop_listings(struct w3dc_site *s)
+static void drop_documents(struct w3dc_site *s)
 {
     for (int i = 0; i < 2; i++) {
         w3dc_buf_unref(s->listing[i]);
         w3dc_buf_unref(s->listing_gz[i]);
         s->listing[i] = s->listing_gz[i] = NULL;
+    }
+    for (struct manifest *m = s->manifests; m < s->manifests + MANIFESTS; m++) {
+        w3dc_buf_unref(m->doc);
+        w3dc_buf_unref(m->gz);
+        *m = (struct manifest){0};
+    }
+}
+
+/* The documents go when what they were made of has changed since. */
+static void drop_stale_documents(struct w3dc_site *s)
+{
+    uint64_t live = w3dc_live_clips(s->live, NULL, NULL, NULL);
+    uint64_t sizes = w3dc_forms_sizes_changed(s->forms);
+    if (live != s->documents_live || sizes != s->documents_sizes) {
+        drop_documents(s);
+        s->documents_live = live;
+        s->documents_sizes = sizes;
     }
 }
 
@@ -163,13 +199,7 @@ static enum w3dc_outcome handle_catalog(struct ctx *c)
     struct w3dc_site *s = c->s;
     const char *all_arg = w3dc_request_arg(c->req, "all");
     int all = all_arg && strcmp(all_arg, "1") == 0;
-    uint64_t live = w3dc_live_clips(s->live, NULL, NULL, NULL);
-    uint64_t sizes = w3dc_forms_sizes_changed(s->forms);
-    if (live != s->listing_live || sizes != s->listing_sizes) {
-        drop_listings(s);
-        s->listing_live = live;
-        s->listing_sizes = sizes;
-    }
+    drop_stale_documents(s);
     if (!s->listing[all]) {
         struct w3dc_api_sources src = {&s->catalog, s->forms, s->live};
         if (!(s->listing[all] = w3dc_api_catalog(&src, all)))
@@ -180,6 +210,31 @@ static enum w3dc_outcome handle_catalog(struct ctx *c)
                        s->listing[all]->size, "");
     }
     return serve_json(c, s->listing[all], s->listing_gz[all], s->listing_etag[all]);
+}
+
+/* The manifest kept for (o, d, reason), or NULL. */
+static struct manifest *find_manifest(struct w3dc_site *s, const struct w3dc_object *o,
+                                      enum w3dc_decision d, const char *reason)
+{
+    for (struct manifest *m = s->manifests; m < s->manifests + MANIFESTS; m++)
+        if (m->d == d && strcmp(m->id, o->id) == 0 && strcmp(m->reason, reason) == 0)
+            return m;
+    return NULL;
+}
+
+/* Keeps doc and gz (references of their own) as the manifest of (o, d,
+ * reason), in the place of the oldest one kept. */
+static void keep_manifest(struct w3dc_site *s, const struct w3dc_object *o, enum w3dc_decision d,
+                          const char *reason, struct w3dc_buf *doc, struct w3dc_buf *gz,
+                          const char *etag)
+{
+    struct manifest *m = &s->manifests[s->manifest_next++ % MANIFESTS];
+    w3dc_buf_unref(m->doc);
+    w3dc_buf_unref(m->gz);
+    *m = (struct manifest){.d = d, .doc = w3dc_buf_ref(doc), .gz = w3dc_buf_ref(gz)};
+    snprintf(m->id, sizeof m->id, "%s", o->id);
+    snprintf(m->reason, sizeof m->reason, "%s", reason);
+    snprintf(m->etag, sizeof m->etag, "%s", etag);
 }
 
 /* rest = "{id}/manifest" */
@@ -194,15 +249,19 @@ static enum w3dc_outcome handle_manifest(struct ctx *c)
     if (!o)
         return w3dc_reply_error(c->r, 404, "no object '%s'", id);
     struct w3dc_profile p;
-    char reason[200];
+    char reason[REASON_MAX];
     if (w3dc_profile_parse(c->req, &p, reason, sizeof reason))
         return w3dc_reply_error(c->r, 400, "%s", reason);
     struct w3dc_policy_object po = w3dc_policy_object(o);
     enum w3dc_decision d = w3dc_policy_choose(&c->s->cfg, &p, &po, reason, sizeof reason);
+    drop_stale_documents(c->s);
+    const struct manifest *kept = find_manifest(c->s, o, d, reason);
+    if (kept)
+        return serve_json(c, kept->doc, kept->gz, kept->etag);
     struct w3dc_api_sources src = {&c->s->catalog, c->s->forms, c->s->live};
     /* A decoded size is known once the file has been decoded: each missing
      * one is decoded in turn (the request waits for one job at a time). */
-    int missing, before = -1;
+    int missing, before = -1, fell_back = 0;
     cJSON *doc;
     while (!(doc = w3dc_api_manifest(&src, o, d, reason, &missing))) {
         if (missing == before)  /* decoded, yet its size was not recorded */
@@ -213,10 +272,12 @@ static enum w3dc_outcome handle_manifest(struct ctx *c)
         w3dc_form_release(&form);
         if (made == W3DC_DONE && c->r->status == 422 && d == W3DC_DECIDE_SERVER) {
             /* The server refuses to decode it (a limit, a corrupt stream):
-             * the client may still manage, or at least show the poster. */
+             * the client may still manage, or at least show the poster.
+             * That choice is not kept: the next request asks again. */
             d = (p.decoders & po.needs) == po.needs ? W3DC_DECIDE_CLIENT : W3DC_DECIDE_POSTER;
             snprintf(reason, sizeof reason, "the server cannot decode %.100s; %s", o->files[missing].name,
                      d == W3DC_DECIDE_CLIENT ? "the client decodes it" : "the poster is shown");
+            fell_back = 1;
             continue;
         }
         if (made != W3DC_FOUND)
@@ -228,9 +289,9 @@ static enum w3dc_outcome handle_manifest(struct ctx *c)
         return w3dc_reply_error(c->r, 503, "server out of memory");
     char etag[48];
     w3dc_http_etag(etag, sizeof etag, w3dc_catalog_hash(b->data, b->size), b->size, "");
-    /* Made per profile, so compressed per request (a few KB), as
-     * nginx's gzip module would. */
     struct w3dc_buf *gz = w3dc_buf_gzip(b);
+    if (!fell_back)
+        keep_manifest(c->s, o, d, reason, b, gz, etag);
     enum w3dc_outcome out = serve_json(c, b, gz, etag);
     w3dc_buf_unref(gz);
     w3dc_buf_unref(b);
@@ -572,7 +633,7 @@ int w3dc_site_rescan(struct w3dc_site *s, char *err, size_t errsize)
     w3dc_buf_unref(s->health);
     s->health = NULL;
     w3dc_forms_forget_failures(s->forms);
-    drop_listings(s);
+    drop_documents(s);
     return 0;
 }
 
@@ -667,7 +728,7 @@ void w3dc_site_free(struct w3dc_site *s)
 {
     if (!s)
         return;
-    drop_listings(s);
+    drop_documents(s);
     w3dc_catalog_free(&s->catalog);
     w3dc_buf_unref(s->health);
     w3dc_forms_free(s->forms);

@@ -402,6 +402,9 @@ cp "$content/cube/cube.s3d" "$tmp/spare/added/added.s3d"
 package "$tmp/spare/added" added added.s3d
 mv "$tmp/spare/added" "$content/added"
 t_check "reload: an added package appears" wait_for bash -c "[ \"\$(curl -s $B/api/objects | grep -c '\"added\"')\" = 1 ]"
+# A manifest made just before the reload (the server keeps it), asked
+# again after it, names the new file.
+manifest cube "decoders=sc3dmc,anm,bba&webgl=2&cores=8&memory=8"
 cube_raw 2 >"$tmp/cube2.raw.txt"
 "$W3DC" encode "$tmp/cube2.raw.txt" -o "$tmp/spare/cube.s3d" >/dev/null
 mv "$tmp/spare/cube.s3d" "$content/cube/cube.s3d"
@@ -410,6 +413,11 @@ mv "$tmp/spare/cube.s3d" "$content/cube/cube.s3d"
 t_check "reload: a replaced file gets a new ETag" wait_for bash -c "e=\$(curl -sI $B/objects/cube/cube.s3d | grep -i '^etag' | tr -d '\r' | cut -d' ' -f2); [ -n \"\$e\" ] && [ \"\$e\" != '$etag' ]"
 fetch "$B/objects/cube/cube.s3d"
 t_check "reload: the new bytes" cmp -s "$tmp/b" "$content/cube/cube.s3d"
+fetch -I "$B/objects/cube/cube.s3d"
+etag2=$(hdr ETag)
+manifest cube "decoders=sc3dmc,anm,bba&webgl=2&cores=8&memory=8"
+t_check "reload: the manifest kept before it names the new file" test "$decision" = client -a \
+    "$(json "d['shapes'][0]['mesh']['etag']")" = "$etag2" -a "$etag2" != "$etag"
 fetch "$B/objects/cube/cube.s3d?repr=decoded"
 "$W3DC" decode "$content/cube/cube.s3d" >"$tmp/cube2.dump"
 sections "$tmp/cube2.dump" >"$tmp/cube2.expected"
