@@ -94,7 +94,8 @@ function showObject(id, params) {
         badge.textContent = { client: 'decoded here', server: 'decoded on server', poster: 'poster' }[path];
         badge.classList.toggle('badge-server', path === 'server');
         badge.classList.toggle('badge-poster', path === 'poster');
-        if (path === 'poster') $('reset-view').hidden = $('hint').hidden = true;
+        // (A poster after a first manifest event: the WebGL context failed.)
+        if (path === 'poster') $('reset-view').hidden = $('hint').hidden = $('controls').hidden = true;
     });
     // The clip menu, once the manifest gives the clip names; the
     // clips published live now (the manifest's "live") follow the packaged

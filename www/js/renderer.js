@@ -12,9 +12,36 @@ import { multiply, normalMatrix } from './mat4.js';
 const RESERVED_UNIFORM_VECTORS = 24;
 const MAX_PALETTE_UNIFORMS = 64;
 
+// Gives the canvas the pixel size it is shown at (the device pixels, at
+// most 2 per CSS pixel); true when that changed it.
+function fitCanvas(canvas) {
+    const dpr = Math.min(window.devicePixelRatio || 1, 2);
+    const w = Math.max(1, Math.round(canvas.clientWidth * dpr));
+    const h = Math.max(1, Math.round(canvas.clientHeight * dpr));
+    if (canvas.width === w && canvas.height === h) return false;
+    canvas.width = w;
+    canvas.height = h;
+    return true;
+}
+
+// The WebGL this browser offers (2, 1 or 0), at most `want`, before any
+// context exists: the manifest is asked for with it.  A context may still
+// fail (a GPU on a blocklist); createContext says so.
+export function webglOffered(want = 2) {
+    if (want >= 2 && typeof WebGL2RenderingContext === 'function') return 2;
+    if (want >= 1 && typeof WebGLRenderingContext === 'function') return 1;
+    return 0;
+}
+
 // Creates a context on canvas: WebGL2 unless webgl=1 is asked, then WebGL1.
-// Returns null when neither exists (the caller shows the poster).
+// Returns null when neither exists (the caller shows the poster).  The
+// canvas gets its size first: a context's drawing buffer made at the
+// 300x150 default and resized at the first frame waits there for the GPU
+// process to finish all the work queued so far (measured 0.1-0.7 s of a
+// first frame with SwiftShader), while one made at the right size costs
+// nothing more.
 export function createContext(canvas, want = 2) {
+    fitCanvas(canvas);
     const attrs = { antialias: true, alpha: false, depth: true, premultipliedAlpha: false,
                     preserveDrawingBuffer: true, powerPreference: 'high-performance' };
     if (want >= 2) {
@@ -257,15 +284,9 @@ export class Renderer {
     }
 
     resize(canvas) {
-        const dpr = Math.min(window.devicePixelRatio || 1, 2);
-        const w = Math.max(1, Math.round(canvas.clientWidth * dpr));
-        const h = Math.max(1, Math.round(canvas.clientHeight * dpr));
-        if (canvas.width !== w || canvas.height !== h) {
-            canvas.width = w;
-            canvas.height = h;
-        }
-        this.gl.viewport(0, 0, w, h);
-        return w / h;
+        fitCanvas(canvas);
+        this.gl.viewport(0, 0, canvas.width, canvas.height);
+        return canvas.width / canvas.height;
     }
 
     drawBackground(aspect) {

@@ -7,7 +7,7 @@
 
 import { sharedWorker, expectedDecoders, profileQuery, deviceHints } from './caps.js';
 import { fetchJSON, fetchBytes, serverTiming, formatBytes, LoadError } from './fetch.js';
-import { createContext, Renderer } from './renderer.js';
+import { webglOffered, createContext, Renderer } from './renderer.js';
 import { OrbitCamera } from './camera.js';
 import { buildShape, sceneBounds } from './scene.js';
 import { transformPoint } from './mat4.js';
@@ -152,22 +152,24 @@ export class Viewer {
     }
 
     async start() {
+        performance.mark('w3dc:start');
         this.$('loading').hidden = false;
         this.step('Asking the server what to fetch');
         // Nothing waits for what it does not need: the decode Worker loads
-        // its decoders, the GL context starts compiling its shaders and the
-        // manifest is asked for, all at once; only the first decode waits
-        // for the Worker's decoders.
+        // its decoders while the manifest is asked for and the downloads
+        // run; only the first decode waits for the Worker's decoders.  The
+        // GL context comes after the downloads have started: making it
+        // blocks the page until the GPU process answers (a software GPU
+        // busy drawing the page takes a few hundred milliseconds), which
+        // the downloads then use, and by then the page's layout is final
+        // (the clip controls), so that its drawing buffer is made once.
         const { worker, probe } = this.force === 'server' ? noWorker('not needed: ?decode=server')
                                                           : sharedWorker(this.noJsDecoders, this.engine);
         this.worker = worker;
-        const context = this.wantWebGL > 0 ? createContext(this.canvas, this.wantWebGL) : null;
-        const caps = { decoders: expectedDecoders(this.noJsDecoders), webgl: context ? context.version : 0,
-                       force: this.force, ...deviceHints(this.engine) };
+        const webgl = this.wantWebGL > 0 ? webglOffered(this.wantWebGL) : 0;
+        const caps = { decoders: expectedDecoders(this.noJsDecoders), webgl, force: this.force, ...deviceHints(this.engine) };
         this.state.caps = { ...caps, failures: {} };
         const asked = fetchJSON(this.url(`/api/objects/${encodeURIComponent(this.id)}/manifest?${profileQuery(caps)}`), 'manifest');
-        if (context) this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
-        this.stats.set('webgl', context ? `WebGL${context.version}` : 'none');
         this.probe = probe.then(p => {
             Object.assign(this.state.caps, { decoders: p.decoders, engine: p.engine, failures: p.failures });
             this.stats.set('decoders', p.decoders.length ? `${ENGINES[p.engine] || p.engine} · ${p.decoders.join(', ')}` : 'none');
@@ -175,10 +177,12 @@ export class Viewer {
         });
 
         const manifest = resolveUrls(await asked, this.server);
+        performance.mark('w3dc:manifest');
         this.manifest = manifest;
-        if (!context || manifest.decode === 'poster') {
+        if (!webgl || manifest.decode === 'poster') {
+            this.stats.set('webgl', webgl ? `WebGL${webgl}, unused` : 'none');
             // (The page's parameters and the element's attributes share names.)
-            this.showPoster(manifest, context ? manifest.reason :
+            this.showPoster(manifest, webgl ? manifest.reason :
                 this.wantWebGL === 0 ? 'forced by ?webgl=0' : 'this browser has no WebGL');
             return;
         }
@@ -254,6 +258,7 @@ export class Viewer {
         const t0 = performance.now();
         for (const f of files.values()) {
             f.done = fetchBytes(f.url, f.bytes, counted, f.what, sized).then(got => {
+                performance.mark(`w3dc:fetched ${f.what}`);
                 f.buffer = got.buffer;
                 f.serverMs = serverTiming(got.response);
             }, e => {
@@ -278,7 +283,7 @@ export class Viewer {
                 // addShape): the upload waits for the GPU process, better
                 // while the shape's mesh still decodes than after.
                 bitmaps.set(f, f.done.then(() => createImageBitmap(new Blob([f.buffer]), { colorSpaceConversion: 'none', premultiplyAlpha: 'none' }))
-                    .then(bitmap => { this.renderer.texture(bitmap); return bitmap; },
+                    .then(bitmap => { performance.mark(`w3dc:image ${f.what}`); this.renderer.texture(bitmap); return bitmap; },
                           e => { throw e instanceof LoadError ? e : new LoadError(f.what, `the image does not decode (${e.message})`,
                                                                       'The texture file is damaged; re-pack the model.'); }));
             }
@@ -306,9 +311,20 @@ export class Viewer {
         const names = [...new Set(clipNames)];
         this.scene = { shapes: [], bounds: sceneBounds([]), clipNames: names, warnings: [], hidden: false };
         if (names.length) this.emit('clips', { clips: names, live: manifest.live || [] });
+        const context = createContext(this.canvas, webgl);
+        performance.mark('w3dc:context');
+        this.stats.set('webgl', context ? `WebGL${context.version}` : 'none');
+        this.state.caps.webgl = context ? context.version : 0;
+        if (!context) {
+            // The downloads started are left to end unused: a rare case.
+            this.showPoster(manifest, 'this browser has no WebGL');
+            return;
+        }
+        this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
         this.renderer.warm({ still: shapes.some(s => !s.skeleton), skinned: shapes.some(s => s.skeleton) });
         await Promise.all(jobs.map(async (j, i) => {
             const [d, images] = await pending[i];
+            performance.mark(`w3dc:decoded shape ${i}`);
             const started = j.clips.filter(c => c.stream && c.stream.finished).map(c => c.stream);
             await Promise.all(started.map(st => Promise.race([st.firstFrame, st.finished])));
             const decodedClips = [...d.clips];
@@ -380,8 +396,10 @@ export class Viewer {
             });
         }
         if (!this.userMoved) this.camera.frame(scene.bounds.min, scene.bounds.max);
+        if (first) performance.mark('w3dc:draw');
         this.renderFrame();
         if (first) {
+            performance.mark('w3dc:first frame');
             this.stats.firstFrame(performance.now());
             this.state.firstShapeAt = performance.now();
             this.$('loading').hidden = true;
