@@ -45,7 +45,7 @@ canvas:active { cursor: grabbing; }
 .topline-fill.done { opacity: 0; }
 .loading { position: absolute; inset: 0; display: grid; place-items: center; pointer-events: none; }
 .card { position: relative; background: rgba(22, 27, 38, 0.82); border: 1px solid rgba(255, 255, 255, 0.14);
-        border-radius: 14px; backdrop-filter: blur(10px); box-shadow: 0 20px 60px rgba(0, 0, 0, 0.5); }
+        border-radius: 14px; box-shadow: 0 20px 60px rgba(0, 0, 0, 0.5); }
 .loading .card { width: min(380px, calc(100% - 40px)); padding: 18px 20px; }
 .head { display: flex; justify-content: space-between; font-weight: 600; margin-bottom: 12px; }
 .pct { font-variant-numeric: tabular-nums; color: var(--accent, #7cc4ff); }
@@ -55,7 +55,8 @@ canvas:active { cursor: grabbing; }
 .detail { margin-top: 10px; font-size: 12.5px; color: #9aa3b5; font-variant-numeric: tabular-nums;
           white-space: nowrap; overflow: hidden; text-overflow: ellipsis; }
 .error { position: absolute; inset: 0; display: grid; place-items: center; padding: 16px; }
-.error .card { width: min(480px, 100%); max-height: 100%; overflow: auto; padding: 20px 22px; border-color: rgba(255, 122, 133, 0.45); }
+/* (The loading card has no backdrop blur: the first frame would wait for it.) */
+.error .card { backdrop-filter: blur(10px); width: min(480px, 100%); max-height: 100%; overflow: auto; padding: 20px 22px; border-color: rgba(255, 122, 133, 0.45); }
 .error h2 { margin: 0 0 8px; font-size: 17px; color: var(--danger, #ff7a85); }
 .message { margin: 0 0 8px; font-family: ui-monospace, "DejaVu Sans Mono", Menlo, monospace; font-size: 12.5px; word-break: break-word; }
 .hint { margin: 0; color: #9aa3b5; }

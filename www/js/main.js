@@ -154,6 +154,10 @@ function showObject(id, params) {
         : `${l.status === 'ended' ? 'live stream ended' : 'live stream unreachable'} · retrying in ${Math.ceil(l.retryMs / 1000)} s`;
     // The controls follow the element: play state, time, live frames.
     const frame = () => {
+        if (!frame.drawn && model.state.shapes) {
+            frame.drawn = true;
+            document.body.classList.add('drawn');  // the panels' blur (viewer.css)
+        }
         const paused = model.paused;
         if (paused !== frame.paused) {
             frame.paused = paused;
