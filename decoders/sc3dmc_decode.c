@@ -474,6 +474,118 @@ static uint8_t *carve(uint8_t **p, uint64_t bytes)
     return r;
 }
 
+/* The mesh's output arrays carved from block, in the order of
+ * info->output_bytes: the attribute descriptors first (copied from the
+ * header's), then coordinates, normals, triangles and the attributes. */
+static void carve_output(struct w3dc_sc3dmc_mesh *mesh, uint8_t *block, const struct header *hdr)
+{
+    const struct w3dc_sc3dmc_info *info = &hdr->info;
+    const uint64_t n = info->ncoord;
+    uint8_t *p = block;
+
+    *mesh = hdr->mesh;
+    mesh->floats = (struct w3dc_sc3dmc_float_attr *)(void *)carve(
+        &p, (uint64_t)info->nfloat * sizeof *mesh->floats);
+    mesh->ints = (struct w3dc_sc3dmc_int_attr *)(void *)carve(
+        &p, (uint64_t)info->nint * sizeof *mesh->ints);
+    if (info->nfloat)
+        memcpy(mesh->floats, hdr->mesh.floats, info->nfloat * sizeof *mesh->floats);
+    if (info->nint)
+        memcpy(mesh->ints, hdr->mesh.ints, info->nint * sizeof *mesh->ints);
+    mesh->coords = (float *)(void *)carve(&p, 12 * n);
+    mesh->normals = info->nnormal ? (float *)(void *)carve(&p, 12 * n) : NULL;
+    mesh->triangles = (uint32_t *)(void *)carve(&p, 12 * (uint64_t)info->ntriangles);
+    for (uint32_t a = 0; a < info->nfloat; a++)
+        mesh->floats[a].data = (float *)(void *)carve(&p, 4 * n * mesh->floats[a].dim);
+    for (uint32_t a = 0; a < info->nint; a++)
+        mesh->ints[a].data = (int32_t *)(void *)carve(&p, 4 * n * mesh->ints[a].dim);
+}
+
+/* The connectivity decoder's state, its tables carved from scratch (the
+ * front's lists, which grow, are allocated apart, up to front_limit). */
+static void conn_init(struct decoder *d, uint8_t *scratch, const struct header *hdr,
+                      const struct w3dc_sc3dmc_allocator *allocator, size_t front_limit,
+                      struct w3dc_sc3dmc_mesh *mesh)
+{
+    const struct w3dc_sc3dmc_info *info = &hdr->info;
+    struct w3dc__conn *c = &d->conn;
+    uint8_t *p = scratch;
+
+    c->models = (struct w3dc__data_model *)(void *)carve(
+        &p, NMODELS * sizeof(struct w3dc__data_model));
+    if (needs_v2t(info)) {
+        c->v2t.head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)info->ncoord);
+        c->v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info->ntriangles);
+    }
+    c->alloc = allocator;
+    c->front_limit = front_limit;
+    c->visited_cap = 2 * hdr->maxv2t + 2;
+    c->visited = (uint32_t *)(void *)carve(&p, 2 * 4 * (uint64_t)c->visited_cap);
+    c->spokes = (struct w3dc__spoke *)(void *)carve(
+        &p, (2 * (uint64_t)hdr->maxv2t + 2) * sizeof(struct w3dc__spoke));
+    /* The coordinates are not decoded yet: their slots hold the records. */
+    c->cand = (uint32_t *)(void *)mesh->coords;
+    c->ncoord = info->ncoord;
+    c->ntri = info->ntriangles;
+    c->maxv2t = hdr->maxv2t;
+    c->ascii = info->stream_type == W3DC_SC3DMC_ASCII;
+    c->order_coded = info->triangle_order_coded;
+    c->tris = mesh->triangles;
+}
+
+/* The normals' section, dequantized or made from the (still quantized)
+ * coordinates. */
+static int decode_normals(struct decoder *d, struct w3dc__in *in, const struct w3dc_sc3dmc_info *info,
+                          struct w3dc_sc3dmc_mesh *mesh)
+{
+    struct w3dc__array arr;
+    int rc;
+
+    array_init(&arr, d, d->conn.models, "normal", info->nnormal, 3, mesh->normals);
+    arr.is_normal = 1;
+    if ((rc = w3dc__array_decode(&arr, in)) != 0)
+        return rc;
+    mesh->normal_pred = arr.mode;
+    mesh->normal_bytes = array_bytes(&arr);
+    if (arr.mode == W3DC_SC3DMC_PRED_SURF_NORMALS)
+        return surface_normals(d, mesh->normals, (const int32_t *)(void *)mesh->coords,
+                               info->nnormal, info->normal_qbits);
+    dequantize(mesh->normals, info->nnormal, 3, mesh->normal_min, mesh->normal_max,
+               info->normal_qbits);
+    return 0;
+}
+
+/* The other attributes' sections, floats then integers. */
+static int decode_attributes(struct decoder *d, struct w3dc__in *in,
+                             const struct w3dc_sc3dmc_info *info, struct w3dc_sc3dmc_mesh *mesh)
+{
+    struct w3dc__array arr;
+    char name[32];
+    int rc;
+
+    for (uint32_t a = 0; a < info->nfloat; a++) {
+        struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
+        snprintf(name, sizeof name, "float attribute %u", (unsigned)a);
+        array_init(&arr, d, d->conn.models, name, info->ncoord, fa->dim, fa->data);
+        if ((rc = w3dc__array_decode(&arr, in)) != 0)
+            return rc;
+        fa->pred = arr.mode;
+        fa->section_bytes = array_bytes(&arr);
+        dequantize(fa->data, info->ncoord, fa->dim, fa->min, fa->max, fa->qbits);
+    }
+    for (uint32_t a = 0; a < info->nint; a++) {
+        struct w3dc_sc3dmc_int_attr *ia = &mesh->ints[a];
+        snprintf(name, sizeof name, "int attribute %u", (unsigned)a);
+        array_init(&arr, d, d->conn.models, name, info->ncoord, ia->dim, ia->data);
+        arr.is_int = 1;
+        if ((rc = w3dc__array_decode(&arr, in)) != 0)
+            return rc;
+        ia->pred = arr.mode;
+        ia->section_bytes = array_bytes(&arr);
+    }
+    return 0;
+}
+
 int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_limits *limits,
                        const struct w3dc_sc3dmc_allocator *allocator,
                        struct w3dc_sc3dmc_mesh *mesh, struct w3dc_sc3dmc_error *err)
@@ -481,10 +593,9 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     struct header hdr;
     struct decoder d;
     struct w3dc__in in;
-    uint8_t *block = NULL, *scratch = NULL, *p;
-    size_t n, front_limit;
-    int rc;
     struct w3dc__array arr;
+    uint8_t *block = NULL, *scratch = NULL;
+    int rc;
 
     memset(mesh, 0, sizeof *mesh);
     if (!allocator || !allocator->alloc)
@@ -494,64 +605,23 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     if ((rc = probe(data, size, limits, allocator, &hdr, err)) != 0)
         return rc;
     const struct w3dc_sc3dmc_info *info = &hdr.info;
-    const uint32_t maxv2t = hdr.maxv2t;
-    n = info->ncoord;
-    /* The front's lists may grow into what the limit leaves. */
-    front_limit = limits->max_bytes - info->output_bytes - info->scratch_bytes + W3DC__FRONT_BYTES;
     block = allocator->alloc(allocator->user, info->output_bytes);
-    /* The front's lists come apart: they grow. */
+    /* The front's lists come apart: they grow into what the limit leaves. */
     scratch = allocator->alloc(allocator->user, info->scratch_bytes - W3DC__FRONT_BYTES);
     if (!block || !scratch) {
         rc = w3dc__fail(err, W3DC_SC3DMC_NO_MEMORY, 0, 0, "%zu + %zu bytes",
                         info->output_bytes, info->scratch_bytes);
         goto fail;
     }
-    /* The header's fields, then the output arrays carved from the block,
-     * the descriptors first (copied from the header's). */
-    *mesh = hdr.mesh;
-    p = block;
-    mesh->floats = (struct w3dc_sc3dmc_float_attr *)(void *)carve(
-        &p, (uint64_t)info->nfloat * sizeof *mesh->floats);
-    mesh->ints = (struct w3dc_sc3dmc_int_attr *)(void *)carve(
-        &p, (uint64_t)info->nint * sizeof *mesh->ints);
-    if (info->nfloat)
-        memcpy(mesh->floats, hdr.mesh.floats, info->nfloat * sizeof *mesh->floats);
-    if (info->nint)
-        memcpy(mesh->ints, hdr.mesh.ints, info->nint * sizeof *mesh->ints);
+    carve_output(mesh, block, &hdr);
     header_release(&hdr, allocator);
-    mesh->coords = (float *)(void *)carve(&p, 12 * (uint64_t)n);
-    mesh->normals = info->nnormal ? (float *)(void *)carve(&p, 12 * (uint64_t)n) : NULL;
-    mesh->triangles = (uint32_t *)(void *)carve(&p, 12 * (uint64_t)info->ntriangles);
-    for (uint32_t a = 0; a < info->nfloat; a++)
-        mesh->floats[a].data = (float *)(void *)carve(&p, 4 * (uint64_t)n * mesh->floats[a].dim);
-    for (uint32_t a = 0; a < info->nint; a++)
-        mesh->ints[a].data = (int32_t *)(void *)carve(&p, 4 * (uint64_t)n * mesh->ints[a].dim);
-
     memset(&d, 0, sizeof d);
     d.base = data;
     d.end = d.base + size;
     d.err = err;
-    p = scratch;
-    d.conn.models = (struct w3dc__data_model *)(void *)carve(
-        &p, NMODELS * sizeof(struct w3dc__data_model));
-    if (needs_v2t(info)) {
-        d.conn.v2t.head = (uint32_t *)(void *)carve(&p, 4 * (uint64_t)n);
-        d.conn.v2t.next = (uint32_t *)(void *)carve(&p, 8 * (uint64_t)info->ntriangles);
-    }
-    d.conn.alloc = allocator;
-    d.conn.front_limit = front_limit;
-    d.conn.visited_cap = 2 * maxv2t + 2;
-    d.conn.visited = (uint32_t *)(void *)carve(&p, 2 * 4 * (uint64_t)d.conn.visited_cap);
-    d.conn.spokes = (struct w3dc__spoke *)(void *)carve(
-        &p, (2 * (uint64_t)maxv2t + 2) * sizeof(struct w3dc__spoke));
-    /* The coordinates are not decoded yet: their slots hold the records. */
-    d.conn.cand = (uint32_t *)(void *)mesh->coords;
-    d.conn.ncoord = info->ncoord;
-    d.conn.ntri = info->ntriangles;
-    d.conn.maxv2t = maxv2t;
-    d.conn.ascii = info->stream_type == W3DC_SC3DMC_ASCII;
-    d.conn.order_coded = info->triangle_order_coded;
-    d.conn.tris = mesh->triangles;
+    conn_init(&d, scratch, &hdr, allocator,
+              limits->max_bytes - info->output_bytes - info->scratch_bytes + W3DC__FRONT_BYTES,
+              mesh);
 
     in.p = d.base + hdr.conn_offset + (d.conn.ascii ? 6 : 5);  /* after mask and maxV2T */
     in.end = d.end;
@@ -570,45 +640,11 @@ int w3dc_sc3dmc_decode(const void *data, size_t size, const struct w3dc_sc3dmc_l
     mesh->coord_bytes = array_bytes(&arr);
     if (info->nnormal || info->nfloat || info->nint)
         w3dc__conn_v2t(&d.conn);  /* the other arrays search the mesh */
-    if (info->nnormal) {
-        array_init(&arr, &d, d.conn.models, "normal", info->nnormal, 3, mesh->normals);
-        arr.is_normal = 1;
-        if ((rc = w3dc__array_decode(&arr, &in)) != 0)
-            goto fail;
-        mesh->normal_pred = arr.mode;
-        mesh->normal_bytes = array_bytes(&arr);
-        if (arr.mode == W3DC_SC3DMC_PRED_SURF_NORMALS)
-            rc = surface_normals(&d, mesh->normals, (const int32_t *)(void *)mesh->coords,
-                                 info->nnormal, info->normal_qbits);
-        else
-            dequantize(mesh->normals, info->nnormal, 3, mesh->normal_min, mesh->normal_max,
-                       info->normal_qbits);
-        if (rc)
-            goto fail;
-    }
+    if (info->nnormal && (rc = decode_normals(&d, &in, info, mesh)) != 0)
+        goto fail;
     dequantize(mesh->coords, info->ncoord, 3, mesh->coord_min, mesh->coord_max, info->coord_qbits);
-    for (uint32_t a = 0; a < info->nfloat; a++) {
-        struct w3dc_sc3dmc_float_attr *fa = &mesh->floats[a];
-        char name[32];
-        snprintf(name, sizeof name, "float attribute %u", (unsigned)a);
-        array_init(&arr, &d, d.conn.models, name, info->ncoord, fa->dim, fa->data);
-        if ((rc = w3dc__array_decode(&arr, &in)) != 0)
-            goto fail;
-        fa->pred = arr.mode;
-        fa->section_bytes = array_bytes(&arr);
-        dequantize(fa->data, info->ncoord, fa->dim, fa->min, fa->max, fa->qbits);
-    }
-    for (uint32_t a = 0; a < info->nint; a++) {
-        struct w3dc_sc3dmc_int_attr *ia = &mesh->ints[a];
-        char name[32];
-        snprintf(name, sizeof name, "int attribute %u", (unsigned)a);
-        array_init(&arr, &d, d.conn.models, name, info->ncoord, ia->dim, ia->data);
-        arr.is_int = 1;
-        if ((rc = w3dc__array_decode(&arr, &in)) != 0)
-            goto fail;
-        ia->pred = arr.mode;
-        ia->section_bytes = array_bytes(&arr);
-    }
+    if ((rc = decode_attributes(&d, &in, info, mesh)) != 0)
+        goto fail;
     if (in.p != d.end) {
         rc = w3dc__fail(err, W3DC_SC3DMC_TRAILING_BYTES, (size_t)(in.p - d.base), 0,
                         "%zu bytes after the last array", (size_t)(d.end - in.p));
