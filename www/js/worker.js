@@ -5,8 +5,17 @@
 // as its body arrives (decode.js streamClip), posting each chunk's byte
 // count and new frames ('stream', transferred), then 'streamed' at the
 // end; its skeleton comes in a 'stream-skeleton' message.
+//
+// decode.js is imported, not a static import: a cold Worker fetches each
+// level of its module graph after the one above it (worker.js, decode.js,
+// decoders/wasm.js, wasm/decoders.js, then the .wasm), and the probe asks
+// for the WebAssembly ones with decode.js instead of after it.  Those are
+// warm-ups only (the same modules, loaded once): decode.js still decides
+// which engine runs and why another did not.
 
-import { loadDecoders, decodeShape, transferables, streamClip } from './decode.js';
+const WASM_MODULES = ['./decoders/wasm.js', '../wasm/decoders.js'];
+let decode = null;
+const loadDecode = () => decode ||= import('./decode.js');
 
 const skeletons = new Map();  // stream id -> resolves its skeleton's bytes
 
@@ -17,6 +26,7 @@ function errorOf(err) {
 async function stream(msg) {
     const skeleton = new Promise(resolve => skeletons.set(msg.id, resolve));
     try {
+        const { streamClip } = await loadDecode();
         const done = await streamClip(msg.clip, skeleton, progress => {
             self.postMessage({ op: 'stream', id: msg.id, ...progress }, progress.batches.filter(b => b.locals).map(b => b.locals.buffer));
         });
@@ -31,12 +41,19 @@ async function stream(msg) {
 self.addEventListener('message', async e => {
     const msg = e.data;
     if (msg.op === 'probe') {
-        const loaded = msg.skip ? { decoders: [], engine: null, failures: { all: 'disabled by ?nojsdecoders=1' } }
-                                : await loadDecoders(msg.engine);
+        if (!msg.skip && msg.engine !== 'js') for (const m of WASM_MODULES) import(m).catch(() => {});
+        let loaded;
+        try {
+            loaded = msg.skip ? { decoders: [], engine: null, failures: { all: 'disabled by ?nojsdecoders=1' } }
+                              : await (await loadDecode()).loadDecoders(msg.engine);
+        } catch (err) {
+            loaded = { decoders: [], engine: null, failures: { worker: err.message || String(err) } };
+        }
         self.postMessage({ op: 'probe', ...loaded });
     } else if (msg.op === 'decode') {
         const t = performance.now();
         try {
+            const { decodeShape, transferables } = await loadDecode();
             const result = await decodeShape(msg.job);
             self.postMessage({ op: 'decoded', id: msg.id, result, ms: performance.now() - t }, transferables(result));
         } catch (err) {
