@@ -821,10 +821,17 @@ static void expire_shared(struct w3dc_live *lv)
 {
     for (unsigned i = 0; i < lv->nstreams; i++)
         lv->streams[i]->seen = 0;
+    int down;
+    /* A stream Redis no longer lists has ended since the reader's last
+     * entries, whose answer with its last frames and its end may be
+     * waiting behind this timer: those are taken first.  Ended without
+     * its end only when that is gone (Redis restarted empty).  (catch_up
+     * may end stream i, which takes the last one's place: one seen
+     * already.) */
     if (lv->redis && w3dc_liveredis_tick(lv->redis, tick_stream, lv) == 0)
         for (unsigned i = lv->nstreams; i-- > 0;)
-            if (!lv->streams[i]->seen)
-                end_stream(lv->streams[i], 0);  /* gone from Redis (it restarted empty) */
+            if (!lv->streams[i]->seen && catch_up(lv, lv->streams[i], &down))
+                end_stream(lv->streams[i], 0);
     settle(lv);
 }
 
