@@ -49,6 +49,10 @@ def intra(frame):
 
 
 def check(clip, capture):
+    """(frames, runs, first, last) of a capture.  A frame's bytes may stand
+    at several places of the clip (a looping clip's last frame can repeat
+    its first): every place a run could be at is followed, and a new run
+    starts only where none of them goes on."""
     header, frames = split(clip)
     if capture[:len(header)] != header:
         raise ValueError("does not start with the live header")
@@ -58,18 +62,23 @@ def check(clip, capture):
     where = {}
     for i, f in enumerate(frames):
         where.setdefault(f, []).append(i)
-    pos, runs, first = None, 0, None
+    runs, first = 0, None
+    paths = []  # (the run's first place, its place now) of each reading
     for k, f in enumerate(got):
-        nxt = None if pos is None else (pos + 1) % len(frames)
-        if nxt is not None and frames[nxt] == f:
-            pos = nxt
+        nxt = [(start, (pos + 1) % len(frames)) for start, pos in paths
+               if frames[(pos + 1) % len(frames)] == f]
+        if nxt:
+            paths = nxt
             continue
         if not intra(f) or f not in where:
             raise ValueError("frame %d is neither the next one nor an I-frame of the clip" % k)
-        pos = where[f][0]
+        if runs == 1:
+            first = paths[0][0]
+        paths = [(pos, pos) for pos in where[f]]
         runs += 1
-        first = pos if first is None else first
-    return len(got), runs, first, pos
+    if runs == 1:
+        first = paths[0][0]
+    return len(got), runs, first, paths[-1][1]
 
 
 def dechunk(raw):
