@@ -521,7 +521,10 @@ fi
 # times, each abandoned after 50 ms, cost one render (a still object has
 # one poster per size, poster.h); 30 of 30 distinct sizes, abandoned the
 # same way, leave most of their queued jobs undone (dropped before they
-# run, jobs.h); a decode asked for meanwhile is answered.
+# run, jobs.h); a decode asked for meanwhile is answered.  The sizes are
+# large enough that a render takes a good part of the 50 ms: with sides
+# up to 512, a fast host rendered up to 16 of 30 before they were given
+# up, a count of the host's speed more than of the queue's dropping.
 mkdir -p "$tmp/cache-abandon"
 if srv_start "$tmp/cache-abandon"; then
     before=$(metric w3dc_decode_seconds_count) clients=()
@@ -543,8 +546,8 @@ if srv_start "$tmp/cache-abandon"; then
     one=$(renders_one "$before")
     t_check "300 abandoned poster requests of a still object at 300 times: $one render" test "$one" -le 1
     before=$(metric w3dc_decode_seconds_count) clients=() n=0
-    for w in 32 64 128 256 512; do
-        for h in 16 32 64 128 256 512; do
+    for w in 64 128 256 512 1024; do
+        for h in 32 64 128 256 512 1024; do
             curl -s -m 0.05 -o /dev/null "$B/objects/grid/poster.png?w=$w&h=$h" &
             clients+=($!) n=$((n + 1))
         done
