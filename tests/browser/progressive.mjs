@@ -2,8 +2,9 @@
 // large (run.sh makes it with longclip.mjs) is opened through a proxy that
 // relays everything at once but the clip: of its body, the proxy sends a
 // few seconds of frames and then nothing until the test releases the rest.
-// The viewer must show the poster until it draws the shape, then play the
-// animation from that part alone, hold at the last frame received (never show one it has not got),
+// The proxy also holds the mesh for a while, so the load is slow: the
+// viewer must show the poster (as it does when the first frame is slow to
+// come) until it draws the shape, then play the animation from that part alone, hold at the last frame received (never show one it has not got),
 // and go on when the rest arrives.  Prints ok/FAIL/skip lines and the
 // times (page clock) of the first shape, the first animated frame and the
 // clip body's end.
@@ -20,12 +21,17 @@ const DECODE = process.env.W3DC_DECODE || 'client', NAME = `progressive (${DECOD
 const READY_MS = 120000, HOLD_MS = 60000;
 const FIRST_PART = 1 / 50;          // of the clip body: ~4 s of the long CesiumMan clip
 const PIECES = 20, PIECE_MS = 100;  // the rest, after the release
+const MESH_HELD_MS = 2000;          // over the viewer's 0.8 s before it shows the poster
 
 let release;
 const released = new Promise(r => { release = r; });
 const proxy = createServer((req, res) => {
     const up = request({ host: BASE.hostname, port: BASE.port, path: req.url, method: req.method, headers: req.headers }, r => {
         res.writeHead(r.statusCode, r.headers);
+        if (/\.s3d(\?|$)/.test(req.url)) {
+            setTimeout(() => r.pipe(res), MESH_HELD_MS);
+            return;
+        }
         if (!/\.bba(\?|$)/.test(req.url)) {
             r.pipe(res);
             return;

@@ -17,7 +17,8 @@
 // (auto | texture | cpu), engine (wasm | js: the decoders), nojsdecoders,
 // live (a live clip to follow).
 // Events (CustomEvent, detail): progress { loaded, total } (bytes),
-// manifest { name, path, reason }, clips { clips, live }, load { path,
+// manifest { name, path, reason }, clips { clips, live }, waiting {} (the
+// first frame is slow to come: the loading card shows), load { path,
 // shapes, clips }, error { what, message, hint, path }.
 
 import { Viewer, newState } from './viewer.js';
@@ -67,7 +68,7 @@ canvas:active { cursor: grabbing; }
 const TEMPLATE = `
 <canvas id="canvas" part="canvas" aria-label="3D view: drag to orbit, pinch or scroll to zoom, double-click to reset"></canvas>
 <img class="poster" id="poster" part="poster" alt="" hidden>
-<div class="topline"><div class="topline-fill" id="topline-fill"></div></div>
+<div class="topline" id="topline" hidden><div class="topline-fill" id="topline-fill"></div></div>
 <div class="loading" id="loading" part="loading" hidden>
   <div class="card">
     <div class="head"><span id="loading-step">Preparing</span><span class="pct" id="loading-pct">0%</span></div>

@@ -126,6 +126,11 @@ function showObject(id, params) {
         model.pause();
         model.currentTime = (scrub.value / 1000) * model.duration;
     });
+    // The stage's panels stay out of the way until there is something to
+    // show: the model drawn, a slow load's progress, a poster or an error
+    // (each page frame before the first frame of the model delays it).
+    const chrome = () => document.body.classList.add('chrome');
+    for (const e of ['waiting', 'load', 'error']) model.addEventListener(e, chrome, { once: true });
     model.addEventListener('load', () => setTimeout(() => $('hint').classList.add('faded'), 4000), { once: true });
     model.addEventListener('error', e => {
         $('hint').hidden = true;
@@ -156,7 +161,7 @@ function showObject(id, params) {
     const frame = () => {
         if (!frame.drawn && model.state.shapes) {
             frame.drawn = true;
-            document.body.classList.add('drawn');  // the panels' blur (viewer.css)
+            document.body.classList.add('drawn', 'chrome');  // the panels, and their blur (viewer.css)
         }
         const paused = model.paused;
         if (paused !== frame.paused) {

@@ -20,6 +20,13 @@ const DECODED_FORMATS = { mesh: 'w3dv', skeleton: 'w3ds', clip: 'w3da' };
 // Seconds of a clip received before it starts playing while it arrives.
 const BUFFER_S = 0.5;
 const ENGINES = { wasm: 'WebAssembly', js: 'JavaScript' };
+// The loading card, its progress line and the poster placeholder appear
+// only when the first frame is slow to come: a fast load goes from the
+// empty stage straight to the model, with no card flashing up for a
+// moment, and draws sooner (a software GPU composites every page frame
+// before the first frame of the model: the card, line and poster cost Fox
+// 150-250 ms of its first frame in bench/browser.sh).
+const WAITING_DELAY_MS = 800;
 
 // Worker message ids: the viewers of a page share one Worker (caps.js
 // sharedWorker), so ids are unique across them.
@@ -122,6 +129,7 @@ export class Viewer {
     // frames or events, the GL context released.
     stop() {
         this.stopped = true;
+        clearTimeout(this.waiting);
         const lose = this.renderer && this.renderer.gl.getExtension('WEBGL_lose_context');
         if (lose) lose.loseContext();
     }
@@ -153,7 +161,7 @@ export class Viewer {
 
     async start() {
         performance.mark('w3dc:start');
-        this.$('loading').hidden = false;
+        this.waiting = setTimeout(() => this.showWaiting(), WAITING_DELAY_MS);
         this.step('Asking the server what to fetch');
         // Nothing waits for what it does not need: the decode Worker loads
         // its decoders while the manifest is asked for and the downloads
@@ -402,7 +410,7 @@ export class Viewer {
             performance.mark('w3dc:first frame');
             this.stats.firstFrame(performance.now());
             this.state.firstShapeAt = performance.now();
-            this.$('loading').hidden = true;
+            this.endWaiting();
             this.$('poster').hidden = true;
             this.last = performance.now();
             requestAnimationFrame(t => this.tick(t));
@@ -515,17 +523,36 @@ export class Viewer {
         });
     }
 
+    // A slow load (WAITING_DELAY_MS): the loading card and line, the
+    // placeholder poster, and the event that lets the page show its panels.
+    showWaiting() {
+        this.$('loading').hidden = this.$('topline').hidden = false;
+        if (this.placeholder) this.placeholder();
+        this.emit('waiting', {});
+    }
+
+    // The wait is over (drawn, a poster instead, or failed).
+    endWaiting() {
+        clearTimeout(this.waiting);
+        this.$('loading').hidden = true;
+        this.placeholder = null;
+    }
+
     // The server's poster (the same framing as the view, camera.js) stands
-    // in until the first shape is drawn; it is only a picture: without one
-    // the stage stays empty.  Shown already when the element puts it first.
+    // in until the first shape is drawn, from the moment the load counts as
+    // slow; it is only a picture: without one the stage stays empty.
+    // Shown already when the element puts it first.
     showPlaceholder(manifest) {
         if (this.posterFirst || !manifest.poster || !manifest.poster.url) return;
-        const img = this.$('poster');
-        img.alt = `Poster of ${manifest.name || this.id}`;
-        img.addEventListener('error', () => { img.hidden = true; }, { once: true });
-        img.fetchPriority = 'low';  // behind the model's own files
-        img.src = manifest.poster.url;
-        img.hidden = false;
+        this.placeholder = () => {
+            const img = this.$('poster');
+            img.alt = `Poster of ${manifest.name || this.id}`;
+            img.addEventListener('error', () => { img.hidden = true; }, { once: true });
+            img.fetchPriority = 'low';  // behind the model's own files
+            img.src = manifest.poster.url;
+            img.hidden = false;
+        };
+        if (!this.$('loading').hidden) this.placeholder();
     }
 
     // Instead of the 3D view (no WebGL, or the manifest says "poster").
@@ -534,7 +561,7 @@ export class Viewer {
         const url = manifest && manifest.poster && manifest.poster.url ||
                     this.url(`/objects/${encodeURIComponent(this.id)}/poster.png`);
         this.canvas.hidden = true;
-        this.$('loading').hidden = true;
+        this.endWaiting();
         img.alt = `Poster of ${manifest && manifest.name || this.id}`;
         img.hidden = false;
         img.addEventListener('load', () => {
@@ -680,7 +707,7 @@ export class Viewer {
     fail(e) {
         if (this.stopped) return;  // the context lost by stop(), or a load no one waits for
         console.error('w3dc:', e);
-        this.$('loading').hidden = true;
+        this.endWaiting();
         const what = e instanceof LoadError ? e.what : 'viewer';
         this.$('error-title').textContent = what === 'manifest' ? 'Could not open this object' :
                                             what === 'rendering' ? 'Rendering stopped' : `Could not load the ${what}`;
