@@ -199,6 +199,49 @@ static int interpolation_fits(const struct anim_encoder *e, uint32_t a, uint32_t
            err[2] <= e->o->max_error[2];
 }
 
+/* The last frame that the key after `last`, now at frame key, may move to:
+ * the animation's end, at most max_interpolated frames interpolated, never
+ * past the next I-frame position. */
+static uint32_t key_limit(const struct w3dc_bba_animation *an, const struct w3dc_bba_encode_options *o,
+                          uint32_t key, uint32_t last)
+{
+    uint32_t limit = an->num_frames - 1;
+    if (key > 0 && limit - key > o->max_interpolated)
+        limit = key + o->max_interpolated;
+    if (key > 0 && o->intra_interval) {
+        uint32_t intra = (last / o->intra_interval + 1) * o->intra_interval;
+        limit = limit < intra ? limit : intra;
+    }
+    return limit;
+}
+
+/* Adds the frame just written, the key at frame key after the one at
+ * `last`, to the stats: its errors (the key's components as decoded,
+ * next[], then the frames interpolated from e->held), values and kind. */
+static void count_frame(const struct anim_encoder *e, const struct w3dc_bba_frame *frame,
+                        uint32_t key, uint32_t last, double (*next)[9],
+                        struct w3dc_bba_encode_stats *st)
+{
+    double err[3] = {0, 0, 0};
+    for (unsigned b = 0; b < e->an->num_bones; b++) {
+        double v[9];
+        sample_components(sample_at(e, key, b), e->h->bones[b].rotation_order, v);
+        for (unsigned c = 0; c < 9; c++)
+            err[c / 3] = fmax(err[c / 3], component_distance(c, v[c], next[b][c]));
+    }
+    if (key > 0)
+        interpolation_error(e, last, key, e->held, next, err);
+    for (int k = 0; k < 3; k++)
+        st->max_error[k] = fmax(st->max_error[k], err[k]);
+    for (unsigned k = 0; k < frame->num_updates; k++)
+        st->values += w3dc__bba_popcount16(frame->updates[k].mask);
+    st->interpolated += frame->key_frame_index;
+    if (frame->type == W3DC_BBA_FRAME_I)
+        st->i_frames++;
+    else
+        st->p_frames++;
+}
+
 /* The header of the stream: bone table, frame count and quantisers. */
 static int animation_header(const struct w3dc_bba_animation *an,
                             const struct w3dc_bba_encode_options *o, struct w3dc_bba_header *h)
@@ -275,16 +318,10 @@ int w3dc_bba_encode_animation(const struct w3dc_bba_animation *an,
     /* Frame 0, then each key as far as interpolation reproduces the frames
      * before it, never past an I-frame position or max_interpolated. */
     for (uint32_t key = 0; key < an->num_frames; last = key++) {
-        uint32_t limit = an->num_frames - 1;
+        uint32_t limit = key_limit(an, o, key, last);
         int intra = key == 0 || (o->intra_interval && key % o->intra_interval == 0);
         uint16_t n = plan_key(&e, key, intra, best, best_next);
         struct w3dc_bba_frame frame;
-        double err[3] = {0, 0, 0};
-        if (key > 0 && limit - key > o->max_interpolated)
-            limit = key + o->max_interpolated;
-        if (key > 0 && o->intra_interval)
-            limit = limit < (last / o->intra_interval + 1) * o->intra_interval
-                        ? limit : (last / o->intra_interval + 1) * o->intra_interval;
         while (key > 0 && key < limit) {
             int next_intra = o->intra_interval && (key + 1) % o->intra_interval == 0;
             uint16_t tn = plan_key(&e, key + 1, next_intra, trial, trial_next);
@@ -301,24 +338,7 @@ int w3dc_bba_encode_animation(const struct w3dc_bba_animation *an,
         r = w3dc_bba_encode_frame(&enc, &frame, out);
         if (r != W3DC_BBA_OK)
             goto done;
-        /* errors: the key's components, then the frames interpolated */
-        for (unsigned b = 0; b < nb; b++) {
-            double v[9];
-            sample_components(sample_at(&e, key, b), h->bones[b].rotation_order, v);
-            for (unsigned c = 0; c < 9; c++)
-                err[c / 3] = fmax(err[c / 3], component_distance(c, v[c], best_next[b][c]));
-        }
-        if (key > 0)
-            interpolation_error(&e, last, key, e.held, best_next, err);
-        for (int k = 0; k < 3; k++)
-            st.max_error[k] = fmax(st.max_error[k], err[k]);
-        for (unsigned k = 0; k < n; k++)
-            st.values += w3dc__bba_popcount16(best[k].mask);
-        st.interpolated += frame.key_frame_index;
-        if (intra)
-            st.i_frames++;
-        else
-            st.p_frames++;
+        count_frame(&e, &frame, key, last, best_next, &st);
         memcpy(e.held, best_next, nb * sizeof *e.held);
     }
     st.bytes = out->size - start;

@@ -152,39 +152,12 @@ static void code_fan(struct enc *e, uint32_t f, uint32_t d, uint32_t conquered, 
     }
 }
 
-static int process(struct enc *e, uint32_t f)
+/* The n free triangles around the focus as a graph (§7 step 4): cnt[i]
+ * triangles follow triangle i (its edge eb is their ea), icnt[i] precede
+ * it, succ lists the followers of each.  Returns 0, or -1 without memory. */
+static int link_triangles(struct local *l, uint32_t n)
 {
-    struct w3dc__tfan *t = e->t;
-    struct local *l = &e->l;
-    uint32_t deg = e->v2t_off[f + 1] - e->v2t_off[f], n = 0, conquered = 0, nraw = 0, nvis;
-    uint32_t done = 0, fd = t->vmap[f];
     size_t nsucc = 0;
-    if (local_reserve(l, deg) != 0)
-        return -1;
-    /* Local state (§7 step 3). */
-    for (uint32_t k = e->v2t_off[f]; k < e->v2t_off[f + 1]; k++) {
-        uint32_t tri = e->v2t[k];
-        const uint32_t *v = e->tris + 3 * (size_t)tri;
-        if (t->tmap[tri] == W3DC__NONE) {
-            l->tri[n] = tri;
-            if (v[0] == f) {
-                l->ea[n] = v[1]; l->eb[n] = v[2];
-            } else if (v[1] == f) {
-                l->ea[n] = v[2]; l->eb[n] = v[0];
-            } else {
-                l->ea[n] = v[0]; l->eb[n] = v[1];
-            }
-            n++;
-        } else {
-            conquered++;
-            for (int i = 0; i < 3; i++)
-                if (t->vmap[v[i]] != W3DC__NONE && t->vmap[v[i]] > fd)
-                    l->vis[nraw++] = t->vmap[v[i]];
-        }
-    }
-    nvis = w3dc__visited_list(l->vis, l->tmp, nraw);
-
-    /* Fan decomposition (§7 step 4). */
     for (uint32_t i = 0; i < n; i++)
         l->cnt[i] = l->icnt[i] = 0;
     for (uint32_t i = 0; i < n; i++) {
@@ -217,6 +190,43 @@ static int process(struct enc *e, uint32_t f)
                 l->succ[l->succ_off[j] + l->succ_len[j]++] = i;
         }
     }
+    return 0;
+}
+
+static int process(struct enc *e, uint32_t f)
+{
+    struct w3dc__tfan *t = e->t;
+    struct local *l = &e->l;
+    uint32_t deg = e->v2t_off[f + 1] - e->v2t_off[f], n = 0, conquered = 0, nraw = 0, nvis;
+    uint32_t done = 0, fd = t->vmap[f];
+    if (local_reserve(l, deg) != 0)
+        return -1;
+    /* Local state (§7 step 3). */
+    for (uint32_t k = e->v2t_off[f]; k < e->v2t_off[f + 1]; k++) {
+        uint32_t tri = e->v2t[k];
+        const uint32_t *v = e->tris + 3 * (size_t)tri;
+        if (t->tmap[tri] == W3DC__NONE) {
+            l->tri[n] = tri;
+            if (v[0] == f) {
+                l->ea[n] = v[1]; l->eb[n] = v[2];
+            } else if (v[1] == f) {
+                l->ea[n] = v[2]; l->eb[n] = v[0];
+            } else {
+                l->ea[n] = v[0]; l->eb[n] = v[1];
+            }
+            n++;
+        } else {
+            conquered++;
+            for (int i = 0; i < 3; i++)
+                if (t->vmap[v[i]] != W3DC__NONE && t->vmap[v[i]] > fd)
+                    l->vis[nraw++] = t->vmap[v[i]];
+        }
+    }
+    nvis = w3dc__visited_list(l->vis, l->tmp, nraw);
+
+    /* Fan decomposition (§7 step 4). */
+    if (link_triangles(l, n) != 0)
+        return -1;
     t->numfans[fd] = 0;
     while (done < n) {
         uint32_t best = W3DC__NONE, bestc = UINT32_MAX, cur, d = 2;
