@@ -396,7 +396,7 @@ static enum w3dc_outcome find_form(struct w3dc_forms *s, const char *key, const 
 {
     struct outcome *mine = *held, *running;
     const struct failure *bad;
-    memset(out, 0, sizeof *out);
+    *out = (struct w3dc_form){.decode_ms = -1};
     if (mine && strcmp(mine->key, key) == 0) {
         /* The job this request waited for: its stream, or its result even
          * when the memory cache could not keep it. */
@@ -406,6 +406,8 @@ static enum w3dc_outcome find_form(struct w3dc_forms *s, const char *key, const 
             return w3dc_reply_error(r, mine->status, "%s: %s", name, mine->message);
         out->identity = w3dc_buf_ref(mine->identity);
         out->gzip = w3dc_buf_ref(mine->gzip);
+        if (!mine->disk_hit)
+            out->decode_ms = mine->seconds * 1000;
         return W3DC_FOUND;
     }
     if (w3dc_cache_get(s->cache, key, &out->identity, &out->gzip) == 0)

@@ -64,10 +64,13 @@ int w3dc_forms_leave(struct w3dc_forms *f, void *held, void *waiter_arg);
 void w3dc_forms_release(void **held);
 
 /* A form to serve: whole (identity and its gzip variant), or a stream
- * still being made.  References; w3dc_form_release gives them back. */
+ * still being made.  References; w3dc_form_release gives them back.
+ * decode_ms: how long the decode that this request waited for took, or
+ * -1 when there was none (a cache hit, a form still being made). */
 struct w3dc_form {
     struct w3dc_buf *identity, *gzip;
     struct w3dc_stream *stream;
+    double decode_ms;
 };
 void w3dc_form_release(struct w3dc_form *form);
 

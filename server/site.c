@@ -322,6 +322,10 @@ static enum w3dc_outcome serve_decoded(struct ctx *c, const struct w3dc_object *
     w3dc_http_etag(e.etag, sizeof e.etag, w3dc_forms_decoded_hash(o, f), whole->size,
                    w3dc_repr_tag(f->kind));
     w3dc_http_serve(c->req, &e, c->r);
+    /* The decode this request waited for, for the viewer's stats (W3C
+     * Server Timing); a failed header only loses that figure. */
+    if (form.decode_ms >= 0 && (c->r->status == 200 || c->r->status == 206))
+        w3dc_reply_header(c->r, "Server-Timing", "decode;dur=%.1f", form.decode_ms);
     if (form.stream && c->r->body == W3DC_BODY_PRODUCED && c->req->method != W3DC_METHOD_HEAD)
         s->metrics.streamed++;
     w3dc_form_release(&form);
@@ -515,7 +519,7 @@ static int finish_headers(const struct w3dc_site *s, const struct route *route,
         if (req->origin && origin_allowed(&s->cfg, req->origin)) {
             bad |= w3dc_reply_header(r, "Access-Control-Allow-Origin", "%s", req->origin) |
                    w3dc_reply_header(r, "Access-Control-Expose-Headers",
-                                     "ETag, Content-Length, Content-Range, Accept-Ranges");
+                                     "ETag, Content-Length, Content-Range, Accept-Ranges, Server-Timing");
             /* A preflight: the route's methods and the request headers the
              * server reads. */
             if (req->method == W3DC_METHOD_OPTIONS) {

@@ -265,6 +265,7 @@ sections() {  # the positions and triangles sections of a decoder dump
 fetch "$B/objects/cube/cube.s3d?repr=decoded"
 cp "$tmp/b" "$tmp/cube.w3dv"
 t_check "decoded: 200 W3DV" test "$code" = 200 -a "$(hdr Content-Type)" = application/vnd.w3dc.vbuf
+t_check "decoded: the decode's time in Server-Timing" bash -c "[[ '$(hdr Server-Timing)' =~ ^decode\;dur=[0-9]+\.[0-9]$ ]]"
 "$W3DC" decode "$content/cube/cube.s3d" >"$tmp/cube.dump"
 sections "$tmp/cube.dump" >"$tmp/cube.expected"
 w3dv_dump "$tmp/cube.w3dv" >"$tmp/cube.got" 2>&1
@@ -277,6 +278,7 @@ fetch -H "Range: bytes=0-3" "$B/objects/cube/cube.s3d?repr=decoded"
 t_check "decoded: Range 206" test "$code" = 206 -a "$(cat "$tmp/b")" = W3DV
 fetch -H "Accept-Encoding: gzip" "$B/objects/cube/cube.s3d?repr=decoded"
 t_check "decoded: gzip, exact length, same bytes" bash -c "[ '$(hdr Content-Encoding)' = gzip ] && [ '$(hdr Content-Length)' = $(size "$tmp/b") ] && gunzip -c '$tmp/b' | cmp -s - '$tmp/cube.w3dv'"
+t_check "decoded: no Server-Timing from the memory cache" bash -c "! grep -qi '^server-timing' '$tmp/h'"
 
 fetch "$B/objects/huge/huge.s3d?repr=decoded"
 t_check "decoded: 422 over the vertex limit" test "$code" = 422
@@ -518,6 +520,8 @@ t_check "SIGHUP: CORS switched on, same process" wait_for bash -c "curl -sI -H '
 t_check "SIGHUP: the process kept running" test "$pid" = "$hup_pid" -a -d "/proc/$pid"
 fetch -H "Origin: https://viewer.example" "$B/objects/cube/cube.s3d"
 t_check "CORS: Vary: Origin" bash -c "grep -qi '^vary: origin' '$tmp/h'"
+t_check "CORS: the viewer's headers exposed, Server-Timing included" \
+    bash -c "[[ '$(hdr Access-Control-Expose-Headers)' == *ETag*Content-Length*Server-Timing ]]"
 fetch -H "Origin: https://evil.example" "$B/objects/cube/cube.s3d"
 t_check "CORS: other origins get no grant" bash -c "! grep -qi '^access-control-allow-origin' '$tmp/h' && grep -qi '^vary: origin' '$tmp/h'"
 fetch -X OPTIONS -H "Origin: https://viewer.example" -H "Access-Control-Request-Headers: range" "$B/objects/cube/cube.s3d"
