@@ -65,6 +65,10 @@ struct w3dc_forms {
     struct known_size *sizes;  /* sizes_cap once the first is known */
     size_t sizes_cap, nsizes;
     size_t oldest;             /* the next to go once the table is full */
+    uint32_t *slots;           /* the sizes by key: open addressing, an
+                                  entry's index + 1 (0: free), nslots a
+                                  power of two over twice sizes_cap */
+    size_t nslots;
     uint64_t sizes_changed;
     struct failure failures[MAX_FAILURES];
     size_t nfailures;
@@ -107,13 +111,29 @@ static void decoded_key(char *out, size_t size, const struct w3dc_object *obj,
     snprintf(out, size, "%016" PRIx64 "-%s", w3dc_forms_decoded_hash(obj, f), w3dc_repr_tag(f->kind));
 }
 
+/* The slot of key in s->slots: its entry's, or the free one it would take. */
+static size_t slot_of(const struct w3dc_forms *s, const char *key)
+{
+    size_t mask = s->nslots - 1, i = w3dc_catalog_hash(key, strlen(key)) & mask;
+    while (s->slots[i] && strcmp(s->sizes[s->slots[i] - 1].key, key) != 0)
+        i = (i + 1) & mask;
+    return i;
+}
+
 /* The index of key's known size, or s->nsizes. */
 static size_t known_at(const struct w3dc_forms *s, const char *key)
 {
-    size_t i = 0;
-    while (i < s->nsizes && strcmp(s->sizes[i].key, key) != 0)
-        i++;
-    return i;
+    uint32_t e = s->nsizes ? s->slots[slot_of(s, key)] : 0;
+    return e ? e - 1 : s->nsizes;
+}
+
+/* The index again, after an entry changed its key (linear probing cannot
+ * take one key out alone; this runs once per new form past the bound). */
+static void reindex(struct w3dc_forms *s)
+{
+    memset(s->slots, 0, s->nslots * sizeof *s->slots);
+    for (size_t i = 0; i < s->nsizes; i++)
+        s->slots[slot_of(s, s->sizes[i].key)] = (uint32_t)i + 1;
 }
 
 static const struct known_size *known(const struct w3dc_forms *s, const char *key)
@@ -223,6 +243,15 @@ done:
     o->seconds = now_seconds() - t0;
 }
 
+static void drop_sizes(struct w3dc_forms *s)
+{
+    free(s->sizes);
+    free(s->slots);
+    s->sizes = NULL;
+    s->slots = NULL;
+    s->nsizes = s->oldest = 0;
+}
+
 /* Known sizes are kept up to limits.known_sizes (4096 entries of 96
  * bytes, 384 KiB, by default).  Every distinct form made adds one (a poster
  * size, a decoded file), so without a bound the table grew by a key per
@@ -234,23 +263,31 @@ static void remember_size(struct w3dc_forms *s, const char *key, uint64_t identi
     struct known_size *k = at < s->nsizes ? &s->sizes[at] : NULL;
     if (!k) {
         size_t cap = s->cfg->limits.known_sizes;
-        if (s->sizes && s->sizes_cap != cap) {  /* a reload changed the bound: start again */
-            free(s->sizes);
-            s->sizes = NULL;
-            s->nsizes = s->oldest = 0;
-        }
+        if (s->sizes && s->sizes_cap != cap)  /* a reload changed the bound: start again */
+            drop_sizes(s);
         if (!s->sizes) {
-            if (!(s->sizes = malloc(cap * sizeof *s->sizes)))
+            size_t nslots = 2;
+            while (nslots < 2 * cap)
+                nslots *= 2;
+            s->sizes = malloc(cap * sizeof *s->sizes);
+            s->slots = calloc(nslots, sizeof *s->slots);
+            if (!s->sizes || !s->slots) {
+                drop_sizes(s);
                 return;
+            }
             s->sizes_cap = cap;
+            s->nslots = nslots;
         }
-        if (s->nsizes < cap)
-            k = &s->sizes[s->nsizes++];
-        else {  /* full: the oldest entry makes room (insertion order is a ring) */
+        if (s->nsizes < cap) {
+            k = &s->sizes[s->nsizes];
+            snprintf(k->key, sizeof k->key, "%s", key);
+            s->slots[slot_of(s, key)] = (uint32_t)++s->nsizes;
+        } else {  /* full: the oldest entry makes room (insertion order is a ring) */
             k = &s->sizes[s->oldest];
             s->oldest = (s->oldest + 1) % cap;
+            snprintf(k->key, sizeof k->key, "%s", key);
+            reindex(s);
         }
-        snprintf(k->key, sizeof k->key, "%s", key);
         s->sizes_changed++;  /* the catalog's decoded_bytes changed */
     }
     k->identity = identity;
@@ -537,7 +574,7 @@ void w3dc_forms_free(struct w3dc_forms *s)
         return;
     w3dc_cache_free(s->cache);
     w3dc_jobs_free(s->jobs);
-    free(s->sizes);
+    drop_sizes(s);
     free(s);
 }
 
