@@ -330,12 +330,19 @@ static int parse_url(struct client *c, const char *url)
     return 0;
 }
 
-int w3dc_cmd_live(int argc, char **argv)
+/* The command line: the package, the clip, the server and the stream's
+ * schedule. */
+struct options {
+    const char *package, *name, *url, *id, *trace_path;
+    double fps, seconds;  /* 0: the clip's rate; no end */
+    int loop;
+};
+
+/* Reads the command line into o, and c's server and token: 0, or the
+ * command's exit status when it is done (--help: 0; a usage error,
+ * said: 2). */
+static int parse_options(int argc, char **argv, struct options *o, struct client *c)
 {
-    const char *package = NULL, *name = NULL, *url = NULL, *id = NULL, *trace_path = NULL;
-    struct client c = {.fd = -1, .token = getenv("W3DC_LIVE_TOKEN")};
-    double fps = 0, seconds = 0;
-    int loop = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : "";
         int takes = 1;  /* the option's value is argv[i + 1] */
@@ -343,27 +350,27 @@ int w3dc_cmd_live(int argc, char **argv)
             usage(stdout);
             return 0;
         } else if (strcmp(a, "--loop") == 0) {
-            loop = 1, takes = 0;
-        } else if (a[0] != '-' && !package) {
-            package = a, takes = 0;
+            o->loop = 1, takes = 0;
+        } else if (a[0] != '-' && !o->package) {
+            o->package = a, takes = 0;
         } else if (i + 1 == argc) {
             a = "";  /* an option without its value */
         } else if (strcmp(a, "--clip") == 0) {
-            name = v;
+            o->name = v;
         } else if (strcmp(a, "--url") == 0) {
-            url = v;
+            o->url = v;
         } else if (strcmp(a, "--token") == 0) {
-            c.token = v;
+            c->token = v;
         } else if (strcmp(a, "--id") == 0) {
-            id = v;
+            o->id = v;
         } else if (strcmp(a, "--trace") == 0) {
-            trace_path = v;
+            o->trace_path = v;
         } else if (strcmp(a, "--fps") == 0) {
-            fps = atof(v);
-            a = fps > 0 && fps <= 1000 ? a : "";
+            o->fps = atof(v);
+            a = o->fps > 0 && o->fps <= 1000 ? a : "";
         } else if (strcmp(a, "--seconds") == 0) {
-            seconds = atof(v);
-            a = seconds > 0 ? a : "";
+            o->seconds = atof(v);
+            a = o->seconds > 0 ? a : "";
         } else {
             a = "";
         }
@@ -374,49 +381,50 @@ int w3dc_cmd_live(int argc, char **argv)
         }
         i += takes;
     }
-    if (!package || !name || !url || parse_url(&c, url) != 0) {
+    if (!o->package || !o->name || !o->url || parse_url(c, o->url) != 0) {
         fputs("w3dc live: expected PACKAGE.json, --clip NAME and --url http://HOST:PORT\n", stderr);
         usage(stderr);
         return 2;
     }
-    if (!c.token || !c.token[0]) {
+    if (!c->token || !c->token[0]) {
         fputs("w3dc live: no token (--token T or $W3DC_LIVE_TOKEN)\n", stderr);
         return 2;
     }
-    struct clip cl = {0};
-    char path[512], base[4096], msg[256];
-    FILE *trace = NULL;
-    int rc = 1;
-    if (clip_load(&cl, package, name) != 0)
-        goto done;
-    if (!id) {
-        snprintf(base, sizeof base, "%s", package);
-        id = basename(dirname(base));
-    }
-    if ((size_t)snprintf(path, sizeof path, "/live/%s/%s", id, name) >= sizeof path)
-        goto done;
-    if (trace_path && !(trace = w3dc_cli_open_output(trace_path)))
-        goto done;
-    if (fps == 0)
-        fps = cl.fps;
-    struct sigaction sa = {.sa_handler = on_signal};
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
+    return -1;
+}
 
-    uint64_t start = now_ns(CLOCK_MONOTONIC), sent = 0, refused = 0;
-    uint64_t end = seconds > 0 ? start + (uint64_t)(seconds * 1e9) : UINT64_MAX;
-    int status = call_retrying(&c, "POST", path, cl.data, cl.header_size, msg, sizeof msg, end);
-    if (status != 201) {
-        if (status > 0)
-            fprintf(stderr, "w3dc live: POST %s: %d %s\n", path, status, msg);
-        goto done;
-    }
+/* Starts (or starts again) the stream at path with the clip's header:
+ * 0, or -1 when the server refused it (said) or is gone. */
+static int start_stream(struct client *c, const char *path, const struct clip *cl, uint64_t end)
+{
+    char msg[256];
+    int status = call_retrying(c, "POST", path, cl->data, cl->header_size, msg, sizeof msg, end);
+    if (status == 201)
+        return 0;
+    if (status > 0)
+        fprintf(stderr, "w3dc live: POST %s: %d %s\n", path, status, msg);
+    return -1;
+}
+
+struct tally {
+    uint64_t sent, refused;
+};
+
+/* Sends the clip's frames at fps from start on (over and over with
+ * o->loop) until end or a signal; a stream the server dropped is started
+ * again, from its next I-frame.  Returns 0, or -1 when the server is gone
+ * or refuses the stream. */
+static int publish(struct client *c, const struct clip *cl, const char *path,
+                   const struct options *o, double fps, uint64_t start, uint64_t end,
+                   FILE *trace, struct tally *t)
+{
+    char msg[256];
     int need_i = 0;  /* started again: P-frames wait for the next I-frame */
     for (uint64_t pass = 0; !stop_signal; pass++) {
-        for (size_t k = 0; k < cl.nframes && !stop_signal; k++) {
-            uint64_t due = start + (uint64_t)((double)(pass * cl.outputs + cl.shown[k]) * 1e9 / fps);
+        for (size_t k = 0; k < cl->nframes && !stop_signal; k++) {
+            uint64_t due = start + (uint64_t)((double)(pass * cl->outputs + cl->shown[k]) * 1e9 / fps);
             if (due >= end)
-                goto finished;
+                return 0;
             uint64_t now = now_ns(CLOCK_MONOTONIC);
             if (now > due + (uint64_t)(1e9 / fps)) {
                 /* Late by more than a frame (a slow server or machine):
@@ -428,52 +436,81 @@ int w3dc_cmd_live(int argc, char **argv)
             if (stop_signal)
                 break;
             /* frameType follows frameSize (BBA.md §5.3) */
-            int is_i = cl.data[cl.offset[k] + 4] == W3DC_BBA_FRAME_I;
+            int is_i = cl->data[cl->offset[k] + 4] == W3DC_BBA_FRAME_I;
             if (need_i && !is_i)
                 continue;
             need_i = 0;
             if (trace)
-                fprintf(trace, "%" PRIu64 " %" PRIu64 "\n", sent + refused, now_ns(CLOCK_REALTIME));
-            const unsigned char *frame = cl.data + cl.offset[k];
-            size_t size = cl.offset[k + 1] - cl.offset[k];
-            status = call_retrying(&c, "POST", path, frame, size, msg, sizeof msg, end);
+                fprintf(trace, "%" PRIu64 " %" PRIu64 "\n", t->sent + t->refused, now_ns(CLOCK_REALTIME));
+            const unsigned char *frame = cl->data + cl->offset[k];
+            size_t size = cl->offset[k + 1] - cl->offset[k];
+            int status = call_retrying(c, "POST", path, frame, size, msg, sizeof msg, end);
             if (status == 404) {
                 fprintf(stderr, "w3dc live: frame %zu: %s: starting the stream again\n", k, msg);
-                status = call_retrying(&c, "POST", path, cl.data, cl.header_size, msg, sizeof msg,
-                                       end);
-                if (status != 201) {
-                    if (status > 0)
-                        fprintf(stderr, "w3dc live: POST %s: %d %s\n", path, status, msg);
-                    goto done;
-                }
+                if (start_stream(c, path, cl, end) != 0)
+                    return -1;
                 need_i = !is_i;
                 if (need_i)
                     continue;
-                status = call_retrying(&c, "POST", path, frame, size, msg, sizeof msg, end);
+                status = call_retrying(c, "POST", path, frame, size, msg, sizeof msg, end);
             }
             if (status < 0)
-                goto done;
+                return -1;
             if (status == 204) {
-                sent++;
+                t->sent++;
             } else {
-                refused++;
+                t->refused++;
                 fprintf(stderr, "w3dc live: frame %zu: %d %s\n", k, status, msg);
             }
         }
-        if (!loop)
+        if (!o->loop)
             break;
     }
-finished:
-    status = call_retrying(&c, "DELETE", path, "", 0, msg, sizeof msg,
-                           now_ns(CLOCK_MONOTONIC) + DELETE_RETRY_S * 1000000000ull);
+    return 0;
+}
+
+int w3dc_cmd_live(int argc, char **argv)
+{
+    struct options o = {0};
+    struct client c = {.fd = -1, .token = getenv("W3DC_LIVE_TOKEN")};
+    int rc = parse_options(argc, argv, &o, &c);
+    if (rc >= 0)
+        return rc;
+    struct clip cl = {0};
+    struct tally t = {0};
+    char path[512], base[4096], msg[256];
+    const char *id = o.id;
+    FILE *trace = NULL;
+    rc = 1;
+    if (clip_load(&cl, o.package, o.name) != 0)
+        goto done;
+    if (!id) {
+        snprintf(base, sizeof base, "%s", o.package);
+        id = basename(dirname(base));
+    }
+    if ((size_t)snprintf(path, sizeof path, "/live/%s/%s", id, o.name) >= sizeof path)
+        goto done;
+    if (o.trace_path && !(trace = w3dc_cli_open_output(o.trace_path)))
+        goto done;
+    struct sigaction sa = {.sa_handler = on_signal};
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
+
+    uint64_t start = now_ns(CLOCK_MONOTONIC);
+    uint64_t end = o.seconds > 0 ? start + (uint64_t)(o.seconds * 1e9) : UINT64_MAX;
+    if (start_stream(&c, path, &cl, end) != 0 ||
+        publish(&c, &cl, path, &o, o.fps > 0 ? o.fps : cl.fps, start, end, trace, &t) != 0)
+        goto done;
+    int status = call_retrying(&c, "DELETE", path, "", 0, msg, sizeof msg,
+                               now_ns(CLOCK_MONOTONIC) + DELETE_RETRY_S * 1000000000ull);
     if (status != 200) {
         if (status > 0)
             fprintf(stderr, "w3dc live: DELETE %s: %d %s\n", path, status, msg);
         goto done;
     }
     fprintf(stderr, "w3dc live: %s: %" PRIu64 " frames sent, %" PRIu64 " refused: %s\n", path,
-            sent, refused, msg);
-    rc = refused ? 1 : 0;
+            t.sent, t.refused, msg);
+    rc = t.refused ? 1 : 0;
 done:
     if (trace && trace != stdout)
         fclose(trace);
