@@ -53,7 +53,7 @@ await new Promise((resolve, reject) => server.once('error', reject).listen(PORT,
 // background alone; returns the fraction of pixels that differ.
 async function drawn(page, id, t) {
     const shot = async name => {
-        const url = await page.evaluate(id => document.getElementById(id).shadowRoot.getElementById('canvas').toDataURL('image/png'), id);
+        const url = await page.evaluate(id => document.getElementById(id).state.snapshot(), id);
         const png = Buffer.from(url.slice(url.indexOf(',') + 1), 'base64');
         writeFileSync(join(SHOTS, `embed-${name}.png`), png);
         return readPng(png);

@@ -65,10 +65,10 @@ async function open(context, url) {
     return { page, errors, state };
 }
 
-// The canvas's own pixels (no overlay panels), as drawn last: the canvas
-// of the page's <w3dc-model>, in its shadow root.
+// The canvas's own pixels (no overlay panels) of the page's <w3dc-model>:
+// the view as it stands, drawn and read by the test hook.
 async function canvasShot(page, name) {
-    const url = await page.evaluate(() => document.querySelector('w3dc-model').shadowRoot.getElementById('canvas').toDataURL('image/png'));
+    const url = await page.evaluate(() => __w3dc.snapshot());
     const png = Buffer.from(url.slice(url.indexOf(',') + 1), 'base64');
     writeFileSync(join(SHOTS, name + '.png'), png);
     return readPng(png);

@@ -39,11 +39,13 @@ export function webglOffered(want = 2) {
 // 300x150 default and resized at the first frame waits there for the GPU
 // process to finish all the work queued so far (measured 0.1-0.7 s of a
 // first frame with SwiftShader), while one made at the right size costs
-// nothing more.
+// nothing more.  The drawing buffer is not preserved, so the compositor may
+// take it each frame instead of copying it (a reader of the pixels draws
+// and reads in one task: viewer.js state.snapshot).
 export function createContext(canvas, want = 2) {
     fitCanvas(canvas);
     const attrs = { antialias: true, alpha: false, depth: true, premultipliedAlpha: false,
-                    preserveDrawingBuffer: true, powerPreference: 'high-performance' };
+                    preserveDrawingBuffer: false, powerPreference: 'high-performance' };
     if (want >= 2) {
         const gl = canvas.getContext('webgl2', attrs);
         if (gl) return { gl, version: 2 };

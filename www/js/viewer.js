@@ -115,6 +115,12 @@ export class Viewer {
             this.scene.hidden = !on;
             this.renderFrame();
         };
+        // The canvas's pixels as a PNG data URL: drawn now and read in the
+        // same task, since the drawing buffer is not kept once composited.
+        state.snapshot = () => {
+            this.renderFrame();
+            return this.canvas.toDataURL('image/png');
+        };
     }
 
     async run() {
