@@ -142,6 +142,19 @@ done:
     return rc;
 }
 
+/* Each vertex of mesh placed by the shape's transform (column-major 4x4),
+ * a line "x y z" each. */
+static void print_placed(FILE *out, const double *m, const struct w3dc_sc3dmc_mesh *mesh)
+{
+    for (uint32_t v = 0; v < mesh->ncoord; v++) {
+        const float *p = mesh->coords + 3 * (size_t)v;
+        double q[3];
+        for (int r = 0; r < 3; r++)
+            q[r] = m[r] * p[0] + m[4 + r] * p[1] + m[8 + r] * p[2] + m[12 + r];
+        fprintf(out, "%.9g %.9g %.9g\n", q[0], q[1], q[2]);
+    }
+}
+
 int w3dc_cmd_pose(int argc, char **argv)
 {
     const char *pkg_path = NULL, *out_path = NULL;
@@ -226,14 +239,7 @@ int w3dc_cmd_pose(int argc, char **argv)
     }
     if (!(out = w3dc_cli_open_output(out_path)))
         goto done;
-    for (uint32_t v = 0; v < mesh.ncoord; v++) {
-        const double *m = shape->transform;
-        const float *p = mesh.coords + 3 * (size_t)v;
-        double q[3];
-        for (int r = 0; r < 3; r++)
-            q[r] = m[r] * p[0] + m[4 + r] * p[1] + m[8 + r] * p[2] + m[12 + r];
-        fprintf(out, "%.9g %.9g %.9g\n", q[0], q[1], q[2]);
-    }
+    print_placed(out, shape->transform, &mesh);
     rc = ferror(out) ? 1 : 0;
 done:
     if (out && out != stdout && fclose(out) != 0)

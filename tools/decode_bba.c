@@ -169,6 +169,41 @@ static int flat_anm(const struct w3dc_bba_header *h, struct w3dc_anm *anm,
     return 0;
 }
 
+/* The frames of the stream from data + pos on, each decoded, printed to
+ * mem and added to clip, then the end checked: 0, or -1 (said why). */
+static int dump_frames(FILE *mem, const char *path, struct w3dc_bba_decoder *dec,
+                       const unsigned char *data, size_t size, size_t pos,
+                       struct w3dc_pose_clip *clip)
+{
+    struct w3dc_pose_error perr;
+    struct w3dc_bba_frame f;
+    size_t used;
+    int r;
+    for (uint32_t k = 0; pos < size; pos += used, k++) {
+        r = w3dc_bba_decode_frame(dec, data + pos, size - pos, &used, &f);
+        if (r != W3DC_BBA_OK) {
+            fprintf(stderr, "w3dc decode: %s: frame %u at offset %zu: %s\n", path, (unsigned)k,
+                    pos, w3dc_bba_strerror(r == W3DC_BBA_NEED_MORE ? W3DC_BBA_TRUNCATED : r));
+            return -1;
+        }
+        if (f.skipped)
+            fprintf(stderr, "w3dc decode: %s: warning: frame %u has the reserved type %u: "
+                    "skipped\n", path, (unsigned)k, (unsigned)f.type);
+        print_frame(mem, &dec->header, &f, k, pos, used);
+        if (w3dc_pose_clip_add_frame(clip, &f, &perr) != W3DC_POSE_OK) {
+            fprintf(stderr, "w3dc decode: %s: frame %u: %s\n", path, (unsigned)k,
+                    w3dc_pose_strerror(perr.result));
+            return -1;
+        }
+    }
+    r = w3dc_bba_decoder_finish(dec);
+    if (r != W3DC_BBA_OK) {
+        fprintf(stderr, "w3dc decode: %s: %s\n", path, w3dc_bba_strerror(r));
+        return -1;
+    }
+    return 0;
+}
+
 int w3dc_decode_bba(int argc, char **argv)
 {
     const char *path = argv[1], *out_path = NULL, *anm_path = NULL;
@@ -178,10 +213,8 @@ int w3dc_decode_bba(int argc, char **argv)
     struct w3dc_pose_skeleton skel = {0};
     struct w3dc_pose_clip clip = {0};
     struct w3dc_pose_error perr;
-    struct w3dc_bba_frame f;
     unsigned char *data = NULL;
-    size_t size, pos = 0, used;
-    uint32_t k = 0;
+    size_t size, pos = 0;
     char *text = NULL;
     size_t text_size = 0;
     FILE *mem = NULL, *out = NULL;
@@ -225,28 +258,8 @@ int w3dc_decode_bba(int argc, char **argv)
     if (!(mem = open_memstream(&text, &text_size)))
         goto done;
     print_header(mem, &dec->header, size);
-    for (; pos < size; pos += used, k++) {
-        r = w3dc_bba_decode_frame(dec, data + pos, size - pos, &used, &f);
-        if (r != W3DC_BBA_OK) {
-            fprintf(stderr, "w3dc decode: %s: frame %u at offset %zu: %s\n", path, (unsigned)k,
-                    pos, w3dc_bba_strerror(r == W3DC_BBA_NEED_MORE ? W3DC_BBA_TRUNCATED : r));
-            goto done;
-        }
-        if (f.skipped)
-            fprintf(stderr, "w3dc decode: %s: warning: frame %u has the reserved type %u: "
-                    "skipped\n", path, (unsigned)k, (unsigned)f.type);
-        print_frame(mem, &dec->header, &f, k, pos, used);
-        if (w3dc_pose_clip_add_frame(&clip, &f, &perr) != W3DC_POSE_OK) {
-            fprintf(stderr, "w3dc decode: %s: frame %u: %s\n", path, (unsigned)k,
-                    w3dc_pose_strerror(perr.result));
-            goto done;
-        }
-    }
-    r = w3dc_bba_decoder_finish(dec);
-    if (r != W3DC_BBA_OK) {
-        fprintf(stderr, "w3dc decode: %s: %s\n", path, w3dc_bba_strerror(r));
+    if (dump_frames(mem, path, dec, data, size, pos, &clip) != 0)
         goto done;
-    }
     r = print_poses(mem, &clip, anm_path != NULL);
     fputs("end\n", mem);
     if (fclose(mem) != 0 || r != 0) {

@@ -597,6 +597,37 @@ static void transform_normal(const struct aiMatrix3x3 *nm, struct aiVector3D *n)
 
 /* Builds a shape from its parts: vertices concatenated (so sub-meshes never
  * share one), one sub-mesh per distinct material in order of appearance. */
+/* The vertices of part into sh from vertex v0 on, in the shape's frame and
+ * in its sub-mesh s (a rigid part's bone as their one joint when skinned). */
+static void copy_vertices(struct w3dc_pack_shape *sh, const struct part *part, uint32_t s,
+                          uint32_t v0, int skinned)
+{
+    const struct aiMesh *m = part->mesh;
+    struct aiMatrix4x4 inv = mat_inverse(&part->to_shape);
+    struct aiMatrix3x3 nm;
+    aiMatrix3FromMatrix4(&nm, &inv);
+    aiTransposeMatrix3(&nm);
+    for (uint32_t v = 0; v < m->mNumVertices; v++) {
+        struct aiVector3D pos = m->mVertices[v];
+        struct aiVector3D n = m->mNormals ? m->mNormals[v] : (struct aiVector3D){0, 0, 1};
+        if (!part->identity) {
+            aiTransformVecByMatrix4(&pos, &part->to_shape);
+            transform_normal(&nm, &n);
+        }
+        memcpy(sh->positions + 3 * (size_t)(v0 + v), &pos, 3 * sizeof(float));
+        memcpy(sh->normals + 3 * (size_t)(v0 + v), &n, 3 * sizeof(float));
+        if (sh->texcoords && m->mTextureCoords[0]) {
+            sh->texcoords[2 * (size_t)(v0 + v)] = m->mTextureCoords[0][v].x;
+            sh->texcoords[2 * (size_t)(v0 + v) + 1] = m->mTextureCoords[0][v].y;
+        }
+        sh->submesh[v0 + v] = s;
+        if (skinned && part->rigid_bone >= 0) {
+            sh->joints[4 * (size_t)(v0 + v)] = (uint16_t)part->rigid_bone;
+            sh->weights[4 * (size_t)(v0 + v)] = 1;
+        }
+    }
+}
+
 static int shape_build(struct importer *im, struct w3dc_pack_shape *sh, const struct part *parts,
                        uint32_t nparts, int skinned)
 {
@@ -648,29 +679,7 @@ static int shape_build(struct importer *im, struct w3dc_pack_shape *sh, const st
         }
         if (sh->materials[s].texture >= 0 && !m->mTextureCoords[0])
             im->scene->stats.untextured_uvs++;
-        struct aiMatrix4x4 inv = mat_inverse(&parts[p].to_shape);
-        struct aiMatrix3x3 nm;
-        aiMatrix3FromMatrix4(&nm, &inv);
-        aiTransposeMatrix3(&nm);
-        for (uint32_t v = 0; v < m->mNumVertices; v++) {
-            struct aiVector3D pos = m->mVertices[v];
-            struct aiVector3D n = m->mNormals ? m->mNormals[v] : (struct aiVector3D){0, 0, 1};
-            if (!parts[p].identity) {
-                aiTransformVecByMatrix4(&pos, &parts[p].to_shape);
-                transform_normal(&nm, &n);
-            }
-            memcpy(sh->positions + 3 * (size_t)(v0 + v), &pos, 3 * sizeof(float));
-            memcpy(sh->normals + 3 * (size_t)(v0 + v), &n, 3 * sizeof(float));
-            if (has_uv && m->mTextureCoords[0]) {
-                sh->texcoords[2 * (size_t)(v0 + v)] = m->mTextureCoords[0][v].x;
-                sh->texcoords[2 * (size_t)(v0 + v) + 1] = m->mTextureCoords[0][v].y;
-            }
-            sh->submesh[v0 + v] = s;
-            if (skinned && parts[p].rigid_bone >= 0) {
-                sh->joints[4 * (size_t)(v0 + v)] = (uint16_t)parts[p].rigid_bone;
-                sh->weights[4 * (size_t)(v0 + v)] = 1;
-            }
-        }
+        copy_vertices(sh, &parts[p], s, v0, skinned);
         if (skinned && parts[p].rigid_bone < 0 &&
             skin_weights(im, m, sh->joints + 4 * (size_t)v0, sh->weights + 4 * (size_t)v0) < 0)
             goto out;
