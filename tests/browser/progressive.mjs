@@ -4,7 +4,8 @@
 // few seconds of frames and then nothing until the test releases the rest.
 // The proxy also holds the mesh for a while, so the load is slow: the
 // viewer must show the poster (as it does when the first frame is slow to
-// come) until it draws the shape, then play the animation from that part alone, hold at the last frame received (never show one it has not got),
+// come) until it draws the shape, then play the animation from that part
+// alone, hold at the last frame received (never show one it has not got),
 // and go on when the rest arrives.  Prints ok/FAIL/skip lines and the
 // times (page clock) of the first shape, the first animated frame and the
 // clip body's end.

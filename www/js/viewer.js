@@ -24,8 +24,9 @@ const ENGINES = { wasm: 'WebAssembly', js: 'JavaScript' };
 // only when the first frame is slow to come: a fast load goes from the
 // empty stage straight to the model, with no card flashing up for a
 // moment, and draws sooner (a software GPU composites every page frame
-// before the first frame of the model: the card, line and poster cost Fox
-// 150-250 ms of its first frame in bench/browser.sh).
+// before the first frame of the model: with them shown at once, Fox's
+// first frame in bench/browser.sh came at 927 ms on the server path and
+// 1204 ms on the client path, against 770 and 991 ms without).
 const WAITING_DELAY_MS = 800;
 
 // Worker message ids: the viewers of a page share one Worker (caps.js
@@ -68,6 +69,7 @@ export class Viewer {
         this.wantClip = options.clip;
         this.posterFirst = options.posterFirst;
         this.live = null;
+        this.slow = false;  // the first frame is slow to come (showWaiting)
         this.canvas = this.$('canvas');
         this.stats = new Stats(options.statsList);
         this.state = state;
@@ -532,6 +534,7 @@ export class Viewer {
     // A slow load (WAITING_DELAY_MS): the loading card and line, the
     // placeholder poster, and the event that lets the page show its panels.
     showWaiting() {
+        this.slow = true;
         this.$('loading').hidden = this.$('topline').hidden = false;
         if (this.placeholder) this.placeholder();
         this.emit('waiting', {});
@@ -558,7 +561,7 @@ export class Viewer {
             img.src = manifest.poster.url;
             img.hidden = false;
         };
-        if (!this.$('loading').hidden) this.placeholder();
+        if (this.slow) this.placeholder();
     }
 
     // Instead of the 3D view (no WebGL, or the manifest says "poster").
