@@ -30,7 +30,7 @@ const HOME = new URL('../../', import.meta.url).href;
 // refuses inline <style> (ours does) does not apply to it.
 const CSS = `
 :host { display: block; position: relative; width: 300px; height: 150px; overflow: hidden; contain: content;
-        background: linear-gradient(180deg, #252b3a 0%, #0a0c11 100%); color: #e6e9f0;
+        background: var(--stage, #171b25); color: #e6e9f0;
         font: 15px/1.5 system-ui, -apple-system, "Segoe UI", Roboto, "Noto Sans", "Liberation Sans", Arial, sans-serif; }
 :host([hidden]) { display: none; }
 [hidden] { display: none !important; }
