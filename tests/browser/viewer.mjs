@@ -428,7 +428,7 @@ async function testEngines(context) {
     const b = await launch();
     try {
         await b.context.addInitScript(() => { delete globalThis.WebAssembly; });
-        await b.context.route(`${BASE}/www/js/worker.js`, async route => {
+        await b.context.route(`${BASE}/www/js/worker.js*`, async route => {  // (its query says what to load)
             const res = await route.fetch();
             await route.fulfill({ response: res, body: 'delete globalThis.WebAssembly;\n' + await res.text() });
         });

@@ -33,16 +33,19 @@ export function sharedWorker(skip, engine) {
 // itself.  A page whose CSP refuses blob: workers makes the constructor
 // throw: the decoders then run on the page.  The shim's URL stays valid
 // (one per page).
-function newWorker() {
-    const url = new URL('./worker.js', import.meta.url);
+function newWorker(skip, engine) {
+    const query = new URLSearchParams();
+    if (engine) query.set('engine', engine);
+    if (skip) query.set('skip', '1');
+    const url = new URL(`./worker.js${String(query) ? `?${query}` : ''}`, import.meta.url);
     const options = { type: 'module', name: 'w3dc-decode' };
     if (url.origin === location.origin) return new Worker(url, options);
     const shim = new Blob([`import ${JSON.stringify(url.href)};`], { type: 'text/javascript' });
     return new Worker(URL.createObjectURL(shim), options);
 }
 
-// Starts the decode Worker, which loads its decoders at once (engine: 'js'
-// for the JS decoders, else WebAssembly where it can).  Returns { worker,
+// Starts the decode Worker, which loads its decoders at once, as its URL
+// says (engine: 'js' for the JS decoders, else WebAssembly where it can).  Returns { worker,
 // probe }: worker is null when module Workers are not available here
 // (decoding then runs on the page); probe resolves to { decoders, engine
 // ('wasm' | 'js'), failures: {name: message} } once they loaded.  skip:
@@ -50,7 +53,7 @@ function newWorker() {
 function startWorker(skip, engine) {
     let worker;
     try {
-        worker = newWorker();
+        worker = newWorker(skip, engine);
     } catch (e) {
         return { worker: null, probe: loadOnPage(skip, engine, { worker: e.message }) };
     }
@@ -73,7 +76,6 @@ function startWorker(skip, engine) {
             worker.terminate();
             done({ decoders: [], engine: null, failures: { worker: e.message || 'the module Worker failed to start' } });
         }, { once: true });
-        worker.postMessage({ op: 'probe', skip, engine });
     });
     return { worker, probe };
 }

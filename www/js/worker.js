@@ -1,10 +1,17 @@
 // The decode Worker (a module Worker, same origin: the CSP allows no blob:
-// workers).  'probe' imports the JS decoders and says which work here;
-// 'decode' decodes one shape's streams and sends the arrays back as
-// transferables; 'stream' fetches a clip (raw BBA or W3DA) and decodes it
-// as its body arrives (decode.js streamClip), posting each chunk's byte
-// count and new frames ('stream', transferred), then 'streamed' at the
-// end; its skeleton comes in a 'stream-skeleton' message.
+// workers).  It loads its decoders as soon as it starts, as its URL's query
+// says (engine=wasm|js, skip=1 to report none), and posts 'probe' with the
+// decoders that work here; 'decode' decodes one shape's streams and sends
+// the arrays back as transferables; 'stream' fetches a clip (raw BBA or
+// W3DA) and decodes it as its body arrives (decode.js streamClip), posting
+// each chunk's byte count and new frames ('stream', transferred), then
+// 'streamed' at the end; its skeleton comes in a 'stream-skeleton' message.
+//
+// The query, not a first message: a browser hands a new Worker the
+// messages posted to it only once its parent has seen its script run (a
+// task of the page's thread), and the page's thread may be blocked then
+// in the GL context's creation (Fox's client path: the decoders began
+// loading 250 ms after the Worker's script had run, in a Chrome trace).
 //
 // decode.js is imported, not a static import: a cold Worker fetches each
 // level of its module graph after the one above it (worker.js, decode.js,
@@ -38,19 +45,24 @@ async function stream(msg) {
     }
 }
 
+async function probe({ skip, engine }) {
+    if (!skip && engine !== 'js') for (const m of WASM_MODULES) import(m).catch(() => {});
+    let loaded;
+    try {
+        loaded = skip ? { decoders: [], engine: null, failures: { all: 'disabled by ?nojsdecoders=1' } }
+                      : await (await loadDecode()).loadDecoders(engine);
+    } catch (err) {
+        loaded = { decoders: [], engine: null, failures: { worker: err.message || String(err) } };
+    }
+    self.postMessage({ op: 'probe', ...loaded });
+}
+
+const query = new URL(import.meta.url).searchParams;
+probe({ skip: query.get('skip') === '1', engine: query.get('engine') || undefined });
+
 self.addEventListener('message', async e => {
     const msg = e.data;
-    if (msg.op === 'probe') {
-        if (!msg.skip && msg.engine !== 'js') for (const m of WASM_MODULES) import(m).catch(() => {});
-        let loaded;
-        try {
-            loaded = msg.skip ? { decoders: [], engine: null, failures: { all: 'disabled by ?nojsdecoders=1' } }
-                              : await (await loadDecode()).loadDecoders(msg.engine);
-        } catch (err) {
-            loaded = { decoders: [], engine: null, failures: { worker: err.message || String(err) } };
-        }
-        self.postMessage({ op: 'probe', ...loaded });
-    } else if (msg.op === 'decode') {
+    if (msg.op === 'decode') {
         const t = performance.now();
         try {
             const { decodeShape, transferables } = await loadDecode();
