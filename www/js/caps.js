@@ -45,11 +45,11 @@ function newWorker(skip, engine) {
 }
 
 // Starts the decode Worker, which loads its decoders at once, as its URL
-// says (engine: 'js' for the JS decoders, else WebAssembly where it can).  Returns { worker,
-// probe }: worker is null when module Workers are not available here
-// (decoding then runs on the page); probe resolves to { decoders, engine
-// ('wasm' | 'js'), failures: {name: message} } once they loaded.  skip:
-// report no decoders, the Worker still starts.
+// says (engine: 'js' for the JS decoders, else WebAssembly where it can).
+// Returns { worker, probe }: worker is null when module Workers are not
+// available here (decoding then runs on the page); probe resolves to
+// { decoders, engine ('wasm' | 'js'), failures: {name: message} } once
+// they loaded.  skip: report no decoders, the Worker still starts.
 function startWorker(skip, engine) {
     let worker;
     try {
