@@ -102,6 +102,8 @@ async function testCatalog(context) {
     check('catalog cards show a poster or a monogram', thumbs === cards && broken === 0,
           `${thumbs} monograms for ${cards} cards, ${broken} broken images`);
     check('catalog without console errors', others.length === 0, others.join(' | '));
+    const glow = await page.evaluate(() => getComputedStyle(document.body).backgroundImage);
+    check('the catalog page paints its glow', /radial-gradient/.test(glow), glow);
     await page.close();
 }
 
@@ -118,6 +120,12 @@ async function testObject(context, o, path) {
     }
     check(`${name}: ready on the ${path} path`, state.path === path && state.stats.decodeWhere.startsWith(path),
           `path ${state.path}, decoded ${state.stats.decodeWhere}`);
+    // A software GPU pays for a gradient or a blur on every page frame
+    // before the model's first one (docs/HTTP.md): the object page has none.
+    const painted = await page.evaluate(() => [getComputedStyle(document.body).backgroundImage,
+        getComputedStyle(document.getElementById('stage')).backgroundImage,
+        getComputedStyle(document.querySelector('.topbar')).backdropFilter]);
+    check(`${name}: no gradient or blur painted around the model`, painted.every(v => v === 'none'), painted.join(' | '));
     check(`${name}: every byte of the manifest fetched`, state.stats.bytesFetched > 0 &&
           state.stats.bytesFetched === state.stats.bytesTotal, `${state.stats.bytesFetched} of ${state.stats.bytesTotal}`);
 
