@@ -111,10 +111,16 @@ static void decoded_key(char *out, size_t size, const struct w3dc_object *obj,
     snprintf(out, size, "%016" PRIx64 "-%s", w3dc_forms_decoded_hash(obj, f), w3dc_repr_tag(f->kind));
 }
 
+/* The slot where key's probe sequence starts. */
+static size_t home_of(const struct w3dc_forms *s, const char *key)
+{
+    return w3dc_catalog_hash(key, strlen(key)) & (s->nslots - 1);
+}
+
 /* The slot of key in s->slots: its entry's, or the free one it would take. */
 static size_t slot_of(const struct w3dc_forms *s, const char *key)
 {
-    size_t mask = s->nslots - 1, i = w3dc_catalog_hash(key, strlen(key)) & mask;
+    size_t mask = s->nslots - 1, i = home_of(s, key);
     while (s->slots[i] && strcmp(s->sizes[s->slots[i] - 1].key, key) != 0)
         i = (i + 1) & mask;
     return i;
@@ -127,13 +133,20 @@ static size_t known_at(const struct w3dc_forms *s, const char *key)
     return e ? e - 1 : s->nsizes;
 }
 
-/* The index again, after an entry changed its key (linear probing cannot
- * take one key out alone; this runs once per new form past the bound). */
-static void reindex(struct w3dc_forms *s)
+/* Frees slot i, moving back the entries after it that probed past it
+ * (linear probing's deletion without tombstones): an entry at j moves into
+ * the hole when the hole lies between its home and j. */
+static void unindex(struct w3dc_forms *s, size_t i)
 {
-    memset(s->slots, 0, s->nslots * sizeof *s->slots);
-    for (size_t i = 0; i < s->nsizes; i++)
-        s->slots[slot_of(s, s->sizes[i].key)] = (uint32_t)i + 1;
+    size_t mask = s->nslots - 1;
+    for (size_t j = (i + 1) & mask; s->slots[j]; j = (j + 1) & mask) {
+        size_t home = home_of(s, s->sizes[s->slots[j] - 1].key);
+        if (((j - home) & mask) >= ((j - i) & mask)) {
+            s->slots[i] = s->slots[j];
+            i = j;
+        }
+    }
+    s->slots[i] = 0;
 }
 
 static const struct known_size *known(const struct w3dc_forms *s, const char *key)
@@ -284,9 +297,10 @@ static void remember_size(struct w3dc_forms *s, const char *key, uint64_t identi
             s->slots[slot_of(s, key)] = (uint32_t)++s->nsizes;
         } else {  /* full: the oldest entry makes room (insertion order is a ring) */
             k = &s->sizes[s->oldest];
-            s->oldest = (s->oldest + 1) % cap;
+            unindex(s, slot_of(s, k->key));
             snprintf(k->key, sizeof k->key, "%s", key);
-            reindex(s);
+            s->slots[slot_of(s, key)] = (uint32_t)s->oldest + 1;
+            s->oldest = (s->oldest + 1) % cap;
         }
         s->sizes_changed++;  /* the catalog's decoded_bytes changed */
     }
