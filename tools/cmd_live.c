@@ -488,8 +488,10 @@ int w3dc_cmd_live(int argc, char **argv)
         snprintf(base, sizeof base, "%s", o.package);
         id = basename(dirname(base));
     }
-    if ((size_t)snprintf(path, sizeof path, "/live/%s/%s", id, o.name) >= sizeof path)
+    if ((size_t)snprintf(path, sizeof path, "/live/%s/%s", id, o.name) >= sizeof path) {
+        fprintf(stderr, "w3dc live: the object id and clip name make a path over %zu bytes\n", sizeof path);
         goto done;
+    }
     if (o.trace_path && !(trace = w3dc_cli_open_output(o.trace_path)))
         goto done;
     struct sigaction sa = {.sa_handler = on_signal};

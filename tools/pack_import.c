@@ -595,8 +595,6 @@ static void transform_normal(const struct aiMatrix3x3 *nm, struct aiVector3D *n)
         n->x /= l, n->y /= l, n->z /= l;
 }
 
-/* Builds a shape from its parts: vertices concatenated (so sub-meshes never
- * share one), one sub-mesh per distinct material in order of appearance. */
 /* The vertices of part into sh from vertex v0 on, in the shape's frame and
  * in its sub-mesh s (a rigid part's bone as their one joint when skinned). */
 static void copy_vertices(struct w3dc_pack_shape *sh, const struct part *part, uint32_t s,
@@ -628,6 +626,8 @@ static void copy_vertices(struct w3dc_pack_shape *sh, const struct part *part, u
     }
 }
 
+/* Builds a shape from its parts: vertices concatenated (so sub-meshes never
+ * share one), one sub-mesh per distinct material in order of appearance. */
 static int shape_build(struct importer *im, struct w3dc_pack_shape *sh, const struct part *parts,
                        uint32_t nparts, int skinned)
 {
