@@ -77,6 +77,7 @@ WASM_CC  := clang
 WASM_TOOLCHAIN := $(and $(shell command -v wasm-ld),$(wildcard /usr/lib/wasm32-wasi/libc.a),\
   $(wildcard $(shell $(WASM_CC) -print-resource-dir 2>/dev/null)/lib/wasi/libclang_rt.builtins-wasm32.a))
 WASM_SRC := decoders/wasm/wasm.c decoders/anm.c decoders/xform.c decoders/bba.c \
+  decoders/vbuf.c decoders/vbuf_sc3dmc.c \
   $(filter-out decoders/sc3dmc_encode.c,$(wildcard decoders/sc3dmc_*.c))
 # -ffp-contract=off: no fused multiply-adds, so floats equal the native
 # build's and the JS decoders'.  Asserts stay, as in the native release build.

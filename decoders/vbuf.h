@@ -96,6 +96,23 @@ int w3dc_vbuf_from_sc3dmc(const struct w3dc_sc3dmc_mesh *mesh, uint32_t nbones,
                           uint32_t nmaterials, unsigned char **out,
                           size_t *out_size, struct w3dc_sc3dmc_error *err);
 
+/* The same reading without the container: l->mesh points into *mesh (which
+ * must outlive it) and into arrays of its own (the sorted indices, joints,
+ * weights, sub-mesh table), freed by w3dc_vbuf_layout_free.  The
+ * WebAssembly decoders hand these arrays to JS as they are. */
+struct w3dc_vbuf_layout {
+    struct w3dc_vbuf_mesh mesh;
+    uint32_t *sorted;
+    uint16_t *indices16, *joints16;
+    uint8_t *joints8;
+    float *weights;
+    struct w3dc_vbuf_submesh *table;
+};
+int w3dc_vbuf_layout_sc3dmc(const struct w3dc_sc3dmc_mesh *mesh, uint32_t nbones,
+                            uint32_t nmaterials, struct w3dc_vbuf_layout *l,
+                            struct w3dc_sc3dmc_error *err);
+void w3dc_vbuf_layout_free(struct w3dc_vbuf_layout *l);
+
 /* A skeleton's bind pose: bones in ANM file order, parent indices in that
  * order (-1 for a root), local and inverse bind matrices (16 floats each,
  * column-major). */

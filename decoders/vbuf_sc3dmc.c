@@ -44,96 +44,124 @@ static void bounding_box(const float *p, uint32_t n, float *lo, float *hi)
         }
 }
 
-int w3dc_vbuf_from_sc3dmc(const struct w3dc_sc3dmc_mesh *mesh, uint32_t nbones,
-                          uint32_t nmaterials, unsigned char **out, size_t *out_size,
-                          struct w3dc_sc3dmc_error *err)
+static int no_memory(struct w3dc_sc3dmc_error *err)
+{
+    if (err) {
+        err->result = W3DC_SC3DMC_NO_MEMORY;
+        snprintf(err->message, sizeof err->message, "vbuf: %s",
+                 w3dc_sc3dmc_strerror(W3DC_SC3DMC_NO_MEMORY));
+    }
+    return W3DC_SC3DMC_NO_MEMORY;
+}
+
+void w3dc_vbuf_layout_free(struct w3dc_vbuf_layout *l)
+{
+    free(l->sorted);
+    free(l->table);
+    free(l->joints16);
+    free(l->joints8);
+    free(l->weights);
+    free(l->indices16);
+    memset(l, 0, sizeof *l);
+}
+
+int w3dc_vbuf_layout_sc3dmc(const struct w3dc_sc3dmc_mesh *mesh, uint32_t nbones,
+                            uint32_t nmaterials, struct w3dc_vbuf_layout *l,
+                            struct w3dc_sc3dmc_error *err)
 {
     struct w3dc_sc3dmc_layout layout;
-    struct w3dc_vbuf_mesh v = {0};
-    size_t n = mesh->ncoord, size;
-    uint32_t nsub = 1, *submesh = NULL, *sorted = NULL, *first = NULL;
-    struct w3dc_vbuf_submesh *table = NULL;
-    uint16_t *joints = NULL, *indices16 = NULL;
-    uint8_t *joints8 = NULL;
-    float *weights = NULL;
-    unsigned char *buf = NULL;
-    int rc = w3dc_sc3dmc_layout_find(mesh, &layout, err);
+    struct w3dc_vbuf_mesh *v = &l->mesh;
+    size_t n = mesh->ncoord;
+    uint32_t nsub = 1, *submesh = NULL, *first = NULL;
+    int rc;
+    memset(l, 0, sizeof *l);
+    rc = w3dc_sc3dmc_layout_find(mesh, &layout, err);
     if (rc != W3DC_SC3DMC_OK)
         return rc;
     rc = W3DC_SC3DMC_NO_MEMORY;
     submesh = malloc(n ? n * sizeof *submesh : 1);
     if (layout.count >= 8) {
-        joints = malloc(n * 4 * sizeof *joints);
-        weights = malloc(n * 4 * sizeof *weights);
-        if (!joints || !weights)
+        l->joints16 = malloc(n * 4 * sizeof *l->joints16);
+        l->weights = malloc(n * 4 * sizeof *l->weights);
+        if (!l->joints16 || !l->weights)
             goto done;
     }
     if (!submesh)
         goto done;
-    rc = w3dc_sc3dmc_vertex_layout(mesh, &layout, nbones, nmaterials, submesh, joints,
-                                   weights, err);
+    rc = w3dc_sc3dmc_vertex_layout(mesh, &layout, nbones, nmaterials, submesh, l->joints16,
+                                   l->weights, err);
     if (rc != W3DC_SC3DMC_OK)
         goto done;
     rc = W3DC_SC3DMC_NO_MEMORY;
     for (size_t i = 0; i < n; i++)
         nsub = submesh[i] >= nsub ? submesh[i] + 1 : nsub;
-    sorted = malloc(mesh->ntriangles ? (size_t)mesh->ntriangles * 3 * sizeof *sorted : 1);
-    table = malloc(nsub * sizeof *table);
+    l->sorted = malloc(mesh->ntriangles ? (size_t)mesh->ntriangles * 3 * sizeof *l->sorted : 1);
+    l->table = malloc(nsub * sizeof *l->table);
     first = malloc((nsub + 1) * sizeof *first);
-    if (!sorted || !table || !first)
+    if (!l->sorted || !l->table || !first)
         goto done;
-    v.vertex_count = mesh->ncoord;
-    v.index_count = mesh->ntriangles * 3;
-    v.positions = mesh->coords;
-    v.normals = mesh->nnormal == mesh->ncoord && mesh->nnormal ? mesh->normals : NULL;
-    v.texcoords = layout.texcoord >= 0 ? mesh->floats[layout.texcoord].data : NULL;
-    v.submeshes = table;
-    v.submesh_count = group_triangles(mesh, submesh, nsub, sorted, table, first);
-    if (v.submesh_count == 0) /* no triangles: one empty sub-mesh */
-        table[v.submesh_count++] = (struct w3dc_vbuf_submesh){0, 0, 0, 0};
-    if (weights) {
+    v->vertex_count = mesh->ncoord;
+    v->index_count = mesh->ntriangles * 3;
+    v->positions = mesh->coords;
+    v->normals = mesh->nnormal == mesh->ncoord && mesh->nnormal ? mesh->normals : NULL;
+    v->texcoords = layout.texcoord >= 0 ? mesh->floats[layout.texcoord].data : NULL;
+    v->submeshes = l->table;
+    v->submesh_count = group_triangles(mesh, submesh, nsub, l->sorted, l->table, first);
+    if (v->submesh_count == 0) /* no triangles: one empty sub-mesh */
+        l->table[v->submesh_count++] = (struct w3dc_vbuf_submesh){0, 0, 0, 0};
+    if (l->weights) {
         uint16_t top = 0;
         for (size_t i = 0; i < 4 * n; i++)
-            top = joints[i] > top ? joints[i] : top;
-        v.weights = weights;
-        v.joints_type = top < 256 ? W3DC_VBUF_GL_UNSIGNED_BYTE : W3DC_VBUF_GL_UNSIGNED_SHORT;
-        v.joints16 = joints;
+            top = l->joints16[i] > top ? l->joints16[i] : top;
+        v->weights = l->weights;
+        v->joints_type = top < 256 ? W3DC_VBUF_GL_UNSIGNED_BYTE : W3DC_VBUF_GL_UNSIGNED_SHORT;
+        v->joints16 = l->joints16;
         if (top < 256) {
-            if (!(joints8 = malloc(4 * n)))
+            if (!(l->joints8 = malloc(4 * n)))
                 goto done;
             for (size_t i = 0; i < 4 * n; i++)
-                joints8[i] = (uint8_t)joints[i];
-            v.joints8 = joints8;
+                l->joints8[i] = (uint8_t)l->joints16[i];
+            v->joints8 = l->joints8;
         }
     }
-    v.index_size = n <= 65536 ? 2 : 4;
-    v.indices32 = sorted;
-    if (v.index_size == 2) {
-        if (!(indices16 = malloc(v.index_count ? v.index_count * sizeof *indices16 : 1)))
+    v->index_size = n <= 65536 ? 2 : 4;
+    v->indices32 = l->sorted;
+    if (v->index_size == 2) {
+        if (!(l->indices16 = malloc(v->index_count ? v->index_count * sizeof *l->indices16 : 1)))
             goto done;
-        for (uint32_t i = 0; i < v.index_count; i++)
-            indices16[i] = (uint16_t)sorted[i];
-        v.indices16 = indices16;
+        for (uint32_t i = 0; i < v->index_count; i++)
+            l->indices16[i] = (uint16_t)l->sorted[i];
+        v->indices16 = l->indices16;
     }
-    bounding_box(mesh->coords, mesh->ncoord, v.bbox_min, v.bbox_max);
-    if (w3dc_vbuf_mesh_size(&v, &size) != W3DC_VBUF_OK || !(buf = malloc(size)))
-        goto done;
-    w3dc_vbuf_mesh_write(&v, buf, size);
-    *out = buf;
-    *out_size = size;
+    bounding_box(mesh->coords, mesh->ncoord, v->bbox_min, v->bbox_max);
     rc = W3DC_SC3DMC_OK;
 done:
-    if (rc == W3DC_SC3DMC_NO_MEMORY && err) {
-        err->result = rc;
-        snprintf(err->message, sizeof err->message, "vbuf: %s", w3dc_sc3dmc_strerror(rc));
-    }
+    if (rc == W3DC_SC3DMC_NO_MEMORY)
+        no_memory(err);
+    if (rc != W3DC_SC3DMC_OK)
+        w3dc_vbuf_layout_free(l);
     free(submesh);
-    free(sorted);
-    free(table);
     free(first);
-    free(joints);
-    free(joints8);
-    free(weights);
-    free(indices16);
     return rc;
+}
+
+int w3dc_vbuf_from_sc3dmc(const struct w3dc_sc3dmc_mesh *mesh, uint32_t nbones,
+                          uint32_t nmaterials, unsigned char **out, size_t *out_size,
+                          struct w3dc_sc3dmc_error *err)
+{
+    struct w3dc_vbuf_layout l;
+    unsigned char *buf = NULL;
+    size_t size;
+    int rc = w3dc_vbuf_layout_sc3dmc(mesh, nbones, nmaterials, &l, err);
+    if (rc != W3DC_SC3DMC_OK)
+        return rc;
+    if (w3dc_vbuf_mesh_size(&l.mesh, &size) != W3DC_VBUF_OK || !(buf = malloc(size))) {
+        w3dc_vbuf_layout_free(&l);
+        return no_memory(err);
+    }
+    w3dc_vbuf_mesh_write(&l.mesh, buf, size);
+    w3dc_vbuf_layout_free(&l);
+    *out = buf;
+    *out_size = size;
+    return W3DC_SC3DMC_OK;
 }

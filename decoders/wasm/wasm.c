@@ -16,6 +16,8 @@ _Static_assert(sizeof(void *) == 4, "the records are laid out for wasm32");
 _Static_assert(sizeof(struct w3dc_wasm_mesh) == 35 * 4, "mesh record: 4-byte fields only");
 _Static_assert(sizeof(struct w3dc_wasm_float_attr) == 68 * 4, "float record: 4-byte fields only");
 _Static_assert(sizeof(struct w3dc_wasm_int_attr) == 5 * 4, "int record: 4-byte fields only");
+_Static_assert(sizeof(struct w3dc_vbuf_mesh) == 20 * 4 && offsetof(struct w3dc_vbuf_mesh, bbox_min) == 14 * 4,
+               "vbuf mesh record: 4-byte fields only");
 _Static_assert(sizeof(struct w3dc_wasm_bone) == 20 * 4, "bone record: 4-byte fields only");
 _Static_assert(sizeof(struct w3dc_xform) == 17 * sizeof(float), "xform: 17 floats");
 _Static_assert(sizeof(struct w3dc_wasm_bba_frame) == 6 * 4, "frame record: 4-byte fields only");
@@ -65,6 +67,7 @@ static struct {
     struct w3dc_wasm_mesh out;
     struct w3dc_wasm_float_attr *floats;
     struct w3dc_wasm_int_attr *ints;
+    struct w3dc_vbuf_layout layout;
 } kept;
 
 EXPORT(w3dc_wasm_sc3dmc_release) void w3dc_wasm_sc3dmc_release(void)
@@ -72,7 +75,13 @@ EXPORT(w3dc_wasm_sc3dmc_release) void w3dc_wasm_sc3dmc_release(void)
     w3dc_sc3dmc_mesh_free(&kept.mesh);
     free(kept.floats);
     free(kept.ints);
+    w3dc_vbuf_layout_free(&kept.layout);
     memset(&kept, 0, sizeof kept);
+}
+
+static void fail_sc3dmc(const struct w3dc_sc3dmc_error *err)
+{
+    fail(sc3dmc_names[err->result], err->result, err->offset, err->item, err->message);
 }
 
 EXPORT(w3dc_wasm_sc3dmc_decode)
@@ -85,7 +94,7 @@ const struct w3dc_wasm_mesh *w3dc_wasm_sc3dmc_decode(const void *data, size_t si
     struct w3dc_sc3dmc_error err;
     w3dc_wasm_sc3dmc_release();
     if (w3dc_sc3dmc_decode(data, size, &lim, NULL, m, &err) != 0) {
-        fail(sc3dmc_names[err.result], err.result, err.offset, err.item, err.message);
+        fail_sc3dmc(&err);
         return NULL;
     }
     kept.floats = calloc(m->nfloat ? m->nfloat : 1, sizeof *kept.floats);
@@ -127,6 +136,23 @@ const struct w3dc_wasm_mesh *w3dc_wasm_sc3dmc_decode(const void *data, size_t si
     memcpy(o->normal_min, m->normal_min, sizeof o->normal_min);
     memcpy(o->normal_max, m->normal_max, sizeof o->normal_max);
     return o;
+}
+
+EXPORT(w3dc_wasm_sc3dmc_webgl)
+const struct w3dc_vbuf_mesh *w3dc_wasm_sc3dmc_webgl(const void *data, size_t size,
+                                                   const uint32_t *limits, uint32_t nbones,
+                                                   uint32_t nmaterials)
+{
+    const struct w3dc_sc3dmc_limits lim = {limits[0], limits[1], limits[2], limits[3], limits[4]};
+    struct w3dc_sc3dmc_error err = {0};
+    w3dc_wasm_sc3dmc_release();
+    if (w3dc_sc3dmc_decode(data, size, &lim, NULL, &kept.mesh, &err) != 0 ||
+        w3dc_vbuf_layout_sc3dmc(&kept.mesh, nbones, nmaterials, &kept.layout, &err) != 0) {
+        w3dc_wasm_sc3dmc_release();
+        fail_sc3dmc(&err);
+        return NULL;
+    }
+    return &kept.layout.mesh;
 }
 
 /* ---- ANM --------------------------------------------------------------- */

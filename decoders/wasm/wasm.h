@@ -24,6 +24,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "vbuf.h"
+
 struct w3dc_wasm_error {
     int32_t code, offset, item;
     char name[32];      /* the code's name in its X-macro table: "TRUNCATED" */
@@ -74,6 +76,17 @@ const struct w3dc_wasm_mesh *w3dc_wasm_sc3dmc_decode(const void *data, size_t si
                                                      const uint32_t *limits);
 /* Releases the kept mesh (also done by the next decode). */
 void w3dc_wasm_sc3dmc_release(void);
+
+/* The mesh of a stream laid out for WebGL: decoded as above, then read by
+ * the server's own code for its W3DV containers (w3dc_vbuf_layout_sc3dmc:
+ * the Table 1 reading, triangles grouped by sub-mesh, the narrowest index
+ * and joint types), nbones and nmaterials bounding the indices (0 =
+ * unchecked).  Returns struct w3dc_vbuf_mesh (vbuf.h; 4-byte fields, read
+ * by index like the records above), kept with the mesh until the next
+ * decode or release, or NULL with the error record filled. */
+const struct w3dc_vbuf_mesh *w3dc_wasm_sc3dmc_webgl(const void *data, size_t size,
+                                                   const uint32_t *limits, uint32_t nbones,
+                                                   uint32_t nmaterials);
 
 /* ---- ANM --------------------------------------------------------------- */
 

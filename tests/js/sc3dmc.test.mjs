@@ -114,6 +114,66 @@ test('sc3dmc wasm decode returns the JS decode, object for object', { skip: wasm
   assert.throws(() => wasmSet.d.sc3dmc.decode([1, 2, 3]), TypeError);
 });
 
+// The triangles of a decoded mesh by sub-mesh (of their first vertex), in
+// increasing sub-mesh order and decoded order within one, with the
+// sub-mesh table of the non-empty ones: what a W3DV holds (docs/VBUF.md).
+function bySubmesh(mesh, submesh) {
+  const groups = new Map();
+  for (let t = 0; t < mesh.ntriangles; t++) {
+    const s = submesh[mesh.triangles[3 * t]];
+    if (!groups.has(s)) groups.set(s, []);
+    const group = groups.get(s);
+    for (let k = 0; k < 3; k++) group.push(mesh.triangles[3 * t + k]);
+  }
+  const indices = [], submeshes = [];
+  for (const s of [...groups.keys()].sort((x, y) => x - y)) {
+    submeshes.push({ material: s, firstIndex: indices.length, indexCount: groups.get(s).length });
+    for (const i of groups.get(s)) indices.push(i);
+  }
+  return { indices, submeshes: submeshes.length ? submeshes : [{ material: 0, firstIndex: 0, indexCount: 0 }] };
+}
+
+test('sc3dmc wasm decodeForWebGL lays every stream out as sc3dmc.js and its Table 1 reading do', { skip: wasmSet.skip || (shared ? false : NO_SHARED) }, async (t) => {
+  const forWebGL = (...args) => wasmSet.d.sc3dmc.decodeForWebGL(...args);
+  for (const s of streams()) {
+    await t.test(s.name, () => {
+      const bytes = readBytes(s.path);
+      let mesh, layout, v;
+      try {
+        mesh = decode(bytes);
+        layout = layoutFind(mesh);
+        v = vertexLayout(mesh, layout);
+      } catch (e) {
+        const w = throwsCode(assert, () => forWebGL(bytes), s.name);
+        assert.equal(w.code, e.code, `wasm ${w.code} vs JS ${e.code}`);
+        return;
+      }
+      const g = forWebGL(bytes);
+      assert.equal(g.vertexCount, mesh.ncoord);
+      assert.deepStrictEqual(g.positions, mesh.coords);
+      assert.deepStrictEqual(g.normals, mesh.nnormal === mesh.ncoord && mesh.nnormal ? mesh.normals : null);
+      assert.deepStrictEqual(g.texcoords, layout.texcoord >= 0 ? mesh.floats[layout.texcoord].data : null);
+      if (layout.count >= 8) {
+        assert.deepStrictEqual(g.weights, v.weights);
+        assert.deepEqual([...g.joints], [...v.joints]);
+        assert.equal(g.joints instanceof Uint8Array, v.joints.every((j) => j < 256), 'the narrowest joint type');
+      } else {
+        assert.equal(g.weights, null);
+        assert.equal(g.joints, null);
+      }
+      const want = bySubmesh(mesh, v.submesh);
+      assert.equal(g.indices instanceof Uint16Array, mesh.ncoord <= 65536, 'the narrowest index type');
+      assert.deepEqual([...g.indices], want.indices);
+      assert.deepEqual(g.submeshes, want.submeshes);
+    });
+  }
+  // Bones and materials bound the indices as in vertexLayout.
+  const vector = (set, c) => readBytes(sharedPath('vectors', set, c, `${c}.s3d`));
+  assert.equal(throwsCode(assert, () => forWebGL(vector('sc3dmc-real', 'cm1_cesiumman_skin8'), 10), 'nbones').code, 'BONE_OUT_OF_RANGE');
+  assert.equal(throwsCode(assert, () => forWebGL(vector('sc3dmc-real', 'tr2_milktruck_submesh_int1'), 0, 3), 'nsub').code, 'SUBMESH_OUT_OF_RANGE');
+  assert.equal(throwsCode(assert, () => forWebGL(vector('sc3dmc', 'c1_sphere_nuv'), 0, 0, { maxVertices: 1 }), 'limits').code, 'OVER_LIMIT');
+});
+
 test('sc3dmc probe reads the header', { skip: shared ? false : NO_SHARED }, () => {
   const bytes = readBytes(sharedPath('vectors', 'sc3dmc', 'c1_sphere_nuv', 'c1_sphere_nuv.s3d'));
   const info = probe(bytes);

@@ -101,6 +101,9 @@ async function decodeMesh(r, nbones, nmaterials) {
     if (r.format === 'w3dv') return meshFromContainer((await need('vbuf')).readMesh(new Uint8Array(r.buffer)));
     if (r.format !== 'sc3dmc') throw new Error(`unknown mesh format "${r.format}"`);
     const sc3dmc = await need('sc3dmc');
+    // The WebAssembly decoders lay the mesh out in C, as the server's W3DV.
+    if (sc3dmc.decodeForWebGL)
+        return meshFromContainer(sc3dmc.decodeForWebGL(new Uint8Array(r.buffer), nbones, nmaterials));
     const m = sc3dmc.decode(new Uint8Array(r.buffer));
     // The seed's Table 1 reading of the attributes (sub-mesh, bones).
     const layout = sc3dmc.layoutFind(m);

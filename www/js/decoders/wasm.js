@@ -3,6 +3,9 @@
 //
 //   const { sc3dmc, anm, bba } = await loadDecoders();
 //   sc3dmc.decode(bytes, limits)   as sc3dmc.js decode, decoded by the C
+//   sc3dmc.decodeForWebGL(bytes, nbones, nmaterials, limits)
+//                                  the mesh laid out for WebGL in C, as
+//                                  vbuf.js readMesh reads a W3DV
 //   anm.parse(bytes, options)      as anm.js parse, parsed by the C
 //   new bba.Decoder(limits)        as bba.js Decoder (push, next, finish,
 //                                  header, pending), decoded by the C; and
@@ -26,6 +29,11 @@ const M = {
   triangleOrderCoded: 15, coordMin: 16, coordMax: 19, coordQbits: 22, coordPred: 23, normalMin: 24,
   normalMax: 27, normalQbits: 30, normalPred: 31, connectivityBytes: 32, coordBytes: 33, normalBytes: 34,
 };
+// struct w3dc_vbuf_mesh (decoders/vbuf.h), and its sub-mesh records of 4 words.
+const V = { vertexCount: 0, indexCount: 1, positions: 2, normals: 3, texcoords: 4, weights: 5, jointsType: 6,
+  joints8: 7, joints16: 8, indexSize: 9, indices16: 10, indices32: 11, submeshCount: 12, submeshes: 13,
+  bboxMin: 14, bboxMax: 17 };
+const GL_UNSIGNED_BYTE = 0x1401;
 const FA = { dim: 0, type: 1, qbits: 2, pred: 3, sectionBytes: 4, data: 5, min: 6, max: 37, words: 68 };
 const IA = { dim: 0, type: 1, pred: 2, sectionBytes: 3, data: 4, words: 5 };
 const A = { boneCount: 0, skeletonCount: 1, localCoordinates: 2, tolerated: 3, bones: 4 };
@@ -112,19 +120,33 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
     return new ErrorClass(code, detail, i32[(at >> 2) + ERR.offset], i32[(at >> 2) + ERR.item]);
   }
 
-  function decode(bytes, limits = sc3dmcJs.LIMITS_DEFAULT) {
+  const word = (v) => Math.min(Math.max(Math.floor(v), 0), U32_MAX);
+
+  // Runs an SC3DMC export, call(at, size, limitsAt), on bytes under limits;
+  // returns read(views, its record's word) and releases the kept result.
+  function sc3dmcCall(bytes, limits, call, read) {
     if (!(bytes instanceof Uint8Array)) throw new TypeError('sc3dmc: bytes must be a Uint8Array');
     const l = { ...sc3dmcJs.LIMITS_DEFAULT, ...limits };
     const words = [l.maxVertices, l.maxTriangles, l.maxAttributes, l.maxBytes, l.maxValence];
-    views().u32.set(words.map((v) => Math.min(Math.max(Math.floor(v), 0), U32_MAX)), limitsAt >> 2);
-    const at = withInput(bytes, (p, n) => x.w3dc_wasm_sc3dmc_decode(p, n, limitsAt));
+    views().u32.set(words.map(word), limitsAt >> 2);
+    const at = withInput(bytes, (p, n) => call(p, n, limitsAt));
     if (!at) throw failure(sc3dmcJs.Sc3dmcError, sc3dmcJs.strerror);
     try {
-      return meshOf(views(), at >> 2);
+      return read(views(), at >> 2);
     } finally {
       x.w3dc_wasm_sc3dmc_release();
     }
   }
+
+  const decode = (bytes, limits) => sc3dmcCall(bytes, limits, x.w3dc_wasm_sc3dmc_decode, meshOf);
+
+  // The stream's mesh laid out for WebGL by the server's own C (decoders/
+  // vbuf_sc3dmc.c: Table 1, triangles by sub-mesh, the narrowest types),
+  // nbones and nmaterials bounding the indices (0: unchecked), as vbuf.js
+  // readMesh reads the W3DV of it.  Only here: the JS decoders lay a mesh
+  // out with sc3dmc.js vertexLayout.
+  const decodeForWebGL = (bytes, nbones = 0, nmaterials = 0, limits) => sc3dmcCall(bytes, limits,
+    (p, n, l) => x.w3dc_wasm_sc3dmc_webgl(p, n, l, word(nbones), word(nmaterials)), webglMeshOf);
 
   function parse(bytes, options = {}) {
     const maxBones = options.maxBones && options.maxBones < anmJs.MAX_BONES ? options.maxBones : 0;
@@ -208,7 +230,7 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
   }
 
   return {
-    sc3dmc: { ...sc3dmcJs, decode }, anm: { ...anmJs, parse },
+    sc3dmc: { ...sc3dmcJs, decode, decodeForWebGL }, anm: { ...anmJs, parse },
     bba: { ...bbaJs, Decoder, decodeAll, validate: (bytes, limits) => decodeAll(bytes, limits).frames.length },
   };
 }
@@ -218,6 +240,26 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
 // copy measured: 2.2x TypedArray slice in Chromium, 2.3x in node, for the
 // dragon's 10 MB of indices.
 const copyOut = (T, buffer, at, count) => new T(buffer.slice(at, at + count * T.BYTES_PER_ELEMENT));
+
+// struct w3dc_vbuf_mesh (decoders/vbuf.h) at word w, its arrays copied out,
+// as vbuf.js readMesh returns a W3DV's.
+function webglMeshOf({ buffer, u32, f32 }, w) {
+  const n = u32[w + V.vertexCount], count = u32[w + V.indexCount], jointsType = u32[w + V.jointsType];
+  const array = (T, field, per) => (u32[w + field] ? copyOut(T, buffer, u32[w + field], n * per) : null);
+  const submeshes = [];
+  for (let k = 0, r = u32[w + V.submeshes] >> 2; k < u32[w + V.submeshCount]; k++, r += 4)
+    submeshes.push({ material: u32[r], firstIndex: u32[r + 1], indexCount: u32[r + 2] });
+  const wide = u32[w + V.indexSize] === 4;
+  return {
+    vertexCount: n, indexCount: count, indexSize: u32[w + V.indexSize],
+    positions: array(Float32Array, V.positions, 3), normals: array(Float32Array, V.normals, 3),
+    texcoords: array(Float32Array, V.texcoords, 2), weights: array(Float32Array, V.weights, 4),
+    jointsType, joints: jointsType === GL_UNSIGNED_BYTE ? array(Uint8Array, V.joints8, 4)
+      : jointsType ? array(Uint16Array, V.joints16, 4) : null,
+    indices: copyOut(wide ? Uint32Array : Uint16Array, buffer, u32[w + (wide ? V.indices32 : V.indices16)], count),
+    submeshes, bboxMin: f32.slice(w + V.bboxMin, w + V.bboxMin + 3), bboxMax: f32.slice(w + V.bboxMax, w + V.bboxMax + 3),
+  };
+}
 
 // The mesh record at word w, copied out of the module's memory.
 function meshOf({ buffer, u32, f32 }, w) {
