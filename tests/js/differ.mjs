@@ -12,9 +12,7 @@ import { join } from 'node:path';
 import * as sc3dmc from '../../www/js/decoders/sc3dmc.js';
 import * as anm from '../../www/js/decoders/anm.js';
 import * as bba from '../../www/js/decoders/bba.js';
-import * as pose from '../../www/js/decoders/pose.js';
-import { xformIdentity } from '../../www/js/decoders/xform.js';
-import { anmDump, bbaDump, sc3dmcDump, stripComments } from './dump.mjs';
+import { dumpStream, stripComments } from './dump.mjs';
 import { root, runW3dc } from './common.mjs';
 
 // The result codes of a C module and their messages, from its header's
@@ -28,30 +26,13 @@ function results(header) {
 // codes are told apart by a prefix.
 const poseResults = () => results('pose.h').map(({ code, message }) => ({ code: `POSE_${code}`, message }));
 
-// Without --anm the C dump poses the stream's own bones, roots at identity.
-function bbaDumpOf(d, bytes) {
-  const decoded = d.bba.decodeAll(bytes);
-  const flat = {
-    bones: decoded.header.bones.map((x) => ({ id: x.id, parent: -1, skeleton: 0, xform: xformIdentity() })),
-    skeletonCount: 1, localCoordinates: 1, tolerated: 0,
-  };
-  return bbaDump(decoded, bytes.length, pose, pose.skeleton(flat), false);
-}
-
-/** The stream kinds by extension: dump(d, bytes, lenient) gives the dump
- * by decoder set d or throws an Error with the C result name in `code`;
- * results are the C codes its refusals may name. */
+/** The stream kinds by extension: the decoder set's module that decodes
+ * them (dump.mjs dumpStream gives their dump or throws an Error with the C
+ * result name in `code`), and the C codes its refusals may name. */
 export const KINDS = {
-  '.s3d': { module: 'sc3dmc', results: results('sc3dmc.h'), dump: (d, b) => sc3dmcDump(d.sc3dmc.decode(b), b.length) },
-  '.anm': {
-    module: 'anm',
-    results: results('anm.h'),
-    dump: (d, b, lenient) => {
-      const a = d.anm.parse(b, { lenient });
-      return anmDump(a, d.anm.bind(a).global, b.length);
-    },
-  },
-  '.bba': { module: 'bba', results: [...results('bba.h'), ...poseResults()], dump: bbaDumpOf },
+  '.s3d': { module: 'sc3dmc', results: results('sc3dmc.h') },
+  '.anm': { module: 'anm', results: results('anm.h') },
+  '.bba': { module: 'bba', results: [...results('bba.h'), ...poseResults()] },
 };
 
 /** The JS decoders as a decoder set. */
@@ -86,7 +67,7 @@ export class Differ {
     for (const { name, d } of this.sets) {
       let dump = null, code = 'OK', detail = '';
       try {
-        dump = KINDS[kind].dump(d, bytes, lenient);
+        dump = dumpStream(d, bytes, kind, { lenient });
       } catch (e) {
         if (typeof e.code !== 'string') throw e;
         code = e.code;

@@ -6,6 +6,7 @@
 //   node tests/js/dump.mjs [--wasm] [--lenient] FILE
 import { readFileSync } from 'node:fs';
 import { pathToFileURL } from 'node:url';
+import { bind } from '../../www/js/decoders/anm.js';
 import * as pose from '../../www/js/decoders/pose.js';
 import { xformIdentity } from '../../www/js/decoders/xform.js';
 
@@ -209,7 +210,7 @@ export function dumpStream(d, bytes, ext, { lenient = false } = {}) {
   if (ext === '.s3d') return sc3dmcDump(d.sc3dmc.decode(bytes), bytes.length);
   if (ext === '.anm') {
     const a = d.anm.parse(bytes, { lenient });
-    return anmDump(a, d.anm.bind(a).global, bytes.length);
+    return anmDump(a, bind(a).global, bytes.length);
   }
   if (ext === '.bba') {
     // Without --anm the C dump poses the stream's own bones, roots at identity.

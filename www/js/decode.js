@@ -11,7 +11,10 @@
 // 'wasm-unsafe-eval') only removes that engine or decoder from the client's
 // profile instead of breaking the page.
 
-const MODULES = ['sc3dmc', 'anm', 'bba', 'pose', 'vbuf'];
+// The decoders, from the JS modules or the WebAssembly build, and the
+// modules both engines use.
+const CODECS = ['sc3dmc', 'anm', 'bba'];
+const SHARED = ['pose', 'vbuf'];
 // Which modules a profile decoder name needs.
 const NEEDS = { sc3dmc: ['sc3dmc'], anm: ['anm', 'pose'], bba: ['bba', 'pose'] };
 
@@ -22,33 +25,35 @@ async function need(name) {
     return modules[name];
 }
 
-// Imports every decoder module, the WebAssembly ones over the JS ones
-// unless engine is 'js'; returns the profile's decoder names that work
-// here, the engine that runs them ('wasm' or 'js'), and why the others do
-// not.  Everything is asked for at once: in a Worker that starts cold,
-// each import waited for is a round trip more before the first decode.
+// Imports the decoders, the WebAssembly ones unless engine is 'js', and the
+// modules both use; returns the profile's decoder names that work here,
+// the engine that runs them ('wasm' or 'js'), and why the others do not.
+// What is needed is asked for at once (in a Worker that starts cold, each
+// import waited for is a round trip more before the first decode); the JS
+// decoders only where the WebAssembly ones did not load, so the WebAssembly
+// path does not fetch and compile sc3dmc.js (pose.js imports anm.js and
+// bba.js for itself).
 export async function loadDecoders(engine = 'wasm') {
     const failures = {}, missing = {};
-    const wasm = engine === 'wasm' ? import('./decoders/wasm.js').then(m => m.loadDecoders()).catch(e => {
-        failures.wasm = e.message || String(e);
-        return null;
-    }) : null;
-    await Promise.all(MODULES.map(async name => {
+    const load = names => Promise.all(names.map(async name => {
         try {
             await need(name);
         } catch (e) {
             missing[name] = e.message || String(e);
         }
     }));
-    let ran = 'js';
+    const wasm = engine === 'wasm' ? import('./decoders/wasm.js').then(m => m.loadDecoders()).catch(e => {
+        failures.wasm = e.message || String(e);
+        return null;
+    }) : null;
+    const shared = load(SHARED);
     const built = await wasm;
-    if (built) {
-        for (const name of ['sc3dmc', 'anm', 'bba']) modules[name] = built[name];
-        ran = 'wasm';
-    }
+    if (built) for (const name of CODECS) modules[name] = built[name];
+    else await load(CODECS);
+    await shared;
     for (const name of Object.keys(missing)) if (!modules[name]) failures[name] = missing[name];
     const decoders = Object.keys(NEEDS).filter(d => NEEDS[d].every(m => modules[m]));
-    return { decoders, engine: ran, failures };
+    return { decoders, engine: built ? 'wasm' : 'js', failures };
 }
 
 class DecodeError extends Error {
@@ -130,7 +135,7 @@ export async function decodeSkeleton(r) {
     const [anm, pose] = await Promise.all([need('anm'), need('pose')]);
     const parsed = anm.parse(new Uint8Array(r.buffer));
     const skel = pose.skeleton(parsed);
-    return { boneCount: skel.boneCount, parents: skel.parent, bindLocal: anm.bind(parsed).local,
+    return { boneCount: skel.boneCount, parents: skel.parent, bindLocal: skel.bindLocal,
              inverseBind: skel.inverseBind, skel };
 }
 

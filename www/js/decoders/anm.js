@@ -13,39 +13,9 @@
 // with `offset` (byte offset or -1) and `bone` (bone index or -1).
 
 import { mat4Invert, mat4Mul, xformLocalMatrix } from './xform.js';
+import * as results from './results.js';
 
-const RESULTS = {
-  OK: 'ok',
-  TRUNCATED: 'the data ends inside an atom',
-  BAD_TAG: 'unexpected atom type',
-  BAD_SIZE: 'an atom size disagrees with its parent or its content',
-  TRAILING_BYTES: 'bytes after the AnimationAtom',
-  BAD_LOCAL_COORDINATES: 'localCoordinates is neither 0 nor 1',
-  BAD_SKELETON_COUNT: 'numSkeletons disagrees with the SkeletonAtoms',
-  NO_BONES: 'a skeleton has no bones',
-  OVER_LIMIT: "more bones than the caller's limit",
-  BAD_BONE_ID: 'a boneID is outside 0..1023',
-  DUPLICATE_BONE_ID: 'two bones have the same boneID',
-  BAD_PARENT: 'a parentID names no other bone of the skeleton',
-  CYCLE: 'the parent links form a cycle',
-  BAD_VALUE: 'a transform field is not finite',
-  SINGULAR: 'a bone matrix cannot be inverted',
-  BUFFER_TOO_SMALL: 'the output buffer is too small',
-};
-
-export function strerror(code) {
-  return RESULTS[code] ?? 'unknown result';
-}
-
-export class AnmError extends Error {
-  constructor(code, detail, offset = -1, bone = -1) {
-    super(detail ? `${strerror(code)}: ${detail}` : strerror(code));
-    this.name = 'AnmError';
-    this.code = code;
-    this.offset = offset;
-    this.bone = bone;
-  }
-}
+export const { strerror, AnmError, MAX_BONES } = results.anm;
 
 const fail = (code, detail, offset = -1, bone = -1) => { throw new AnmError(code, detail, offset, bone); };
 
@@ -57,7 +27,6 @@ export const HEADER_SIZE = 11;
 export const TRANSFORM_SIZE = 79;
 export const BONE_RECORD_SIZE = 87;
 export const MAX_BONE_ID = 1023;
-export const MAX_BONES = 1024;
 export const NO_PARENT = -1;
 
 /** Bits of `tolerated` (lenient parse only). */

@@ -23,52 +23,12 @@
 // binary64 as the C decoder computes them (§5.1).  Failures throw a BbaError
 // whose `code` is the C result name ('BAD_MAGIC', 'RESIDUAL', ...).
 
-const RESULTS = {
-  OK: 'ok',
-  NEED_MORE: 'more bytes are needed to complete the header or frame',
-  BAD_MAGIC: "not a BBA stream (magic is not 'BBA1')",
-  BAD_VERSION: 'unsupported BBA version (not 1)',
-  BAD_CODING_MODE: 'unsupported coding mode (not 0 or 1)',
-  BAD_FRAME_RATE: 'frame rate numerator or denominator is 0',
-  NO_BONES: 'the bone table is empty (numBones = 0)',
-  TOO_MANY_BONES: 'more than 1024 bones',
-  BONE_ID_RANGE: 'a boneID is above 1023',
-  DUPLICATE_BONE_ID: 'a boneID appears twice in the bone table',
-  ROTATION_ORDER: 'a rotationOrder is above 23',
-  NBITS_RANGE: 'a quantiser has more than 24 bits',
-  DISABLED_CLASS: 'a mask bit is set for a class with nbits = 0',
-  TOO_MANY_UPDATES: 'numUpdatedBones is above numBones',
-  BONE_INDEX_RANGE: 'a boneIndex is not in the bone table',
-  DUPLICATE_BONE_INDEX: 'a boneIndex appears twice in one frame',
-  TRUNCATED: 'a frame runs past the end of the stream',
-  FRAME_SIZE: "frameSize disagrees with the frame's contents",
-  RESIDUAL: 'a predictive residual leaves the quantiser range',
-  FIRST_NOT_INTRA: 'the first frame is not an I-frame',
-  NO_FRAMES: 'the stream has no frame',
-  OUTPUT_FRAMES: 'numOutputFrames differs from the frames decoded',
-  NOT_FINITE: 'a value or quantiser bound is not a finite number',
-  OVER_BONE_LIMIT: "more bones than the caller's limit",
-  OVER_FRAME_LIMIT: "more output frames than the caller's limit",
-  OVER_BYTE_LIMIT: "a frame is larger than the caller's limit",
-  BAD_ARGUMENT: 'invalid encoder input',
-  NO_MEMORY: 'out of memory',
-};
+import * as results from './results.js';
 
-export function strerror(code) {
-  return RESULTS[code] ?? 'unknown result';
-}
-
-export class BbaError extends Error {
-  constructor(code, detail) {
-    super(detail ? `${strerror(code)}: ${detail}` : strerror(code));
-    this.name = 'BbaError';
-    this.code = code;
-  }
-}
+export const { strerror, BbaError, MAX_BONES, LIMITS_DEFAULT } = results.bba;
 
 const fail = (code, detail) => { throw new BbaError(code, detail); };
 
-export const MAX_BONES = 1024;       // BBA.md §5.7
 export const MAX_BONE_ID = 1023;
 export const MAX_NBITS = 24;         // §5.2
 export const NUM_ORDERS = 24;        // Shoemake EulOrd codes, §6.2
@@ -88,8 +48,6 @@ const isPeriodic = (c) => c === CLASS_R || c === CLASS_SOR;
 const hasRange = (c) => c === CLASS_T || c === CLASS_S || c === CLASS_C;
 const CLASS_MASK = [0, 1, 2, 3, 4, 5].map((k) => COMPONENT_CLASS.reduce((m, c, i) => (c === k ? m | (1 << i) : m), 0));
 
-/** Defaults: every legal bone table, 2^24 output frames, 16 MiB a frame. */
-export const LIMITS_DEFAULT = Object.freeze({ maxBones: MAX_BONES, maxOutputFrames: 2 ** 24, maxFrameBytes: 16 << 20 });
 
 // ---------------------------------------------------------------------------
 // Quantisers (§5.3), binary64 in the order written (§5.1).

@@ -159,8 +159,8 @@ function poseOfMatrix(m, p, o) {
 }
 
 /** A validated skeleton ready for posing: { anm, boneCount, parent, order,
- * initial (a pose), inverseBind, byId (boneID -> index, NO_BONE) }.
- * Throws AnmError. */
+ * initial (a pose), bindLocal and inverseBind (anm.js bind's local and
+ * inverseBind), byId (boneID -> index, NO_BONE) }.  Throws AnmError. */
 export function skeleton(anm) {
   const { parentIndex, order } = hierarchy(anm);
   const { local, inverseBind } = bind(anm);
@@ -181,7 +181,7 @@ export function skeleton(anm) {
     quatOfAxisAngle(x.rotation, initial, o + POSE_R);
     quatOfAxisAngle(x.scaleOrientation, initial, o + POSE_SO);
   });
-  return { anm, boneCount: n, parent: parentIndex, order, initial, inverseBind, byId };
+  return { anm, boneCount: n, parent: parentIndex, order, initial, bindLocal: local, inverseBind, byId };
 }
 
 // ---------------------------------------------------------------------------

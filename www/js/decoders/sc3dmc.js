@@ -17,63 +17,15 @@
 // whose `code` is the C result name ('TRUNCATED', 'BAD_CONNECTIVITY', ...).
 // No DOM and no node API: runs in a page, a module Worker and node.
 
-const RESULTS = {
-  OK: 'ok',
-  BAD_START_CODE: 'not an SC3DMC stream (bad start code)',
-  TRUNCATED: 'stream truncated',
-  BAD_STREAM_SIZE: 'header stream size differs from the data size',
-  TRAILING_BYTES: 'bytes after the last section',
-  BAD_ENCODE_MODE: 'encode mode is not TFAN (2)',
-  BAD_HEADER: 'inconsistent header (counts, dimension or flags)',
-  BAD_QBITS: 'quantisation bits out of range (1..30)',
-  OVER_LIMIT: "a count exceeds the caller's limit",
-  BAD_SECTION_SIZE: 'a section size field is inconsistent',
-  BAD_CONNECTIVITY: 'connectivity symbols do not build a valid mesh',
-  INDEX_OUT_OF_RANGE: 'a vertex or triangle index is out of range',
-  BAD_PREDICTION: 'unsupported prediction mode',
-  BAD_BINARIZATION: 'unsupported binarization',
-  BAD_VALUE: 'a coded value is out of range',
-  NO_MEMORY: 'out of memory',
-  NO_LAYOUT: 'the attributes match no Table 1 layout',
-  TOO_MANY_WEIGHTS: 'more than 4 bone weights per vertex',
-  SHARED_VERTEX: 'a vertex is shared between sub-meshes',
-  BONE_OUT_OF_RANGE: 'a bone index is out of range',
-  SUBMESH_OUT_OF_RANGE: 'a sub-mesh index is out of range',
-  BAD_WEIGHTS: 'a vertex has negative or all-zero weights',
-};
+import * as results from './results.js';
 
-/** The message of a result code ("unknown result" for others). */
-export function strerror(code) {
-  return RESULTS[code] ?? 'unknown result';
-}
-
-/** A decode failure: `code` (C result name), `offset` (byte offset in the
- * stream, or -1), `item` (vertex or triangle number, or -1). */
-export class Sc3dmcError extends Error {
-  constructor(code, detail, offset = -1, item = -1) {
-    super(detail ? `${strerror(code)}: ${detail}` : strerror(code));
-    this.name = 'Sc3dmcError';
-    this.code = code;
-    this.offset = offset;
-    this.item = item;
-  }
-}
+// The result codes' messages, the error class and the default limits
+// (W3DC_SC3DMC_LIMITS_DEFAULT) are results.js's.
+export const { strerror, Sc3dmcError, LIMITS_DEFAULT } = results.sc3dmc;
 
 function fail(code, detail, offset, item) {
   throw new Sc3dmcError(code, detail, offset, item);
 }
-
-/** Caps on what a decode may create (W3DC_SC3DMC_LIMITS_DEFAULT); fields
- * missing from the limits given to probe or decode take these values. */
-export const LIMITS_DEFAULT = Object.freeze({
-  maxVertices: 16 << 20,
-  maxTriangles: 32 << 20,
-  maxAttributes: 64,
-  maxBytes: 2 * 1024 * 1024 * 1024,
-  // Triangles around one vertex (the header's maxV2T): bounds the
-  // prediction work to O(ntriangles x maxValence).
-  maxValence: 4096,
-});
 
 export const BINARY = 0;
 export const ASCII = 1;

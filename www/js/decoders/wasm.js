@@ -13,10 +13,11 @@
 //                                  (else it goes when the object is GC'd)
 //   bba.decodeAll / bba.validate   as bba.js's, through that Decoder
 //
-// Each object is the JS module's namespace with those functions replaced,
-// so sc3dmc.layoutFind, anm.bind, bba.probe, bba.eulerToQuat... are there
-// too (the JS ones: metadata and helpers).
-// Results are the JS decoders' to the bit: the same object shapes, the
+// with each codec's strerror, error class and limits (results.js, which the
+// JS decoders export too): the JS decoders themselves are not loaded, so a
+// cold start fetches and compiles two small modules and the .wasm (their
+// metadata and helpers, sc3dmc.layoutFind, anm.bind, bba.eulerToQuat...,
+// stay in sc3dmc.js, anm.js, bba.js).  Results are the JS decoders' to the bit: the same object shapes, the
 // same typed arrays, the same Sc3dmcError / AnmError with the C message and
 // result name as `code`.  The module is fetched and compiled once, streaming
 // (instantiateStreaming) in a page or Worker, from disk in node; a page
@@ -86,9 +87,9 @@ function memoryViews(memory) {
   };
 }
 
-// The decoders of the module's exports x, beside the JS modules (their
-// error classes, constants and metadata functions).
-function build(x, sc3dmcJs, anmJs, bbaJs) {
+// The decoders of the module's exports x, with the results, errors and
+// limits of results.js.
+function build(x, { sc3dmc: sc3dmcResults, anm: anmResults, bba: bbaResults }) {
   const views = memoryViews(x.memory);
   const limitsAt = x.w3dc_wasm_alloc(4 * 5);
   const text = new TextDecoder();
@@ -126,11 +127,11 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
   // returns read(views, its record's word) and releases the kept result.
   function sc3dmcCall(bytes, limits, call, read) {
     if (!(bytes instanceof Uint8Array)) throw new TypeError('sc3dmc: bytes must be a Uint8Array');
-    const l = { ...sc3dmcJs.LIMITS_DEFAULT, ...limits };
+    const l = { ...sc3dmcResults.LIMITS_DEFAULT, ...limits };
     const words = [l.maxVertices, l.maxTriangles, l.maxAttributes, l.maxBytes, l.maxValence];
     views().u32.set(words.map(word), limitsAt >> 2);
     const at = withInput(bytes, (p, n) => call(p, n, limitsAt));
-    if (!at) throw failure(sc3dmcJs.Sc3dmcError, sc3dmcJs.strerror);
+    if (!at) throw failure(sc3dmcResults.Sc3dmcError, sc3dmcResults.strerror);
     try {
       return read(views(), at >> 2);
     } finally {
@@ -149,19 +150,19 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
     (p, n, l) => x.w3dc_wasm_sc3dmc_webgl(p, n, l, word(nbones), word(nmaterials)), webglMeshOf);
 
   function parse(bytes, options = {}) {
-    const maxBones = options.maxBones && options.maxBones < anmJs.MAX_BONES ? options.maxBones : 0;
+    const maxBones = options.maxBones && options.maxBones < anmResults.MAX_BONES ? options.maxBones : 0;
     const at = withInput(bytes, (p, n) => x.w3dc_wasm_anm_parse(p, n, maxBones, options.lenient ? 1 : 0));
-    if (!at) throw failure(anmJs.AnmError, anmJs.strerror);
+    if (!at) throw failure(anmResults.AnmError, anmResults.strerror);
     return anmOf(views(), at >> 2);
   }
 
   const bbaLimitsAt = x.w3dc_wasm_alloc(4 * 3);
-  const bbaFailure = () => failure(bbaJs.BbaError, bbaJs.strerror);
+  const bbaFailure = () => failure(bbaResults.BbaError, bbaResults.strerror);
   const closing = new FinalizationRegistry((s) => x.w3dc_wasm_bba_close(s));
 
   class Decoder {
-    constructor(limits = bbaJs.LIMITS_DEFAULT) {
-      const l = { ...bbaJs.LIMITS_DEFAULT, ...limits };
+    constructor(limits = bbaResults.LIMITS_DEFAULT) {
+      const l = { ...bbaResults.LIMITS_DEFAULT, ...limits };
       const words = [l.maxBones, l.maxOutputFrames, l.maxFrameBytes];
       views().u32.set(words.map((v) => Math.min(Math.max(Math.floor(v), 0), U32_MAX)), bbaLimitsAt >> 2);
       this.s = x.w3dc_wasm_bba_open(bbaLimitsAt);
@@ -211,11 +212,11 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
       closing.unregister(this);
       x.w3dc_wasm_bba_close(this.s);
       this.s = 0;
-      this.failed ??= new bbaJs.BbaError('BAD_ARGUMENT', 'the decoder is closed');
+      this.failed ??= new bbaResults.BbaError('BAD_ARGUMENT', 'the decoder is closed');
     }
   }
 
-  function decodeAll(bytes, limits = bbaJs.LIMITS_DEFAULT) {
+  function decodeAll(bytes, limits = bbaResults.LIMITS_DEFAULT) {
     if (!(bytes instanceof Uint8Array)) throw new TypeError('bba: bytes must be a Uint8Array');
     const dec = new Decoder(limits);
     try {
@@ -230,8 +231,8 @@ function build(x, sc3dmcJs, anmJs, bbaJs) {
   }
 
   return {
-    sc3dmc: { ...sc3dmcJs, decode, decodeForWebGL }, anm: { ...anmJs, parse },
-    bba: { ...bbaJs, Decoder, decodeAll, validate: (bytes, limits) => decodeAll(bytes, limits).frames.length },
+    sc3dmc: { ...sc3dmcResults, decode, decodeForWebGL }, anm: { ...anmResults, parse },
+    bba: { ...bbaResults, Decoder, decodeAll, validate: (bytes, limits) => decodeAll(bytes, limits).frames.length },
   };
 }
 
@@ -351,10 +352,7 @@ let loading = null;
  * bba } (see the top of this file), rejects where WebAssembly is missing,
  * forbidden or the module cannot be fetched. */
 export function loadDecoders() {
-  // The JS modules load while the module compiles; xform.js too, which
-  // anm.js imports: fetched with the others, not after anm.js arrives
-  // (cold CesiumMan in Chromium: it came last, 15-20 ms after the rest).
-  loading ??= Promise.all([instantiate(), import('./sc3dmc.js'), import('./anm.js'), import('./bba.js'),
-    import('./xform.js')]).then(([x, sc3dmcJs, anmJs, bbaJs]) => build(x, sc3dmcJs, anmJs, bbaJs));
+  // results.js loads while the module compiles.
+  loading ??= Promise.all([instantiate(), import('./results.js')]).then(([x, results]) => build(x, results));
   return loading;
 }
