@@ -126,6 +126,11 @@ async function testObject(context, o, path) {
         getComputedStyle(document.getElementById('stage')).backgroundImage,
         getComputedStyle(document.querySelector('.topbar')).backdropFilter]);
     check(`${name}: no gradient or blur painted around the model`, painted.every(v => v === 'none'), painted.join(' | '));
+    // The model first, the stage (backdrop, ground) fading in after it.
+    const stage = await page.waitForFunction(() => __w3dc.stage === 1, null, { timeout: 5000 }).then(() => 1, () => 0);
+    const first = await page.evaluate(() => __w3dc.stageAtFirstFrame);
+    check(`${name}: the first frame draws the model alone, the stage then fades in whole`, first === 0 && stage === 1,
+          `stage ${first} at the first frame, ${stage ? 'whole' : 'not whole 5 s'} after`);
     check(`${name}: every byte of the manifest fetched`, state.stats.bytesFetched > 0 &&
           state.stats.bytesFetched === state.stats.bytesTotal, `${state.stats.bytesFetched} of ${state.stats.bytesTotal}`);
 

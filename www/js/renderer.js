@@ -1,7 +1,7 @@
-// WebGL2 (WebGL1 fallback) renderer of a prepared scene (scene.js): a
-// gradient background, a ground with a contact shadow, then one draw per
-// sub-mesh, opaque first and transparent after, GPU-skinned with a bone
-// palette in uniforms or, past what uniforms safely hold, in a float
+// WebGL2 (WebGL1 fallback) renderer of a prepared scene (scene.js): the
+// stage (a gradient backdrop, a ground with a contact shadow), then one
+// draw per sub-mesh, opaque first and transparent after, GPU-skinned with a
+// bone palette in uniforms or, past what uniforms safely hold, in a float
 // texture.
 
 import * as S from './shaders.js';
@@ -11,6 +11,15 @@ import { multiply, normalMatrix } from './mat4.js';
 // (matrices and a few scalars), with a margin for driver overhead.
 const RESERVED_UNIFORM_VECTORS = 24;
 const MAX_PALETTE_UNIFORMS = 64;
+
+// The stage comes just after the model: the first frame has the model on
+// the clear colour, the stage's colour of the page (viewer.css --stage,
+// #171b25), and the backdrop and ground fade in over STAGE_FADE_MS from the
+// third frame (their programs are compiled at the second).  A software GPU
+// makes a program's pipeline at its first draw, in the GPU process that
+// the page's first frame waits for (docs/HTTP.md: 2 to 106 ms sooner).
+const STAGE_CLEAR = [23 / 255, 27 / 255, 37 / 255];
+const STAGE_FADE_MS = 300;
 
 // Gives the canvas the pixel size it is shown at (the device pixels, at
 // most 2 per CSS pixel); true when that changed it.
@@ -124,11 +133,10 @@ export class Renderer {
         this.textures = new Map();  // image -> texture
         this.unmipped = [];         // textures without their mipmaps yet
         this.frames = 0;
-        const d = this.derivatives && version === 1 ? { HAS_DERIVATIVES: true } : {};
-        this.background = program(gl, S.prelude(version === 2, 'vertex', {}) + S.backgroundVertex,
-                                  S.prelude(version === 2, 'fragment', {}) + S.backgroundFragment, ['aCorner']);
-        this.ground = program(gl, S.prelude(version === 2, 'vertex', {}) + S.groundVertex,
-                              S.prelude(version === 2, 'fragment', d) + S.groundFragment, ['aCorner']);
+        this.stage = null;       // its programs, from the second frame
+        this.stageFrom = null;   // performance.now() of its first frame
+        this.stageFadeMs = options.reducedMotion ? 0 : STAGE_FADE_MS;
+        this.fade = 0;           // of the last frame drawn
         this.triangle = this.buffer(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 3, -1, -1, 3]));
         this.quad = this.buffer(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, -1, 1, 1, 1]));
         this.white = this.texture1x1([255, 255, 255, 255]);
@@ -142,6 +150,35 @@ export class Renderer {
         gl.bindBuffer(target, b);
         gl.bufferData(target, data, gl.STATIC_DRAW);
         return b;
+    }
+
+    // The stage's programs (see STAGE_FADE_MS).
+    makeStage() {
+        const gl = this.gl, two = this.version === 2;
+        const d = this.derivatives && !two ? { HAS_DERIVATIVES: true } : {};
+        this.stage = {
+            background: program(gl, S.prelude(two, 'vertex', {}) + S.backgroundVertex,
+                                S.prelude(two, 'fragment', {}) + S.backgroundFragment, ['aCorner']),
+            ground: program(gl, S.prelude(two, 'vertex', {}) + S.groundVertex,
+                            S.prelude(two, 'fragment', d) + S.groundFragment, ['aCorner']),
+        };
+    }
+
+    // How much of the stage this frame draws, 0 to 1.
+    stageFade() {
+        if (!this.stage) {
+            if (this.frames > 1) this.makeStage();
+            return 0;
+        }
+        this.stageFrom ??= performance.now();
+        return this.stageFadeMs ? Math.min(1, (performance.now() - this.stageFrom) / this.stageFadeMs) : 1;
+    }
+
+    // The stage whole from the next frame on (a test hook's frame, which
+    // must show the finished view).
+    completeStage() {
+        if (!this.stage) this.makeStage();
+        this.stageFrom = -Infinity;
     }
 
     texture1x1(rgba) {
@@ -291,21 +328,25 @@ export class Renderer {
         return canvas.width / canvas.height;
     }
 
-    drawBackground(aspect) {
+    drawBackground(aspect, fade) {
         const gl = this.gl;
         gl.disable(gl.DEPTH_TEST);
-        gl.disable(gl.BLEND);
-        gl.uniform1f(use(gl, this.background).uAspect, aspect);
+        gl.enable(gl.BLEND);
+        gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
+        const u = use(gl, this.stage.background);
+        gl.uniform1f(u.uAspect, aspect);
+        gl.uniform1f(u.uFade, fade);
         this.bindAttrib(0, this.triangle, 2, gl.FLOAT);
         this.disableAttribs(1);
         gl.drawArrays(gl.TRIANGLES, 0, 3);
     }
 
-    drawGround(scene) {
+    drawGround(scene, fade) {
         const gl = this.gl, b = scene.bounds;
         gl.enable(gl.BLEND);
         gl.blendFunc(gl.ONE, gl.ONE_MINUS_SRC_ALPHA);
-        const u = use(gl, this.ground);
+        const u = use(gl, this.stage.ground);
+        gl.uniform1f(u.uFade, fade);
         const size = [b.max[0] - b.min[0], b.max[2] - b.min[2]];
         const extent = Math.max(size[0], size[1], b.max[1] - b.min[1]) * 2.5;
         gl.uniformMatrix4fv(u.uViewProj, false, this.viewProj);
@@ -332,18 +373,23 @@ export class Renderer {
     // Draws one frame.  palettes: per shape, the bone matrices K (skin.js)
     // or null for a static shape; cpuSkin(shape, positions, normals) fills
     // the buffers of a shape skinned on the CPU.  Returns true when the
-    // frame lacked mipmaps that the next one will have (draw again).
+    // next frame will differ without anything else changing: mipmaps this
+    // one lacked, the stage still fading in (draw again).
     draw(canvas, camera, scene, palettes, cpuSkin) {
         const gl = this.gl;
         if (this.frames++) this.completeMipmaps();
         const aspect = this.resize(canvas);
         camera.update(aspect);
         multiply(this.viewProj, camera.proj, camera.view);
-        gl.clearColor(0, 0, 0, 1);
+        gl.clearColor(...STAGE_CLEAR, 1);
         gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
-        this.drawBackground(aspect);
-        this.drawGround(scene);
-        if (scene.hidden) return this.unmipped.length > 0;  // the test hook's background-only frame
+        const fade = this.fade = this.stageFade();
+        if (fade > 0) {
+            this.drawBackground(aspect, fade);
+            this.drawGround(scene, fade);
+        }
+        const again = this.unmipped.length > 0 || fade < 1;
+        if (scene.hidden) return again;  // the test hook's background-only frame
 
         // Key and fill lights follow the camera: from its upper right and
         // its left, expressed in world space from the view matrix's rows.
@@ -375,7 +421,7 @@ export class Renderer {
         }
         gl.depthMask(true);
         gl.disable(gl.BLEND);
-        return this.unmipped.length > 0;
+        return again;
     }
 
     bindShape(shape, palette, cpuSkin, camera, key, fill) {

@@ -128,7 +128,8 @@ void main() {
 }
 `;
 
-// A full-screen triangle with a vertical gradient and a soft vignette.
+// A full-screen triangle with a vertical gradient and a soft vignette,
+// blended at uFade over the clear colour (renderer.js: the stage fades in).
 export const backgroundVertex = `
 attribute vec2 aCorner;
 varying vec2 vPos;
@@ -137,6 +138,7 @@ void main() { vPos = aCorner; gl_Position = vec4(aCorner, 0.9999, 1.0); }
 export const backgroundFragment = `
 varying vec2 vPos;
 uniform float uAspect;
+uniform float uFade;
 void main() {
     vec3 top = vec3(0.145, 0.170, 0.225);
     vec3 bottom = vec3(0.040, 0.047, 0.066);
@@ -144,7 +146,7 @@ void main() {
     vec3 c = mix(bottom, top, smoothstep(0.0, 1.0, t));
     float r = length(vec2(vPos.x * uAspect, vPos.y + 0.25)) * 0.55;
     c += vec3(0.05, 0.06, 0.08) * (1.0 - smoothstep(0.0, 1.0, r));
-    gl_FragColor = vec4(c, 1.0);
+    gl_FragColor = vec4(c, uFade);
 }
 `;
 
@@ -167,6 +169,7 @@ varying vec2 vPlane;
 uniform float uExtent;
 uniform vec2 uShadow;  // half sizes of the model's footprint
 uniform float uCell;
+uniform float uFade;   // the stage's fade-in (renderer.js)
 void main() {
     float fade = 1.0 - smoothstep(0.25, 1.0, length(vPlane) / uExtent);
     vec2 q = vPlane / max(uShadow * 1.35, vec2(1e-6));
@@ -179,6 +182,6 @@ void main() {
     vec3 line = vec3(0.62, 0.70, 0.85);
     float a = max(grid * fade, 0.0);
     // Shadow darkens, grid lines lighten: premultiplied-style mix.
-    gl_FragColor = vec4(line * a, clamp(a + shadow * fade, 0.0, 1.0));
+    gl_FragColor = vec4(line * a, clamp(a + shadow * fade, 0.0, 1.0)) * uFade;
 }
 `;

@@ -42,6 +42,9 @@ export function newState() {
         // drawn, of the first animated frame drawn in play, of every clip
         // whole; framesReady: frames received of the clip `frame` is from.
         shapes: 0, firstShapeAt: null, animatedAt: null, clipsCompleteAt: null, framesReady: 0,
+        // How much of the stage the first frame and the last one drew (0 to
+        // 1: it fades in after the model, renderer.js).
+        stageAtFirstFrame: null, stage: 0,
     };
 }
 
@@ -99,6 +102,7 @@ export class Viewer {
         // the pose at t seconds, framed and grounded by the box of that pose, at
         // yaw and pitch (degrees; the poster's 30 and 12 by default).
         state.posterView = (t, yaw = 30, pitch = 12) => {
+            this.renderer.completeStage();
             state.seek(t);
             const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity];
             this.scene.shapes.forEach((s, i) => {
@@ -112,14 +116,17 @@ export class Viewer {
             this.camera.frame(min, max, yaw * Math.PI / 180, pitch * Math.PI / 180);
             this.renderFrame();
         };
-        // Draws without the model (background and ground only) or with it.
+        // Draws without the model (the stage only) or with it; the stage
+        // whole (renderer.js completeStage), as in every hook below.
         state.setModelVisible = on => {
             this.scene.hidden = !on;
+            this.renderer.completeStage();
             this.renderFrame();
         };
         // The canvas's pixels as a PNG data URL: drawn now and read in the
         // same task, since the drawing buffer is not kept once composited.
         state.snapshot = () => {
+            this.renderer.completeStage();
             this.renderFrame();
             return this.canvas.toDataURL('image/png');
         };
@@ -336,7 +343,8 @@ export class Viewer {
             this.showPoster(manifest, 'this browser has no WebGL');
             return;
         }
-        this.renderer = new Renderer(context.gl, context.version, { palette: this.palette });
+        this.renderer = new Renderer(context.gl, context.version, {
+            palette: this.palette, reducedMotion: matchMedia('(prefers-reduced-motion: reduce)').matches });
         this.renderer.warm({ still: shapes.some(s => !s.skeleton), skinned: shapes.some(s => s.skeleton) });
         await Promise.all(jobs.map(async (j, i) => {
             const [d, images] = await pending[i];
@@ -670,7 +678,9 @@ export class Viewer {
         state.framesReady = ready;
         state.time = this.time;
         state.clip = this.clipName;
-        this.dirty = again;  // the next frame completes this one (its mipmaps)
+        state.stage = this.renderer.fade;
+        state.stageAtFirstFrame ??= state.stage;
+        this.dirty = again;  // the next frame completes this one (its mipmaps, the stage)
     }
 
     tick(now) {
