@@ -17,9 +17,9 @@
 // JS decoders export too): the JS decoders themselves are not loaded, so a
 // cold start fetches and compiles two small modules and the .wasm (their
 // metadata and helpers, sc3dmc.layoutFind, anm.bind, bba.eulerToQuat...,
-// stay in sc3dmc.js, anm.js, bba.js).  Results are the JS decoders' to the bit: the same object shapes, the
-// same typed arrays, the same Sc3dmcError / AnmError with the C message and
-// result name as `code`.  The module is fetched and compiled once, streaming
+// stay in sc3dmc.js, anm.js, bba.js).  Results are the JS decoders' to the
+// bit: the same object shapes, the same typed arrays, the same Sc3dmcError /
+// AnmError with the C message and result name as `code`.  The module is fetched and compiled once, streaming
 // (instantiateStreaming) in a page or Worker, from disk in node; a page
 // whose CSP forbids WebAssembly gets a rejected promise.
 
@@ -91,6 +91,7 @@ function memoryViews(memory) {
 // limits of results.js.
 function build(x, { sc3dmc: sc3dmcResults, anm: anmResults, bba: bbaResults }) {
   const views = memoryViews(x.memory);
+  const word = (v) => Math.min(Math.max(Math.floor(v), 0), U32_MAX);  // a number as a u32 argument
   const limitsAt = x.w3dc_wasm_alloc(4 * 5);
   const text = new TextDecoder();
   const cString = (u8, at, room) => {
@@ -120,8 +121,6 @@ function build(x, { sc3dmc: sc3dmcResults, anm: anmResults, bba: bbaResults }) {
     const detail = message.startsWith(prefix) ? message.slice(prefix.length) : message === strerror(code) ? undefined : message;
     return new ErrorClass(code, detail, i32[(at >> 2) + ERR.offset], i32[(at >> 2) + ERR.item]);
   }
-
-  const word = (v) => Math.min(Math.max(Math.floor(v), 0), U32_MAX);
 
   // Runs an SC3DMC export, call(at, size, limitsAt), on bytes under limits;
   // returns read(views, its record's word) and releases the kept result.
@@ -164,7 +163,7 @@ function build(x, { sc3dmc: sc3dmcResults, anm: anmResults, bba: bbaResults }) {
     constructor(limits = bbaResults.LIMITS_DEFAULT) {
       const l = { ...bbaResults.LIMITS_DEFAULT, ...limits };
       const words = [l.maxBones, l.maxOutputFrames, l.maxFrameBytes];
-      views().u32.set(words.map((v) => Math.min(Math.max(Math.floor(v), 0), U32_MAX)), bbaLimitsAt >> 2);
+      views().u32.set(words.map(word), bbaLimitsAt >> 2);
       this.s = x.w3dc_wasm_bba_open(bbaLimitsAt);
       if (!this.s) throw bbaFailure();
       closing.register(this, this.s, this);
