@@ -2,7 +2,7 @@
 // ours: a plain HTML page served by this script's own HTTP server, on
 // another origin than the w3dc-server (run.sh grants it in cors.origins),
 // with two elements (a skinned object playing its clip, a static one with
-// its poster first) and one for an object the server does not have.
+// its poster first and a --stage of the page's) and one for an object the server does not have.
 //
 // Environment: W3DC_URL (the server), W3DC_PAGE_PORT (the port of the page
 // server: http://127.0.0.1:PORT is the granted origin; the same page at
@@ -30,7 +30,7 @@ const PAGE = `<!doctype html>
 </head><body>
 <h1>Two models</h1>
 <w3dc-model id="skinned" server="${BASE}" object="${SKINNED}" decode="client" autoplay camera-controls></w3dc-model>
-<w3dc-model id="static" server="${BASE}" object="${STATIC}" decode="client" poster></w3dc-model>
+<w3dc-model id="static" server="${BASE}" object="${STATIC}" decode="client" poster style="--stage: #2a4060"></w3dc-model>
 <w3dc-model id="missing" server="${BASE}" object="no-such-object"></w3dc-model>
 <script>
 window.events = [];
@@ -84,7 +84,8 @@ try {
     }), null, { timeout: READY_MS }).then(() => true, () => false);
     const states = await page.evaluate(() => Object.fromEntries(['skinned', 'static', 'missing'].map(id => {
         const s = document.getElementById(id).state;
-        return [id, s && { ready: s.ready, path: s.path, error: s.error, where: s.stats && s.stats.decodeWhere }];
+        return [id, s && { ready: s.ready, path: s.path, error: s.error, where: s.stats && s.stats.decodeWhere,
+                           stageColour: s.stageColour }];
     })));
     check('embed: both elements get ready on a page of another origin', settled && states.skinned.ready && states.static.ready,
           JSON.stringify(states));
@@ -105,6 +106,11 @@ try {
     check('embed: the elements share one decode Worker', workers === 1 &&
           states.skinned.where === 'client Worker' && states.static.where === 'client Worker',
           `${workers} Workers; decoded in ${states.skinned.where} and ${states.static.where}`);
+    // The first frames clear to the element's --stage: the page's (static)
+    // or, where the page sets none, the element's own.
+    check('embed: the model\'s first frames sit on the element\'s --stage',
+          states.static.stageColour === 'rgb(42, 64, 96)' && states.skinned.stageColour === 'rgb(23, 27, 37)',
+          `static ${states.static.stageColour}, skinned ${states.skinned.stageColour}`);
     const poster = `${BASE}/objects/${encodeURIComponent(STATIC)}/poster.png`;
     check('embed: the poster attribute asks for the server\'s poster', requests.includes(poster),
           `no request for ${poster}`);

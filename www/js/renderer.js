@@ -13,11 +13,12 @@ const RESERVED_UNIFORM_VECTORS = 24;
 const MAX_PALETTE_UNIFORMS = 64;
 
 // The stage comes just after the model: the first frame has the model on
-// the clear colour, the stage's colour of the page (viewer.css --stage,
-// #171b25), and the backdrop and ground fade in over STAGE_FADE_MS from the
-// third frame (their programs are compiled at the second).  A software GPU
-// makes a program's pipeline at its first draw, in the GPU process that
-// the page's first frame waits for (docs/HTTP.md: 2 to 106 ms sooner).
+// the clear colour, the colour the element showed until then (options.clear:
+// its --stage, #171b25 unless the page sets another), and the backdrop and
+// ground fade in over STAGE_FADE_MS from the third frame (their programs are
+// compiled at the second).  A software GPU makes a program's pipeline at its
+// first draw, in the GPU process that the page's first frame waits for
+// (docs/HTTP.md: 2 to 106 ms sooner).
 const STAGE_CLEAR = [23 / 255, 27 / 255, 37 / 255];
 const STAGE_FADE_MS = 300;
 
@@ -136,6 +137,7 @@ export class Renderer {
         this.stage = null;       // its programs, from the second frame
         this.stageFrom = null;   // performance.now() of its first frame
         this.stageFadeMs = options.reducedMotion ? 0 : STAGE_FADE_MS;
+        this.clear = options.clear || STAGE_CLEAR;  // [r, g, b], 0 to 1
         this.fade = 0;           // of the last frame drawn
         this.triangle = this.buffer(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 3, -1, -1, 3]));
         this.quad = this.buffer(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, -1, 1, 1, 1]));
@@ -381,7 +383,7 @@ export class Renderer {
         const aspect = this.resize(canvas);
         camera.update(aspect);
         multiply(this.viewProj, camera.proj, camera.view);
-        gl.clearColor(...STAGE_CLEAR, 1);
+        gl.clearColor(...this.clear, 1);
         gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
         const fade = this.fade = this.stageFade();
         if (fade > 0) {

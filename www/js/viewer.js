@@ -45,6 +45,7 @@ export function newState() {
         // How much of the stage the first frame and the last one drew (0 to
         // 1: it fades in after the model, renderer.js).
         stageAtFirstFrame: null, stage: 0,
+        stageColour: null,  // what the first frames clear to (the element's --stage), as rgb()
     };
 }
 
@@ -344,7 +345,9 @@ export class Viewer {
             return;
         }
         this.renderer = new Renderer(context.gl, context.version, {
-            palette: this.palette, reducedMotion: matchMedia('(prefers-reduced-motion: reduce)').matches });
+            palette: this.palette, reducedMotion: matchMedia('(prefers-reduced-motion: reduce)').matches,
+            clear: shownColour(this.canvas.getRootNode().host) });
+        this.state.stageColour = `rgb(${this.renderer.clear.map(c => Math.round(255 * c)).join(', ')})`;
         this.renderer.warm({ still: shapes.some(s => !s.skeleton), skinned: shapes.some(s => s.skeleton) });
         await Promise.all(jobs.map(async (j, i) => {
             const [d, images] = await pending[i];
@@ -739,6 +742,15 @@ export class Viewer {
         this.state.error = { what, message: e && e.message || String(e) };
         this.emit('error', { what, message, hint, path: this.path || null });
     }
+}
+
+// The opaque background colour el shows (the element's: its --stage), as
+// [r, g, b] from 0 to 1, so that the model's first frames, drawn before the
+// stage, sit on the colour around them; null where it is not an opaque
+// rgb() (the renderer's default then).
+function shownColour(el) {
+    const m = el && /^rgba?\((\d+), (\d+), (\d+)(, [\d.]+)?\)$/.exec(getComputedStyle(el).backgroundColor);
+    return m && (!m[4] || m[4] === ', 1') ? [m[1], m[2], m[3]].map(c => c / 255) : null;
 }
 
 // What sharedWorker gives where no Worker runs.
