@@ -455,13 +455,20 @@ void w3dc_http_date(time_t t, char *out, size_t size)
     out[n] = '\0';
 }
 
+/* The last second an IMF-fixdate can name: its year has four digits. */
+#define LAST_HTTP_DATE ((time_t)253402300799)  /* 9999-12-31 23:59:59 UTC */
+
 time_t w3dc_http_parse_date(const char *s)
 {
     struct tm tm = {0};
     const char *end = s ? strptime(s, "%a, %d %b %Y %H:%M:%S GMT", &tm) : NULL;
+    time_t t;
     if (!end || *end)
         return (time_t)-1;
-    return timegm(&tm);
+    /* A leap second (":60": IMF-fixdate is RFC 5322 §3.3's) is the next
+     * second, which after the last one is no date at all. */
+    t = timegm(&tm);
+    return t > LAST_HTTP_DATE ? (time_t)-1 : t;
 }
 
 const char *w3dc_http_mime(const char *name)

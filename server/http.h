@@ -201,7 +201,8 @@ int w3dc_http_secret_equal(const char *given, const char *secret);
 int w3dc_http_accepts_gzip(const char *header);
 /* IMF-fixdate (RFC 9110 §5.6.7) of t into out (30 bytes at least). */
 void w3dc_http_date(time_t t, char *out, size_t size);
-/* Parses an IMF-fixdate; returns -1 when it is not one. */
+/* Parses an IMF-fixdate; returns -1 when it is not one (or names a time
+ * after 9999). */
 time_t w3dc_http_parse_date(const char *s);
 /* Content type of a file name by its extension, from the one table;
  * "application/octet-stream" for anything else. */

@@ -3,9 +3,10 @@
  * from the network or from a package and a file name.
  *
  * Properties, on any input:
- * - a target that parses gives a path that starts with '/', has no empty,
- *   "." or ".." segment, no backslash and no control character, and whose
- *   decoded query (names and values, NUL-separated) fits req->query;
+ * - a target that parses gives a path that starts with '/', has no empty
+ *   segment but a trailing slash, no "." or ".." segment, no backslash and
+ *   no control character, and whose decoded query (names and values,
+ *   NUL-separated) fits req->query;
  * - w3dc_package_resolve refuses exactly the URLs that
  *   w3dc_package_url_problem refuses, and joins the others as "dir/url";
  * - a URL the rules accept is also a path the target parser accepts as
@@ -18,14 +19,14 @@
 #include "http.h"
 #include "package.h"
 
+/* Empty segments but the last (a folder's trailing slash, "/live/"), "."
+ * and "..". */
 static int has_bad_segment(const char *path)
 {
-    if (strcmp(path, "/") == 0)
-        return 0;
     for (const char *p = path; *p;) {
         const char *seg = p + 1, *next = strchr(seg, '/');
         size_t n = next ? (size_t)(next - seg) : strlen(seg);
-        if (n == 0 || (n == 1 && seg[0] == '.') || (n == 2 && memcmp(seg, "..", 2) == 0))
+        if ((n == 0 && next) || (n == 1 && seg[0] == '.') || (n == 2 && memcmp(seg, "..", 2) == 0))
             return 1;
         p = seg + n;
     }

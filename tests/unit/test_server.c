@@ -126,6 +126,10 @@ TEST(server_validators_and_encoding)
     ASSERT_EQ_STR(date, "Sun, 06 Nov 1994 08:49:37 GMT");
     ASSERT_EQ_INT(w3dc_http_parse_date(date), 784111777);
     ASSERT_EQ_INT(w3dc_http_parse_date("Sunday, 06-Nov-94 08:49:37 GMT"), -1);
+    /* A leap second is the next second, up to the last date there is. */
+    ASSERT_EQ_INT(w3dc_http_parse_date("Sat, 31 Dec 2016 23:59:60 GMT"), 1483228800);
+    ASSERT_EQ_INT(w3dc_http_parse_date("Fri, 31 Dec 9999 23:59:59 GMT"), 253402300799);
+    ASSERT_EQ_INT(w3dc_http_parse_date("Fri, 31 Dec 9999 23:59:60 GMT"), -1);
     ASSERT_EQ_STR(w3dc_http_mime("a/b.JSON"), "application/json");
     ASSERT_EQ_STR(w3dc_http_mime("x.s3d"), "application/octet-stream");
     ASSERT_EQ_STR(w3dc_http_mime("noext"), "application/octet-stream");
