@@ -104,6 +104,8 @@ static int probe(struct loader *l, struct w3dc_file *f, const unsigned char *dat
             return fail(l, "%s: %s", f->name, w3dc_bba_strerror(rc));
         f->bones = h.num_bones;
         f->frames = h.num_output_frames;
+        f->fps_num = h.fps_num;
+        f->fps_den = h.fps_den;
         return 0;
     }
     default:
@@ -200,6 +202,8 @@ static int add_file(struct loader *l, const char *name, enum w3dc_kind kind)
         f->triangles = same->triangles;
         f->bones = same->bones;
         f->frames = same->frames;
+        f->fps_num = same->fps_num;
+        f->fps_den = same->fps_den;
         f->body = hold ? w3dc_buf_ref(same->body) : NULL;
     } else {
         struct w3dc_buf *b = w3dc_buf_new((size_t)f->size);

@@ -62,11 +62,13 @@ static uint32_t bucket(uint32_t side, uint32_t max_side)
     return b < max_side ? b : max_side;
 }
 
-void w3dc_poster_normalise(struct w3dc_poster_params *p, uint32_t max_side, int animated)
+void w3dc_poster_normalise(struct w3dc_poster_params *p, uint32_t max_side, int animated,
+                           double period)
 {
+    double t = period > 0 ? fmod(p->time, period) : p->time;
     p->width = bucket(p->width, max_side);
     p->height = bucket(p->height, max_side);
-    p->time = animated && p->time > 0 ? floor(p->time * 10) / 10 : 0;
+    p->time = animated && t > 0 ? floor(t * 10) / 10 : 0;
 }
 
 /* A mesh is refused as a poster for what refuses its decoded form: a

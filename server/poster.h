@@ -22,9 +22,12 @@ struct w3dc_poster_params {
  * every size and time is not a new job and a new cache entry: each side
  * rounds up to a power of two from 16 (16, 32, ..., 2048), at most
  * max_side; the time stays only for an animated object (a still one looks
- * the same at every t), rounded down to a step of 100 ms.  The cache key
- * and the job are made from the result (site.c, serve_poster). */
-void w3dc_poster_normalise(struct w3dc_poster_params *p, uint32_t max_side, int animated);
+ * the same at every t), within the loop of its clips when they repeat
+ * together every `period` seconds (0: not known; the poster at t + period
+ * is the one at t), rounded down to a step of 100 ms.  The cache key and
+ * the job are made from the result (site.c, serve_poster). */
+void w3dc_poster_normalise(struct w3dc_poster_params *p, uint32_t max_side, int animated,
+                           double period);
 
 /* Renders the package at package_path.  Returns 0 with *out (one
  * reference), or the HTTP status of the failure (422: the package's

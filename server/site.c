@@ -345,6 +345,24 @@ static enum w3dc_outcome arg_integer(struct ctx *c, const char *name, long def, 
     return W3DC_FOUND;
 }
 
+/* The seconds after which the first clips of o's shapes (what a poster
+ * plays) all repeat: their length when they have the same, else 0 (none
+ * known, or a live one).  A clip loops (pose.h, w3dc_pose_clip_frame_at). */
+static double loop_period(const struct w3dc_object *o)
+{
+    double period = 0;
+    for (size_t i = 0; i < o->nshapes; i++) {
+        if (!o->shapes[i].nclips)
+            continue;
+        const struct w3dc_file *f = &o->files[o->shapes[i].clips[0].file];
+        double length = f->fps_num ? (double)f->frames * f->fps_den / f->fps_num : 0;
+        if (!(length > 0) || (period && length != period))
+            return 0;
+        period = length;
+    }
+    return period;
+}
+
 /* GET /objects/{id}/poster.png?w=&h=&t= : rendered by a job, then cached
  * like the decoded forms.  t is in milliseconds of the first clip. */
 static enum w3dc_outcome serve_poster(struct ctx *c, const struct w3dc_object *o)
@@ -374,7 +392,7 @@ static enum w3dc_outcome serve_poster(struct ctx *c, const struct w3dc_object *o
                                         .time = (double)t / 1000,
                                         .max_vertices = s->cfg.limits.decode_vertices,
                                         .max_bytes = s->cfg.limits.decode_bytes};
-    w3dc_poster_normalise(&params, s->cfg.limits.poster_max, animated);
+    w3dc_poster_normalise(&params, s->cfg.limits.poster_max, animated, loop_period(o));
     char key[W3DC_FORM_KEY_MAX], variant[48];
     snprintf(variant, sizeof variant, "png%d-%ux%u-%ld", W3DC_RENDER_VERSION, params.width,
              params.height, lround(params.time * 1000));

@@ -506,6 +506,17 @@ if [ -f "$glb" ] && "$W3DC" pack "$glb" -o "$tmp/spare/CesiumMan" >/dev/null 2>&
     t_check "skinned: every decoder -> client streams" test "$decision $(json "d['shapes'][0]['clips'][0]['format']")" = "client bba"
     fetch "$B/api/objects"
     t_check "skinned: the catalog's decoded_bytes once decoded" test "$(obj CesiumMan decoded_bytes)" != None
+    # The clip loops: a poster three loops later is the same poster (one
+    # render, one cache entry), a poster a second later is another.
+    loop_ms=$("$W3DC" decode "$content/CesiumMan/CesiumMan_0_0.bba" |
+              awk '/^frame_rate/ { num = $2; den = $3 } /^output_frames/ { print 3000 * $2 * den / num }')
+    fetch "$B/objects/CesiumMan/poster.png?w=32&t=100"
+    first=$(hdr ETag) first_sum=$(md5sum <"$tmp/b")
+    fetch "$B/objects/CesiumMan/poster.png?w=32&t=$(awk -v l="$loop_ms" 'BEGIN { printf "%d", l + 100 }')"
+    looped=$(hdr ETag) looped_sum=$(md5sum <"$tmp/b")
+    fetch "$B/objects/CesiumMan/poster.png?w=32&t=1100"
+    t_check "skinned: a poster three loops of the clip later is the same poster, a second later another" \
+        test "$first $first_sum" = "$looped $looped_sum" -a "$(hdr ETag)" != "$first" -a -n "$first"
     streaming_checks
 else
     t_skip "skinned: ../shared/content or w3dc pack unavailable"

@@ -647,14 +647,21 @@ TEST(server_poster_sizes_are_few)
     };
     for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
         struct w3dc_poster_params p = {cases[i].w, cases[i].h, cases[i].t, 0, 0};
-        w3dc_poster_normalise(&p, i == 5 ? 1024 : 2048, cases[i].animated);
+        w3dc_poster_normalise(&p, i == 5 ? 1024 : 2048, cases[i].animated, 0);
         ASSERT_EQ_INT(p.width, cases[i].want_w);
         ASSERT_EQ_INT(p.height, cases[i].want_h);
         ASSERT(p.time == cases[i].want_t);
     }
     struct w3dc_poster_params odd = {1000, 1000, 0, 0, 0};
-    w3dc_poster_normalise(&odd, 1000, 0);  /* a maximum that is no power of two */
+    w3dc_poster_normalise(&odd, 1000, 0, 0);  /* a maximum that is no power of two */
     ASSERT_EQ_INT(odd.width, 1000);
+    /* Clips that loop every 2.5 s: 86399.3 s in is 1.8 s in (about). */
+    struct w3dc_poster_params late = {64, 64, 86399.3, 0, 0};
+    w3dc_poster_normalise(&late, 2048, 1, 2.5);
+    ASSERT(fabs(late.time - 1.8) < 1e-9);
+    struct w3dc_poster_params loop = {64, 64, 2.5, 0, 0};
+    w3dc_poster_normalise(&loop, 2048, 1, 2.5);
+    ASSERT(loop.time == 0);
 }
 
 /* A mesh whose decoded form is refused for its memory is refused as a
