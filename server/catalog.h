@@ -47,7 +47,7 @@ struct w3dc_file {
     ino_t ino;
     char etag[48];
     uint32_t vertices, triangles, bones, frames;  /* from the probes */
-    uint32_t fps_num, fps_den;        /* an animation's frame rate (frames: 0 = live) */
+    uint32_t fps_num, fps_den;        /* an animation's output frame rate, fps_num / fps_den */
     /* Held in memory: the package JSON (and its gzip form), and the small
      * files (up to 64 KiB each, 64 MiB in all; catalog.c); else NULL. */
     struct w3dc_buf *body, *gzip;
