@@ -28,11 +28,14 @@ const poseResults = () => results('pose.h').map(({ code, message }) => ({ code: 
 
 /** The stream kinds by extension: the decoder set's module that decodes
  * them (dump.mjs dumpStream gives their dump or throws an Error with the C
- * result name in `code`), and the C codes its refusals may name. */
+ * result name in `code`), the C codes its refusals may name, and those that
+ * the dump's JS steps raise in every set (an ANM's bind matrices are
+ * anm.js bind's, a clip's pose pose.js's: their messages are the JS ones). */
 export const KINDS = {
-  '.s3d': { module: 'sc3dmc', results: results('sc3dmc.h') },
-  '.anm': { module: 'anm', results: results('anm.h') },
-  '.bba': { module: 'bba', results: [...results('bba.h'), ...poseResults()] },
+  '.s3d': { module: 'sc3dmc', results: results('sc3dmc.h'), jsCodes: [] },
+  '.anm': { module: 'anm', results: results('anm.h'), jsCodes: ['SINGULAR'] },
+  '.bba': { module: 'bba', results: [...results('bba.h'), ...poseResults()],
+            jsCodes: poseResults().map((r) => r.code) },
 };
 
 /** The JS decoders as a decoder set. */
@@ -75,8 +78,8 @@ export class Differ {
       }
       if (c !== code) return { agree: false, c, why: `C ${c} (${out.stderr.trim()}), ${name} ${code} (${detail})` };
       // The WebAssembly build is the C: its message too (where it decodes
-      // this kind itself, not through the JS module).
-      const own = d[KINDS[kind].module] !== JS_SET.d[KINDS[kind].module];
+      // this kind itself, not through the JS module, and raised the code).
+      const own = d[KINDS[kind].module] !== JS_SET.d[KINDS[kind].module] && !KINDS[kind].jsCodes.includes(code);
       if (code !== 'OK' && name === 'wasm' && own && !out.stderr.includes(detail))
         return { agree: false, c, why: `wasm message "${detail}", C ${out.stderr.trim()}` };
       if (c === 'OK' && stripComments(dump) !== stripComments(out.stdout)) return { agree: false, c, why: `${name}: dumps differ` };
