@@ -2,7 +2,8 @@
 // ours: a plain HTML page served by this script's own HTTP server, on
 // another origin than the w3dc-server (run.sh grants it in cors.origins),
 // with two elements (a skinned object playing its clip, a static one with
-// its poster first and a --stage of the page's) and one for an object the server does not have.
+// its poster first and a --stage of the page's) and one for an object the
+// server does not have.
 //
 // Environment: W3DC_URL (the server), W3DC_PAGE_PORT (the port of the page
 // server: http://127.0.0.1:PORT is the granted origin; the same page at
