@@ -17,9 +17,8 @@
 // level of its module graph after the one above it (worker.js, decode.js,
 // decoders/wasm.js, then decoders/results.js and wasm/decoders.js, then
 // the .wasm), and the probe asks for the WebAssembly ones with decode.js
-// instead of after it.  Those are
-// warm-ups only (the same modules, loaded once): decode.js still decides
-// which engine runs and why another did not.
+// instead of after it.  Those are warm-ups only (the same modules, loaded
+// once): decode.js still decides which engine runs and why another did not.
 
 const WASM_MODULES = ['./decoders/wasm.js', './decoders/results.js', '../wasm/decoders.js'];
 let decode = null;

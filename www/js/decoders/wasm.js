@@ -19,9 +19,10 @@
 // metadata and helpers, sc3dmc.layoutFind, anm.bind, bba.eulerToQuat...,
 // stay in sc3dmc.js, anm.js, bba.js).  Results are the JS decoders' to the
 // bit: the same object shapes, the same typed arrays, the same Sc3dmcError /
-// AnmError with the C message and result name as `code`.  The module is fetched and compiled once, streaming
-// (instantiateStreaming) in a page or Worker, from disk in node; a page
-// whose CSP forbids WebAssembly gets a rejected promise.
+// AnmError with the C message and result name as `code`.  The module is
+// fetched and compiled once, streaming (instantiateStreaming) in a page or
+// Worker, from disk in node; a page whose CSP forbids WebAssembly gets a
+// rejected promise.
 
 // Field indices of the records of decoders/wasm/wasm.h (field k = word k).
 const M = {
