@@ -1,7 +1,7 @@
 // The catalog page: one card per object of /api/objects, with its poster
 // (or, when the poster route fails, a monogram) and its sizes.
 
-import { fetchJSON, formatBytes } from './fetch.js';
+import { fetchJSON, formatBytes, formatCount } from './fetch.js';
 
 const el = (tag, cls, text) => {
     const e = document.createElement(tag);
@@ -10,7 +10,6 @@ const el = (tag, cls, text) => {
     return e;
 };
 
-const count = n => Number(n || 0).toLocaleString('en-US');
 
 // Initials of up to three words of the name ("CesiumMilkTruck" -> "CMT").
 function monogram(name) {
@@ -56,12 +55,12 @@ function card(o) {
         f.append(el('b', '', value), ' ' + unit);
         facts.append(f);
     };
-    fact(count(o.triangles), 'tris');
-    if (o.bones) fact(count(o.bones), 'bones');
-    if (clips) fact(count(clips), clips === 1 ? 'clip' : 'clips');
+    fact(formatCount(o.triangles), 'tris');
+    if (o.bones) fact(formatCount(o.bones), 'bones');
+    if (clips) fact(formatCount(clips), clips === 1 ? 'clip' : 'clips');
     fact(formatBytes(o.raw_bytes), 'coded');
     body.append(facts);
-    a.title = `${o.name || o.id}: ${count(o.vertices)} vertices, ${count(o.triangles)} triangles` +
+    a.title = `${o.name || o.id}: ${formatCount(o.vertices)} vertices, ${formatCount(o.triangles)} triangles` +
               (clips ? `, clips ${o.clips.join(', ')}` : '') +
               `; ${formatBytes(o.raw_bytes)} coded, ${formatBytes(o.decoded_bytes)} decoded`;
     a.append(thumb, body);
@@ -89,7 +88,7 @@ export async function showCatalog(onError) {
     } else {
         const tris = objects.reduce((s, o) => s + (o.triangles || 0), 0);
         const bytes = objects.reduce((s, o) => s + (o.raw_bytes || 0), 0);
-        summary.textContent = `${objects.length} object${objects.length > 1 ? 's' : ''} · ${count(tris)} triangles · ${formatBytes(bytes)} of coded streams`;
+        summary.textContent = `${objects.length} object${objects.length > 1 ? 's' : ''} · ${formatCount(tris)} triangles · ${formatBytes(bytes)} of coded streams`;
     }
     return objects;
 }

@@ -352,6 +352,12 @@ const SLICE_FRAMES = 16;
 // clip.  The body itself is not kept.  Resolves to { ms: the
 // decode time, bodyEnd: when the body ended, epoch ms }; throws LoadError.
 export async function streamClip(r, skeleton, onProgress) {
+    // The request goes out before the first wait: on the page, the GL
+    // context is made right after this call and blocks the page's thread,
+    // which held the request back until then (Fox's server path: the first
+    // draw waited 70 ms more for the clip's first frame).
+    const response = fetch(r.url);
+    response.catch(() => {});  // read, and its failure reported, by fetchBytes
     const { fetchBytes, LoadError } = await import('./fetch.js');
     let batches = [], ms = 0;
     const timed = f => {
@@ -390,7 +396,7 @@ export async function streamClip(r, skeleton, onProgress) {
             }
         });
         attached.catch(() => {});  // awaited below, after the body
-        await fetchBytes(r.url, r.bytes, (n, chunk) => {
+        await fetchBytes(response, r.bytes, (n, chunk) => {
             timed(() => stream.push(chunk));
             report(n);
         }, r.what, length => report(0, length), { keep: false });

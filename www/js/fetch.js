@@ -43,7 +43,8 @@ export async function fetchJSON(url, what) {
     }
 }
 
-// Fetches url into an ArrayBuffer.  expected: the manifest's byte size (0 or
+// Fetches url (or reads the answer of a fetch() already started: the promise
+// of its Response) into an ArrayBuffer.  expected: the manifest's byte size (0 or
 // undefined: unknown, then Content-Length or growth; onLength(n) is then
 // told the Content-Length, when there is one).  onBytes(n, chunk) is called
 // with every chunk (a Uint8Array) as it arrives.  Returns { buffer, response };
@@ -52,7 +53,7 @@ export async function fetchJSON(url, what) {
 export async function fetchBytes(url, expected, onBytes, what, onLength = () => {}, { keep = true } = {}) {
     let res;
     try {
-        res = await fetch(url);
+        res = await (typeof url === 'string' ? fetch(url) : url);
     } catch (e) {
         throw new LoadError(what, `network error (${e.message})`, 'Check the connection and retry.');
     }
@@ -103,6 +104,14 @@ export function serverTiming(response, name = 'decode') {
         }
     }
     return null;
+}
+
+// An integer with its thousands grouped ("69,451"), as toLocaleString('en-US')
+// writes it but without its cost: the first call sets up ICU's number
+// formatting, 25 ms in node and 60 ms of Chromium's page thread here, which
+// lay just before the first frame was drawn.
+export function formatCount(n) {
+    return String(Math.trunc(Number(n) || 0)).replace(/\B(?=(\d{3})+$)/g, ',');
 }
 
 export function formatBytes(n) {

@@ -6,7 +6,7 @@
 // state (newState: the page's window.__w3dc).
 
 import { sharedWorker, expectedDecoders, profileQuery, deviceHints } from './caps.js';
-import { fetchJSON, fetchBytes, serverTiming, formatBytes, LoadError } from './fetch.js';
+import { fetchJSON, fetchBytes, serverTiming, formatBytes, formatCount, LoadError } from './fetch.js';
 import { webglOffered, createContext, Renderer } from './renderer.js';
 import { OrbitCamera } from './camera.js';
 import { buildShape, sceneBounds } from './scene.js';
@@ -403,8 +403,8 @@ export class Viewer {
         const tris = scene.shapes.reduce((n, s) => n + s.mesh.indices.length / 3, 0);
         const verts = scene.shapes.reduce((n, s) => n + s.mesh.vertexCount, 0);
         const skinned = scene.shapes.find(s => s.skin);
-        this.stats.set('triangles', tris.toLocaleString('en-US'));
-        this.stats.set('vertices', verts.toLocaleString('en-US'));
+        this.stats.set('triangles', formatCount(tris));
+        this.stats.set('vertices', formatCount(verts));
         this.stats.set('draws', String(scene.shapes.reduce((n, s) => n + s.mesh.submeshes.length, 0)));
         this.stats.set('skinning', skinned ? `${
             { uniform: 'GPU uniforms', texture: 'GPU texture', cpu: 'CPU' }[skinned.gpu.mode]} · ${skinned.skin.boneCount} bones` : 'none (static)');
