@@ -124,6 +124,33 @@ test('clip stream: streamClip fetches in pieces, its batches append to the whole
   }
 });
 
+test('clip stream: with the body in before the skeleton, the frames after the first wait for rest', async () => {
+  const { server, url } = await serve(bba, 1);
+  try {
+    const clip = newClip('walk');
+    let giveSkeleton, letRest, bodyIn;
+    const skeleton = new Promise(r => { giveSkeleton = r; });
+    const rest = new Promise(r => { letRest = r; });
+    const body = new Promise(r => { bodyIn = r; });
+    let bytes = 0;
+    const done = streamClip({ url, bytes: bba.length, name: 'walk', what: 'clip' }, skeleton, p => {
+      bytes += p.bytes;
+      for (const b of p.batches) appendFrames(clip, b);
+      if (bytes === bba.length) bodyIn();
+    }, rest);
+    await body;
+    giveSkeleton(anm.slice().buffer);
+    await new Promise(r => setTimeout(r, 50));  // slices would have run by now
+    assert.equal(clip.framesReady, 1, 'only the first frame before rest');
+    letRest();
+    await done;
+    assert.equal(clip.complete, true);
+    assert.equal(clip.framesReady, 9);
+  } finally {
+    server.close();
+  }
+});
+
 // The W3DA of the same 9 frames (the whole BBA decode's matrices) and the
 // W3DS of its 2 bones, as the server sends them.
 async function decodedForms() {

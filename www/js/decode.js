@@ -349,9 +349,11 @@ const SLICE_FRAMES = 16;
 // onProgress({ bytes, length, batches }) after every chunk: its byte count,
 // the Content-Length when the size was unknown, and the BbaClip batches it
 // made (appendFrames); a skeleton of null (its download failed) fails the
-// clip.  The body itself is not kept.  Resolves to { ms: the
-// decode time, bodyEnd: when the body ended, epoch ms }; throws LoadError.
-export async function streamClip(r, skeleton, onProgress) {
+// clip.  rest: a Promise that the frames after the first wait for when the
+// body is in before the skeleton (the viewer's first frame drawn), or null.
+// The body itself is not kept.  Resolves to { ms: the decode time,
+// bodyEnd: when the body ended, epoch ms }; throws LoadError.
+export async function streamClip(r, skeleton, onProgress, rest = null) {
     // The request goes out before the first wait: on the page, the GL
     // context is made right after this call and blocks the page's thread,
     // which held the request back until then (Fox's server path: the first
@@ -382,13 +384,14 @@ export async function streamClip(r, skeleton, onProgress) {
             const s = await decodeSkeleton({ format: decoded ? 'w3ds' : 'anm', buffer });
             ms += performance.now() - t;
             // The body is often in by now: its first frame goes out at once
-            // (the first shape waits for it), the others in slices, each
-            // in a task of its own, so that a decode waiting in this Worker
-            // (the shape's mesh) runs between them.  (A W3DA's frames are
-            // only read: all at once.)
+            // (the first shape waits for it), the others after rest, in
+            // slices, each in a task of its own, so that a decode waiting
+            // in this Worker (the shape's mesh) runs between them.  (A
+            // W3DA's frames are only read: all at once.)
             let more = false;
             timed(() => { more = stream.attach(s, 1); });
             report(0);
+            if (more && rest) await rest;
             while (more) {
                 await new Promise(resolve => setTimeout(resolve));
                 timed(() => { more = stream.drain(SLICE_FRAMES); });

@@ -74,6 +74,11 @@ export class Viewer {
         this.posterFirst = options.posterFirst;
         this.live = null;
         this.slow = false;  // the first frame is slow to come (showWaiting)
+        // A streamed clip's frames after its first wait for the first frame
+        // drawn (or the end of this view): until then, decoding them took a
+        // core from the texture, the mesh and the GPU process that the first
+        // frame waits for (Fox's client path: 755 -> 668 ms, medians of 11).
+        this.drawn = new Promise(resolve => { this.markDrawn = resolve; });
         this.canvas = this.$('canvas');
         this.stats = new Stats(options.statsList);
         this.state = state;
@@ -145,6 +150,7 @@ export class Viewer {
     // frames or events, the GL context released.
     stop() {
         this.stopped = true;
+        this.markDrawn();  // streams in a shared Worker still end
         clearTimeout(this.waiting);
         const lose = this.renderer && this.renderer.gl.getExtension('WEBGL_lose_context');
         if (lose) lose.loseContext();
@@ -427,6 +433,7 @@ export class Viewer {
         this.renderFrame();
         if (first) {
             performance.mark('w3dc:first frame');
+            this.markDrawn();
             this.stats.firstFrame(performance.now());
             this.state.firstShapeAt = performance.now();
             this.endWaiting();
@@ -477,7 +484,7 @@ export class Viewer {
         // without waiting for the Worker to start.
         s.where = this.worker && s.format !== 'w3da' ? 'client Worker' : 'client main thread';
         if (s.where === 'client main thread') {
-            s.finished = streamClip(request, skeleton, onProgress);
+            s.finished = streamClip(request, skeleton, onProgress, this.drawn);
             return;
         }
         const id = ++lastJob;
@@ -493,6 +500,7 @@ export class Viewer {
             this.worker.addEventListener('message', onMessage);
         });
         this.worker.postMessage({ op: 'stream', id, clip: request });
+        this.drawn.then(() => this.worker.postMessage({ op: 'stream-rest', id }));
         // A copy: the shape's decode reads the skeleton too.  The Worker
         // waits for it: a skeleton that fails fails the clip here, and null
         // tells the Worker, which then ends the stream instead of waiting.

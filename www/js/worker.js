@@ -5,7 +5,9 @@
 // the arrays back as transferables; 'stream' fetches a clip (raw BBA or
 // W3DA) and decodes it as its body arrives (decode.js streamClip), posting
 // each chunk's byte count and new frames ('stream', transferred), then
-// 'streamed' at the end; its skeleton comes in a 'stream-skeleton' message.
+// 'streamed' at the end; its skeleton comes in a 'stream-skeleton' message,
+// and 'stream-rest' lets it read the frames after the first (once the page
+// has drawn: decode.js streamClip).
 //
 // The query, not a first message: a browser hands a new Worker the
 // messages posted to it only once its parent has seen its script run (a
@@ -25,6 +27,7 @@ let decode = null;
 const loadDecode = () => decode ||= import('./decode.js');
 
 const skeletons = new Map();  // stream id -> resolves its skeleton's bytes
+const rests = new Map();      // stream id -> lets its frames after the first be read
 
 function errorOf(err) {
     return { what: err.what || 'decode', message: err.detail || err.message || String(err), hint: err.hint || '' };
@@ -32,16 +35,18 @@ function errorOf(err) {
 
 async function stream(msg) {
     const skeleton = new Promise(resolve => skeletons.set(msg.id, resolve));
+    const rest = new Promise(resolve => rests.set(msg.id, resolve));
     try {
         const { streamClip } = await loadDecode();
         const done = await streamClip(msg.clip, skeleton, progress => {
             self.postMessage({ op: 'stream', id: msg.id, ...progress }, progress.batches.filter(b => b.locals).map(b => b.locals.buffer));
-        });
+        }, rest);
         self.postMessage({ op: 'streamed', id: msg.id, ...done });
     } catch (err) {
         self.postMessage({ op: 'streamed', id: msg.id, error: errorOf(err) });
     } finally {
         skeletons.delete(msg.id);
+        rests.delete(msg.id);
     }
 }
 
@@ -73,8 +78,8 @@ self.addEventListener('message', async e => {
         }
     } else if (msg.op === 'stream') {
         stream(msg);
-    } else if (msg.op === 'stream-skeleton') {
-        const resolve = skeletons.get(msg.id);
+    } else if (msg.op === 'stream-skeleton' || msg.op === 'stream-rest') {
+        const resolve = (msg.op === 'stream-rest' ? rests : skeletons).get(msg.id);
         if (resolve) resolve(msg.buffer);
     }
 });
