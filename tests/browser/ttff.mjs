@@ -32,10 +32,22 @@ async function load(url) {
     const page = await context.newPage();
     try {
         await page.goto(url);
-        await page.waitForFunction(() => {
+        // Polled with evaluate, not waitForFunction: that one first puts
+        // playwright's injected script (330 KB) into the page, whose
+        // evaluation (21 ms of the page's thread in a Chrome trace) then
+        // falls inside the load being timed, on either side.
+        const deadline = Date.now() + 300000;
+        while (!await page.evaluate(() => {
             const w = window.__w3dc || window.__three;
-            return w && (w.error || (w.stats || w).ttffMs);
-        }, null, { timeout: 300000 });
+            return Boolean(w && (w.error || (w.stats || w).ttffMs));
+        })) {
+            if (Date.now() > deadline) throw new Error('no first frame in 300 s');
+            await new Promise(resolve => setTimeout(resolve, 50));
+        }
+        // The viewer's decode time is set once every stream is in, after
+        // the first frame (the time taken is not the measure: ttffMs is).
+        while (Date.now() < deadline && await page.evaluate(() => window.__w3dc && !window.__w3dc.ready && !window.__w3dc.error))
+            await new Promise(resolve => setTimeout(resolve, 50));
         return await page.evaluate(() => {
             const w = window.__w3dc || window.__three, s = w.stats || w;
             if (w.error) return { error: w.error.message || String(w.error) };
