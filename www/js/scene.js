@@ -6,7 +6,6 @@
 // normals | null, uvs | null, joints | null, weights | null, indices,
 // submeshes: [{ material, first, count }] }.
 
-import { transformPoint } from './mat4.js';
 import { Skin, skinVertices } from './skin.js';
 
 // Seed §3.4 / VRML97 Material defaults.
@@ -82,21 +81,26 @@ export function buildShape(s, i, d, images, warnings) {
 // may be far from its animation (a T-pose, or a skin bound in another
 // space), so it is measured posed at frame 0 of its first clip.
 export function sceneBounds(shapes) {
-    const min = [Infinity, Infinity, Infinity], max = [-Infinity, -Infinity, -Infinity], p = [0, 0, 0];
+    let x0 = Infinity, y0 = Infinity, z0 = Infinity, x1 = -Infinity, y1 = -Infinity, z1 = -Infinity;
     for (const s of shapes) {
         const P = s.skin ? skinVertices(s.mesh, s.skin.poseAt(s.clips[0] || null, { frame: 0, alpha: 0 }),
                                         new Float32Array(s.mesh.positions.length)) : s.mesh.positions;
+        // mat4.js transformPoint in scalars: a first load runs this
+        // unoptimised over every vertex.
+        const m = s.transform;
         for (let v = 0; v < P.length; v += 3) {
-            transformPoint(p, s.transform, P[v], P[v + 1], P[v + 2]);
-            for (let k = 0; k < 3; k++) {
-                if (p[k] < min[k]) min[k] = p[k];
-                if (p[k] > max[k]) max[k] = p[k];
-            }
+            const x = P[v], y = P[v + 1], z = P[v + 2];
+            const px = m[0] * x + m[4] * y + m[8] * z + m[12];
+            const py = m[1] * x + m[5] * y + m[9] * z + m[13];
+            const pz = m[2] * x + m[6] * y + m[10] * z + m[14];
+            if (px < x0) x0 = px;
+            if (px > x1) x1 = px;
+            if (py < y0) y0 = py;
+            if (py > y1) y1 = py;
+            if (pz < z0) z0 = pz;
+            if (pz > z1) z1 = pz;
         }
     }
-    if (!Number.isFinite(min[0])) {
-        min.fill(-1);
-        max.fill(1);
-    }
-    return { min, max };
+    if (!Number.isFinite(x0)) return { min: [-1, -1, -1], max: [1, 1, 1] };
+    return { min: [x0, y0, z0], max: [x1, y1, z1] };
 }

@@ -12,7 +12,7 @@
 // rather than BBA fields, and skinVertices is the CPU twin of the vertex
 // shader, which the browser tests hold against `w3dc pose`.
 
-import { multiply, transformPoint } from './mat4.js';
+import { multiply } from './mat4.js';
 
 // Parents before children whatever the file order (BBA.md §6.3).  Throws
 // on a cycle or a parent index out of range.
@@ -161,28 +161,36 @@ function blendLocal(L, oa, ob, alpha, out, oo) {
 // as it is.  Positions only when outNormals is null.
 export function skinVertices(mesh, palette, outPositions, outNormals = null) {
     const { positions: P, normals: N, joints: J, weights: W, vertexCount } = mesh;
-    const k = new Float64Array(16);
     for (let v = 0; v < vertexCount; v++) {
-        const s = W[4 * v] + W[4 * v + 1] + W[4 * v + 2] + W[4 * v + 3];
-        const x = P[3 * v], y = P[3 * v + 1], z = P[3 * v + 2];
+        const v3 = 3 * v, v4 = 4 * v;
+        const s = W[v4] + W[v4 + 1] + W[v4 + 2] + W[v4 + 3];
+        const x = P[v3], y = P[v3 + 1], z = P[v3 + 2];
         if (!(s > 0)) {
-            outPositions[3 * v] = x; outPositions[3 * v + 1] = y; outPositions[3 * v + 2] = z;
-            if (outNormals) outNormals.set(N.subarray(3 * v, 3 * v + 3), 3 * v);
+            outPositions[v3] = x; outPositions[v3 + 1] = y; outPositions[v3 + 2] = z;
+            if (outNormals) outNormals.set(N.subarray(v3, v3 + 3), v3);
             continue;
         }
-        k.fill(0);
+        // The 12 elements of Σ w·K[j] that a point and a normal use, in
+        // scalars: a first decode runs this unoptimised over every vertex
+        // (the scene's bounds), where an array of 16 cost 3x the time.
+        let k0 = 0, k1 = 0, k2 = 0, k4 = 0, k5 = 0, k6 = 0, k8 = 0, k9 = 0, k10 = 0, k12 = 0, k13 = 0, k14 = 0;
         for (let i = 0; i < 4; i++) {
-            const w = W[4 * v + i] / s;
+            const w = W[v4 + i] / s;
             if (w === 0) continue;
-            const o = 16 * J[4 * v + i];
-            for (let e = 0; e < 16; e++) k[e] += w * palette[o + e];
+            const o = 16 * J[v4 + i];
+            k0 += w * palette[o]; k1 += w * palette[o + 1]; k2 += w * palette[o + 2];
+            k4 += w * palette[o + 4]; k5 += w * palette[o + 5]; k6 += w * palette[o + 6];
+            k8 += w * palette[o + 8]; k9 += w * palette[o + 9]; k10 += w * palette[o + 10];
+            k12 += w * palette[o + 12]; k13 += w * palette[o + 13]; k14 += w * palette[o + 14];
         }
-        transformPoint(outPositions, k, x, y, z, 3 * v);
+        outPositions[v3] = k0 * x + k4 * y + k8 * z + k12;
+        outPositions[v3 + 1] = k1 * x + k5 * y + k9 * z + k13;
+        outPositions[v3 + 2] = k2 * x + k6 * y + k10 * z + k14;
         if (outNormals) {
-            const nx = N[3 * v], ny = N[3 * v + 1], nz = N[3 * v + 2];
-            outNormals[3 * v] = k[0] * nx + k[4] * ny + k[8] * nz;
-            outNormals[3 * v + 1] = k[1] * nx + k[5] * ny + k[9] * nz;
-            outNormals[3 * v + 2] = k[2] * nx + k[6] * ny + k[10] * nz;
+            const nx = N[v3], ny = N[v3 + 1], nz = N[v3 + 2];
+            outNormals[v3] = k0 * nx + k4 * ny + k8 * nz;
+            outNormals[v3 + 1] = k1 * nx + k5 * ny + k9 * nz;
+            outNormals[v3 + 2] = k2 * nx + k6 * ny + k10 * nz;
         }
     }
     return outPositions;
