@@ -62,12 +62,24 @@ static uint32_t bucket(uint32_t side, uint32_t max_side)
     return b < max_side ? b : max_side;
 }
 
+/* Sixteenths: 16:9 and 4:3 exactly, any aspect within 1/32 of the long
+ * side. */
+#define ASPECT_STEPS 16
+
 void w3dc_poster_normalise(struct w3dc_poster_params *p, uint32_t max_side, int animated,
                            double period)
 {
     double t = period > 0 ? fmod(p->time, period) : p->time;
-    p->width = bucket(p->width, max_side);
-    p->height = bucket(p->height, max_side);
+    int wide = p->width >= p->height;
+    uint64_t along = wide ? p->width : p->height, across = wide ? p->height : p->width;
+    uint32_t side = bucket((uint32_t)along, max_side);
+    /* across / along in steps, rounded; both sides are 16 or more (the
+     * caller checks), the 1 only keeps a zero from dividing */
+    uint64_t steps = (2 * ASPECT_STEPS * across + along) / (2 * along + !along);
+    uint32_t other = (uint32_t)((uint64_t)side * steps / ASPECT_STEPS);
+    other = other < 16 ? 16 : other > side ? side : other;
+    p->width = wide ? side : other;
+    p->height = wide ? other : side;
     p->time = animated && t > 0 ? floor(t * 10) / 10 : 0;
 }
 

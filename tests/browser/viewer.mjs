@@ -473,6 +473,16 @@ async function testPoster() {
         await page.screenshot({ path: join(SHOTS, 'poster-no-webgl.png') });
         check('without WebGL the poster is shown', state.ready && state.path === 'poster' && shown,
               `ready ${state.ready}, path ${state.path}, poster shown ${shown}, error ${JSON.stringify(state.error)}`);
+        // In the stage's aspect: the server keeps a sixteenth of the long side.
+        const fit = await page.evaluate(() => {
+            const host = document.querySelector('w3dc-model'), img = host.shadowRoot.getElementById('poster');
+            return { pw: img.naturalWidth, ph: img.naturalHeight, sw: host.clientWidth, sh: host.clientHeight };
+        });
+        const shape = (w, h) => Math.min(w, h) / Math.max(w, h);
+        check('without WebGL the poster has the stage\'s aspect',
+              fit.sw !== fit.sh && (fit.pw > fit.ph) === (fit.sw > fit.sh) &&
+              Math.abs(shape(fit.pw, fit.ph) - shape(fit.sw, fit.sh)) <= 1 / 32 + 1 / Math.max(fit.pw, fit.ph),
+              `poster ${fit.pw}x${fit.ph}, stage ${fit.sw}x${fit.sh}`);
         await page.close();
     } finally {
         await b.close();

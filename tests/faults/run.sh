@@ -488,9 +488,10 @@ t_check "start: a dead writer's temporary file is removed" test ! -e "$tmp/cache
 t_check "start: a live writer's temporary file is kept" test -e "$tmp/cache-kill/4567-w3dv1.tmp.$live_writer.3"
 kill "$live_writer"; wait "$live_writer" 2>/dev/null
 
-# The disk cache within limits.disk_cache_bytes: the 49 distinct posters
-# of sides 16 to 1024 (posters come in power-of-two sides, poster.h),
-# several MB in all, into a 1 MiB folder; the oldest go, the newest stay.
+# The disk cache within limits.disk_cache_bytes: the 49 posters of sides
+# 16 to 1024 (43 distinct ones: an aspect past 16:1 is kept as 16:1,
+# poster.h), several MB in all, into a 1 MiB folder; the oldest go, the
+# newest stay.
 srv_config '"limits": {"disk_cache_bytes": 1048576}'
 mkdir -p "$tmp/cache-bound"
 if srv_start "$tmp/cache-bound"; then
@@ -501,7 +502,7 @@ if srv_start "$tmp/cache-bound"; then
         done
     done
     bytes=$(du -sb "$tmp/cache-bound" | cut -f1) files=$(find "$tmp/cache-bound" -type f | wc -l)
-    echo "     49 distinct posters, bound 1 MiB: $ok served, $files files, $bytes bytes on disk"
+    echo "     49 posters, bound 1 MiB: $ok served, $files files, $bytes bytes on disk"
     t_check "disk cache bound: all 49 posters served" test "$ok" = 49
     t_check "disk cache bound: the folder within 1 MiB ($bytes bytes, $files files)" test "$bytes" -le $((1048576 + 4096))
     srv_stop

@@ -315,10 +315,13 @@ png_size() { python3 -c "import struct,sys; d=open(sys.argv[1],'rb').read(); pri
 fetch "$B/objects/cube/poster.png?w=64&h=32"
 t_check "poster: a PNG of the asked size" test "$code $(hdr Content-Type) $(png_size)" = "200 image/png True 64 32"
 fetch "$B/objects/cube/poster.png?w=50&h=33"
-t_check "poster: a side between powers of two is rounded up (50x33 -> 64x64)" test "$code $(png_size)" = "200 True 64 64"
+t_check "poster: the long side rounds up to a power of two, the aspect stays in sixteenths (50x33 -> 64x44)" \
+    test "$code $(png_size)" = "200 True 64 44"
 petag=$(hdr ETag)
-fetch -H "If-None-Match: $petag" "$B/objects/cube/poster.png?w=64&h=48"
-t_check "poster: 304" test "$code" = 304
+fetch -H "If-None-Match: $petag" "$B/objects/cube/poster.png?w=64&h=44"
+t_check "poster: 304 (another request of that poster)" test "$code" = 304
+fetch "$B/objects/cube/poster.png?w=600&h=800"
+t_check "poster: a 3:4 request gets a 3:4 poster (600x800 -> 768x1024)" test "$code $(png_size)" = "200 True 768 1024"
 fetch "$B/objects/cube/poster.png?w=5000"
 t_check "poster: sizes are bounded (400)" test "$code" = 400 -a "$(json "d['error']['message']")" = "w: expected an integer in 16..2048"
 fetch "$B/objects/cube/poster.png?w=64&h=48&t=abc"

@@ -641,9 +641,12 @@ static int write_text(const char *path, const void *data, size_t size)
 TEST(server_poster_sizes_are_few)
 {
     static const struct { uint32_t w, h; double t; int animated; uint32_t want_w, want_h; double want_t; } cases[] = {
-        {16, 16, 0, 0, 16, 16, 0},       {17, 16, 0, 0, 32, 16, 0},
-        {512, 300, 1.25, 1, 512, 512, 1.2}, {513, 512, 1.25, 0, 1024, 512, 0},
+        {16, 16, 0, 0, 16, 16, 0},       {17, 16, 0, 0, 32, 30, 0},
+        {512, 300, 1.25, 1, 512, 288, 1.2}, {513, 512, 1.25, 0, 1024, 1024, 0},
         {2000, 2048, 0.05, 1, 2048, 2048, 0}, {1500, 16, 7.0, 1, 1024, 16, 7.0},
+        /* the aspect kept in sixteenths of the long side */
+        {800, 600, 0, 0, 1024, 768, 0},  {600, 800, 0, 0, 768, 1024, 0},
+        {1920, 1080, 0, 0, 2048, 1152, 0}, {50, 33, 0, 0, 64, 44, 0},
     };
     for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
         struct w3dc_poster_params p = {cases[i].w, cases[i].h, cases[i].t, 0, 0};
@@ -655,6 +658,11 @@ TEST(server_poster_sizes_are_few)
     struct w3dc_poster_params odd = {1000, 1000, 0, 0, 0};
     w3dc_poster_normalise(&odd, 1000, 0, 0);  /* a maximum that is no power of two */
     ASSERT_EQ_INT(odd.width, 1000);
+    ASSERT_EQ_INT(odd.height, 1000);
+    struct w3dc_poster_params oddwide = {1000, 563, 0, 0, 0};
+    w3dc_poster_normalise(&oddwide, 1000, 0, 0);  /* 9/16 of 1000 */
+    ASSERT_EQ_INT(oddwide.width, 1000);
+    ASSERT_EQ_INT(oddwide.height, 562);
     /* Clips that loop every 2.5 s: 86399.3 s in is 1.8 s in (about). */
     struct w3dc_poster_params late = {64, 64, 86399.3, 0, 0};
     w3dc_poster_normalise(&late, 2048, 1, 2.5);

@@ -577,7 +577,7 @@ export class Viewer {
             img.alt = `Poster of ${manifest.name || this.id}`;
             img.addEventListener('error', () => { img.hidden = true; }, { once: true });
             img.fetchPriority = 'low';  // behind the model's own files
-            img.src = manifest.poster.url;
+            img.src = posterInStage(manifest.poster.url, this.canvas.getRootNode().host);
             img.hidden = false;
         };
         if (this.slow) this.placeholder();
@@ -586,12 +586,18 @@ export class Viewer {
     // Instead of the 3D view (no WebGL, or the manifest says "poster").
     showPoster(manifest, reason) {
         const img = this.$('poster');
-        const url = manifest && manifest.poster && manifest.poster.url ||
-                    this.url(`/objects/${encodeURIComponent(this.id)}/poster.png`);
         this.canvas.hidden = true;
         this.endWaiting();
         img.alt = `Poster of ${manifest && manifest.name || this.id}`;
         img.hidden = false;
+        this.state.path = 'poster';
+        this.stats.set('path', 'poster');
+        this.stats.set('reason', reason || '–');
+        this.emit('manifest', { name: manifest && manifest.name || this.id, path: 'poster', reason: reason || '' });
+        // Sized once the page has laid itself out for the object (its title).
+        const url = posterInStage(manifest && manifest.poster && manifest.poster.url ||
+                                  this.url(`/objects/${encodeURIComponent(this.id)}/poster.png?w=512`),
+                                  this.canvas.getRootNode().host);
         img.addEventListener('load', () => {
             this.state.ready = true;
             this.emit('load', { path: 'poster', shapes: 0, clips: [] });
@@ -603,10 +609,6 @@ export class Viewer {
         }, { once: true });
         if (img.src !== url) img.src = url;
         else if (img.complete && img.naturalWidth) img.dispatchEvent(new Event('load'));
-        this.state.path = 'poster';
-        this.stats.set('path', 'poster');
-        this.stats.set('reason', reason || '–');
-        this.emit('manifest', { name: manifest && manifest.name || this.id, path: 'poster', reason: reason || '' });
     }
 
     clipOf(shape) {
@@ -750,6 +752,21 @@ export class Viewer {
         this.state.error = { what, message: e && e.message || String(e) };
         this.emit('error', { what, message, hint, path: this.path || null });
     }
+}
+
+// A poster URL in the stage's aspect: its long side as the server gave it
+// (within the server's limit), the other from the element's box, which the
+// server keeps to a sixteenth (docs/HTTP.md), so that the poster fills the
+// stage as the first frame will.
+function posterInStage(url, el) {
+    const u = new URL(url, location.href);
+    const w = Number(u.searchParams.get('w')), h = Number(u.searchParams.get('h') || w);
+    const cw = el ? el.clientWidth : 0, ch = el ? el.clientHeight : 0;
+    if (!(w > 0 && h > 0 && cw > 0 && ch > 0)) return url;
+    const side = Math.max(w, h), across = Math.max(16, Math.round(side * Math.min(cw, ch) / Math.max(cw, ch)));
+    u.searchParams.set('w', cw >= ch ? side : across);
+    u.searchParams.set('h', cw >= ch ? across : side);
+    return u.href;
 }
 
 // The opaque background colour el shows (the element's: its --stage), as
