@@ -112,9 +112,12 @@ try {
     check('embed: the model\'s first frames sit on the element\'s --stage',
           states.static.stageColour === 'rgb(42, 64, 96)' && states.skinned.stageColour === 'rgb(23, 27, 37)',
           `static ${states.static.stageColour}, skinned ${states.skinned.stageColour}`);
-    const poster = `${BASE}/objects/${encodeURIComponent(STATIC)}/poster.png`;
-    check('embed: the poster attribute asks for the server\'s poster', requests.includes(poster),
-          `no request for ${poster}`);
+    // ... in the element's aspect (290x218 in PAGE).
+    const poster = `${BASE}/objects/${encodeURIComponent(STATIC)}/poster.png?`;
+    const asked = requests.filter(r => r.startsWith(poster)).map(r => new URL(r).searchParams);
+    check('embed: the poster attribute asks for the server\'s poster, in the element\'s aspect',
+          asked.length === 1 && Math.abs(asked[0].get('h') / asked[0].get('w') - 218 / 290) <= 1 / 32,
+          `requests for ${poster}: ${asked.map(q => q.toString()).join(', ') || 'none'}`);
 
     // The skinned one plays its clip (autoplay): its frame advances.
     const clip = await page.evaluate(() => ({ clips: document.getElementById('skinned').clips, clip: document.getElementById('skinned').clip }));

@@ -758,7 +758,7 @@ export class Viewer {
 // (within the server's limit), the other from the element's box, which the
 // server keeps to a sixteenth (docs/HTTP.md), so that the poster fills the
 // stage as the first frame will.
-function posterInStage(url, el) {
+export function posterInStage(url, el) {
     const u = new URL(url, location.href);
     const w = Number(u.searchParams.get('w')), h = Number(u.searchParams.get('h') || w);
     const cw = el ? el.clientWidth : 0, ch = el ? el.clientHeight : 0;
