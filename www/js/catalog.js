@@ -10,7 +10,6 @@ const el = (tag, cls, text) => {
     return e;
 };
 
-
 // Initials of up to three words of the name ("CesiumMilkTruck" -> "CMT").
 function monogram(name) {
     const words = String(name).replace(/[_-]+/g, ' ').trim().split(/\s+|(?=[A-Z][a-z])/).filter(Boolean);

@@ -356,8 +356,8 @@ const SLICE_FRAMES = 16;
 export async function streamClip(r, skeleton, onProgress, rest = null) {
     // The request goes out before the first wait: on the page, the GL
     // context is made right after this call and blocks the page's thread,
-    // which held the request back until then (Fox's server path: the first
-    // draw waited 70 ms more for the clip's first frame).
+    // which held the request back until then (Fox's server path: its W3DA
+    // was asked for 190 to 290 ms after the mesh and the texture).
     const response = fetch(r.url);
     response.catch(() => {});  // read, and its failure reported, by fetchBytes
     const { fetchBytes, LoadError } = await import('./fetch.js');

@@ -77,7 +77,7 @@ export class Viewer {
         // A streamed clip's frames after its first wait for the first frame
         // drawn (or the end of this view): until then, decoding them took a
         // core from the texture, the mesh and the GPU process that the first
-        // frame waits for (Fox's client path: 755 -> 668 ms, medians of 11).
+        // frame waits for (Fox's client path: 765 -> 670 ms, medians of 11).
         this.drawn = new Promise(resolve => { this.markDrawn = resolve; });
         this.canvas = this.$('canvas');
         this.stats = new Stats(options.statsList);
