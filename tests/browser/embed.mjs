@@ -112,11 +112,15 @@ try {
     check('embed: the model\'s first frames sit on the element\'s --stage',
           states.static.stageColour === 'rgb(42, 64, 96)' && states.skinned.stageColour === 'rgb(23, 27, 37)',
           `static ${states.static.stageColour}, skinned ${states.skinned.stageColour}`);
-    // ... in the element's aspect (290x218 in PAGE).
+    // ... in the element's aspect (290x218 in PAGE), in the size the server
+    // rounds it to (a sixteenth of the long side), so that a cache in front
+    // of the server keeps one entry per aspect.
     const poster = `${BASE}/objects/${encodeURIComponent(STATIC)}/poster.png?`;
     const asked = requests.filter(r => r.startsWith(poster)).map(r => new URL(r).searchParams);
+    const sixteenths = asked.length && 16 * asked[0].get('h') / asked[0].get('w');
     check('embed: the poster attribute asks for the server\'s poster, in the element\'s aspect',
-          asked.length === 1 && Math.abs(asked[0].get('h') / asked[0].get('w') - 218 / 290) <= 1 / 32,
+          asked.length === 1 && Math.abs(asked[0].get('h') / asked[0].get('w') - 218 / 290) <= 1 / 32 &&
+          Number.isInteger(sixteenths),
           `requests for ${poster}: ${asked.map(q => q.toString()).join(', ') || 'none'}`);
 
     // The skinned one plays its clip (autoplay): its frame advances.

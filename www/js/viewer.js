@@ -754,16 +754,19 @@ export class Viewer {
     }
 }
 
-// A poster URL in the stage's aspect: its long side as the server gave it
-// (within the server's limit), the other from the element's box, which the
-// server keeps to a sixteenth (docs/HTTP.md), so that the poster fills the
-// stage as the first frame will.
+// A poster URL in the stage's aspect, so that the poster fills the stage as
+// the first frame will: its long side as the server gave it (within the
+// server's limit), the other from the element's box in sixteenths of the
+// long side, rounded as the server rounds it (docs/HTTP.md,
+// server/poster.c).  Every stage of about one aspect then asks one URL: one
+// entry in a cache in front of the server, not one per window size.
 export function posterInStage(url, el) {
     const u = new URL(url, location.href);
     const w = Number(u.searchParams.get('w')), h = Number(u.searchParams.get('h') || w);
     const cw = el ? el.clientWidth : 0, ch = el ? el.clientHeight : 0;
     if (!(w > 0 && h > 0 && cw > 0 && ch > 0)) return url;
-    const side = Math.max(w, h), across = Math.max(16, Math.round(side * Math.min(cw, ch) / Math.max(cw, ch)));
+    const side = Math.max(w, h), steps = Math.round(16 * Math.min(cw, ch) / Math.max(cw, ch));
+    const across = Math.min(side, Math.max(16, Math.floor(side * steps / 16)));
     u.searchParams.set('w', cw >= ch ? side : across);
     u.searchParams.set('h', cw >= ch ? across : side);
     return u.href;
