@@ -21,7 +21,7 @@
 // first frame is slow to come: the loading card shows), load { path,
 // shapes, clips }, error { what, message, hint, path }.
 
-import { Viewer, newState, posterInStage } from './viewer.js';
+import { Viewer, newState, posterInStage, serverPoster } from './viewer.js';
 
 // The server this module was loaded from (…/www/js/element.js).
 const HOME = new URL('../../', import.meta.url).href;
@@ -164,7 +164,7 @@ export class W3DCModel extends HTMLElement {
             const img = this.part('poster');
             img.addEventListener('error', () => { img.hidden = true; }, { once: true });
             img.src = poster ? new URL(poster, document.baseURI).href
-                             : posterInStage(new URL(`/objects/${encodeURIComponent(id)}/poster.png?w=512`, server).href, this);
+                             : posterInStage(serverPoster(server, id), this);
             img.alt = `Poster of ${id}`;
             img.hidden = false;
         }

@@ -595,9 +595,8 @@ export class Viewer {
         this.stats.set('reason', reason || '–');
         this.emit('manifest', { name: manifest && manifest.name || this.id, path: 'poster', reason: reason || '' });
         // Sized once the page has laid itself out for the object (its title).
-        const url = posterInStage(manifest && manifest.poster && manifest.poster.url ||
-                                  this.url(`/objects/${encodeURIComponent(this.id)}/poster.png?w=512`),
-                                  this.canvas.getRootNode().host);
+        const named = manifest && manifest.poster && manifest.poster.url;
+        const url = posterInStage(named || serverPoster(this.server, this.id), this.canvas.getRootNode().host);
         img.addEventListener('load', () => {
             this.state.ready = true;
             this.emit('load', { path: 'poster', shapes: 0, clips: [] });
@@ -752,6 +751,12 @@ export class Viewer {
         this.state.error = { what, message: e && e.message || String(e) };
         this.emit('error', { what, message, hint, path: this.path || null });
     }
+}
+
+// The server's poster of object id where no manifest names it: as big as
+// the manifest's (server/api.c).
+export function serverPoster(server, id) {
+    return new URL(`/objects/${encodeURIComponent(id)}/poster.png?w=512`, server).href;
 }
 
 // A poster URL in the stage's aspect, so that the poster fills the stage as
