@@ -763,14 +763,16 @@ export function serverPoster(server, id) {
 // the first frame will: its long side as the server gave it (within the
 // server's limit), the other from the element's box in sixteenths of the
 // long side, rounded as the server rounds it (docs/HTTP.md,
-// server/poster.c).  Every stage of about one aspect then asks one URL: one
-// entry in a cache in front of the server, not one per window size.
+// server/poster.c; at least one sixteenth, which the server makes of the
+// 16 pixels it takes at the least).  Every stage of about one aspect then
+// asks one URL: one entry in a cache in front of the server, not one per
+// window size.
 export function posterInStage(url, el) {
     const u = new URL(url, location.href);
     const w = Number(u.searchParams.get('w')), h = Number(u.searchParams.get('h') || w);
     const cw = el ? el.clientWidth : 0, ch = el ? el.clientHeight : 0;
     if (!(w > 0 && h > 0 && cw > 0 && ch > 0)) return url;
-    const side = Math.max(w, h), steps = Math.round(16 * Math.min(cw, ch) / Math.max(cw, ch));
+    const side = Math.max(w, h), steps = Math.max(1, Math.round(16 * Math.min(cw, ch) / Math.max(cw, ch)));
     const across = Math.min(side, Math.max(16, Math.floor(side * steps / 16)));
     u.searchParams.set('w', cw >= ch ? side : across);
     u.searchParams.set('h', cw >= ch ? across : side);
