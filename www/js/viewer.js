@@ -760,20 +760,18 @@ export function serverPoster(server, id) {
 }
 
 // A poster URL in the stage's aspect, so that the poster fills the stage as
-// the first frame will: its long side as the server gave it (within the
-// server's limit), the other from the element's box in sixteenths of the
-// long side, rounded as the server rounds it (docs/HTTP.md,
-// server/poster.c; at least one sixteenth, which the server makes of the
-// 16 pixels it takes at the least).  Every stage of about one aspect then
-// asks one URL: one entry in a cache in front of the server, not one per
-// window size.
+// the first frame will: its long side as the server gave it, the other the
+// element's aspect in sixteenths of it (one at least, and 16 pixels), as
+// the server rounds it (docs/HTTP.md, server/poster.c).  The URL asked is
+// then the poster served: one entry per aspect in a cache in front of the
+// server, not one per window size.
 export function posterInStage(url, el) {
     const u = new URL(url, location.href);
     const w = Number(u.searchParams.get('w')), h = Number(u.searchParams.get('h') || w);
     const cw = el ? el.clientWidth : 0, ch = el ? el.clientHeight : 0;
     if (!(w > 0 && h > 0 && cw > 0 && ch > 0)) return url;
     const side = Math.max(w, h), steps = Math.max(1, Math.round(16 * Math.min(cw, ch) / Math.max(cw, ch)));
-    const across = Math.min(side, Math.max(16, Math.floor(side * steps / 16)));
+    const across = Math.max(16, Math.floor(side * steps / 16));
     u.searchParams.set('w', cw >= ch ? side : across);
     u.searchParams.set('h', cw >= ch ? across : side);
     return u.href;
