@@ -5,7 +5,9 @@
 # -qt 10 -qn 10) and served by nginx, both on loopback (issue 20's goal:
 # the viewer at most 0.7x three.js's time on both paths).  Medians of RUNS
 # loads, the three sides alternating within each run.  "client decode" is
-# the client's decode time on the client path, "engine" what ran it.
+# the client's decode time on the client path, "engine" what ran it.  A
+# second table gives the CPU time the whole browser spent on each load
+# (on 2 cores a first frame is bounded by it; ttff.mjs says how).
 set -u
 root=$(cd "$(dirname "$0")/.." && pwd)
 : "${W3DC_BIN:=$root/build/bin}"
