@@ -89,8 +89,16 @@ WASM_LDFLAGS := -L/usr/lib/wasm32-wasi -mexec-model=reactor -Wl,--strip-all
 WASM_OBJ := $(patsubst %.c,$(BUILD)/wasm/%.o,$(WASM_SRC))
 WASM_OUT := www/wasm/decoders.js
 
+# The viewer page's script (docs/HACKING.md): main.js and every module it
+# imports, in one file made by Debian's esbuild (make deps installs it), next
+# to them so that the URLs they make from import.meta.url stay the same.
+# The decoders and the live player stay modules of their own, loaded when
+# needed, as before.
+ESBUILD := esbuild
+WWW_BUNDLE := www/js/main.bundle.js
+
 .PHONY: all deps test test-quick run content bench fuzz clean wasm
-all: $(PROGRAMS) $(if $(WASM_TOOLCHAIN),wasm)
+all: $(PROGRAMS) $(WWW_BUNDLE) $(if $(WASM_TOOLCHAIN),wasm)
 	@mkdir -p build && ln -sfn $(if $(filter build/%,$(BIN)),$(patsubst build/%,%,$(BIN)),$(abspath $(BIN))) build/bin
 
 $(BUILD)/obj/%.o: %.c
@@ -151,6 +159,11 @@ $(WASM_OUT): $(BUILD)/wasm/w3dc.wasm
 
 wasm: $(WASM_OUT)
 
+$(WWW_BUNDLE): $(filter-out $(WWW_BUNDLE),$(wildcard www/js/*.js))
+	@command -v $(ESBUILD) >/dev/null || { echo "make: $(ESBUILD) is missing (make deps installs it)"; exit 1; }
+	$(ESBUILD) www/js/main.js --bundle --format=esm '--external:./decoders/*' --external:./liveplay.js \
+	  --log-level=warning --outfile=$@.tmp$$$$.js && mv $@.tmp$$$$.js $@
+
 FUZZ_SECONDS ?= 60
 fuzz:
 	$(MAKE) config=fuzz $(patsubst %,build/fuzz/bin/fuzz_%,$(FUZZ_NAMES))
@@ -175,7 +188,7 @@ bench: all
 	@W3DC_BIN=$(abspath $(BIN)) bench/run.sh
 
 clean:
-	rm -rf build www/wasm
+	rm -rf build www/wasm $(WWW_BUNDLE)
 
 -include $(shell find $(BUILD)/obj $(BUILD)/wasm -name '*.d' 2>/dev/null)
 

@@ -7,7 +7,8 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 # Build: compilers and libraries.  Tests: curl, nginx, wrk, chromium, redis-server.
 # Benchmarks: draco (the baseline codec).  Fuzzing: clang's runtime.
 # The WebAssembly decoders: wasm-ld, wasi-libc and clang's wasm32 runtime.
-packages="build-essential pkg-config clang libclang-rt-14-dev
+# The viewer page's script: esbuild.
+packages="build-essential pkg-config clang libclang-rt-14-dev esbuild
   libuv1-dev libmicrohttpd-dev libcjson-dev libstb-dev libosmesa6-dev
   libassimp-dev zlib1g-dev libhiredis-dev
   curl nginx wrk chromium python3 nodejs npm redis-server

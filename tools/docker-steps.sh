@@ -4,7 +4,8 @@
 #
 #   tools/docker-steps.sh packages build|runtime   the Debian packages a stage installs
 #   tools/docker-steps.sh deps build|runtime       apt-get installs them (as root)
-#   tools/docker-steps.sh build                    the two programs and the demo content
+#   tools/docker-steps.sh build                    the two programs, the viewer page's script
+#                                                  and the demo content
 #   tools/docker-steps.sh install DESTDIR          the runtime files under DESTDIR:
 #                                                  usr/local/bin/{w3dc,w3dc-server},
 #                                                  srv/w3dc/{www,config,content}
@@ -22,7 +23,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 
 build_packages="make build-essential pkg-config ca-certificates
   libuv1-dev libmicrohttpd-dev libcjson-dev libstb-dev libosmesa6-dev libassimp-dev zlib1g-dev
-  libhiredis-dev
+  libhiredis-dev esbuild
   nodejs npm"
 # The shared libraries of the -dev packages above that the programs link
 # (tests/docker/run.sh checks the list against ldd).
@@ -48,7 +49,7 @@ deps)
     [ "$2" = build ] || rm -rf /var/lib/apt/lists/* ;;
 build)
     cd "$root"
-    make -j"$(nproc)" BUILD="$BUILD" "$BUILD/bin/w3dc" "$BUILD/bin/w3dc-server"
+    make -j"$(nproc)" BUILD="$BUILD" "$BUILD/bin/w3dc" "$BUILD/bin/w3dc-server" www/js/main.bundle.js
     W3DC_BIN="$root/$BUILD/bin" tools/content.sh "$CONTENT" ;;
 install)
     dest=${2:?usage: $0 install DESTDIR}

@@ -51,8 +51,8 @@ for f in sys.stdin.read().split("\n"):
         os.makedirs(os.path.join(ctx, os.path.dirname(f)), exist_ok=True)
         shutil.copy2(os.path.join(root, f), os.path.join(ctx, f))
 ' "$root" "$tmp/ctx"
-t_check "context: make resolves w3dc and w3dc-server from it" \
-    make -s -n -C "$tmp/ctx" BUILD="$tmp/b" "$tmp/b/bin/w3dc" "$tmp/b/bin/w3dc-server" >/dev/null
+t_check "context: make resolves w3dc, w3dc-server and the viewer page's script from it" \
+    make -s -n -C "$tmp/ctx" BUILD="$tmp/b" "$tmp/b/bin/w3dc" "$tmp/b/bin/w3dc-server" www/js/main.bundle.js >/dev/null
 t_check "context: the steps script is in it" test -x "$tmp/ctx/tools/docker-steps.sh"
 for d in build content tests tests/browser/node_modules .git; do
     t_check "context: no $d" test ! -e "$tmp/ctx/$d"
