@@ -183,14 +183,18 @@ function serve(dir) {
 async function browser(dir, runs, coldRuns, names) {
   const require = createRequire(join(root, 'tests', 'browser', 'package.json'));
   const { chromium } = require('playwright-core');
+  const { MARK, idle } = await import(pathToFileURL(join(root, 'tests', 'browser', 'settle.mjs')).href);
   const server = await serve(dir);
   const url = `http://127.0.0.1:${server.address().port}/`;
-  const b = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', args: ['--no-sandbox', '--headless=new'] });
+  const b = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium', args: ['--no-sandbox', '--headless=new', MARK] });
   const out = {};
   try {
     const run = async (which, name, mode) => {
       const context = await b.newContext();
       const page = await context.newPage();
+      // A new window's first navigation (settle.mjs) is not the one timed.
+      await page.goto('about:blank');
+      await idle();
       await page.goto(url);
       await page.waitForFunction(() => typeof window.bench === 'function');
       const r = await page.evaluate(([w, n, m, k]) => window.bench(w, n, m, k), [which, name, mode, runs]);

@@ -6,75 +6,31 @@
 // medians of RUNS, and the ratios to three.js; then the same for the CPU
 // time the whole browser (all its processes) spent from navigation to the
 // first frame, which neighbours on a shared host move less than wall time.
-//
-// A fresh context is a new window, whose first navigation makes Chromium
-// build its own browser UI in a renderer of its own (the omnibox popup's
-// WebUI: 250-300 ms of CPU in a trace, while the page loads).  A visitor's
-// window has that already, so each window first opens about:blank and the
-// load is timed once the browser is idle again.
+// Each window first opens about:blank, and the load is timed once the
+// browser is idle again (settle.mjs says why).
 //
 // Environment: W3DC_URL, W3DC_OBJECTS ("id ..."), THREE_URL, RUNS (default
 // 3), CHROMIUM.
 
-import { readFileSync, readdirSync } from 'node:fs';
 import { chromium } from 'playwright-core';
+import { MARK, browserCpu, spent, idle } from './settle.mjs';
 
 const BASE = process.env.W3DC_URL, THREE = process.env.THREE_URL;
 const OBJECTS = (process.env.W3DC_OBJECTS || '').split(/\s+/).filter(Boolean);
 const RUNS = Number(process.env.RUNS || 3);
-// (The last switch, unknown to Chromium, marks this browser's process.)
-const MARK = `--w3dc-ttff=${process.pid}`;
 const FLAGS = ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-sandbox',
                '--disable-background-networking', '--disable-component-update', '--disable-sync',
-               '--no-first-run', '--disable-quic', MARK];
+               '--no-first-run', '--disable-quic', MARK];  // (MARK: settle.mjs)
 const SIDES = [
     ...(THREE ? [{ name: 'three', url: id => `${THREE}/?model=${encodeURIComponent(id)}` }] : []),
     { name: 'client', url: id => `${BASE}/?object=${encodeURIComponent(id)}&decode=client` },
     { name: 'server', url: id => `${BASE}/?object=${encodeURIComponent(id)}&decode=server` },
 ];
 
+const sleep = ms => new Promise(resolve => setTimeout(resolve, ms));
 const median = xs => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
 const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
                                         headless: true, args: FLAGS });
-
-// CPU time of the browser's processes so far, pid -> ms (/proc/PID/stat's
-// utime + stime, in ticks of 10 ms: Linux's USER_HZ): the marked process
-// and its descendants (the zygote's renderers, the GPU process, services).
-const TICK_MS = 10;
-let browserPid = 0;
-function browserCpu() {
-    const procs = new Map();
-    for (const pid of readdirSync('/proc').filter(d => /^\d+$/.test(d))) {
-        try {
-            const stat = readFileSync(`/proc/${pid}/stat`, 'utf8');
-            const f = stat.slice(stat.lastIndexOf(')') + 2).split(' ');
-            procs.set(Number(pid), { ppid: Number(f[1]), ms: (Number(f[11]) + Number(f[12])) * TICK_MS });
-            if (!browserPid && readFileSync(`/proc/${pid}/cmdline`, 'utf8').includes(MARK)) browserPid = Number(pid);
-        } catch {
-            // gone meanwhile
-        }
-    }
-    const cpu = new Map(), todo = browserPid ? [browserPid] : [];
-    while (todo.length) {
-        const pid = todo.pop();
-        cpu.set(pid, procs.get(pid).ms);
-        for (const [child, p] of procs) if (p.ppid === pid && !cpu.has(child)) todo.push(child);
-    }
-    return cpu;
-}
-// CPU ms between two readings (a process that began between them counts whole).
-const spent = (before, after) => [...after].reduce((ms, [pid, now]) => ms + now - (before.get(pid) || 0), 0);
-const sleep = ms => new Promise(resolve => setTimeout(resolve, ms));
-
-// Waits (at most 5 s) until the browser spends at most a tick in 200 ms.
-async function idle() {
-    for (let i = 0, last = browserCpu(); i < 25; i++) {
-        await sleep(200);
-        const now = browserCpu();
-        if (spent(last, now) <= TICK_MS) return;
-        last = now;
-    }
-}
 
 // One cold load: { ttff, cpuMs, decodeMs, engine } or { error }.
 async function load(url) {
