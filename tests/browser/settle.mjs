@@ -42,8 +42,9 @@ export function browserCpu() {
 // CPU ms between two readings (a process that began between them counts whole).
 export const spent = (before, after) => [...after].reduce((ms, [pid, now]) => ms + now - (before.get(pid) || 0), 0);
 
+export const sleep = ms => new Promise(resolve => setTimeout(resolve, ms));
+
 // Waits (at most 5 s) until the browser spends at most a tick in 200 ms.
-const sleep = ms => new Promise(resolve => setTimeout(resolve, ms));
 export async function idle() {
     for (let i = 0, last = browserCpu(); i < 25; i++) {
         await sleep(200);

@@ -13,7 +13,7 @@
 // 3), CHROMIUM.
 
 import { chromium } from 'playwright-core';
-import { MARK, browserCpu, spent, idle } from './settle.mjs';
+import { MARK, browserCpu, spent, idle, sleep } from './settle.mjs';
 
 const BASE = process.env.W3DC_URL, THREE = process.env.THREE_URL;
 const OBJECTS = (process.env.W3DC_OBJECTS || '').split(/\s+/).filter(Boolean);
@@ -27,7 +27,6 @@ const SIDES = [
     { name: 'server', url: id => `${BASE}/?object=${encodeURIComponent(id)}&decode=server` },
 ];
 
-const sleep = ms => new Promise(resolve => setTimeout(resolve, ms));
 const median = xs => [...xs].sort((a, b) => a - b)[Math.floor(xs.length / 2)];
 const browser = await chromium.launch({ executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
                                         headless: true, args: FLAGS });
