@@ -31,7 +31,9 @@ export function browserCpu() {
             // gone meanwhile
         }
     }
-    const cpu = new Map(), todo = browserPid ? [browserPid] : [];
+    // Without it every reading would be an empty map: 0 ms, and no wait.
+    if (!browserPid) throw new Error(`settle.mjs: no browser process has the switch ${MARK}`);
+    const cpu = new Map(), todo = [browserPid];
     while (todo.length) {
         const pid = todo.pop();
         cpu.set(pid, procs.get(pid).ms);
